@@ -1,0 +1,125 @@
+//! `wetfoam bench`: figures for the engine's hot paths, on one core (the engine is serial).
+
+use anyhow::Result;
+use clap::Args;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use std::time::Instant;
+use wetfoam::engine::dynamics::Dynamics;
+use wetfoam::engine::integrate::Heun;
+use wetfoam::engine::minimize::overdamped_step;
+use wetfoam::engine::params::ModelParams;
+use wetfoam::engine::partition::NeighbourList;
+use wetfoam::engine::prepare::{draw_radii, prepare, random_foam};
+use wetfoam::engine::removal::remove_vanishing;
+
+#[derive(Args, Debug)]
+#[command(after_help = "EXAMPLES:\n  wetfoam bench\n  wetfoam bench --sizes 3000 --skip-preparation")]
+pub struct BenchArgs {
+    /// Bubble counts to measure.
+    #[arg(long, value_delimiter = ',', default_value = "3000,10000")]
+    pub sizes: Vec<usize>,
+    /// Euler steps timed per size (after 200 warm-up steps).
+    #[arg(long, default_value_t = 2000)]
+    pub euler_steps: usize,
+    /// Skip the (slow) standard-preparation timing.
+    #[arg(long)]
+    pub skip_preparation: bool,
+}
+
+pub fn main(a: BenchArgs) -> Result<i32> {
+    println!("wetfoam bench (one core; φ = 0.90)");
+    for &n in &a.sizes {
+        euler(n, a.euler_steps)?;
+        rebuild(n)?;
+        coarsening(n, !a.skip_preparation)?;
+    }
+    Ok(0)
+}
+
+/// The reference workload: Gaussian radii mean 1 sd 0.21, random positions at φ = 0.90,
+/// overdamped Euler steps of dt = 0.05 of the harmonic force (F0 = 1).
+fn euler(n: usize, steps: usize) -> Result<()> {
+    let mut rng = ChaCha8Rng::seed_from_u64(42);
+    let radius = draw_radii(&mut rng, n, 1.0, 0.21);
+    let mut foam = random_foam(&mut rng, radius, 0.90);
+    let mut list = NeighbourList::new(0.3);
+    let mut force = Vec::new();
+    for _ in 0..200 {
+        overdamped_step::<false>(1.0, &mut foam, &mut list, &mut force, 0.05)?;
+    }
+    let b0 = list.builds;
+    let t = Instant::now();
+    for _ in 0..steps {
+        overdamped_step::<false>(1.0, &mut foam, &mut list, &mut force, 0.05)?;
+    }
+    let s = t.elapsed().as_secs_f64();
+    println!(
+        "N = {n:>6}  Euler step (harmonic, dt 0.05):   {:>8.1} ns/bubble-step   ({} rebuilds in {steps} steps, {:.1} pairs/bubble listed)",
+        s * 1e9 / (steps as f64 * n as f64),
+        list.builds - b0,
+        list.pairs.len() as f64 / n as f64
+    );
+    Ok(())
+}
+
+fn rebuild(n: usize) -> Result<()> {
+    let mut rng = ChaCha8Rng::seed_from_u64(43);
+    let radius = draw_radii(&mut rng, n, 1.0, 0.21);
+    let foam = random_foam(&mut rng, radius, 0.90);
+    let mut list = NeighbourList::new(0.3);
+    let reps = 50;
+    let t = Instant::now();
+    for _ in 0..reps {
+        list.build(&foam.pos, &foam.radius, &foam.bx)?;
+    }
+    let s = t.elapsed().as_secs_f64();
+    println!("N = {n:>6}  neighbour rebuild:                 {:>8.1} ns/bubble      ({:.3} ms per build)", s * 1e9 / (reps * n) as f64, s * 1e3 / reps as f64);
+    Ok(())
+}
+
+/// Accepted coarsening steps (films + continuous phase, Heun) on a prepared packing.
+fn coarsening(n: usize, time_preparation: bool) -> Result<()> {
+    let p = ModelParams { n, phi: 0.90, kappa: 0.1, seed: 5, relax: wetfoam::engine::params::Relax::Fire, ..ModelParams::default() };
+    let t = Instant::now();
+    let (mut foam, prep) = prepare(&p)?;
+    let fire_s = t.elapsed().as_secs_f64();
+    if time_preparation {
+        let q = ModelParams { relax: wetfoam::engine::params::Relax::Paper, ..p.clone() };
+        let t = Instant::now();
+        let (_, prep_paper) = prepare(&q)?;
+        println!(
+            "N = {n:>6}  standard preparation (paper):      {:>8.2} s ({} relaxation iterations)",
+            t.elapsed().as_secs_f64(),
+            prep_paper.relax.iterations
+        );
+    }
+    println!("N = {n:>6}  preparation with FIRE:             {:>8.2} s ({} FIRE iterations)", fire_s, prep.relax.iterations);
+    let dy = Dynamics::from_params(&p);
+    let mut list = NeighbourList::new(p.skin * p.mean_radius);
+    let mut heun = Heun::new(p.relax_dt, p.tol);
+    let mut step = |foam: &mut wetfoam::engine::foam::Foam, heun: &mut Heun, list: &mut NeighbourList| -> Result<()> {
+        heun.step(&dy, foam, list, f64::INFINITY)?;
+        if remove_vanishing(foam, p.removal, p.removal_threshold) > 0 {
+            list.invalidate();
+        }
+        Ok(())
+    };
+    for _ in 0..100 {
+        step(&mut foam, &mut heun, &mut list)?;
+    }
+    let steps = 1000;
+    let a0 = heun.stats;
+    let t = Instant::now();
+    for _ in 0..steps {
+        step(&mut foam, &mut heun, &mut list)?;
+    }
+    let s = t.elapsed().as_secs_f64();
+    let rej = heun.stats.rejected_error + heun.stats.rejected_volume - a0.rejected_error - a0.rejected_volume;
+    println!(
+        "N = {n:>6}  coarsening step (Heun, films+CP):  {:>8.1} ns/bubble-step   ({rej} rejections in {steps} accepted, mean dt {:.3})",
+        s * 1e9 / (steps * n) as f64,
+        (heun.stats.dt_sum - a0.dt_sum) / steps as f64
+    );
+    Ok(())
+}

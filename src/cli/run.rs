@@ -1,0 +1,221 @@
+//! `wetfoam run`: one replica, prepared and coarsened, written as Parquet.
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use std::path::PathBuf;
+use std::time::Instant;
+use wetfoam::engine::observe::Schedule;
+use wetfoam::engine::params::{MeanField, ModelParams, Relax, RemovalBy};
+use wetfoam::engine::run::{End, run};
+use wetfoam::store::{self, tables};
+
+#[derive(Args, Debug)]
+#[command(after_help = "EXAMPLES:\n  wetfoam run --phi 0.90 --kappa 0.1 --n 2000 --t-end 50 --seed 7 --out results/one\n  wetfoam run --phi 0.875 --kappa 0 --mean-field harmonic --out results/jam")]
+pub struct RunArgs {
+    /// Target gas fraction φ0.
+    #[arg(long, default_value_t = 0.90)]
+    pub phi: f64,
+    /// Weight κ of the continuous phase (0 = films only).
+    #[arg(long, default_value_t = 0.1)]
+    pub kappa: f64,
+    /// Number of bubbles [default: 3000 for κ = 0, else 10000 (MODEL.md §6)].
+    #[arg(long)]
+    pub n: Option<usize>,
+    /// End of the run in t*.
+    #[arg(long, default_value_t = 50.0)]
+    pub t_end: f64,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Output directory (created).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Stop below this many bubbles.
+    #[arg(long, default_value_t = 300)]
+    pub n_min: usize,
+    /// Heun absolute tolerance (length units).
+    #[arg(long, default_value_t = 1e-6)]
+    pub tol: f64,
+    /// ε_K = K/R̄² (docs/eps_k-convergence.md).
+    #[arg(long, default_value_t = wetfoam::engine::params::DEFAULT_EPS_K)]
+    pub eps_k: f64,
+    #[arg(long, value_enum, default_value_t = MeanFieldArg::Harmonic)]
+    pub mean_field: MeanFieldArg,
+    /// Turn the thin-film exchange off.
+    #[arg(long)]
+    pub no_films: bool,
+    #[arg(long, value_enum, default_value_t = RemovalArg::Volume)]
+    pub removal: RemovalArg,
+    #[arg(long, default_value_t = 1e-6)]
+    pub removal_threshold: f64,
+    #[arg(long, value_enum, default_value_t = RelaxArg::Paper)]
+    pub relax: RelaxArg,
+    #[arg(long, default_value_t = 0.006)]
+    pub mean_radius: f64,
+    #[arg(long, default_value_t = 0.21)]
+    pub polydispersity: f64,
+    /// Number of log-spaced output times.
+    #[arg(long, default_value_t = 40)]
+    pub n_log: usize,
+    /// First log-spaced output time.
+    #[arg(long, default_value_t = 1e-2)]
+    pub t_first: f64,
+    /// Linear output interval in t* (0 = none).
+    #[arg(long, default_value_t = 0.0)]
+    pub dt_linear: f64,
+    /// Times of the size distribution (the final state is always added).
+    #[arg(long, value_delimiter = ',', default_value = "0")]
+    pub distribution_times: Vec<f64>,
+    /// Times of configuration snapshots (the final state is always added).
+    #[arg(long, value_delimiter = ',', default_value = "0")]
+    pub snapshot_times: Vec<f64>,
+    /// Wall-time budget in seconds (0 = none).
+    #[arg(long, default_value_t = 0.0)]
+    pub wall_time_limit: f64,
+    /// No progress lines.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+pub enum MeanFieldArg {
+    Harmonic,
+    Arithmetic,
+    FreePerimeter,
+}
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+pub enum RemovalArg {
+    Volume,
+    Radius,
+}
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+pub enum RelaxArg {
+    Paper,
+    Fire,
+}
+
+impl RunArgs {
+    pub fn params(&self) -> ModelParams {
+        ModelParams {
+            phi: self.phi,
+            kappa: self.kappa,
+            n: self.n.unwrap_or_else(|| wetfoam::engine::params::protocol_n(self.kappa)),
+            mean_radius: self.mean_radius,
+            polydispersity: self.polydispersity,
+            seed: self.seed,
+            t_end: self.t_end,
+            n_min: self.n_min,
+            tol: self.tol,
+            mean_field: match self.mean_field {
+                MeanFieldArg::Harmonic => MeanField::Harmonic,
+                MeanFieldArg::Arithmetic => MeanField::Arithmetic,
+                MeanFieldArg::FreePerimeter => MeanField::FreePerimeter,
+            },
+            removal: match self.removal {
+                RemovalArg::Volume => RemovalBy::Volume,
+                RemovalArg::Radius => RemovalBy::Radius,
+            },
+            removal_threshold: self.removal_threshold,
+            eps_k: self.eps_k,
+            films: !self.no_films,
+            relax: match self.relax {
+                RelaxArg::Paper => Relax::Paper,
+                RelaxArg::Fire => Relax::Fire,
+            },
+            wall_time_limit: self.wall_time_limit,
+            ..ModelParams::default()
+        }
+    }
+
+    pub fn schedule(&self) -> Schedule {
+        Schedule {
+            n_log: self.n_log,
+            t_first: self.t_first,
+            dt_linear: self.dt_linear,
+            distribution_times: self.distribution_times.clone(),
+            snapshot_times: self.snapshot_times.clone(),
+            final_state: true,
+        }
+    }
+}
+
+/// Identity of a single replica: a hash of its canonical parameters.
+pub fn run_id(p: &ModelParams) -> String {
+    let canon = toml::to_string(p).expect("parameters serialise");
+    let h = blake3::hash(format!("wetfoam-run-v1\n{canon}").as_bytes());
+    h.to_hex()[..16].to_string()
+}
+
+pub fn main(a: RunArgs) -> Result<i32> {
+    let p = a.params();
+    p.validate().context("invalid parameters")?;
+    let sched = a.schedule();
+    if let Some(t) = sched.distribution_times.iter().chain(&sched.snapshot_times).find(|t| !(t.is_finite() && **t >= 0.0)) {
+        bail!("output times must be finite and >= 0, got {t}");
+    }
+    std::fs::create_dir_all(&a.out).with_context(|| format!("cannot create output directory {}", a.out.display()))?;
+    let id = run_id(&p);
+    eprintln!("wetfoam run {id}: N = {}, φ = {}, κ = {}, ε_K = {}, t_end = {}", p.n, p.phi, p.kappa, p.eps_k, p.t_end);
+    let started = Instant::now();
+    let quiet = a.quiet;
+    let mut r0 = f64::NAN;
+    let mut progress = |s: &wetfoam::engine::observe::Sample| {
+        if r0.is_nan() {
+            r0 = s.mean_r;
+        }
+        if !quiet {
+            eprintln!(
+                "  t* = {:>10.4}  N = {:>6}  <R>/<R>0 = {:.4}  z = {:.3}  residual = {:.2e}  dt = {:.3e}  [{:.1} s]",
+                s.t_star,
+                s.n,
+                s.mean_r / r0,
+                s.z,
+                s.residual_rel,
+                s.steps.mean_dt(),
+                started.elapsed().as_secs_f64()
+            );
+        }
+    };
+    let out = run(&p, &sched, &mut progress);
+    let wall = started.elapsed().as_secs_f64();
+    let md = vec![
+        ("wetfoam.version".to_string(), env!("CARGO_PKG_VERSION").to_string()),
+        ("wetfoam.schema_version".to_string(), tables::SCHEMA_VERSION.to_string()),
+        ("wetfoam.run_id".to_string(), id.clone()),
+        ("wetfoam.seed".to_string(), p.seed.to_string()),
+    ];
+    let info = tables::RunInfo { run_id: &id, params: &p, wall_seconds: wall };
+    for t in [tables::timeseries(&id, &out), tables::distributions(&id, &out), tables::snapshots(&id, &out), tables::runs(&[(info, &out)])] {
+        let path = a.out.join(format!("{}.parquet", t.name));
+        store::write_table(&t, &path, &md)?;
+    }
+    std::fs::write(a.out.join("params.toml"), toml::to_string(&p)?)?;
+    let (first, last) = (out.samples.first(), out.samples.last());
+    println!("run {id} ended by {} at t* = {:.4} after {:.1} s", out.end.reason(), out.t_star_final, wall);
+    if let (Some(f), Some(l)) = (first, last) {
+        println!("  bubbles        {} -> {} ({} removed)", f.n, l.n, out.removed);
+        println!("  <R>            {:.6e} -> {:.6e} (x{:.4})", f.mean_r, l.mean_r, l.mean_r / f.mean_r);
+        println!("  gas drift      {:.3e} (relative)", l.volume_drift);
+        println!("  z              {:.4} -> {:.4}", f.z, l.z);
+    }
+    if let Some(prep) = &out.preparation {
+        println!(
+            "  preparation    {} compression steps, relaxation {} iterations ({}), residual {:.2e}",
+            prep.compress_steps,
+            prep.relax.iterations,
+            if prep.relax.converged { "converged" } else { "NOT converged" },
+            prep.relax.residual
+        );
+    }
+    println!(
+        "  steps          {} accepted, {} rejected, mean dt {:.4}",
+        out.steps.accepted,
+        out.steps.rejected_error + out.steps.rejected_volume,
+        out.steps.mean_dt()
+    );
+    println!("  output         {}", a.out.display());
+    if let End::Failed(e) = &out.end {
+        eprintln!("error: the run failed: {e}");
+        return Ok(3);
+    }
+    Ok(0)
+}

@@ -1,0 +1,76 @@
+//! Gas exchange between bubbles (MODEL.md §3): the thin-film term and the
+//! continuous-phase (mean-field) term with its reference radius R_c.
+
+use super::params::MeanField;
+use std::f64::consts::PI;
+
+/// Thin-film flux into bubble i from its contact j through a film of "area" (chord) A:
+/// K A (1/R_j − 1/R_i). Antisymmetric: bubble j receives the negative.
+#[inline]
+pub fn film_flux(k: f64, a: f64, ri: f64, rj: f64) -> f64 {
+    k * a * (ri - rj) / (ri * rj)
+}
+
+/// Constants of the continuous-phase term.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContinuousPhase {
+    pub form: MeanField,
+    /// K (gas exchange constant, mechanical time units).
+    pub k: f64,
+    pub kappa: f64,
+    /// R̄, the mean initial radius.
+    pub mean_radius: f64,
+}
+
+/// The mean-field reference 1/R_c (or 1/ρ for `free_perimeter`), computed from the same
+/// weights the term uses so that the conserving forms conserve to round-off.
+pub fn reference_inverse_radius(form: MeanField, radius: &[f64], free_perimeter: &[f64]) -> f64 {
+    let n = radius.len() as f64;
+    match form {
+        MeanField::Harmonic => radius.iter().map(|r| 1.0 / r).sum::<f64>() / n,
+        MeanField::Arithmetic => n / radius.iter().sum::<f64>(),
+        MeanField::FreePerimeter => {
+            let (mut num, mut den) = (0.0, 0.0);
+            for (&r, &f) in radius.iter().zip(free_perimeter) {
+                num += f / r;
+                den += f;
+            }
+            if den > 0.0 { num / den } else { 0.0 }
+        }
+    }
+}
+
+/// Free perimeter F_i = max(0, 2π R_i − Σ_j A_ij), written over `covered` (which holds Σ_j A_ij).
+pub fn free_perimeter_in_place(radius: &[f64], covered: &mut [f64]) {
+    for (c, &r) in covered.iter_mut().zip(radius) {
+        *c = (2.0 * PI * r - *c).max(0.0);
+    }
+}
+
+impl ContinuousPhase {
+    /// Add the continuous-phase term to `dvol`. `phi` is the current gas fraction;
+    /// `free_perimeter` is only read by the `free_perimeter` form.
+    pub fn add(&self, radius: &[f64], phi: f64, free_perimeter: &[f64], dvol: &mut [f64]) {
+        if self.kappa == 0.0 || radius.is_empty() {
+            return;
+        }
+        let inv_rc = reference_inverse_radius(self.form, radius, free_perimeter);
+        match self.form {
+            MeanField::Harmonic | MeanField::Arithmetic => {
+                // 2π R̄ κ (1 − φ) K (1/R_c − 1/R_i)
+                let c = 2.0 * PI * self.mean_radius * self.kappa * (1.0 - phi) * self.k;
+                for (dv, &r) in dvol.iter_mut().zip(radius) {
+                    *dv += c * (inv_rc - 1.0 / r);
+                }
+            }
+            MeanField::FreePerimeter => {
+                // K κ (⟨P⟩₀/⟨P⟩) F_i (1/ρ − 1/R_i), ⟨P⟩₀ = 2π R̄
+                let mean_p = 2.0 * PI * radius.iter().sum::<f64>() / radius.len() as f64;
+                let c = self.k * self.kappa * (2.0 * PI * self.mean_radius) / mean_p;
+                for ((dv, &r), &f) in dvol.iter_mut().zip(radius).zip(free_perimeter) {
+                    *dv += c * f * (inv_rc - 1.0 / r);
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,175 @@
+//! Simulate: the adaptive second-order predictor–corrector of MODEL.md §5.
+//!
+//! Heun: Euler predictor y1 = y0 + h f(y0), trapezoidal corrector y2 = y0 + h/2 (f(y0) + f(y1)).
+//! The local error is the max-norm of y2 − y1 over every position component and every
+//! radius (radii from the volumes, which are what is integrated); a step is accepted when
+//! error ≤ tol (absolute, length units of §6) and every volume stays > 0. The next step is
+//! h · clamp(0.9 sqrt(tol/err), 0.2, 5). The continued solution is the corrector y2.
+
+use super::dynamics::Dynamics;
+use super::foam::{Foam, radius_of};
+use super::partition::{BoxTooSmall, NeighbourList};
+
+/// Step-size statistics over some stretch of a run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepStats {
+    pub accepted: u64,
+    /// Rejected because the error exceeded tol.
+    pub rejected_error: u64,
+    /// Rejected because a volume would have become ≤ 0.
+    pub rejected_volume: u64,
+    pub dt_min: f64,
+    pub dt_max: f64,
+    pub dt_sum: f64,
+}
+
+impl Default for StepStats {
+    fn default() -> Self {
+        StepStats {
+            accepted: 0,
+            rejected_error: 0,
+            rejected_volume: 0,
+            dt_min: f64::INFINITY,
+            dt_max: 0.0,
+            dt_sum: 0.0,
+        }
+    }
+}
+
+impl StepStats {
+    pub fn mean_dt(&self) -> f64 {
+        if self.accepted == 0 { f64::NAN } else { self.dt_sum / self.accepted as f64 }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum StepError {
+    #[error("non-finite value in the state or its rates (error estimate {0})")]
+    NonFinite(f64),
+    #[error("step size underflow: dt = {0:e} below the floor {1:e}")]
+    Underflow(f64, f64),
+    #[error(transparent)]
+    BoxTooSmall(#[from] BoxTooSmall),
+}
+
+/// Smallest step (mechanical time) before the run is declared stuck.
+pub const DT_FLOOR: f64 = 1e-12;
+
+/// The Heun integrator with its workspace; no allocation once sized.
+#[derive(Clone, Debug)]
+pub struct Heun {
+    /// Proposed next step (mechanical time).
+    pub dt: f64,
+    pub tol: f64,
+    pub stats: StepStats,
+    vel0: Vec<[f64; 2]>,
+    dvol0: Vec<f64>,
+    pos1: Vec<[f64; 2]>,
+    vol1: Vec<f64>,
+    rad1: Vec<f64>,
+    vel1: Vec<[f64; 2]>,
+    dvol1: Vec<f64>,
+    scratch: Vec<f64>,
+}
+
+impl Heun {
+    pub fn new(dt: f64, tol: f64) -> Self {
+        Heun {
+            dt,
+            tol,
+            stats: StepStats::default(),
+            vel0: vec![],
+            dvol0: vec![],
+            pos1: vec![],
+            vol1: vec![],
+            rad1: vec![],
+            vel1: vec![],
+            dvol1: vec![],
+            scratch: vec![],
+        }
+    }
+
+    fn resize(&mut self, n: usize) {
+        self.vel0.resize(n, [0.0; 2]);
+        self.dvol0.resize(n, 0.0);
+        self.pos1.resize(n, [0.0; 2]);
+        self.vol1.resize(n, 0.0);
+        self.rad1.resize(n, 0.0);
+        self.vel1.resize(n, [0.0; 2]);
+        self.dvol1.resize(n, 0.0);
+        self.scratch.resize(n, 0.0);
+    }
+
+    /// Take one accepted step of at most `h_cap`; returns the step taken.
+    pub fn step(&mut self, dy: &Dynamics, foam: &mut Foam, list: &mut NeighbourList, h_cap: f64) -> Result<f64, StepError> {
+        let n = foam.len();
+        self.resize(n);
+        list.ensure(&foam.pos, &foam.radius, &foam.bx)?;
+        dy.rates(&foam.pos, &foam.radius, &foam.bx, &list.pairs, &mut self.vel0, &mut self.dvol0, &mut self.scratch);
+        loop {
+            let capped = self.dt >= h_cap;
+            let h = if capped { h_cap } else { self.dt };
+            if h.is_nan() || h < DT_FLOOR {
+                return Err(StepError::Underflow(h, DT_FLOOR));
+            }
+            // predictor
+            let mut positive = true;
+            for k in 0..n {
+                self.pos1[k] = [foam.pos[k][0] + h * self.vel0[k][0], foam.pos[k][1] + h * self.vel0[k][1]];
+                let v = foam.vol[k] + h * self.dvol0[k];
+                positive &= v > 0.0;
+                self.vol1[k] = v;
+                self.rad1[k] = radius_of(v);
+            }
+            if !positive {
+                self.stats.rejected_volume += 1;
+                self.dt = h * 0.5;
+                continue;
+            }
+            // A rebuild here is referenced to y1; y0's rates were evaluated with a list
+            // valid at y0, so they stay exact.
+            list.ensure(&self.pos1, &self.rad1, &foam.bx)?;
+            dy.rates(&self.pos1, &self.rad1, &foam.bx, &list.pairs, &mut self.vel1, &mut self.dvol1, &mut self.scratch);
+            // corrector and error estimate, without writing the state yet
+            let half = 0.5 * h;
+            let mut err = 0.0f64;
+            let mut positive = true;
+            for k in 0..n {
+                let ex = (half * (self.vel1[k][0] - self.vel0[k][0])).abs();
+                let ey = (half * (self.vel1[k][1] - self.vel0[k][1])).abs();
+                let v2 = foam.vol[k] + half * (self.dvol0[k] + self.dvol1[k]);
+                positive &= v2 > 0.0;
+                let er = (radius_of(v2.max(0.0)) - self.rad1[k]).abs();
+                err = err.max(ex).max(ey).max(er);
+            }
+            if !err.is_finite() {
+                return Err(StepError::NonFinite(err));
+            }
+            if !positive {
+                self.stats.rejected_volume += 1;
+                self.dt = h * 0.5;
+                continue;
+            }
+            let factor = if err == 0.0 { 5.0 } else { (0.9 * (self.tol / err).sqrt()).clamp(0.2, 5.0) };
+            if err > self.tol {
+                self.stats.rejected_error += 1;
+                self.dt = h * factor.min(1.0);
+                continue;
+            }
+            for k in 0..n {
+                foam.pos[k][0] += half * (self.vel0[k][0] + self.vel1[k][0]);
+                foam.pos[k][1] += half * (self.vel0[k][1] + self.vel1[k][1]);
+                foam.vol[k] += half * (self.dvol0[k] + self.dvol1[k]);
+                foam.radius[k] = radius_of(foam.vol[k]);
+            }
+            let next = h * factor;
+            self.dt = if capped { self.dt.max(next) } else { next };
+            let s = &mut self.stats;
+            s.accepted += 1;
+            s.dt_sum += h;
+            s.dt_min = s.dt_min.min(h);
+            s.dt_max = s.dt_max.max(h);
+            return Ok(h);
+        }
+    }
+}

@@ -1,0 +1,203 @@
+//! Minimize: bringing a packing at fixed radii to mechanical equilibrium.
+//! Two methods: the literature's overdamped relaxation (MODEL.md §6 step 3) and FIRE 2.0
+//! (Guénolé et al., Comput. Mater. Sci. 175, 109584 (2020)) with LAMMPS's `min_style fire`
+//! defaults.
+
+use super::energy::{ContactSums, forces};
+use super::foam::Foam;
+use super::partition::{BoxTooSmall, NeighbourList};
+
+/// Energy per bubble (in units of F0 R̄) below which a packing counts as fully relaxed
+/// with no overlaps left (an unjammed packing never meets a relative criterion).
+pub const ZERO_ENERGY_PER_BUBBLE: f64 = 1e-20;
+
+/// One overdamped Euler step dr = dt F / μ0 (μ0 = 1); `force` is scratch.
+pub fn overdamped_step<const SUMS: bool>(
+    f0: f64,
+    foam: &mut Foam,
+    list: &mut NeighbourList,
+    force: &mut Vec<[f64; 2]>,
+    dt: f64,
+) -> Result<ContactSums, BoxTooSmall> {
+    force.resize(foam.len(), [0.0; 2]);
+    list.ensure(&foam.pos, &foam.radius, &foam.bx)?;
+    let s = forces::<SUMS>(&foam.pos, &foam.radius, &foam.bx, &list.pairs, f0, force);
+    for (p, f) in foam.pos.iter_mut().zip(force.iter()) {
+        p[0] += dt * f[0];
+        p[1] += dt * f[1];
+    }
+    Ok(s)
+}
+
+/// Outcome of a relaxation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RelaxReport {
+    pub iterations: usize,
+    pub converged: bool,
+    pub energy: f64,
+    /// Largest residual force divided by the mean contact force (NaN without contacts).
+    pub residual: f64,
+}
+
+/// Residual max|F| / mean contact force, and the sums, at the current configuration.
+pub fn residual(f0: f64, foam: &Foam, list: &mut NeighbourList, force: &mut Vec<[f64; 2]>) -> Result<(f64, ContactSums), BoxTooSmall> {
+    force.resize(foam.len(), [0.0; 2]);
+    list.ensure(&foam.pos, &foam.radius, &foam.bx)?;
+    let s = forces::<true>(&foam.pos, &foam.radius, &foam.bx, &list.pairs, f0, force);
+    let fmax = force.iter().map(|f| f[0].hypot(f[1])).fold(0.0, f64::max);
+    let mean = if s.contacts > 0 { s.force_sum / s.contacts as f64 } else { f64::NAN };
+    Ok((fmax / mean, s))
+}
+
+/// The literature's criterion: overdamped steps of `dt` until the energy changes by less
+/// than `rel` (1e-6) relative over `window` (1000) successive iterations.
+/// `on_check` sees the energy at every check (every `window` iterations).
+#[allow(clippy::too_many_arguments)]
+pub fn relax_paper(
+    f0: f64,
+    foam: &mut Foam,
+    list: &mut NeighbourList,
+    dt: f64,
+    rel: f64,
+    window: usize,
+    max_iter: usize,
+    mut on_check: impl FnMut(f64),
+) -> Result<RelaxReport, BoxTooSmall> {
+    let mut force = Vec::new();
+    let floor = ZERO_ENERGY_PER_BUBBLE * f0 * f0 * foam.len() as f64;
+    let mut prev = f64::INFINITY;
+    let mut it = 0;
+    let converged = loop {
+        let e = overdamped_step::<true>(f0, foam, list, &mut force, dt)?.energy;
+        it += 1;
+        on_check(e);
+        if e <= floor || (prev - e).abs() < rel * e {
+            break true;
+        }
+        if it >= max_iter {
+            break false;
+        }
+        prev = e;
+        for _ in 1..window {
+            overdamped_step::<false>(f0, foam, list, &mut force, dt)?;
+            it += 1;
+        }
+    };
+    let (res, s) = residual(f0, foam, list, &mut force)?;
+    Ok(RelaxReport { iterations: it, converged, energy: s.energy, residual: res })
+}
+
+/// FIRE 2.0 settings; `Default` gives LAMMPS's documented defaults for `min_style fire`
+/// relative to the initial step `dt0`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Fire {
+    pub dt0: f64,
+    pub n_delay: usize,
+    pub f_inc: f64,
+    pub f_dec: f64,
+    pub alpha0: f64,
+    pub f_alpha: f64,
+    /// Δt_max = `dt_max_factor` · dt0.
+    pub dt_max_factor: f64,
+    /// Δt_min = `dt_min_factor` · dt0.
+    pub dt_min_factor: f64,
+    /// Stop after this many successive uphill steps (LAMMPS `vdfmax`).
+    pub n_neg_max: usize,
+    pub max_iter: usize,
+    /// Converged when max|F| ≤ ftol · mean contact force.
+    pub ftol: f64,
+}
+
+impl Default for Fire {
+    fn default() -> Self {
+        Fire {
+            dt0: 0.05,
+            n_delay: 20,
+            f_inc: 1.1,
+            f_dec: 0.5,
+            alpha0: 0.25,
+            f_alpha: 0.99,
+            dt_max_factor: 10.0,
+            dt_min_factor: 0.02,
+            n_neg_max: 2000,
+            max_iter: 2_000_000,
+            ftol: 1e-12,
+        }
+    }
+}
+
+impl Fire {
+    /// Minimise with unit masses, semi-implicit Euler, initial delay and half step back.
+    pub fn minimize(&self, f0: f64, foam: &mut Foam, list: &mut NeighbourList) -> Result<RelaxReport, BoxTooSmall> {
+        let n = foam.len();
+        let mut v = vec![[0.0f64; 2]; n];
+        let mut f = vec![[0.0f64; 2]; n];
+        let (dt_max, dt_min) = (self.dt_max_factor * self.dt0, self.dt_min_factor * self.dt0);
+        let (mut dt, mut alpha) = (self.dt0, self.alpha0);
+        let (mut n_pos, mut n_neg) = (0usize, 0usize);
+        let floor = ZERO_ENERGY_PER_BUBBLE * f0 * f0 * n as f64;
+        list.ensure(&foam.pos, &foam.radius, &foam.bx)?;
+        let mut s = forces::<true>(&foam.pos, &foam.radius, &foam.bx, &list.pairs, f0, &mut f);
+        let converged_now = |f: &[[f64; 2]], s: &ContactSums| {
+            if s.energy <= floor {
+                return true;
+            }
+            let fmax = f.iter().map(|x| x[0].hypot(x[1])).fold(0.0, f64::max);
+            s.contacts > 0 && fmax <= self.ftol * s.force_sum / s.contacts as f64
+        };
+        let mut it = 0;
+        let mut converged = converged_now(&f, &s);
+        while !converged && it < self.max_iter {
+            it += 1;
+            let power: f64 = v.iter().zip(&f).map(|(v, f)| v[0] * f[0] + v[1] * f[1]).sum();
+            if power > 0.0 {
+                n_pos += 1;
+                n_neg = 0;
+                if n_pos > self.n_delay {
+                    dt = (dt * self.f_inc).min(dt_max);
+                    alpha *= self.f_alpha;
+                }
+            } else {
+                n_pos = 0;
+                n_neg += 1;
+                if n_neg > self.n_neg_max {
+                    break;
+                }
+                if it >= self.n_delay && dt * self.f_dec >= dt_min {
+                    dt *= self.f_dec;
+                    alpha = self.alpha0;
+                }
+                // half step back
+                for (p, v) in foam.pos.iter_mut().zip(&v) {
+                    p[0] -= 0.5 * dt * v[0];
+                    p[1] -= 0.5 * dt * v[1];
+                }
+                v.iter_mut().for_each(|x| *x = [0.0; 2]);
+            }
+            // semi-implicit Euler with FIRE mixing
+            for (v, f) in v.iter_mut().zip(&f) {
+                v[0] += dt * f[0];
+                v[1] += dt * f[1];
+            }
+            let vnorm = v.iter().map(|x| x[0] * x[0] + x[1] * x[1]).sum::<f64>().sqrt();
+            let fnorm = f.iter().map(|x| x[0] * x[0] + x[1] * x[1]).sum::<f64>().sqrt();
+            if fnorm > 0.0 {
+                let c = alpha * vnorm / fnorm;
+                for (v, f) in v.iter_mut().zip(&f) {
+                    v[0] = (1.0 - alpha) * v[0] + c * f[0];
+                    v[1] = (1.0 - alpha) * v[1] + c * f[1];
+                }
+            }
+            for (p, v) in foam.pos.iter_mut().zip(&v) {
+                p[0] += dt * v[0];
+                p[1] += dt * v[1];
+            }
+            list.ensure(&foam.pos, &foam.radius, &foam.bx)?;
+            s = forces::<true>(&foam.pos, &foam.radius, &foam.bx, &list.pairs, f0, &mut f);
+            converged = converged_now(&f, &s);
+        }
+        let fmax = f.iter().map(|x| x[0].hypot(x[1])).fold(0.0, f64::max);
+        let mean = if s.contacts > 0 { s.force_sum / s.contacts as f64 } else { f64::NAN };
+        Ok(RelaxReport { iterations: it, converged, energy: s.energy, residual: fmax / mean })
+    }
+}

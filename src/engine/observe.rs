@@ -1,0 +1,209 @@
+//! Observables (MODEL.md §8): one `Sample` per output time, the size distribution and
+//! configuration snapshots at selected times, and the output schedule.
+
+use super::dynamics::mechanical_state;
+use super::foam::Foam;
+use super::integrate::StepStats;
+use super::partition::NeighbourList;
+use super::structure::{Backbone, Z_C, contacts};
+
+/// One row of the time series.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sample {
+    pub t_star: f64,
+    pub n: usize,
+    pub mean_r: f64,
+    /// ⟨R⟩ over non-rattlers (NaN when every bubble is a rattler).
+    pub mean_r_nr: f64,
+    pub mean_r2: f64,
+    pub min_r: f64,
+    pub max_r: f64,
+    pub phi: f64,
+    pub total_volume: f64,
+    /// (Σ V − Σ V at t* = 0) / Σ V at t* = 0.
+    pub volume_drift: f64,
+    pub z: f64,
+    pub z_minus_zc: f64,
+    pub z_iso: f64,
+    pub rattler_fraction: f64,
+    pub backbone_contacts: usize,
+    pub energy: f64,
+    pub pressure: f64,
+    pub shear_stress: f64,
+    /// max_i |Σ_j F_ij| (quasistatic diagnostic).
+    pub max_residual_force: f64,
+    /// max residual force divided by the mean contact force.
+    pub residual_rel: f64,
+    /// mean_i |Σ_j F_ij| divided by the mean contact force.
+    pub mean_residual_rel: f64,
+    /// Bubbles removed since t* = 0.
+    pub removed: usize,
+    /// Step statistics since the previous sample.
+    pub steps: StepStats,
+    pub neighbour_builds: u64,
+}
+
+/// R/⟨R⟩ of every bubble at one time.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Distribution {
+    pub t_star: f64,
+    pub r_over_mean: Vec<f64>,
+}
+
+/// Positions (wrapped into the box), radii and identities at one time.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Snapshot {
+    pub t_star: f64,
+    pub lx: f64,
+    pub ly: f64,
+    pub id: Vec<u32>,
+    pub pos: Vec<[f64; 2]>,
+    pub radius: Vec<f64>,
+}
+
+/// Everything observed at one time; `force` is scratch.
+#[allow(clippy::too_many_arguments)]
+pub fn sample(
+    t_star: f64,
+    f0: f64,
+    contact_tol: f64,
+    foam: &Foam,
+    list: &mut NeighbourList,
+    initial_volume: f64,
+    removed: usize,
+    steps: StepStats,
+    force: &mut Vec<[f64; 2]>,
+) -> Result<Sample, super::partition::BoxTooSmall> {
+    let n = foam.len();
+    force.resize(n, [0.0; 2]);
+    list.ensure(&foam.pos, &foam.radius, &foam.bx)?;
+    let (sums, fmax) = mechanical_state(f0, &foam.pos, &foam.radius, &foam.bx, &list.pairs, force);
+    let c = contacts(&foam.pos, &foam.radius, &foam.bx, &list.pairs, contact_tol);
+    let bb = Backbone::find(n, &c);
+    let nf = n as f64;
+    let mean_r = foam.radius.iter().sum::<f64>() / nf;
+    let mean_r2 = foam.radius.iter().map(|r| r * r).sum::<f64>() / nf;
+    let mean_r_nr = if bb.non_rattlers == 0 {
+        f64::NAN
+    } else {
+        foam.radius.iter().zip(&bb.rattler).filter(|(_, r)| !**r).map(|(r, _)| r).sum::<f64>() / bb.non_rattlers as f64
+    };
+    let total_volume = foam.total_volume();
+    let area = foam.bx.area();
+    let mean_f = if sums.contacts > 0 { sums.force_sum / sums.contacts as f64 } else { f64::NAN };
+    let z = bb.z();
+    Ok(Sample {
+        t_star,
+        n,
+        mean_r,
+        mean_r_nr,
+        mean_r2,
+        min_r: foam.radius.iter().cloned().fold(f64::INFINITY, f64::min),
+        max_r: foam.radius.iter().cloned().fold(0.0, f64::max),
+        phi: total_volume / area,
+        total_volume,
+        volume_drift: (total_volume - initial_volume) / initial_volume,
+        z,
+        z_minus_zc: z - Z_C,
+        z_iso: bb.z_iso(),
+        rattler_fraction: bb.rattler_fraction(),
+        backbone_contacts: bb.contacts,
+        energy: sums.energy,
+        pressure: sums.virial / (2.0 * area),
+        shear_stress: -sums.shear / area,
+        max_residual_force: fmax,
+        residual_rel: fmax / mean_f,
+        mean_residual_rel: force.iter().map(|f| f[0].hypot(f[1])).sum::<f64>() / nf / mean_f,
+        removed,
+        steps,
+        neighbour_builds: list.builds,
+    })
+}
+
+pub fn distribution(t_star: f64, foam: &Foam) -> Distribution {
+    let mean = foam.radius.iter().sum::<f64>() / foam.len() as f64;
+    Distribution { t_star, r_over_mean: foam.radius.iter().map(|r| r / mean).collect() }
+}
+
+pub fn snapshot(t_star: f64, foam: &Foam) -> Snapshot {
+    Snapshot {
+        t_star,
+        lx: foam.bx.lx,
+        ly: foam.bx.ly,
+        id: foam.id.clone(),
+        pos: foam.pos.iter().map(|&p| foam.bx.wrap(p)).collect(),
+        radius: foam.radius.clone(),
+    }
+}
+
+/// When to record, in coarsening time t*.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Schedule {
+    /// Log-spaced sample times between `t_first` and t_end (count).
+    pub n_log: usize,
+    pub t_first: f64,
+    /// Linear sample interval (0 = none).
+    pub dt_linear: f64,
+    pub distribution_times: Vec<f64>,
+    pub snapshot_times: Vec<f64>,
+    /// Also record a distribution and a snapshot of the final state.
+    pub final_state: bool,
+}
+
+impl Default for Schedule {
+    fn default() -> Self {
+        Schedule {
+            n_log: 40,
+            t_first: 1e-2,
+            dt_linear: 0.0,
+            distribution_times: vec![0.0],
+            snapshot_times: vec![0.0],
+            final_state: true,
+        }
+    }
+}
+
+/// A time to stop at and what to record there.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Stop {
+    pub t_star: f64,
+    pub distribution: bool,
+    pub snapshot: bool,
+}
+
+impl Schedule {
+    /// The sorted stops in [0, t_end] (t = 0 and t_end always included); times closer
+    /// than 1e-12 t_end are merged.
+    pub fn stops(&self, t_end: f64) -> Vec<Stop> {
+        let mut times: Vec<(f64, bool, bool)> = vec![(0.0, false, false), (t_end, false, false)];
+        if self.n_log >= 2 && self.t_first > 0.0 && self.t_first < t_end {
+            let (a, b) = (self.t_first.ln(), t_end.ln());
+            for k in 0..self.n_log {
+                let t = (a + (b - a) * k as f64 / (self.n_log - 1) as f64).exp();
+                times.push((t.min(t_end), false, false));
+            }
+        } else if self.n_log == 1 {
+            times.push((self.t_first.min(t_end), false, false));
+        }
+        if self.dt_linear > 0.0 {
+            let m = (t_end / self.dt_linear).floor() as usize;
+            times.extend((1..=m).map(|k| (k as f64 * self.dt_linear, false, false)));
+        }
+        times.extend(self.distribution_times.iter().filter(|&&t| t <= t_end).map(|&t| (t, true, false)));
+        times.extend(self.snapshot_times.iter().filter(|&&t| t <= t_end).map(|&t| (t, false, true)));
+        times.retain(|t| t.0 >= 0.0);
+        times.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let merge = 1e-12 * t_end;
+        let mut out: Vec<Stop> = Vec::new();
+        for (t, d, s) in times {
+            match out.last_mut() {
+                Some(last) if t - last.t_star <= merge => {
+                    last.distribution |= d;
+                    last.snapshot |= s;
+                }
+                _ => out.push(Stop { t_star: t, distribution: d, snapshot: s }),
+            }
+        }
+        out
+    }
+}

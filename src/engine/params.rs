@@ -1,0 +1,202 @@
+//! Engine parameters, named as in MODEL.md. Defaults are the literature's protocol (§6).
+
+use serde::{Deserialize, Serialize};
+
+/// Reference radius R_c of the continuous-phase term (MODEL.md §3).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum MeanField {
+    /// R_c = 1/⟨1/R⟩ (GDJ). Conserves gas exactly. *Ours, default.*
+    #[default]
+    Harmonic,
+    /// R_c = ⟨R⟩ as printed in Khakalo et al. 2018. Loses gas; the drift is reported.
+    Arithmetic,
+    /// Free-perimeter weighted form of the group's later GPU code. Conserves exactly.
+    FreePerimeter,
+}
+
+impl MeanField {
+    pub fn name(self) -> &'static str {
+        match self {
+            MeanField::Harmonic => "harmonic",
+            MeanField::Arithmetic => "arithmetic",
+            MeanField::FreePerimeter => "free_perimeter",
+        }
+    }
+}
+
+/// How the vanishing threshold of MODEL.md §4 is read.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum RemovalBy {
+    /// Remove when V_i < threshold (default, threshold 1e-6).
+    #[default]
+    Volume,
+    /// Remove when R_i < threshold.
+    Radius,
+}
+
+/// Relaxation method of the preparation protocol (MODEL.md §6 step 3).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Relax {
+    /// Overdamped steps until the energy changes by < 1e-6 (relative) over 1000 iterations.
+    #[default]
+    Paper,
+    /// FIRE 2.0 (Guénolé et al. 2020) with LAMMPS's documented defaults.
+    Fire,
+}
+
+/// Everything the engine needs to prepare and coarsen one replica.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ModelParams {
+    /// Target gas fraction φ0 after compression.
+    pub phi: f64,
+    /// Weight κ of liquid-mediated against film diffusion.
+    pub kappa: f64,
+    /// Number of bubbles.
+    pub n: usize,
+    /// Mean initial radius R̄ (also the force scale F0 = R̄, MODEL.md §2).
+    pub mean_radius: f64,
+    /// Standard deviation of the initial radii relative to R̄.
+    pub polydispersity: f64,
+    /// Seed of the replica's ChaCha8 stream.
+    pub seed: u64,
+    /// End of the run in coarsening time t*.
+    pub t_end: f64,
+    /// The run ends when fewer bubbles than this are left.
+    pub n_min: usize,
+    /// Absolute local error tolerance of the Heun integrator (MODEL.md §5).
+    pub tol: f64,
+    /// Continuous-phase reference radius.
+    pub mean_field: MeanField,
+    /// Whether the vanishing threshold is a volume or a radius.
+    pub removal: RemovalBy,
+    /// Vanishing threshold (a volume or a radius, per `removal`).
+    pub removal_threshold: f64,
+    /// ε_K = K / R̄²: coarsening rate per unit of mechanical time (docs/eps_k-convergence.md).
+    pub eps_k: f64,
+    /// Thin-film exchange on (off only for the mean-field limit, MODEL.md §10).
+    pub films: bool,
+    /// Freeze positions during coarsening (tests of the gas term alone).
+    pub frozen_positions: bool,
+    /// Overlap ε above which a pair counts as a contact in structure analysis (§7).
+    pub contact_tol: f64,
+    /// Gas fraction of the random initial placement.
+    pub phi_initial: f64,
+    /// Duration of the constant-velocity compression, in mechanical time units.
+    pub compress_time: f64,
+    /// Fixed step of the overdamped steps during compression and paper relaxation.
+    pub relax_dt: f64,
+    /// Relaxation method.
+    pub relax: Relax,
+    /// Cap on relaxation iterations (the run records whether the criterion was met).
+    pub relax_max_iter: usize,
+    /// Verlet skin relative to R̄.
+    pub skin: f64,
+    /// Wall-time budget of the whole replica in seconds (0 = none).
+    pub wall_time_limit: f64,
+}
+
+impl Default for ModelParams {
+    fn default() -> Self {
+        ModelParams {
+            phi: 0.90,
+            kappa: 0.1,
+            n: 10_000,
+            mean_radius: 0.006,
+            polydispersity: 0.21,
+            seed: 1,
+            t_end: 50.0,
+            n_min: 300,
+            tol: 1e-6,
+            mean_field: MeanField::Harmonic,
+            removal: RemovalBy::Volume,
+            removal_threshold: 1e-6,
+            eps_k: DEFAULT_EPS_K,
+            films: true,
+            frozen_positions: false,
+            contact_tol: 1e-6,
+            phi_initial: 0.45,
+            compress_time: 200.0,
+            relax_dt: 0.1,
+            relax: Relax::Paper,
+            relax_max_iter: 2_000_000,
+            skin: 0.3,
+            wall_time_limit: 0.0,
+        }
+    }
+}
+
+/// Default ε_K, chosen by the convergence study in docs/eps_k-convergence.md.
+pub const DEFAULT_EPS_K: f64 = 1e-3;
+
+/// The literature's bubble count: 3000 for κ = 0, 10000 otherwise (MODEL.md §6).
+pub fn protocol_n(kappa: f64) -> usize {
+    if kappa == 0.0 { 3000 } else { 10_000 }
+}
+
+/// A parameter outside its domain.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("parameter `{name}` = {value}: expected {expected}")]
+pub struct ParamError {
+    pub name: &'static str,
+    pub value: String,
+    pub expected: &'static str,
+}
+
+impl ModelParams {
+    /// Check every parameter against its domain; the first violation is returned.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        fn check(ok: bool, name: &'static str, value: f64, expected: &'static str) -> Result<(), ParamError> {
+            if ok {
+                Ok(())
+            } else {
+                Err(ParamError { name, value: value.to_string(), expected })
+            }
+        }
+        let fin = |x: f64| x.is_finite();
+        check(fin(self.phi) && self.phi > 0.0, "phi", self.phi, "a finite number > 0")?;
+        check(fin(self.kappa) && self.kappa >= 0.0, "kappa", self.kappa, "a finite number >= 0")?;
+        check(self.n >= 2, "n", self.n as f64, "an integer >= 2")?;
+        check(fin(self.mean_radius) && self.mean_radius > 0.0, "mean_radius", self.mean_radius, "a finite number > 0")?;
+        check(
+            fin(self.polydispersity) && (0.0..1.0).contains(&self.polydispersity),
+            "polydispersity",
+            self.polydispersity,
+            "a number in [0, 1)",
+        )?;
+        check(fin(self.t_end) && self.t_end > 0.0, "t_end", self.t_end, "a finite number > 0")?;
+        check(fin(self.tol) && self.tol > 0.0, "tol", self.tol, "a finite number > 0")?;
+        check(
+            fin(self.removal_threshold) && self.removal_threshold > 0.0,
+            "removal_threshold",
+            self.removal_threshold,
+            "a finite number > 0",
+        )?;
+        check(fin(self.eps_k) && self.eps_k > 0.0, "eps_k", self.eps_k, "a finite number > 0")?;
+        check(fin(self.contact_tol) && self.contact_tol >= 0.0, "contact_tol", self.contact_tol, "a finite number >= 0")?;
+        check(
+            fin(self.phi_initial) && self.phi_initial > 0.0 && self.phi_initial <= self.phi,
+            "phi_initial",
+            self.phi_initial,
+            "a number in (0, phi]",
+        )?;
+        check(fin(self.compress_time) && self.compress_time >= 0.0, "compress_time", self.compress_time, "a finite number >= 0")?;
+        check(fin(self.relax_dt) && self.relax_dt > 0.0, "relax_dt", self.relax_dt, "a finite number > 0")?;
+        check(fin(self.skin) && self.skin > 0.0, "skin", self.skin, "a finite number > 0 (in units of mean_radius)")?;
+        check(
+            fin(self.wall_time_limit) && self.wall_time_limit >= 0.0,
+            "wall_time_limit",
+            self.wall_time_limit,
+            "seconds >= 0 (0 = no limit)",
+        )?;
+        Ok(())
+    }
+
+    /// Gas exchange constant K = ε_K R̄² (MODEL.md §3, mechanical time units).
+    pub fn k_gas(&self) -> f64 {
+        self.eps_k * self.mean_radius * self.mean_radius
+    }
+}

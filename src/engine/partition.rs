@@ -1,0 +1,222 @@
+//! Partition: a Verlet pair list built from a cell list (MODEL.md §1, O(N) per rebuild).
+//!
+//! A pair (i, j) is listed when, at the build, |r_ij| < R_i + R_j + skin. Between builds each
+//! bubble's *drift* is bounded by s = max|r − r_build| + max(0, R − R_build) over bubbles
+//! plus the affine motion of a shrinking box; the list stays exact while 2 s ≤ skin, because
+//! a pair can only come into contact after its centres approach, or its radii grow, by
+//! more than the skin. Radii growth counts: gas exchange creates contacts without motion.
+//! Cells follow the largest bubble: their size is ≥ 2 R_max + skin at every build.
+//! Allocation (`new`) is separate from update (`ensure`); updates reuse the buffers.
+
+use super::space::PeriodicBox;
+
+/// One listed pair with the periodic image that joins them at build time:
+/// the separation r_i − r_j is `pos[i] − pos[j] + (sx Lx, sy Ly)`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pair {
+    pub i: u32,
+    pub j: u32,
+    pub sx: f32,
+    pub sy: f32,
+}
+
+#[derive(Clone, Debug, Default)]
+pub struct NeighbourList {
+    pub pairs: Vec<Pair>,
+    /// Absolute skin (a length).
+    pub skin: f64,
+    ref_pos: Vec<[f64; 2]>,
+    ref_radius: Vec<f64>,
+    ref_box: Option<PeriodicBox>,
+    /// Cutoff 2 R_max + skin at the last build.
+    ref_cut: f64,
+    cell_head: Vec<u32>,
+    cell_next: Vec<u32>,
+    pub builds: u64,
+}
+
+const NONE: u32 = u32::MAX;
+
+/// The list cannot be built: the box is smaller than twice the interaction cutoff.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("box {lx:.4} × {ly:.4} is smaller than twice the neighbour cutoff {cut:.4}")]
+pub struct BoxTooSmall {
+    pub lx: f64,
+    pub ly: f64,
+    pub cut: f64,
+}
+
+impl NeighbourList {
+    pub fn new(skin: f64) -> Self {
+        NeighbourList { skin, ..Default::default() }
+    }
+
+    /// Drop the list so that the next `ensure` rebuilds it (after bubbles were removed).
+    pub fn invalidate(&mut self) {
+        self.ref_box = None;
+    }
+
+    /// Whether the list is exact for this configuration (without rebuilding).
+    pub fn is_valid(&self, pos: &[[f64; 2]], radius: &[f64], bx: &PeriodicBox) -> bool {
+        let Some(rb) = self.ref_box else { return false };
+        if pos.len() != self.ref_pos.len() {
+            return false;
+        }
+        let mut d2max = 0.0f64;
+        let mut grow = 0.0f64;
+        for k in 0..pos.len() {
+            let dx = pos[k][0] - self.ref_pos[k][0] * (bx.lx / rb.lx);
+            let dy = pos[k][1] - self.ref_pos[k][1] * (bx.ly / rb.ly);
+            d2max = d2max.max(dx * dx + dy * dy);
+            grow = grow.max(radius[k] - self.ref_radius[k]);
+        }
+        // Affine compression moves a pair at distance ≤ cutoff by at most (1 − s) · cutoff.
+        let shrink = (1.0 - (bx.lx / rb.lx).min(bx.ly / rb.ly)).max(0.0) * self.ref_cut;
+        2.0 * (d2max.sqrt() + grow) + shrink <= self.skin
+    }
+
+    /// Rebuild when needed; returns whether it rebuilt.
+    pub fn ensure(
+        &mut self,
+        pos: &[[f64; 2]],
+        radius: &[f64],
+        bx: &PeriodicBox,
+    ) -> Result<bool, BoxTooSmall> {
+        if self.is_valid(pos, radius, bx) {
+            return Ok(false);
+        }
+        self.build(pos, radius, bx)?;
+        Ok(true)
+    }
+
+    /// Build from scratch with a cell list of side ≥ 2 R_max + skin.
+    /// Positions need not lie inside the box: each pair stores the image shift that joins
+    /// the positions as they are, so the list stays valid while bubbles move continuously.
+    pub fn build(&mut self, pos: &[[f64; 2]], radius: &[f64], bx: &PeriodicBox) -> Result<(), BoxTooSmall> {
+        let rmax = radius.iter().cloned().fold(0.0, f64::max);
+        let cut = 2.0 * rmax + self.skin;
+        if 2.0 * cut > bx.lx.min(bx.ly) {
+            return Err(BoxTooSmall { lx: bx.lx, ly: bx.ly, cut });
+        }
+        self.pairs.clear();
+        let ncx = ((bx.lx / cut).floor() as usize).max(1);
+        let ncy = ((bx.ly / cut).floor() as usize).max(1);
+        if ncx < 3 || ncy < 3 {
+            self.build_brute(pos, radius, bx);
+        } else {
+            self.build_cells(pos, radius, bx, ncx, ncy);
+        }
+        self.ref_pos.clear();
+        self.ref_pos.extend_from_slice(pos);
+        self.ref_radius.clear();
+        self.ref_radius.extend_from_slice(radius);
+        self.ref_box = Some(*bx);
+        self.ref_cut = cut;
+        self.builds += 1;
+        Ok(())
+    }
+
+    #[inline]
+    fn try_pair(&mut self, i: usize, j: usize, pos: &[[f64; 2]], radius: &[f64], bx: &PeriodicBox) {
+        let dx = pos[i][0] - pos[j][0];
+        let dy = pos[i][1] - pos[j][1];
+        let sx = -(dx / bx.lx).round();
+        let sy = -(dy / bx.ly).round();
+        let rx = dx + sx * bx.lx;
+        let ry = dy + sy * bx.ly;
+        let c = radius[i] + radius[j] + self.skin;
+        if rx * rx + ry * ry < c * c {
+            let (i, j) = (i as u32, j as u32);
+            self.pairs.push(Pair { i, j, sx: sx as f32, sy: sy as f32 });
+        }
+    }
+
+    fn build_brute(&mut self, pos: &[[f64; 2]], radius: &[f64], bx: &PeriodicBox) {
+        for i in 0..pos.len() {
+            for j in i + 1..pos.len() {
+                self.try_pair(i, j, pos, radius, bx);
+            }
+        }
+    }
+
+    fn build_cells(&mut self, pos: &[[f64; 2]], radius: &[f64], bx: &PeriodicBox, ncx: usize, ncy: usize) {
+        let n = pos.len();
+        self.cell_head.clear();
+        self.cell_head.resize(ncx * ncy, NONE);
+        self.cell_next.clear();
+        self.cell_next.resize(n, NONE);
+        let cell_of = |p: [f64; 2]| {
+            let p = bx.wrap(p);
+            let cx = ((p[0] / bx.lx * ncx as f64) as usize).min(ncx - 1);
+            let cy = ((p[1] / bx.ly * ncy as f64) as usize).min(ncy - 1);
+            cy * ncx + cx
+        };
+        // Insert in reverse so that each cell's chain runs in increasing index order.
+        for k in (0..n).rev() {
+            let c = cell_of(pos[k]);
+            self.cell_next[k] = self.cell_head[c];
+            self.cell_head[c] = k as u32;
+        }
+        // Half stencil: self, E, NE, N, NW.
+        const STENCIL: [(isize, isize); 4] = [(1, 0), (1, 1), (0, 1), (-1, 1)];
+        for cy in 0..ncy {
+            for cx in 0..ncx {
+                let c = cy * ncx + cx;
+                let mut i = self.cell_head[c];
+                while i != NONE {
+                    let mut j = self.cell_next[i as usize];
+                    while j != NONE {
+                        self.try_pair(i as usize, j as usize, pos, radius, bx);
+                        j = self.cell_next[j as usize];
+                    }
+                    for (ox, oy) in STENCIL {
+                        let nx = (cx as isize + ox).rem_euclid(ncx as isize) as usize;
+                        let ny = (cy as isize + oy).rem_euclid(ncy as isize) as usize;
+                        let mut j = self.cell_head[ny * ncx + nx];
+                        while j != NONE {
+                            self.try_pair(i as usize, j as usize, pos, radius, bx);
+                            j = self.cell_next[j as usize];
+                        }
+                    }
+                    i = self.cell_next[i as usize];
+                }
+            }
+        }
+    }
+}
+
+/// All overlapping pairs by an O(N²) minimum-image search, as sorted (i < j) index pairs.
+/// The independent reference for tests of the list.
+pub fn brute_force_contacts(pos: &[[f64; 2]], radius: &[f64], bx: &PeriodicBox) -> Vec<(u32, u32)> {
+    let mut out = Vec::new();
+    for i in 0..pos.len() {
+        for j in i + 1..pos.len() {
+            let [dx, dy] = bx.min_image(pos[i], pos[j]);
+            let s = radius[i] + radius[j];
+            if dx * dx + dy * dy < s * s {
+                out.push((i as u32, j as u32));
+            }
+        }
+    }
+    out
+}
+
+impl NeighbourList {
+    /// Overlapping pairs according to the list, as sorted (i < j) index pairs.
+    pub fn contacts(&self, pos: &[[f64; 2]], radius: &[f64], bx: &PeriodicBox) -> Vec<(u32, u32)> {
+        let mut out: Vec<(u32, u32)> = self
+            .pairs
+            .iter()
+            .filter(|p| {
+                let (i, j) = (p.i as usize, p.j as usize);
+                let dx = pos[i][0] - pos[j][0] + p.sx as f64 * bx.lx;
+                let dy = pos[i][1] - pos[j][1] + p.sy as f64 * bx.ly;
+                let s = radius[i] + radius[j];
+                dx * dx + dy * dy < s * s
+            })
+            .map(|p| (p.i.min(p.j), p.i.max(p.j)))
+            .collect();
+        out.sort_unstable();
+        out
+    }
+}

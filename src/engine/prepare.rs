@@ -1,0 +1,84 @@
+//! The preparation protocol (MODEL.md §6): random placement at φ = 0.45, compression at
+//! constant velocity with radii fixed, relaxation to mechanical equilibrium.
+
+use super::foam::{Foam, volume_of};
+use super::minimize::{Fire, RelaxReport, overdamped_step, relax_paper};
+use super::params::{ModelParams, Relax};
+use super::partition::{BoxTooSmall, NeighbourList};
+use super::space::PeriodicBox;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+
+/// Radii Gaussian with mean R̄ and sd `polydispersity` · R̄, non-positive draws redrawn.
+pub fn draw_radii(rng: &mut ChaCha8Rng, n: usize, mean: f64, polydispersity: f64) -> Vec<f64> {
+    let normal = Normal::new(mean, polydispersity * mean).expect("validated parameters");
+    (0..n)
+        .map(|_| loop {
+            let r: f64 = normal.sample(rng);
+            if r > 0.0 {
+                break r;
+            }
+        })
+        .collect()
+}
+
+/// Bubbles placed uniformly at random in a square box sized for gas fraction `phi`.
+pub fn random_foam(rng: &mut ChaCha8Rng, radius: Vec<f64>, phi: f64) -> Foam {
+    let total: f64 = radius.iter().map(|&r| volume_of(r)).sum();
+    let l = (total / phi).sqrt();
+    let pos = (0..radius.len()).map(|_| [rng.random_range(0.0..l), rng.random_range(0.0..l)]).collect();
+    Foam::new(PeriodicBox::square(l), pos, radius)
+}
+
+/// Shrink the box from its size to the one of gas fraction `phi` at constant velocity over
+/// `duration` (mechanical time), rescaling positions affinely and taking overdamped steps
+/// of `dt` with fixed radii. Returns the number of steps.
+pub fn compress(
+    f0: f64,
+    foam: &mut Foam,
+    list: &mut NeighbourList,
+    phi: f64,
+    duration: f64,
+    dt: f64,
+) -> Result<usize, BoxTooSmall> {
+    let l0 = foam.bx.lx;
+    let l1 = (foam.total_volume() / phi).sqrt();
+    let steps = (duration / dt).ceil() as usize;
+    let mut force = Vec::new();
+    for k in 1..=steps.max(1) {
+        let l = if steps == 0 { l1 } else { l0 + (l1 - l0) * (k as f64 / steps as f64) };
+        let s = l / foam.bx.lx;
+        for p in foam.pos.iter_mut() {
+            p[0] *= s;
+            p[1] *= s;
+        }
+        foam.bx = PeriodicBox::square(l);
+        if steps > 0 {
+            overdamped_step::<false>(f0, foam, list, &mut force, dt)?;
+        }
+    }
+    Ok(steps)
+}
+
+/// What the preparation did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Preparation {
+    pub compress_steps: usize,
+    pub relax: RelaxReport,
+}
+
+/// Run the whole protocol for these parameters (its own ChaCha8 stream from `seed`).
+pub fn prepare(p: &ModelParams) -> Result<(Foam, Preparation), BoxTooSmall> {
+    let mut rng = ChaCha8Rng::seed_from_u64(p.seed);
+    let radius = draw_radii(&mut rng, p.n, p.mean_radius, p.polydispersity);
+    let mut foam = random_foam(&mut rng, radius, p.phi_initial);
+    let mut list = NeighbourList::new(p.skin * p.mean_radius);
+    let f0 = p.mean_radius;
+    let compress_steps = compress(f0, &mut foam, &mut list, p.phi, p.compress_time, p.relax_dt)?;
+    let relax = match p.relax {
+        Relax::Paper => relax_paper(f0, &mut foam, &mut list, p.relax_dt, 1e-6, 1000, p.relax_max_iter, |_| {})?,
+        Relax::Fire => Fire { max_iter: p.relax_max_iter, ..Fire::default() }.minimize(f0, &mut foam, &mut list)?,
+    };
+    Ok((foam, Preparation { compress_steps, relax }))
+}

@@ -1,0 +1,62 @@
+//! Space: the periodic rectangle and its minimum-image convention (MODEL.md §1).
+
+/// A periodic Lx × Ly rectangle with origin at 0.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PeriodicBox {
+    pub lx: f64,
+    pub ly: f64,
+}
+
+impl PeriodicBox {
+    pub fn square(l: f64) -> Self {
+        PeriodicBox { lx: l, ly: l }
+    }
+
+    pub fn area(&self) -> f64 {
+        self.lx * self.ly
+    }
+
+    /// Minimum-image separation a − b.
+    #[inline]
+    pub fn min_image(&self, a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
+        let mut dx = a[0] - b[0];
+        let mut dy = a[1] - b[1];
+        dx -= self.lx * (dx / self.lx).round();
+        dy -= self.ly * (dy / self.ly).round();
+        [dx, dy]
+    }
+
+    /// The image of `p` inside [0, Lx) × [0, Ly).
+    #[inline]
+    pub fn wrap(&self, p: [f64; 2]) -> [f64; 2] {
+        let w = |x: f64, l: f64| {
+            let y = x - l * (x / l).floor();
+            // floor can leave y == l by round-off; fold it back
+            if y >= l { y - l } else { y }
+        };
+        [w(p[0], self.lx), w(p[1], self.ly)]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn min_image_is_shortest_and_antisymmetric() {
+        let b = PeriodicBox { lx: 2.0, ly: 3.0 };
+        let d = b.min_image([0.1, 0.2], [1.9, 2.9]);
+        assert!((d[0] - 0.2).abs() < 1e-15 && (d[1] - 0.3).abs() < 1e-15);
+        let e = b.min_image([1.9, 2.9], [0.1, 0.2]);
+        assert_eq!([-d[0], -d[1]], e);
+    }
+
+    #[test]
+    fn wrap_lands_in_box() {
+        let b = PeriodicBox::square(1.0);
+        for x in [-2.5, -1e-18, 0.0, 0.999_999_999, 1.0, 7.25] {
+            let w = b.wrap([x, x]);
+            assert!((0.0..1.0).contains(&w[0]), "{x} -> {}", w[0]);
+        }
+    }
+}

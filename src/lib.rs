@@ -1,0 +1,5 @@
+//! wetfoam: simulations of Durian's bubble model of wet foams with gas-diffusion coarsening,
+//! and the tables and fits a paper needs. See docs/DESIGN.md for the layers.
+
+pub mod engine;
+pub mod store;

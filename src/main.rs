@@ -1,0 +1,39 @@
+//! wetfoam: the command-line front of the library. Exit codes: 0 success, 1 error,
+//! 3 a run or sweep that failed.
+
+use clap::{Parser, Subcommand};
+
+mod cli;
+
+#[derive(Parser, Debug)]
+#[command(name = "wetfoam", version, about = "Durian's bubble model of wet foams with gas-diffusion coarsening")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Prepare and coarsen one replica; write its tables as Parquet.
+    Run(cli::run::RunArgs),
+    /// Print figures for the engine's hot paths.
+    Bench(cli::bench::BenchArgs),
+    /// Print the published description of every table.
+    Schema(cli::schema::SchemaArgs),
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run(a) => cli::run::main(a),
+        Command::Bench(a) => cli::bench::main(a),
+        Command::Schema(a) => cli::schema::main(a),
+    };
+    match result {
+        Ok(code) => std::process::exit(code),
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::exit(1);
+        }
+    }
+}

@@ -1,0 +1,9 @@
+//! Store: engine output as Parquet tables (results-schema/ describes them). Knows the schema,
+//! not the physics.
+
+pub mod parquet;
+pub mod table;
+pub mod tables;
+
+pub use parquet::{StoreError, write_table};
+pub use tables::SCHEMA_VERSION;

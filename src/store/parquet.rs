@@ -1,0 +1,58 @@
+//! Writing tables as zstd-compressed Parquet, atomically (temporary name, then rename).
+
+use super::table::Table;
+use arrow_array::RecordBatch;
+use arrow_schema::{Field, Schema};
+use parquet::arrow::ArrowWriter;
+use parquet::basic::{Compression, ZstdLevel};
+use parquet::file::metadata::KeyValue;
+use parquet::file::properties::WriterProperties;
+use std::fs::File;
+use std::path::Path;
+use std::sync::Arc;
+
+#[derive(Debug, thiserror::Error)]
+pub enum StoreError {
+    #[error("{path}: {source}")]
+    Io { path: String, source: std::io::Error },
+    #[error("{path}: parquet: {source}")]
+    Parquet { path: String, source: parquet::errors::ParquetError },
+    #[error("table {table}: {source}")]
+    Arrow { table: String, source: arrow_schema::ArrowError },
+}
+
+/// The Arrow schema of a table, with each column's unit and meaning as field metadata.
+pub fn arrow_schema(t: &Table) -> Schema {
+    let fields: Vec<Field> = t
+        .columns
+        .iter()
+        .map(|c| {
+            let md = [("unit".to_string(), c.unit.to_string()), ("description".to_string(), c.doc.to_string())];
+            Field::new(c.name, c.data.data_type().clone(), c.nullable).with_metadata(md.into_iter().collect::<std::collections::HashMap<_, _>>())
+        })
+        .collect();
+    Schema::new(fields)
+}
+
+/// Write `t` to `path` (via `path.tmp` and a rename, so that a reader never sees a partial
+/// file) with the given key-value metadata.
+pub fn write_table(t: &Table, path: &Path, metadata: &[(String, String)]) -> Result<(), StoreError> {
+    let schema = Arc::new(arrow_schema(t));
+    let batch = RecordBatch::try_new(schema.clone(), t.columns.iter().map(|c| c.data.clone()).collect())
+        .map_err(|source| StoreError::Arrow { table: t.name.to_string(), source })?;
+    let kv = metadata.iter().map(|(k, v)| KeyValue::new(k.clone(), v.clone())).collect();
+    let props = WriterProperties::builder()
+        .set_compression(Compression::ZSTD(ZstdLevel::try_new(3).expect("valid zstd level")))
+        .set_key_value_metadata(Some(kv))
+        .build();
+    let tmp = path.with_extension("parquet.tmp");
+    let shown = |p: &Path| p.display().to_string();
+    let file = File::create(&tmp).map_err(|source| StoreError::Io { path: shown(&tmp), source })?;
+    let pq = |source| StoreError::Parquet { path: shown(&tmp), source };
+    let mut w = ArrowWriter::try_new(file, schema, Some(props)).map_err(pq)?;
+    w.write(&batch).map_err(pq)?;
+    let file = w.into_inner().map_err(pq)?;
+    file.sync_all().map_err(|source| StoreError::Io { path: shown(&tmp), source })?;
+    std::fs::rename(&tmp, path).map_err(|source| StoreError::Io { path: shown(path), source })?;
+    Ok(())
+}

@@ -1,0 +1,82 @@
+//! A table as named, documented Arrow columns; the single source of both the Parquet files
+//! and their published description in results-schema/.
+
+use arrow_array::{ArrayRef, BooleanArray, Float64Array, StringArray, UInt32Array, UInt64Array};
+use std::sync::Arc;
+
+#[derive(Clone, Debug)]
+pub struct Col {
+    pub name: &'static str,
+    pub unit: &'static str,
+    pub doc: &'static str,
+    pub nullable: bool,
+    pub data: ArrayRef,
+}
+
+#[derive(Clone, Debug)]
+pub struct Table {
+    pub name: &'static str,
+    pub doc: &'static str,
+    pub columns: Vec<Col>,
+}
+
+impl Table {
+    pub fn new(name: &'static str, doc: &'static str) -> Self {
+        Table { name, doc, columns: vec![] }
+    }
+
+    pub fn rows(&self) -> usize {
+        self.columns.first().map_or(0, |c| c.data.len())
+    }
+
+    fn push(mut self, name: &'static str, unit: &'static str, doc: &'static str, nullable: bool, data: ArrayRef) -> Self {
+        if let Some(first) = self.columns.first() {
+            assert_eq!(first.data.len(), data.len(), "column {name} of table {} has a different length", self.name);
+        }
+        self.columns.push(Col { name, unit, doc, nullable, data });
+        self
+    }
+
+    pub fn f64(self, name: &'static str, unit: &'static str, doc: &'static str, v: impl IntoIterator<Item = f64>) -> Self {
+        self.push(name, unit, doc, false, Arc::new(Float64Array::from_iter_values(v)))
+    }
+
+    pub fn u64(self, name: &'static str, unit: &'static str, doc: &'static str, v: impl IntoIterator<Item = u64>) -> Self {
+        self.push(name, unit, doc, false, Arc::new(UInt64Array::from_iter_values(v)))
+    }
+
+    pub fn u32(self, name: &'static str, unit: &'static str, doc: &'static str, v: impl IntoIterator<Item = u32>) -> Self {
+        self.push(name, unit, doc, false, Arc::new(UInt32Array::from_iter_values(v)))
+    }
+
+    pub fn bool(self, name: &'static str, unit: &'static str, doc: &'static str, v: impl IntoIterator<Item = bool>) -> Self {
+        let a: BooleanArray = v.into_iter().map(Some).collect();
+        self.push(name, unit, doc, false, Arc::new(a))
+    }
+
+    pub fn str<S: AsRef<str>>(self, name: &'static str, unit: &'static str, doc: &'static str, v: impl IntoIterator<Item = S>) -> Self {
+        let a: StringArray = v.into_iter().map(|s| Some(s.as_ref().to_string())).collect();
+        self.push(name, unit, doc, false, Arc::new(a))
+    }
+
+    pub fn opt_str(self, name: &'static str, unit: &'static str, doc: &'static str, v: impl IntoIterator<Item = Option<String>>) -> Self {
+        let a: StringArray = v.into_iter().collect();
+        self.push(name, unit, doc, true, Arc::new(a))
+    }
+
+    /// The published description: a Markdown page with one row per column.
+    pub fn describe(&self) -> String {
+        let mut s = format!("# Table `{}`\n\n{}\n\n| column | Arrow type | unit | nullable | meaning |\n|---|---|---|---|---|\n", self.name, self.doc);
+        for c in &self.columns {
+            s += &format!(
+                "| `{}` | {} | {} | {} | {} |\n",
+                c.name,
+                c.data.data_type(),
+                if c.unit.is_empty() { "–" } else { c.unit },
+                if c.nullable { "yes" } else { "no" },
+                c.doc
+            );
+        }
+        s
+    }
+}
