@@ -98,10 +98,11 @@ fn coarsening(n: usize, time_preparation: bool) -> Result<()> {
     let dy = Dynamics::from_params(&p);
     let mut list = NeighbourList::new(p.skin * p.mean_radius);
     let mut heun = Heun::new(p.relax_dt, p.tol);
+    let mut map = Vec::new();
     let mut step = |foam: &mut wetfoam::engine::foam::Foam, heun: &mut Heun, list: &mut NeighbourList| -> Result<()> {
         heun.step(&dy, foam, list, f64::INFINITY)?;
-        if remove_vanishing(foam, p.removal, p.removal_threshold) > 0 {
-            list.invalidate();
+        if remove_vanishing(foam, p.removal, p.removal_threshold, &mut map) > 0 {
+            list.follow_removal(&map);
         }
         Ok(())
     };

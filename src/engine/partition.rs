@@ -56,6 +56,32 @@ impl NeighbourList {
         self.ref_box = None;
     }
 
+    /// Follow the removal of bubbles (`new_index[old]` is the new index or `u32::MAX`):
+    /// pairs of removed bubbles go, the others are renumbered. Removal creates no contact,
+    /// and the survivors' growth from the redistributed gas is covered by the drift bound.
+    pub fn follow_removal(&mut self, new_index: &[u32]) {
+        if self.ref_box.is_none() || new_index.len() != self.ref_pos.len() {
+            self.invalidate();
+            return;
+        }
+        self.pairs.retain_mut(|p| {
+            let (i, j) = (new_index[p.i as usize], new_index[p.j as usize]);
+            p.i = i;
+            p.j = j;
+            i != NONE && j != NONE
+        });
+        let mut keep = 0;
+        for (old, &new) in new_index.iter().enumerate() {
+            if new != NONE {
+                self.ref_pos[keep] = self.ref_pos[old];
+                self.ref_radius[keep] = self.ref_radius[old];
+                keep += 1;
+            }
+        }
+        self.ref_pos.truncate(keep);
+        self.ref_radius.truncate(keep);
+    }
+
     /// Whether the list is exact for this configuration (without rebuilding).
     pub fn is_valid(&self, pos: &[[f64; 2]], radius: &[f64], bx: &PeriodicBox) -> bool {
         let Some(rb) = self.ref_box else { return false };

@@ -4,8 +4,13 @@
 use super::foam::{Foam, radius_of};
 use super::params::RemovalBy;
 
-/// Remove every bubble under the threshold; returns how many were removed.
-pub fn remove_vanishing(foam: &mut Foam, by: RemovalBy, threshold: f64) -> usize {
+/// Marks a removed bubble in the index map of `remove_vanishing`.
+pub const REMOVED: u32 = u32::MAX;
+
+/// Remove every bubble under the threshold; returns how many were removed. `new_index`
+/// receives, for every old index, the new one or `REMOVED` (left empty when none goes).
+pub fn remove_vanishing(foam: &mut Foam, by: RemovalBy, threshold: f64, new_index: &mut Vec<u32>) -> usize {
+    new_index.clear();
     let below = |v: f64| match by {
         RemovalBy::Volume => v < threshold,
         RemovalBy::Radius => radius_of(v) < threshold,
@@ -16,10 +21,12 @@ pub fn remove_vanishing(foam: &mut Foam, by: RemovalBy, threshold: f64) -> usize
     let n0 = foam.len();
     let mut removed_volume = 0.0;
     let mut keep = 0;
+    new_index.resize(n0, REMOVED);
     for k in 0..n0 {
         if below(foam.vol[k]) {
             removed_volume += foam.vol[k];
         } else {
+            new_index[k] = keep as u32;
             foam.pos[keep] = foam.pos[k];
             foam.vol[keep] = foam.vol[k];
             foam.radius[keep] = foam.radius[k];

@@ -127,6 +127,7 @@ pub fn coarsen(
         total.dt_max = total.dt_max.max(s.dt_max);
     };
     let mut steps_since_clock = 0u32;
+    let mut new_index = Vec::new();
     let end = 'run: loop {
         // record every stop we are at
         while next < stops.len() && t >= stops[next].t_star * to_mech {
@@ -163,10 +164,10 @@ pub fn coarsen(
         interval = heun.stats;
         // land exactly on the stop when the step was cut to reach it
         t = if h >= t_next - t { t_next } else { t + h };
-        let gone = remove_vanishing(&mut foam, p.removal, p.removal_threshold);
+        let gone = remove_vanishing(&mut foam, p.removal, p.removal_threshold, &mut new_index);
         if gone > 0 {
             out.removed += gone;
-            list.invalidate();
+            list.follow_removal(&new_index);
         }
         steps_since_clock += 1;
         if p.wall_time_limit > 0.0 && steps_since_clock >= 256 {
