@@ -10,7 +10,7 @@ use wetfoam::engine::run::{End, run};
 use wetfoam::store::{self, tables};
 
 #[derive(Args, Debug)]
-#[command(after_help = "EXAMPLES:\n  wetfoam run --phi 0.90 --kappa 0.1 --n 2000 --t-end 50 --seed 7 --out results/one\n  wetfoam run --phi 0.875 --kappa 0 --mean-field harmonic --out results/jam")]
+#[command(allow_negative_numbers = true, after_help = "EXAMPLES:\n  wetfoam run --phi 0.90 --kappa 0.1 --n 2000 --t-end 50 --seed 7 --out results/one\n  wetfoam run --phi 0.875 --kappa 0 --mean-field harmonic --out results/jam")]
 pub struct RunArgs {
     /// Target gas fraction φ0.
     #[arg(long, default_value_t = 0.90)]

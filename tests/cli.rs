@@ -1,0 +1,89 @@
+//! The binary on temporary directories: determinism across thread counts, schema
+//! conformance of what it writes, and clear errors for bad input.
+
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use std::path::Path;
+use std::process::Command;
+
+const BIN: &str = env!("CARGO_BIN_EXE_wetfoam");
+
+fn tmpdir(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("wetfoam-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn small_run(out: &Path, threads: &str) {
+    let st = Command::new(BIN)
+        .env("RAYON_NUM_THREADS", threads)
+        .args(["run", "--phi", "0.9", "--kappa", "0.2", "--n", "200", "--t-end", "5", "--seed", "11", "--n-min", "40", "--eps-k", "4e-3"])
+        .args(["--distribution-times", "0,1", "--snapshot-times", "0,2", "--quiet", "--out"])
+        .arg(out)
+        .output()
+        .unwrap();
+    assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+}
+
+#[test]
+fn same_seed_gives_bit_identical_tables_with_1_and_2_threads() {
+    let (a, b) = (tmpdir("det1"), tmpdir("det2"));
+    small_run(&a, "1");
+    small_run(&b, "2");
+    for t in ["timeseries", "distributions", "snapshots"] {
+        let x = std::fs::read(a.join(format!("{t}.parquet"))).unwrap();
+        let y = std::fs::read(b.join(format!("{t}.parquet"))).unwrap();
+        assert!(x.len() > 100);
+        assert!(x == y, "{t}.parquet differs between thread counts");
+    }
+}
+
+#[test]
+fn written_tables_conform_to_the_published_schema() {
+    let d = tmpdir("schema");
+    small_run(&d, "2");
+    let pages = wetfoam::store::tables::schema_pages();
+    for (name, page) in &pages {
+        if *name == "README" {
+            continue;
+        }
+        let f = std::fs::File::open(d.join(format!("{name}.parquet"))).unwrap();
+        let r = ParquetRecordBatchReaderBuilder::try_new(f).unwrap();
+        let schema = r.schema().clone();
+        let rows: usize = r.build().unwrap().map(|b| b.unwrap().num_rows()).sum();
+        assert!(rows > 0, "{name} is empty");
+        // every column in the file is documented with its type, and nothing documented is missing
+        let documented: Vec<&str> = page.lines().filter(|l| l.starts_with("| `")).collect();
+        assert_eq!(documented.len(), schema.fields().len(), "{name}: columns in file vs schema page");
+        for (field, line) in schema.fields().iter().zip(&documented) {
+            let expect = format!("| `{}` | {} |", field.name(), field.data_type());
+            assert!(line.starts_with(&expect), "{name}: `{line}` does not describe {expect}");
+        }
+    }
+    // the committed results-schema/ is what the code generates
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("results-schema");
+    for (name, page) in &pages {
+        let committed = std::fs::read_to_string(dir.join(format!("{name}.md"))).unwrap_or_default();
+        assert_eq!(&committed, page, "results-schema/{name}.md is stale: run `wetfoam schema --write results-schema`");
+    }
+}
+
+#[test]
+fn bad_parameters_are_clear_errors_and_write_nothing() {
+    for (args, expect) in [
+        (vec!["--phi", "-0.1"], "`phi`"),
+        (vec!["--kappa", "-1"], "`kappa`"),
+        (vec!["--n", "1"], "`n`"),
+        (vec!["--t-end", "0"], "`t_end`"),
+        (vec!["--tol", "0"], "`tol`"),
+        (vec!["--eps-k", "nan"], "`eps_k`"),
+        (vec!["--snapshot-times", "-1"], "output times"),
+    ] {
+        let d = tmpdir("bad").join("out");
+        let o = Command::new(BIN).arg("run").args(&args).arg("--out").arg(&d).output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
+        assert!(err.contains(expect), "{args:?}: `{err}` should name {expect}");
+        assert!(!d.exists(), "{args:?}: nothing may be written");
+    }
+}
