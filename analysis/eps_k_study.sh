@@ -5,7 +5,7 @@
 set -euo pipefail
 bin=${1:-target/release/wetfoam}
 out=${2:-results/eps_k}
-epss=(4e-3 2e-3 1e-3 5e-4 2.5e-4)
+epss=(${EPSS:-4e-3 2e-3 1e-3 5e-4 2.5e-4 1.25e-4})
 seeds=(1 2 3 4)
 # case name | wetfoam run arguments
 cases=(

@@ -6,7 +6,11 @@ use clap::{Parser, Subcommand};
 mod cli;
 
 #[derive(Parser, Debug)]
-#[command(name = "wetfoam", version, about = "Durian's bubble model of wet foams with gas-diffusion coarsening")]
+#[command(
+    name = "wetfoam",
+    version,
+    about = "Durian's bubble model of wet foams with gas-diffusion coarsening"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

@@ -17,8 +17,18 @@ fn tmpdir(name: &str) -> std::path::PathBuf {
 fn small_run(out: &Path, threads: &str) {
     let st = Command::new(BIN)
         .env("RAYON_NUM_THREADS", threads)
-        .args(["run", "--phi", "0.9", "--kappa", "0.2", "--n", "200", "--t-end", "5", "--seed", "11", "--n-min", "40", "--eps-k", "4e-3"])
-        .args(["--distribution-times", "0,1", "--snapshot-times", "0,2", "--quiet", "--out"])
+        .args([
+            "run", "--phi", "0.9", "--kappa", "0.2", "--n", "200", "--t-end", "5", "--seed", "11", "--n-min", "40",
+            "--eps-k", "4e-3",
+        ])
+        .args([
+            "--distribution-times",
+            "0,1",
+            "--snapshot-times",
+            "0,2",
+            "--quiet",
+            "--out",
+        ])
         .arg(out)
         .output()
         .unwrap();
@@ -54,7 +64,11 @@ fn written_tables_conform_to_the_published_schema() {
         assert!(rows > 0, "{name} is empty");
         // every column in the file is documented with its type, and nothing documented is missing
         let documented: Vec<&str> = page.lines().filter(|l| l.starts_with("| `")).collect();
-        assert_eq!(documented.len(), schema.fields().len(), "{name}: columns in file vs schema page");
+        assert_eq!(
+            documented.len(),
+            schema.fields().len(),
+            "{name}: columns in file vs schema page"
+        );
         for (field, line) in schema.fields().iter().zip(&documented) {
             let expect = format!("| `{}` | {} |", field.name(), field.data_type());
             assert!(line.starts_with(&expect), "{name}: `{line}` does not describe {expect}");
@@ -64,7 +78,10 @@ fn written_tables_conform_to_the_published_schema() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("results-schema");
     for (name, page) in &pages {
         let committed = std::fs::read_to_string(dir.join(format!("{name}.md"))).unwrap_or_default();
-        assert_eq!(&committed, page, "results-schema/{name}.md is stale: run `wetfoam schema --write results-schema`");
+        assert_eq!(
+            &committed, page,
+            "results-schema/{name}.md is stale: run `wetfoam schema --write results-schema`"
+        );
     }
 }
 
@@ -80,7 +97,13 @@ fn bad_parameters_are_clear_errors_and_write_nothing() {
         (vec!["--snapshot-times", "-1"], "output times"),
     ] {
         let d = tmpdir("bad").join("out");
-        let o = Command::new(BIN).arg("run").args(&args).arg("--out").arg(&d).output().unwrap();
+        let o = Command::new(BIN)
+            .arg("run")
+            .args(&args)
+            .arg("--out")
+            .arg(&d)
+            .output()
+            .unwrap();
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
         assert!(err.contains(expect), "{args:?}: `{err}` should name {expect}");

@@ -19,7 +19,7 @@ fn rates(p: &ModelParams, foam: &Foam) -> Vec<f64> {
     let mut list = NeighbourList::new(p.skin * p.mean_radius);
     list.build(&foam.pos, &foam.radius, &foam.bx).unwrap();
     let n = foam.len();
-    let (mut v, mut dv, mut sc) = (vec![[0.0; 2]; n], vec![0.0; n], vec![0.0; n]);
+    let (mut v, mut dv, mut sc) = (vec![[0.0; 2]; n], vec![0.0; n], Default::default());
     dy.rates(&foam.pos, &foam.radius, &foam.bx, &list.pairs, &mut v, &mut dv, &mut sc);
     dv
 }
@@ -32,12 +32,20 @@ fn conserving_forms_conserve_to_round_off_on_random_configurations() {
             let r = draw_radii(&mut rng, 800, 0.006, 0.3);
             let phi = rng.random_range(0.8..0.95);
             let foam = random_foam(&mut rng, r, phi);
-            let p = ModelParams { kappa: rng.random_range(0.05..1.0), mean_field: form, ..ModelParams::default() };
+            let p = ModelParams {
+                kappa: rng.random_range(0.05..1.0),
+                mean_field: form,
+                ..ModelParams::default()
+            };
             let dv = rates(&p, &foam);
             let sum: f64 = dv.iter().sum();
             let abs: f64 = dv.iter().map(|x| x.abs()).sum();
             assert!(abs > 0.0);
-            assert!(sum.abs() <= 1e-13 * abs, "{form:?} seed {seed}: |Σ dV/dt| / Σ|dV/dt| = {:e}", sum.abs() / abs);
+            assert!(
+                sum.abs() <= 1e-13 * abs,
+                "{form:?} seed {seed}: |Σ dV/dt| / Σ|dV/dt| = {:e}",
+                sum.abs() / abs
+            );
         }
     }
 }
@@ -47,7 +55,12 @@ fn arithmetic_reference_loses_gas() {
     let mut rng = ChaCha8Rng::seed_from_u64(9);
     let r = draw_radii(&mut rng, 800, 0.006, 0.21);
     let foam = random_foam(&mut rng, r, 0.9);
-    let p = ModelParams { kappa: 0.5, mean_field: MeanField::Arithmetic, films: false, ..ModelParams::default() };
+    let p = ModelParams {
+        kappa: 0.5,
+        mean_field: MeanField::Arithmetic,
+        films: false,
+        ..ModelParams::default()
+    };
     let dv = rates(&p, &foam);
     let sum: f64 = dv.iter().sum();
     // Σ (1/⟨R⟩ − 1/R_i) = N (1/⟨R⟩ − ⟨1/R⟩) < 0 (Jensen), times c = 2π R̄ κ (1−φ) K
@@ -83,9 +96,18 @@ fn total_volume_is_conserved_over_a_run_with_removals() {
         let v0 = foam.total_volume();
         let out = coarsen(&p, foam, &Schedule::default(), Instant::now(), &mut |_| {});
         assert!(out.end.error().is_none(), "{:?}", out.end);
-        assert!(out.removed > 50, "the run must exercise removals, removed {}", out.removed);
+        assert!(
+            out.removed > 50,
+            "the run must exercise removals, removed {}",
+            out.removed
+        );
         for s in &out.samples {
-            assert!(s.volume_drift.abs() < 1e-12, "{form:?} t*={} drift {:e}", s.t_star, s.volume_drift);
+            assert!(
+                s.volume_drift.abs() < 1e-12,
+                "{form:?} t*={} drift {:e}",
+                s.t_star,
+                s.volume_drift
+            );
             // the reported drift is the independently recomputed one
             assert_eq!(s.volume_drift, (s.total_volume - v0) / v0);
         }
@@ -98,7 +120,11 @@ fn arithmetic_drift_is_reported() {
     let (foam, _) = wetfoam::engine::prepare::prepare(&p).unwrap();
     let out = coarsen(&p, foam, &Schedule::default(), Instant::now(), &mut |_| {});
     let last = out.samples.last().unwrap();
-    assert!(last.volume_drift < -1e-4, "arithmetic R_c should lose gas, drift {:e}", last.volume_drift);
+    assert!(
+        last.volume_drift < -1e-4,
+        "arithmetic R_c should lose gas, drift {:e}",
+        last.volume_drift
+    );
 }
 
 #[test]
@@ -126,7 +152,11 @@ fn two_bubbles_small_shrinks_into_large_at_the_film_rate() {
     assert!(((dv[0] - expect) / expect).abs() < 1e-14, "{} vs {expect}", dv[0]);
     assert_eq!(dv[1], -dv[0]);
     let v0 = foam.total_volume();
-    let sched = Schedule { n_log: 10, t_first: 1.0, ..Schedule::default() };
+    let sched = Schedule {
+        n_log: 10,
+        t_first: 1.0,
+        ..Schedule::default()
+    };
     let out = coarsen(&p, foam, &sched, Instant::now(), &mut |_| {});
     assert_eq!(out.end, End::NMin, "{:?}", out.end);
     assert_eq!(out.removed, 1);

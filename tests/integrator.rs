@@ -19,7 +19,14 @@ fn two_bubble_error(tol: f64) -> f64 {
     let d0 = 0.8 * s;
     let bx = PeriodicBox::square(0.2);
     let mut foam = Foam::new(bx, vec![[0.1, 0.1], [0.1 + d0, 0.1]], vec![r, r]);
-    let p = ModelParams { kappa: 0.0, films: false, mean_radius: f0, tol, n: 2, ..ModelParams::default() };
+    let p = ModelParams {
+        kappa: 0.0,
+        films: false,
+        mean_radius: f0,
+        tol,
+        n: 2,
+        ..ModelParams::default()
+    };
     let dy = Dynamics::from_params(&p);
     let mut list = NeighbourList::new(0.3 * r);
     let mut heun = Heun::new(1e-3, tol);
@@ -46,7 +53,8 @@ fn global_error_scales_like_a_second_order_scheme() {
     let xs: Vec<f64> = tols.iter().map(|t| t.ln()).collect();
     let ys: Vec<f64> = errs.iter().map(|e| e.ln()).collect();
     let (xm, ym) = (xs.iter().sum::<f64>() / 6.0, ys.iter().sum::<f64>() / 6.0);
-    let slope = xs.iter().zip(&ys).map(|(x, y)| (x - xm) * (y - ym)).sum::<f64>() / xs.iter().map(|x| (x - xm).powi(2)).sum::<f64>();
+    let slope = xs.iter().zip(&ys).map(|(x, y)| (x - xm) * (y - ym)).sum::<f64>()
+        / xs.iter().map(|x| (x - xm).powi(2)).sum::<f64>();
     assert!((0.8..1.25).contains(&slope), "error ∝ tol^{slope}: {errs:?}");
 }
 
@@ -86,9 +94,28 @@ fn neighbour_list_equals_brute_force_while_radii_grow() {
         ..ModelParams::default()
     };
     // mobile bubbles, fast coarsening
-    let (new, builds) = check_list_along_run(&ModelParams { eps_k: 0.05, ..base.clone() }, 400);
-    assert!(new > 0 && builds > 1, "the run must create contacts ({new}) and rebuild ({builds})");
+    let (new, builds) = check_list_along_run(
+        &ModelParams {
+            eps_k: 0.05,
+            ..base.clone()
+        },
+        400,
+    );
+    assert!(
+        new > 0 && builds > 1,
+        "the run must create contacts ({new}) and rebuild ({builds})"
+    );
     // frozen positions: contacts appear from growth alone
-    let (new, builds) = check_list_along_run(&ModelParams { eps_k: 1.0, frozen_positions: true, ..base }, 400);
-    assert!(new > 0 && builds > 1, "growth alone must create contacts ({new}) and rebuild ({builds})");
+    let (new, builds) = check_list_along_run(
+        &ModelParams {
+            eps_k: 1.0,
+            frozen_positions: true,
+            ..base
+        },
+        400,
+    );
+    assert!(
+        new > 0 && builds > 1,
+        "growth alone must create contacts ({new}) and rebuild ({builds})"
+    );
 }

@@ -29,7 +29,13 @@ fn moment(f: impl Fn(f64) -> f64) -> f64 {
     let mut s = 0.0;
     for k in 0..=m {
         let u = k as f64 * h;
-        let w = if k == 0 || k == m { 1.0 } else if k % 2 == 1 { 4.0 } else { 2.0 };
+        let w = if k == 0 || k == m {
+            1.0
+        } else if k % 2 == 1 {
+            4.0
+        } else {
+            2.0
+        };
         let p = p_unnormalised(u);
         if p > 0.0 {
             s += w * f(u) * p;
@@ -54,17 +60,21 @@ fn scaling_state_keeps_its_shape_and_rc_cubed_grows_at_2c_over_9pi() {
     let n = 10_000;
     let rbar = 0.006;
     let radius: Vec<f64> = (0..n)
-        .map(|_| loop {
-            let u = rng.random_range(0.0..1.5);
-            if rng.random_range(0.0..pmax) < p_unnormalised(u) {
-                break u * rbar;
+        .map(|_| {
+            loop {
+                let u = rng.random_range(0.0..1.5);
+                if rng.random_range(0.0..pmax) < p_unnormalised(u) {
+                    break u * rbar;
+                }
             }
         })
         .collect();
     let total: f64 = radius.iter().map(|r| PI * r * r).sum();
     let phi = 0.9;
     let l = (total / phi).sqrt();
-    let pos = (0..n).map(|_| [rng.random_range(0.0..l), rng.random_range(0.0..l)]).collect();
+    let pos = (0..n)
+        .map(|_| [rng.random_range(0.0..l), rng.random_range(0.0..l)])
+        .collect();
     let mut foam = Foam::new(PeriodicBox::square(l), pos, radius);
     let p = ModelParams {
         n,
@@ -118,6 +128,12 @@ fn scaling_state_keeps_its_shape_and_rc_cubed_grows_at_2c_over_9pi() {
     let num: f64 = series.iter().map(|s| (s.0 - tm) * (s.1 - ym)).sum();
     let den: f64 = series.iter().map(|s| (s.0 - tm).powi(2)).sum();
     let slope = num / den;
-    assert!(((slope - rate) / rate).abs() < 0.03, "dR_c³/dt = {slope:e}, LSW {rate:e}");
-    assert!(series.last().unwrap().3 < n * 4 / 5, "bubbles must vanish along the way");
+    assert!(
+        ((slope - rate) / rate).abs() < 0.03,
+        "dR_c³/dt = {slope:e}, LSW {rate:e}"
+    );
+    assert!(
+        series.last().unwrap().3 < n * 4 / 5,
+        "bubbles must vanish along the way"
+    );
 }

@@ -32,16 +32,19 @@ fn forces_are_minus_the_energy_gradient() {
     let mut worst = 0.0f64;
     let scale = f.iter().map(|x| x[0].abs().max(x[1].abs())).fold(0.0, f64::max);
     for i in (0..foam.len()).step_by(7) {
-        for c in 0..2 {
+        for (c, fc) in f[i].iter().enumerate() {
             let mut a = foam.clone();
             a.pos[i][c] += h;
             let mut b = foam.clone();
             b.pos[i][c] -= h;
             let g = (energy(&a, &list, f0) - energy(&b, &list, f0)) / (2.0 * h);
-            worst = worst.max((f[i][c] + g).abs());
+            worst = worst.max((fc + g).abs());
         }
     }
-    assert!(worst < 1e-5 * scale, "max |F + ∂U/∂r| = {worst:e}, force scale {scale:e}");
+    assert!(
+        worst < 1e-5 * scale,
+        "max |F + ∂U/∂r| = {worst:e}, force scale {scale:e}"
+    );
 }
 
 #[test]
@@ -53,7 +56,10 @@ fn forces_sum_to_zero() {
     let s = forces::<true>(&foam.pos, &foam.radius, &foam.bx, &list.pairs, 0.006, &mut f);
     let sum = f.iter().fold([0.0, 0.0], |a, x| [a[0] + x[0], a[1] + x[1]]);
     let mean = s.force_sum / s.contacts as f64;
-    assert!(sum[0].abs() < 1e-12 * mean * 1000.0 && sum[1].abs() < 1e-12 * mean * 1000.0, "{sum:?}");
+    assert!(
+        sum[0].abs() < 1e-12 * mean * 1000.0 && sum[1].abs() < 1e-12 * mean * 1000.0,
+        "{sum:?}"
+    );
 }
 
 #[test]
@@ -65,13 +71,17 @@ fn overdamped_relaxation_lowers_the_energy_monotonically() {
     let mut force = Vec::new();
     let mut prev = f64::INFINITY;
     for k in 0..3000 {
-        let e = overdamped_step::<true>(f0, &mut foam, &mut list, &mut force, 0.1).unwrap().energy;
+        let e = overdamped_step::<true>(f0, &mut foam, &mut list, &mut force, 0.1)
+            .unwrap()
+            .energy;
         assert!(e <= prev, "energy rose at step {k}: {prev:e} -> {e:e}");
         prev = e;
     }
     // and the paper criterion's relaxation sees a non-increasing energy at every check
     let mut seen = vec![];
-    let rep = wetfoam::engine::minimize::relax_paper(f0, &mut foam, &mut list, 0.1, 1e-6, 1000, 2_000_000, |e| seen.push(e)).unwrap();
+    let rep =
+        wetfoam::engine::minimize::relax_paper(f0, &mut foam, &mut list, 0.1, 1e-6, 1000, 2_000_000, |e| seen.push(e))
+            .unwrap();
     assert!(rep.converged);
     assert!(seen.windows(2).all(|w| w[1] <= w[0]), "{seen:?}");
 }

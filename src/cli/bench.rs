@@ -74,18 +74,32 @@ fn rebuild(n: usize) -> Result<()> {
         list.build(&foam.pos, &foam.radius, &foam.bx)?;
     }
     let s = t.elapsed().as_secs_f64();
-    println!("N = {n:>6}  neighbour rebuild:                 {:>8.1} ns/bubble      ({:.3} ms per build)", s * 1e9 / (reps * n) as f64, s * 1e3 / reps as f64);
+    println!(
+        "N = {n:>6}  neighbour rebuild:                 {:>8.1} ns/bubble      ({:.3} ms per build)",
+        s * 1e9 / (reps * n) as f64,
+        s * 1e3 / reps as f64
+    );
     Ok(())
 }
 
 /// Accepted coarsening steps (films + continuous phase, Heun) on a prepared packing.
 fn coarsening(n: usize, time_preparation: bool) -> Result<()> {
-    let p = ModelParams { n, phi: 0.90, kappa: 0.1, seed: 5, relax: wetfoam::engine::params::Relax::Fire, ..ModelParams::default() };
+    let p = ModelParams {
+        n,
+        phi: 0.90,
+        kappa: 0.1,
+        seed: 5,
+        relax: wetfoam::engine::params::Relax::Fire,
+        ..ModelParams::default()
+    };
     let t = Instant::now();
     let (mut foam, prep) = prepare(&p)?;
     let fire_s = t.elapsed().as_secs_f64();
     if time_preparation {
-        let q = ModelParams { relax: wetfoam::engine::params::Relax::Paper, ..p.clone() };
+        let q = ModelParams {
+            relax: wetfoam::engine::params::Relax::Paper,
+            ..p.clone()
+        };
         let t = Instant::now();
         let (_, prep_paper) = prepare(&q)?;
         println!(
@@ -94,7 +108,10 @@ fn coarsening(n: usize, time_preparation: bool) -> Result<()> {
             prep_paper.relax.iterations
         );
     }
-    println!("N = {n:>6}  preparation with FIRE:             {:>8.2} s ({} FIRE iterations)", fire_s, prep.relax.iterations);
+    println!(
+        "N = {n:>6}  preparation with FIRE:             {:>8.2} s ({} FIRE iterations)",
+        fire_s, prep.relax.iterations
+    );
     let dy = Dynamics::from_params(&p);
     let mut list = NeighbourList::new(p.skin * p.mean_radius);
     let mut heun = Heun::new(p.relax_dt, p.tol);

@@ -10,7 +10,10 @@ use wetfoam::engine::run::{End, run};
 use wetfoam::store::{self, tables};
 
 #[derive(Args, Debug)]
-#[command(allow_negative_numbers = true, after_help = "EXAMPLES:\n  wetfoam run --phi 0.90 --kappa 0.1 --n 2000 --t-end 50 --seed 7 --out results/one\n  wetfoam run --phi 0.875 --kappa 0 --mean-field harmonic --out results/jam")]
+#[command(
+    allow_negative_numbers = true,
+    after_help = "EXAMPLES:\n  wetfoam run --phi 0.90 --kappa 0.1 --n 2000 --t-end 50 --seed 7 --out results/one\n  wetfoam run --phi 0.875 --kappa 0 --mean-field harmonic --out results/jam"
+)]
 pub struct RunArgs {
     /// Target gas fraction φ0.
     #[arg(long, default_value_t = 0.90)]
@@ -98,7 +101,9 @@ impl RunArgs {
         ModelParams {
             phi: self.phi,
             kappa: self.kappa,
-            n: self.n.unwrap_or_else(|| wetfoam::engine::params::protocol_n(self.kappa)),
+            n: self
+                .n
+                .unwrap_or_else(|| wetfoam::engine::params::protocol_n(self.kappa)),
             mean_radius: self.mean_radius,
             polydispersity: self.polydispersity,
             seed: self.seed,
@@ -149,12 +154,20 @@ pub fn main(a: RunArgs) -> Result<i32> {
     let p = a.params();
     p.validate().context("invalid parameters")?;
     let sched = a.schedule();
-    if let Some(t) = sched.distribution_times.iter().chain(&sched.snapshot_times).find(|t| !(t.is_finite() && **t >= 0.0)) {
+    if let Some(t) = sched
+        .distribution_times
+        .iter()
+        .chain(&sched.snapshot_times)
+        .find(|t| !(t.is_finite() && **t >= 0.0))
+    {
         bail!("output times must be finite and >= 0, got {t}");
     }
     std::fs::create_dir_all(&a.out).with_context(|| format!("cannot create output directory {}", a.out.display()))?;
     let id = run_id(&p);
-    eprintln!("wetfoam run {id}: N = {}, φ = {}, κ = {}, ε_K = {}, t_end = {}", p.n, p.phi, p.kappa, p.eps_k, p.t_end);
+    eprintln!(
+        "wetfoam run {id}: N = {}, φ = {}, κ = {}, ε_K = {}, t_end = {}",
+        p.n, p.phi, p.kappa, p.eps_k, p.t_end
+    );
     let started = Instant::now();
     let quiet = a.quiet;
     let mut r0 = f64::NAN;
@@ -183,17 +196,36 @@ pub fn main(a: RunArgs) -> Result<i32> {
         ("wetfoam.run_id".to_string(), id.clone()),
         ("wetfoam.seed".to_string(), p.seed.to_string()),
     ];
-    let info = tables::RunInfo { run_id: &id, params: &p, wall_seconds: wall };
-    for t in [tables::timeseries(&id, &out), tables::distributions(&id, &out), tables::snapshots(&id, &out), tables::runs(&[(info, &out)])] {
+    let info = tables::RunInfo {
+        run_id: &id,
+        params: &p,
+        wall_seconds: wall,
+    };
+    for t in [
+        tables::timeseries(&id, &out),
+        tables::distributions(&id, &out),
+        tables::snapshots(&id, &out),
+        tables::runs(&[(info, &out)]),
+    ] {
         let path = a.out.join(format!("{}.parquet", t.name));
         store::write_table(&t, &path, &md)?;
     }
     std::fs::write(a.out.join("params.toml"), toml::to_string(&p)?)?;
     let (first, last) = (out.samples.first(), out.samples.last());
-    println!("run {id} ended by {} at t* = {:.4} after {:.1} s", out.end.reason(), out.t_star_final, wall);
+    println!(
+        "run {id} ended by {} at t* = {:.4} after {:.1} s",
+        out.end.reason(),
+        out.t_star_final,
+        wall
+    );
     if let (Some(f), Some(l)) = (first, last) {
         println!("  bubbles        {} -> {} ({} removed)", f.n, l.n, out.removed);
-        println!("  <R>            {:.6e} -> {:.6e} (x{:.4})", f.mean_r, l.mean_r, l.mean_r / f.mean_r);
+        println!(
+            "  <R>            {:.6e} -> {:.6e} (x{:.4})",
+            f.mean_r,
+            l.mean_r,
+            l.mean_r / f.mean_r
+        );
         println!("  gas drift      {:.3e} (relative)", l.volume_drift);
         println!("  z              {:.4} -> {:.4}", f.z, l.z);
     }
@@ -202,7 +234,11 @@ pub fn main(a: RunArgs) -> Result<i32> {
             "  preparation    {} compression steps, relaxation {} iterations ({}), residual {:.2e}",
             prep.compress_steps,
             prep.relax.iterations,
-            if prep.relax.converged { "converged" } else { "NOT converged" },
+            if prep.relax.converged {
+                "converged"
+            } else {
+                "NOT converged"
+            },
             prep.relax.residual
         );
     }

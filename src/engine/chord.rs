@@ -21,6 +21,17 @@ pub fn chord(d: f64, ri: f64, rj: f64) -> f64 {
     prod.max(0.0).sqrt() / d
 }
 
+/// `chord` from d², 1/d (already at hand in the pair loop) and the radii, for overlapping
+/// pairs (d < R_i + R_j); the same formula and cap.
+#[inline]
+pub fn chord_with_inverse(d2: f64, inv_d: f64, ri: f64, rj: f64) -> f64 {
+    if d2 <= (ri * ri - rj * rj).abs() {
+        return 2.0 * ri.min(rj);
+    }
+    let (s, diff) = (ri + rj, ri - rj);
+    ((d2 - diff * diff) * (s * s - d2)).max(0.0).sqrt() * inv_d
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -87,13 +98,15 @@ mod tests {
 
     #[test]
     fn equals_numerical_lens() {
-        for &(ri, rj) in &[(1.0, 1.0), (1.0, 0.6), (0.5, 1.3)] {
-            let dc = (ri * ri - rj * rj as f64).abs().sqrt();
+        for &(ri, rj) in &[(1.0f64, 1.0f64), (1.0, 0.6), (0.5, 1.3)] {
+            let dc = (ri * ri - rj * rj).abs().sqrt();
             for k in 1..40 {
                 let d = dc + (ri + rj - dc) * k as f64 / 40.0;
                 let a = chord(d, ri, rj);
                 let b = lens_chord_by_bisection(d, ri, rj);
                 assert!((a - b).abs() < 1e-10, "d={d} ri={ri} rj={rj}: {a} vs {b}");
+                let c = chord_with_inverse(d * d, 1.0 / d, ri, rj);
+                assert!((a - c).abs() <= 1e-15 * a, "{a} vs {c}");
             }
         }
     }

@@ -1,7 +1,7 @@
 //! The equations of motion of the coarsening foam: overdamped mechanics (MODEL.md §2) and
 //! gas exchange (§3) evaluated in one pass over the listed pairs.
 
-use super::chord::chord;
+use super::chord::chord_with_inverse;
 use super::energy::ContactSums;
 use super::gas::{ContinuousPhase, film_flux, free_perimeter_in_place};
 use super::params::{MeanField, ModelParams};
@@ -33,7 +33,7 @@ impl Dynamics {
         }
     }
 
-    /// Velocities dr/dt and volume rates dV/dt at this configuration; `covered` is scratch.
+    /// Velocities dr/dt and volume rates dV/dt at this configuration.
     #[allow(clippy::too_many_arguments)]
     pub fn rates(
         &self,
@@ -43,14 +43,17 @@ impl Dynamics {
         pairs: &[Pair],
         vel: &mut [[f64; 2]],
         dvol: &mut [f64],
-        covered: &mut [f64],
+        scratch: &mut RatesScratch,
     ) {
+        let n = radius.len();
         vel.iter_mut().for_each(|v| *v = [0.0, 0.0]);
         dvol.iter_mut().for_each(|v| *v = 0.0);
         let need_cover = self.continuous.form == MeanField::FreePerimeter && self.continuous.kappa > 0.0;
-        if need_cover {
-            covered.iter_mut().for_each(|c| *c = 0.0);
-        }
+        scratch.covered.clear();
+        scratch.covered.resize(n, 0.0);
+        scratch.inv_r.clear();
+        scratch.inv_r.extend(radius.iter().map(|r| 1.0 / r));
+        let (covered, inv_r) = (&mut scratch.covered, &scratch.inv_r);
         let (f0, k) = (self.f0, self.continuous.k);
         if self.mobile || self.films || need_cover {
             for p in pairs {
@@ -64,18 +67,19 @@ impl Dynamics {
                     continue;
                 }
                 let d = d2.sqrt();
+                let inv_d = 1.0 / d;
                 if self.mobile {
-                    let c = f0 * (1.0 - d / sum_r) / d;
+                    let c = f0 * (1.0 - d / sum_r) * inv_d;
                     vel[i][0] += c * dx;
                     vel[i][1] += c * dy;
                     vel[j][0] -= c * dx;
                     vel[j][1] -= c * dy;
                 }
                 if self.films || need_cover {
-                    let a = chord(d, ri, rj);
+                    let a = chord_with_inverse(d2, inv_d, ri, rj);
                     if self.films {
                         // thin-film term, once per pair (antisymmetric)
-                        let q = film_flux(k, a, ri, rj);
+                        let q = film_flux(k, a, inv_r[i], inv_r[j]);
                         dvol[i] += q;
                         dvol[j] -= q;
                     }
@@ -90,8 +94,15 @@ impl Dynamics {
             free_perimeter_in_place(radius, covered);
         }
         let phi = super::foam::Foam::phi_of(radius, bx);
-        self.continuous.add(radius, phi, covered, dvol);
+        self.continuous.add(radius, inv_r, phi, covered, dvol);
     }
+}
+
+/// Per-bubble scratch of `Dynamics::rates` (reused; no allocation once sized).
+#[derive(Clone, Debug, Default)]
+pub struct RatesScratch {
+    covered: Vec<f64>,
+    inv_r: Vec<f64>,
 }
 
 impl super::foam::Foam {
@@ -111,6 +122,9 @@ pub fn mechanical_state(
     force: &mut [[f64; 2]],
 ) -> (ContactSums, f64) {
     let s = super::energy::forces::<true>(pos, radius, bx, pairs, f0, force);
-    let fmax = force.iter().map(|f| (f[0] * f[0] + f[1] * f[1]).sqrt()).fold(0.0, f64::max);
+    let fmax = force
+        .iter()
+        .map(|f| (f[0] * f[0] + f[1] * f[1]).sqrt())
+        .fold(0.0, f64::max);
     (s, fmax)
 }

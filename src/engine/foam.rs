@@ -32,7 +32,13 @@ impl Foam {
         let vol: Vec<f64> = radius.iter().map(|&r| volume_of(r)).collect();
         let radius = vol.iter().map(|&v| radius_of(v)).collect();
         let id = (0..pos.len() as u32).collect();
-        Foam { bx, pos, vol, radius, id }
+        Foam {
+            bx,
+            pos,
+            vol,
+            radius,
+            id,
+        }
     }
 
     pub fn len(&self) -> usize {

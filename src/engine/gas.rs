@@ -4,11 +4,11 @@
 use super::params::MeanField;
 use std::f64::consts::PI;
 
-/// Thin-film flux into bubble i from its contact j through a film of "area" (chord) A:
-/// K A (1/R_j − 1/R_i). Antisymmetric: bubble j receives the negative.
+/// Thin-film flux into bubble i from its contact j through a film of "area" (chord) A,
+/// K A (1/R_j − 1/R_i), from the inverse radii. Antisymmetric: bubble j receives the negative.
 #[inline]
-pub fn film_flux(k: f64, a: f64, ri: f64, rj: f64) -> f64 {
-    k * a * (ri - rj) / (ri * rj)
+pub fn film_flux(k: f64, a: f64, inv_ri: f64, inv_rj: f64) -> f64 {
+    k * a * (inv_rj - inv_ri)
 }
 
 /// Constants of the continuous-phase term.
@@ -24,15 +24,16 @@ pub struct ContinuousPhase {
 
 /// The mean-field reference 1/R_c (or 1/ρ for `free_perimeter`), computed from the same
 /// weights the term uses so that the conserving forms conserve to round-off.
-pub fn reference_inverse_radius(form: MeanField, radius: &[f64], free_perimeter: &[f64]) -> f64 {
+/// `inv_r` holds 1/R_i.
+pub fn reference_inverse_radius(form: MeanField, radius: &[f64], inv_r: &[f64], free_perimeter: &[f64]) -> f64 {
     let n = radius.len() as f64;
     match form {
-        MeanField::Harmonic => radius.iter().map(|r| 1.0 / r).sum::<f64>() / n,
+        MeanField::Harmonic => inv_r.iter().sum::<f64>() / n,
         MeanField::Arithmetic => n / radius.iter().sum::<f64>(),
         MeanField::FreePerimeter => {
             let (mut num, mut den) = (0.0, 0.0);
-            for (&r, &f) in radius.iter().zip(free_perimeter) {
-                num += f / r;
+            for (&ir, &f) in inv_r.iter().zip(free_perimeter) {
+                num += f * ir;
                 den += f;
             }
             if den > 0.0 { num / den } else { 0.0 }
@@ -48,27 +49,27 @@ pub fn free_perimeter_in_place(radius: &[f64], covered: &mut [f64]) {
 }
 
 impl ContinuousPhase {
-    /// Add the continuous-phase term to `dvol`. `phi` is the current gas fraction;
-    /// `free_perimeter` is only read by the `free_perimeter` form.
-    pub fn add(&self, radius: &[f64], phi: f64, free_perimeter: &[f64], dvol: &mut [f64]) {
+    /// Add the continuous-phase term to `dvol`. `phi` is the current gas fraction, `inv_r`
+    /// holds 1/R_i; `free_perimeter` is only read by the `free_perimeter` form.
+    pub fn add(&self, radius: &[f64], inv_r: &[f64], phi: f64, free_perimeter: &[f64], dvol: &mut [f64]) {
         if self.kappa == 0.0 || radius.is_empty() {
             return;
         }
-        let inv_rc = reference_inverse_radius(self.form, radius, free_perimeter);
+        let inv_rc = reference_inverse_radius(self.form, radius, inv_r, free_perimeter);
         match self.form {
             MeanField::Harmonic | MeanField::Arithmetic => {
                 // 2π R̄ κ (1 − φ) K (1/R_c − 1/R_i)
                 let c = 2.0 * PI * self.mean_radius * self.kappa * (1.0 - phi) * self.k;
-                for (dv, &r) in dvol.iter_mut().zip(radius) {
-                    *dv += c * (inv_rc - 1.0 / r);
+                for (dv, &ir) in dvol.iter_mut().zip(inv_r) {
+                    *dv += c * (inv_rc - ir);
                 }
             }
             MeanField::FreePerimeter => {
                 // K κ (⟨P⟩₀/⟨P⟩) F_i (1/ρ − 1/R_i), ⟨P⟩₀ = 2π R̄
                 let mean_p = 2.0 * PI * radius.iter().sum::<f64>() / radius.len() as f64;
                 let c = self.k * self.kappa * (2.0 * PI * self.mean_radius) / mean_p;
-                for ((dv, &r), &f) in dvol.iter_mut().zip(radius).zip(free_perimeter) {
-                    *dv += c * f * (inv_rc - 1.0 / r);
+                for ((dv, &ir), &f) in dvol.iter_mut().zip(inv_r).zip(free_perimeter) {
+                    *dv += c * f * (inv_rc - ir);
                 }
             }
         }

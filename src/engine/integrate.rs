@@ -6,7 +6,7 @@
 //! error ≤ tol (absolute, length units of §6) and every volume stays > 0. The next step is
 //! h · clamp(0.9 sqrt(tol/err), 0.2, 5). The continued solution is the corrector y2.
 
-use super::dynamics::Dynamics;
+use super::dynamics::{Dynamics, RatesScratch};
 use super::foam::{Foam, radius_of};
 use super::partition::{BoxTooSmall, NeighbourList};
 
@@ -38,7 +38,11 @@ impl Default for StepStats {
 
 impl StepStats {
     pub fn mean_dt(&self) -> f64 {
-        if self.accepted == 0 { f64::NAN } else { self.dt_sum / self.accepted as f64 }
+        if self.accepted == 0 {
+            f64::NAN
+        } else {
+            self.dt_sum / self.accepted as f64
+        }
     }
 }
 
@@ -69,7 +73,8 @@ pub struct Heun {
     rad1: Vec<f64>,
     vel1: Vec<[f64; 2]>,
     dvol1: Vec<f64>,
-    scratch: Vec<f64>,
+    rad2: Vec<f64>,
+    scratch: RatesScratch,
 }
 
 impl Heun {
@@ -85,7 +90,8 @@ impl Heun {
             rad1: vec![],
             vel1: vec![],
             dvol1: vec![],
-            scratch: vec![],
+            rad2: vec![],
+            scratch: RatesScratch::default(),
         }
     }
 
@@ -97,15 +103,29 @@ impl Heun {
         self.rad1.resize(n, 0.0);
         self.vel1.resize(n, [0.0; 2]);
         self.dvol1.resize(n, 0.0);
-        self.scratch.resize(n, 0.0);
+        self.rad2.resize(n, 0.0);
     }
 
     /// Take one accepted step of at most `h_cap`; returns the step taken.
-    pub fn step(&mut self, dy: &Dynamics, foam: &mut Foam, list: &mut NeighbourList, h_cap: f64) -> Result<f64, StepError> {
+    pub fn step(
+        &mut self,
+        dy: &Dynamics,
+        foam: &mut Foam,
+        list: &mut NeighbourList,
+        h_cap: f64,
+    ) -> Result<f64, StepError> {
         let n = foam.len();
         self.resize(n);
         list.ensure(&foam.pos, &foam.radius, &foam.bx)?;
-        dy.rates(&foam.pos, &foam.radius, &foam.bx, &list.pairs, &mut self.vel0, &mut self.dvol0, &mut self.scratch);
+        dy.rates(
+            &foam.pos,
+            &foam.radius,
+            &foam.bx,
+            &list.pairs,
+            &mut self.vel0,
+            &mut self.dvol0,
+            &mut self.scratch,
+        );
         loop {
             let capped = self.dt >= h_cap;
             let h = if capped { h_cap } else { self.dt };
@@ -115,7 +135,10 @@ impl Heun {
             // predictor
             let mut positive = true;
             for k in 0..n {
-                self.pos1[k] = [foam.pos[k][0] + h * self.vel0[k][0], foam.pos[k][1] + h * self.vel0[k][1]];
+                self.pos1[k] = [
+                    foam.pos[k][0] + h * self.vel0[k][0],
+                    foam.pos[k][1] + h * self.vel0[k][1],
+                ];
                 let v = foam.vol[k] + h * self.dvol0[k];
                 positive &= v > 0.0;
                 self.vol1[k] = v;
@@ -129,7 +152,15 @@ impl Heun {
             // A rebuild here is referenced to y1; y0's rates were evaluated with a list
             // valid at y0, so they stay exact.
             list.ensure(&self.pos1, &self.rad1, &foam.bx)?;
-            dy.rates(&self.pos1, &self.rad1, &foam.bx, &list.pairs, &mut self.vel1, &mut self.dvol1, &mut self.scratch);
+            dy.rates(
+                &self.pos1,
+                &self.rad1,
+                &foam.bx,
+                &list.pairs,
+                &mut self.vel1,
+                &mut self.dvol1,
+                &mut self.scratch,
+            );
             // corrector and error estimate, without writing the state yet
             let half = 0.5 * h;
             let mut err = 0.0f64;
@@ -139,7 +170,9 @@ impl Heun {
                 let ey = (half * (self.vel1[k][1] - self.vel0[k][1])).abs();
                 let v2 = foam.vol[k] + half * (self.dvol0[k] + self.dvol1[k]);
                 positive &= v2 > 0.0;
-                let er = (radius_of(v2.max(0.0)) - self.rad1[k]).abs();
+                let r2 = radius_of(v2.max(0.0));
+                self.rad2[k] = r2;
+                let er = (r2 - self.rad1[k]).abs();
                 err = err.max(ex).max(ey).max(er);
             }
             if !err.is_finite() {
@@ -150,7 +183,11 @@ impl Heun {
                 self.dt = h * 0.5;
                 continue;
             }
-            let factor = if err == 0.0 { 5.0 } else { (0.9 * (self.tol / err).sqrt()).clamp(0.2, 5.0) };
+            let factor = if err == 0.0 {
+                5.0
+            } else {
+                (0.9 * (self.tol / err).sqrt()).clamp(0.2, 5.0)
+            };
             if err > self.tol {
                 self.stats.rejected_error += 1;
                 self.dt = h * factor.min(1.0);
@@ -160,7 +197,7 @@ impl Heun {
                 foam.pos[k][0] += half * (self.vel0[k][0] + self.vel1[k][0]);
                 foam.pos[k][1] += half * (self.vel0[k][1] + self.vel1[k][1]);
                 foam.vol[k] += half * (self.dvol0[k] + self.dvol1[k]);
-                foam.radius[k] = radius_of(foam.vol[k]);
+                foam.radius[k] = self.rad2[k];
             }
             let next = h * factor;
             self.dt = if capped { self.dt.max(next) } else { next };

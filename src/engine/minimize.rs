@@ -40,12 +40,24 @@ pub struct RelaxReport {
 }
 
 /// Residual max|F| / mean contact force, and the sums, at the current configuration.
-pub fn residual(f0: f64, foam: &Foam, list: &mut NeighbourList, force: &mut Vec<[f64; 2]>) -> Result<(f64, ContactSums), BoxTooSmall> {
+pub fn residual(
+    f0: f64,
+    foam: &Foam,
+    list: &mut NeighbourList,
+    force: &mut Vec<[f64; 2]>,
+) -> Result<(f64, ContactSums), BoxTooSmall> {
     force.resize(foam.len(), [0.0; 2]);
     list.ensure(&foam.pos, &foam.radius, &foam.bx)?;
     let s = forces::<true>(&foam.pos, &foam.radius, &foam.bx, &list.pairs, f0, force);
-    let fmax = force.iter().map(|f| f[0].hypot(f[1])).fold(0.0, f64::max);
-    let mean = if s.contacts > 0 { s.force_sum / s.contacts as f64 } else { f64::NAN };
+    let fmax = force
+        .iter()
+        .map(|f| (f[0] * f[0] + f[1] * f[1]).sqrt())
+        .fold(0.0, f64::max);
+    let mean = if s.contacts > 0 {
+        s.force_sum / s.contacts as f64
+    } else {
+        f64::NAN
+    };
     Ok((fmax / mean, s))
 }
 
@@ -84,7 +96,12 @@ pub fn relax_paper(
         }
     };
     let (res, s) = residual(f0, foam, list, &mut force)?;
-    Ok(RelaxReport { iterations: it, converged, energy: s.energy, residual: res })
+    Ok(RelaxReport {
+        iterations: it,
+        converged,
+        energy: s.energy,
+        residual: res,
+    })
 }
 
 /// FIRE 2.0 settings; `Default` gives LAMMPS's documented defaults for `min_style fire`
@@ -142,7 +159,7 @@ impl Fire {
             if s.energy <= floor {
                 return true;
             }
-            let fmax = f.iter().map(|x| x[0].hypot(x[1])).fold(0.0, f64::max);
+            let fmax = f.iter().map(|x| (x[0] * x[0] + x[1] * x[1]).sqrt()).fold(0.0, f64::max);
             s.contacts > 0 && fmax <= self.ftol * s.force_sum / s.contacts as f64
         };
         let mut it = 0;
@@ -196,8 +213,17 @@ impl Fire {
             s = forces::<true>(&foam.pos, &foam.radius, &foam.bx, &list.pairs, f0, &mut f);
             converged = converged_now(&f, &s);
         }
-        let fmax = f.iter().map(|x| x[0].hypot(x[1])).fold(0.0, f64::max);
-        let mean = if s.contacts > 0 { s.force_sum / s.contacts as f64 } else { f64::NAN };
-        Ok(RelaxReport { iterations: it, converged, energy: s.energy, residual: fmax / mean })
+        let fmax = f.iter().map(|x| (x[0] * x[0] + x[1] * x[1]).sqrt()).fold(0.0, f64::max);
+        let mean = if s.contacts > 0 {
+            s.force_sum / s.contacts as f64
+        } else {
+            f64::NAN
+        };
+        Ok(RelaxReport {
+            iterations: it,
+            converged,
+            energy: s.energy,
+            residual: fmax / mean,
+        })
     }
 }

@@ -86,11 +86,21 @@ pub fn sample(
     let mean_r_nr = if bb.non_rattlers == 0 {
         f64::NAN
     } else {
-        foam.radius.iter().zip(&bb.rattler).filter(|(_, r)| !**r).map(|(r, _)| r).sum::<f64>() / bb.non_rattlers as f64
+        foam.radius
+            .iter()
+            .zip(&bb.rattler)
+            .filter(|(_, r)| !**r)
+            .map(|(r, _)| r)
+            .sum::<f64>()
+            / bb.non_rattlers as f64
     };
     let total_volume = foam.total_volume();
     let area = foam.bx.area();
-    let mean_f = if sums.contacts > 0 { sums.force_sum / sums.contacts as f64 } else { f64::NAN };
+    let mean_f = if sums.contacts > 0 {
+        sums.force_sum / sums.contacts as f64
+    } else {
+        f64::NAN
+    };
     let z = bb.z();
     Ok(Sample {
         t_star,
@@ -113,7 +123,7 @@ pub fn sample(
         shear_stress: -sums.shear / area,
         max_residual_force: fmax,
         residual_rel: fmax / mean_f,
-        mean_residual_rel: force.iter().map(|f| f[0].hypot(f[1])).sum::<f64>() / nf / mean_f,
+        mean_residual_rel: force.iter().map(|f| (f[0] * f[0] + f[1] * f[1]).sqrt()).sum::<f64>() / nf / mean_f,
         removed,
         steps,
         neighbour_builds: list.builds,
@@ -122,7 +132,10 @@ pub fn sample(
 
 pub fn distribution(t_star: f64, foam: &Foam) -> Distribution {
     let mean = foam.radius.iter().sum::<f64>() / foam.len() as f64;
-    Distribution { t_star, r_over_mean: foam.radius.iter().map(|r| r / mean).collect() }
+    Distribution {
+        t_star,
+        r_over_mean: foam.radius.iter().map(|r| r / mean).collect(),
+    }
 }
 
 pub fn snapshot(t_star: f64, foam: &Foam) -> Snapshot {
@@ -189,8 +202,18 @@ impl Schedule {
             let m = (t_end / self.dt_linear).floor() as usize;
             times.extend((1..=m).map(|k| (k as f64 * self.dt_linear, false, false)));
         }
-        times.extend(self.distribution_times.iter().filter(|&&t| t <= t_end).map(|&t| (t, true, false)));
-        times.extend(self.snapshot_times.iter().filter(|&&t| t <= t_end).map(|&t| (t, false, true)));
+        times.extend(
+            self.distribution_times
+                .iter()
+                .filter(|&&t| t <= t_end)
+                .map(|&t| (t, true, false)),
+        );
+        times.extend(
+            self.snapshot_times
+                .iter()
+                .filter(|&&t| t <= t_end)
+                .map(|&t| (t, false, true)),
+        );
         times.retain(|t| t.0 >= 0.0);
         times.sort_by(|a, b| a.0.total_cmp(&b.0));
         let merge = 1e-12 * t_end;
@@ -201,7 +224,11 @@ impl Schedule {
                     last.distribution |= d;
                     last.snapshot |= s;
                 }
-                _ => out.push(Stop { t_star: t, distribution: d, snapshot: s }),
+                _ => out.push(Stop {
+                    t_star: t,
+                    distribution: d,
+                    snapshot: s,
+                }),
             }
         }
         out

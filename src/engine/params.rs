@@ -153,21 +153,40 @@ impl ModelParams {
             if ok {
                 Ok(())
             } else {
-                Err(ParamError { name, value: value.to_string(), expected })
+                Err(ParamError {
+                    name,
+                    value: value.to_string(),
+                    expected,
+                })
             }
         }
         let fin = |x: f64| x.is_finite();
         check(fin(self.phi) && self.phi > 0.0, "phi", self.phi, "a finite number > 0")?;
-        check(fin(self.kappa) && self.kappa >= 0.0, "kappa", self.kappa, "a finite number >= 0")?;
+        check(
+            fin(self.kappa) && self.kappa >= 0.0,
+            "kappa",
+            self.kappa,
+            "a finite number >= 0",
+        )?;
         check(self.n >= 2, "n", self.n as f64, "an integer >= 2")?;
-        check(fin(self.mean_radius) && self.mean_radius > 0.0, "mean_radius", self.mean_radius, "a finite number > 0")?;
+        check(
+            fin(self.mean_radius) && self.mean_radius > 0.0,
+            "mean_radius",
+            self.mean_radius,
+            "a finite number > 0",
+        )?;
         check(
             fin(self.polydispersity) && (0.0..1.0).contains(&self.polydispersity),
             "polydispersity",
             self.polydispersity,
             "a number in [0, 1)",
         )?;
-        check(fin(self.t_end) && self.t_end > 0.0, "t_end", self.t_end, "a finite number > 0")?;
+        check(
+            fin(self.t_end) && self.t_end > 0.0,
+            "t_end",
+            self.t_end,
+            "a finite number > 0",
+        )?;
         check(fin(self.tol) && self.tol > 0.0, "tol", self.tol, "a finite number > 0")?;
         check(
             fin(self.removal_threshold) && self.removal_threshold > 0.0,
@@ -175,17 +194,42 @@ impl ModelParams {
             self.removal_threshold,
             "a finite number > 0",
         )?;
-        check(fin(self.eps_k) && self.eps_k > 0.0, "eps_k", self.eps_k, "a finite number > 0")?;
-        check(fin(self.contact_tol) && self.contact_tol >= 0.0, "contact_tol", self.contact_tol, "a finite number >= 0")?;
+        check(
+            fin(self.eps_k) && self.eps_k > 0.0,
+            "eps_k",
+            self.eps_k,
+            "a finite number > 0",
+        )?;
+        check(
+            fin(self.contact_tol) && self.contact_tol >= 0.0,
+            "contact_tol",
+            self.contact_tol,
+            "a finite number >= 0",
+        )?;
         check(
             fin(self.phi_initial) && self.phi_initial > 0.0 && self.phi_initial <= self.phi,
             "phi_initial",
             self.phi_initial,
             "a number in (0, phi]",
         )?;
-        check(fin(self.compress_time) && self.compress_time >= 0.0, "compress_time", self.compress_time, "a finite number >= 0")?;
-        check(fin(self.relax_dt) && self.relax_dt > 0.0, "relax_dt", self.relax_dt, "a finite number > 0")?;
-        check(fin(self.skin) && self.skin > 0.0, "skin", self.skin, "a finite number > 0 (in units of mean_radius)")?;
+        check(
+            fin(self.compress_time) && self.compress_time >= 0.0,
+            "compress_time",
+            self.compress_time,
+            "a finite number >= 0",
+        )?;
+        check(
+            fin(self.relax_dt) && self.relax_dt > 0.0,
+            "relax_dt",
+            self.relax_dt,
+            "a finite number > 0",
+        )?;
+        check(
+            fin(self.skin) && self.skin > 0.0,
+            "skin",
+            self.skin,
+            "a finite number > 0 (in units of mean_radius)",
+        )?;
         check(
             fin(self.wall_time_limit) && self.wall_time_limit >= 0.0,
             "wall_time_limit",

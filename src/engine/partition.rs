@@ -32,6 +32,10 @@ pub struct NeighbourList {
     ref_cut: f64,
     cell_head: Vec<u32>,
     cell_next: Vec<u32>,
+    /// Scratch of a build: positions wrapped into the box, and how many box lengths
+    /// each was moved by (so that pairs need no rounding).
+    wrapped: Vec<[f64; 2]>,
+    image: Vec<[f64; 2]>,
     pub builds: u64,
 }
 
@@ -48,7 +52,10 @@ pub struct BoxTooSmall {
 
 impl NeighbourList {
     pub fn new(skin: f64) -> Self {
-        NeighbourList { skin, ..Default::default() }
+        NeighbourList {
+            skin,
+            ..Default::default()
+        }
     }
 
     /// Drop the list so that the next `ensure` rebuilds it (after bubbles were removed).
@@ -102,12 +109,7 @@ impl NeighbourList {
     }
 
     /// Rebuild when needed; returns whether it rebuilt.
-    pub fn ensure(
-        &mut self,
-        pos: &[[f64; 2]],
-        radius: &[f64],
-        bx: &PeriodicBox,
-    ) -> Result<bool, BoxTooSmall> {
+    pub fn ensure(&mut self, pos: &[[f64; 2]], radius: &[f64], bx: &PeriodicBox) -> Result<bool, BoxTooSmall> {
         if self.is_valid(pos, radius, bx) {
             return Ok(false);
         }
@@ -122,15 +124,38 @@ impl NeighbourList {
         let rmax = radius.iter().cloned().fold(0.0, f64::max);
         let cut = 2.0 * rmax + self.skin;
         if 2.0 * cut > bx.lx.min(bx.ly) {
-            return Err(BoxTooSmall { lx: bx.lx, ly: bx.ly, cut });
+            return Err(BoxTooSmall {
+                lx: bx.lx,
+                ly: bx.ly,
+                cut,
+            });
         }
         self.pairs.clear();
+        self.wrapped.clear();
+        self.image.clear();
+        for p in pos {
+            let kx = (p[0] / bx.lx).floor();
+            let ky = (p[1] / bx.ly).floor();
+            let mut w = [p[0] - kx * bx.lx, p[1] - ky * bx.ly];
+            let mut k = [kx, ky];
+            // round-off can leave w == L: fold it back
+            if w[0] >= bx.lx {
+                w[0] -= bx.lx;
+                k[0] += 1.0;
+            }
+            if w[1] >= bx.ly {
+                w[1] -= bx.ly;
+                k[1] += 1.0;
+            }
+            self.wrapped.push(w);
+            self.image.push(k);
+        }
         let ncx = ((bx.lx / cut).floor() as usize).max(1);
         let ncy = ((bx.ly / cut).floor() as usize).max(1);
         if ncx < 3 || ncy < 3 {
-            self.build_brute(pos, radius, bx);
+            self.build_brute(radius, bx);
         } else {
-            self.build_cells(pos, radius, bx, ncx, ncy);
+            self.build_cells(radius, bx, ncx, ncy);
         }
         self.ref_pos.clear();
         self.ref_pos.extend_from_slice(pos);
@@ -142,44 +167,60 @@ impl NeighbourList {
         Ok(())
     }
 
-    #[inline]
-    fn try_pair(&mut self, i: usize, j: usize, pos: &[[f64; 2]], radius: &[f64], bx: &PeriodicBox) {
-        let dx = pos[i][0] - pos[j][0];
-        let dy = pos[i][1] - pos[j][1];
-        let sx = -(dx / bx.lx).round();
-        let sy = -(dy / bx.ly).round();
-        let rx = dx + sx * bx.lx;
-        let ry = dy + sy * bx.ly;
+    /// Test one pair on the wrapped positions; the stored shift refers to the raw ones.
+    #[inline(always)]
+    fn try_pair(&mut self, i: usize, j: usize, radius: &[f64], bx: &PeriodicBox) {
+        let (w, k) = (&self.wrapped, &self.image);
+        let half = |d: f64, l: f64| {
+            if d > 0.5 * l {
+                -1.0
+            } else if d < -0.5 * l {
+                1.0
+            } else {
+                0.0
+            }
+        };
+        let dx = w[i][0] - w[j][0];
+        let dy = w[i][1] - w[j][1];
+        let (hx, hy) = (half(dx, bx.lx), half(dy, bx.ly));
+        let rx = dx + hx * bx.lx;
+        let ry = dy + hy * bx.ly;
+        let sx = hx - (k[i][0] - k[j][0]);
+        let sy = hy - (k[i][1] - k[j][1]);
         let c = radius[i] + radius[j] + self.skin;
         if rx * rx + ry * ry < c * c {
             let (i, j) = (i as u32, j as u32);
-            self.pairs.push(Pair { i, j, sx: sx as f32, sy: sy as f32 });
+            self.pairs.push(Pair {
+                i,
+                j,
+                sx: sx as f32,
+                sy: sy as f32,
+            });
         }
     }
 
-    fn build_brute(&mut self, pos: &[[f64; 2]], radius: &[f64], bx: &PeriodicBox) {
-        for i in 0..pos.len() {
-            for j in i + 1..pos.len() {
-                self.try_pair(i, j, pos, radius, bx);
+    fn build_brute(&mut self, radius: &[f64], bx: &PeriodicBox) {
+        for i in 0..radius.len() {
+            for j in i + 1..radius.len() {
+                self.try_pair(i, j, radius, bx);
             }
         }
     }
 
-    fn build_cells(&mut self, pos: &[[f64; 2]], radius: &[f64], bx: &PeriodicBox, ncx: usize, ncy: usize) {
-        let n = pos.len();
+    fn build_cells(&mut self, radius: &[f64], bx: &PeriodicBox, ncx: usize, ncy: usize) {
+        let n = radius.len();
         self.cell_head.clear();
         self.cell_head.resize(ncx * ncy, NONE);
         self.cell_next.clear();
         self.cell_next.resize(n, NONE);
         let cell_of = |p: [f64; 2]| {
-            let p = bx.wrap(p);
             let cx = ((p[0] / bx.lx * ncx as f64) as usize).min(ncx - 1);
             let cy = ((p[1] / bx.ly * ncy as f64) as usize).min(ncy - 1);
             cy * ncx + cx
         };
         // Insert in reverse so that each cell's chain runs in increasing index order.
         for k in (0..n).rev() {
-            let c = cell_of(pos[k]);
+            let c = cell_of(self.wrapped[k]);
             self.cell_next[k] = self.cell_head[c];
             self.cell_head[c] = k as u32;
         }
@@ -192,7 +233,7 @@ impl NeighbourList {
                 while i != NONE {
                     let mut j = self.cell_next[i as usize];
                     while j != NONE {
-                        self.try_pair(i as usize, j as usize, pos, radius, bx);
+                        self.try_pair(i as usize, j as usize, radius, bx);
                         j = self.cell_next[j as usize];
                     }
                     for (ox, oy) in STENCIL {
@@ -200,7 +241,7 @@ impl NeighbourList {
                         let ny = (cy as isize + oy).rem_euclid(ncy as isize) as usize;
                         let mut j = self.cell_head[ny * ncx + nx];
                         while j != NONE {
-                            self.try_pair(i as usize, j as usize, pos, radius, bx);
+                            self.try_pair(i as usize, j as usize, radius, bx);
                             j = self.cell_next[j as usize];
                         }
                     }

@@ -14,10 +14,12 @@ use rand_distr::{Distribution, Normal};
 pub fn draw_radii(rng: &mut ChaCha8Rng, n: usize, mean: f64, polydispersity: f64) -> Vec<f64> {
     let normal = Normal::new(mean, polydispersity * mean).expect("validated parameters");
     (0..n)
-        .map(|_| loop {
-            let r: f64 = normal.sample(rng);
-            if r > 0.0 {
-                break r;
+        .map(|_| {
+            loop {
+                let r: f64 = normal.sample(rng);
+                if r > 0.0 {
+                    break r;
+                }
             }
         })
         .collect()
@@ -27,7 +29,9 @@ pub fn draw_radii(rng: &mut ChaCha8Rng, n: usize, mean: f64, polydispersity: f64
 pub fn random_foam(rng: &mut ChaCha8Rng, radius: Vec<f64>, phi: f64) -> Foam {
     let total: f64 = radius.iter().map(|&r| volume_of(r)).sum();
     let l = (total / phi).sqrt();
-    let pos = (0..radius.len()).map(|_| [rng.random_range(0.0..l), rng.random_range(0.0..l)]).collect();
+    let pos = (0..radius.len())
+        .map(|_| [rng.random_range(0.0..l), rng.random_range(0.0..l)])
+        .collect();
     Foam::new(PeriodicBox::square(l), pos, radius)
 }
 
@@ -47,7 +51,11 @@ pub fn compress(
     let steps = (duration / dt).ceil() as usize;
     let mut force = Vec::new();
     for k in 1..=steps.max(1) {
-        let l = if steps == 0 { l1 } else { l0 + (l1 - l0) * (k as f64 / steps as f64) };
+        let l = if steps == 0 {
+            l1
+        } else {
+            l0 + (l1 - l0) * (k as f64 / steps as f64)
+        };
         let s = l / foam.bx.lx;
         for p in foam.pos.iter_mut() {
             p[0] *= s;
@@ -77,8 +85,21 @@ pub fn prepare(p: &ModelParams) -> Result<(Foam, Preparation), BoxTooSmall> {
     let f0 = p.mean_radius;
     let compress_steps = compress(f0, &mut foam, &mut list, p.phi, p.compress_time, p.relax_dt)?;
     let relax = match p.relax {
-        Relax::Paper => relax_paper(f0, &mut foam, &mut list, p.relax_dt, 1e-6, 1000, p.relax_max_iter, |_| {})?,
-        Relax::Fire => Fire { max_iter: p.relax_max_iter, ..Fire::default() }.minimize(f0, &mut foam, &mut list)?,
+        Relax::Paper => relax_paper(
+            f0,
+            &mut foam,
+            &mut list,
+            p.relax_dt,
+            1e-6,
+            1000,
+            p.relax_max_iter,
+            |_| {},
+        )?,
+        Relax::Fire => Fire {
+            max_iter: p.relax_max_iter,
+            ..Fire::default()
+        }
+        .minimize(f0, &mut foam, &mut list)?,
     };
     Ok((foam, Preparation { compress_steps, relax }))
 }

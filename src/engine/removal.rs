@@ -9,6 +9,7 @@ pub const REMOVED: u32 = u32::MAX;
 
 /// Remove every bubble under the threshold; returns how many were removed. `new_index`
 /// receives, for every old index, the new one or `REMOVED` (left empty when none goes).
+#[allow(clippy::needless_range_loop)] // parallel arrays compacted in place
 pub fn remove_vanishing(foam: &mut Foam, by: RemovalBy, threshold: f64, new_index: &mut Vec<u32>) -> usize {
     new_index.clear();
     let below = |v: f64| match by {

@@ -132,7 +132,17 @@ pub fn coarsen(
         // record every stop we are at
         while next < stops.len() && t >= stops[next].t_star * to_mech {
             let st = stops[next];
-            match sample(st.t_star, dy.f0, p.contact_tol, &foam, &mut list, initial_volume, out.removed, interval, &mut force) {
+            match sample(
+                st.t_star,
+                dy.f0,
+                p.contact_tol,
+                &foam,
+                &mut list,
+                initial_volume,
+                out.removed,
+                interval,
+                &mut force,
+            ) {
                 Ok(s) => {
                     progress(&s);
                     out.samples.push(s);
@@ -173,14 +183,27 @@ pub fn coarsen(
         if p.wall_time_limit > 0.0 && steps_since_clock >= 256 {
             steps_since_clock = 0;
             if started.elapsed().as_secs_f64() > p.wall_time_limit {
-                break End::Failed(RunError::WallTime { limit: p.wall_time_limit, t_star: t / to_mech });
+                break End::Failed(RunError::WallTime {
+                    limit: p.wall_time_limit,
+                    t_star: t / to_mech,
+                });
             }
         }
     };
     out.t_star_final = t / to_mech;
     // the final state is always observed once
     if out.samples.last().is_none_or(|s| s.t_star < out.t_star_final) {
-        if let Ok(s) = sample(out.t_star_final, dy.f0, p.contact_tol, &foam, &mut list, initial_volume, out.removed, interval, &mut force) {
+        if let Ok(s) = sample(
+            out.t_star_final,
+            dy.f0,
+            p.contact_tol,
+            &foam,
+            &mut list,
+            initial_volume,
+            out.removed,
+            interval,
+            &mut force,
+        ) {
             out.samples.push(s);
         }
         merge(&mut out.steps, &interval);

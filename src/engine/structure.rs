@@ -73,24 +73,43 @@ impl Backbone {
                 }
             }
         }
-        let kept = contacts.iter().filter(|&&(i, j)| !rattler[i as usize] && !rattler[j as usize]).count();
+        let kept = contacts
+            .iter()
+            .filter(|&&(i, j)| !rattler[i as usize] && !rattler[j as usize])
+            .count();
         let non_rattlers = rattler.iter().filter(|&&r| !r).count();
-        Backbone { rattler, contacts: kept, non_rattlers }
+        Backbone {
+            rattler,
+            contacts: kept,
+            non_rattlers,
+        }
     }
 
     /// Mean coordination z = 2 · contacts / N' (0 when every bubble is a rattler).
     pub fn z(&self) -> f64 {
-        if self.non_rattlers == 0 { 0.0 } else { 2.0 * self.contacts as f64 / self.non_rattlers as f64 }
+        if self.non_rattlers == 0 {
+            0.0
+        } else {
+            2.0 * self.contacts as f64 / self.non_rattlers as f64
+        }
     }
 
     /// Finite-size isostatic value z_iso = 2D − 2(D−1)/N' (Goodrich, Liu, Nagel 2012).
     pub fn z_iso(&self) -> f64 {
-        if self.non_rattlers == 0 { f64::NAN } else { Z_C - 2.0 / self.non_rattlers as f64 }
+        if self.non_rattlers == 0 {
+            f64::NAN
+        } else {
+            Z_C - 2.0 / self.non_rattlers as f64
+        }
     }
 
     pub fn rattler_fraction(&self) -> f64 {
         let n = self.rattler.len();
-        if n == 0 { 0.0 } else { (n - self.non_rattlers) as f64 / n as f64 }
+        if n == 0 {
+            0.0
+        } else {
+            (n - self.non_rattlers) as f64 / n as f64
+        }
     }
 }
 
@@ -101,7 +120,10 @@ mod tests {
 
     fn triangular(nx: usize, ny: usize, a: f64, r: f64) -> (Vec<[f64; 2]>, Vec<f64>, PeriodicBox) {
         let h = a * 3f64.sqrt() / 2.0;
-        let bx = PeriodicBox { lx: nx as f64 * a, ly: ny as f64 * h };
+        let bx = PeriodicBox {
+            lx: nx as f64 * a,
+            ly: ny as f64 * h,
+        };
         let mut pos = vec![];
         for j in 0..ny {
             for i in 0..nx {
@@ -163,8 +185,18 @@ mod tests {
         // Hand-built graph: K4 (0..4) is rigid (each has 3), then 4-5-6 chain, and 7
         // touching 5, 6 and 4 (3 contacts, all of which become rattlers or stay?).
         let c: Vec<(u32, u32)> = vec![
-            (0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3), // K4: rigid
-            (3, 4), (4, 5), (5, 6), (6, 7), (7, 4), (5, 7), // 4 has 3 (3,5,7); 5 has 3 (4,6,7); 6 has 2; 7 has 3 (6,4,5)
+            (0, 1),
+            (0, 2),
+            (0, 3),
+            (1, 2),
+            (1, 3),
+            (2, 3), // K4: rigid
+            (3, 4),
+            (4, 5),
+            (5, 6),
+            (6, 7),
+            (7, 4),
+            (5, 7), // 4 has 3 (3,5,7); 5 has 3 (4,6,7); 6 has 2; 7 has 3 (6,4,5)
         ];
         let b = Backbone::find(8, &c);
         // 6 goes first (2 contacts); then 7 has (4,5) = 2 → goes; then 5 has (4) → goes;

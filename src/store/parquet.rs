@@ -16,9 +16,15 @@ pub enum StoreError {
     #[error("{path}: {source}")]
     Io { path: String, source: std::io::Error },
     #[error("{path}: parquet: {source}")]
-    Parquet { path: String, source: parquet::errors::ParquetError },
+    Parquet {
+        path: String,
+        source: parquet::errors::ParquetError,
+    },
     #[error("table {table}: {source}")]
-    Arrow { table: String, source: arrow_schema::ArrowError },
+    Arrow {
+        table: String,
+        source: arrow_schema::ArrowError,
+    },
 }
 
 /// The Arrow schema of a table, with each column's unit and meaning as field metadata.
@@ -27,8 +33,12 @@ pub fn arrow_schema(t: &Table) -> Schema {
         .columns
         .iter()
         .map(|c| {
-            let md = [("unit".to_string(), c.unit.to_string()), ("description".to_string(), c.doc.to_string())];
-            Field::new(c.name, c.data.data_type().clone(), c.nullable).with_metadata(md.into_iter().collect::<std::collections::HashMap<_, _>>())
+            let md = [
+                ("unit".to_string(), c.unit.to_string()),
+                ("description".to_string(), c.doc.to_string()),
+            ];
+            Field::new(c.name, c.data.data_type().clone(), c.nullable)
+                .with_metadata(md.into_iter().collect::<std::collections::HashMap<_, _>>())
         })
         .collect();
     Schema::new(fields)
@@ -38,21 +48,41 @@ pub fn arrow_schema(t: &Table) -> Schema {
 /// file) with the given key-value metadata.
 pub fn write_table(t: &Table, path: &Path, metadata: &[(String, String)]) -> Result<(), StoreError> {
     let schema = Arc::new(arrow_schema(t));
-    let batch = RecordBatch::try_new(schema.clone(), t.columns.iter().map(|c| c.data.clone()).collect())
-        .map_err(|source| StoreError::Arrow { table: t.name.to_string(), source })?;
-    let kv = metadata.iter().map(|(k, v)| KeyValue::new(k.clone(), v.clone())).collect();
+    let batch =
+        RecordBatch::try_new(schema.clone(), t.columns.iter().map(|c| c.data.clone()).collect()).map_err(|source| {
+            StoreError::Arrow {
+                table: t.name.to_string(),
+                source,
+            }
+        })?;
+    let kv = metadata
+        .iter()
+        .map(|(k, v)| KeyValue::new(k.clone(), v.clone()))
+        .collect();
     let props = WriterProperties::builder()
         .set_compression(Compression::ZSTD(ZstdLevel::try_new(3).expect("valid zstd level")))
         .set_key_value_metadata(Some(kv))
         .build();
     let tmp = path.with_extension("parquet.tmp");
     let shown = |p: &Path| p.display().to_string();
-    let file = File::create(&tmp).map_err(|source| StoreError::Io { path: shown(&tmp), source })?;
-    let pq = |source| StoreError::Parquet { path: shown(&tmp), source };
+    let file = File::create(&tmp).map_err(|source| StoreError::Io {
+        path: shown(&tmp),
+        source,
+    })?;
+    let pq = |source| StoreError::Parquet {
+        path: shown(&tmp),
+        source,
+    };
     let mut w = ArrowWriter::try_new(file, schema, Some(props)).map_err(pq)?;
     w.write(&batch).map_err(pq)?;
     let file = w.into_inner().map_err(pq)?;
-    file.sync_all().map_err(|source| StoreError::Io { path: shown(&tmp), source })?;
-    std::fs::rename(&tmp, path).map_err(|source| StoreError::Io { path: shown(path), source })?;
+    file.sync_all().map_err(|source| StoreError::Io {
+        path: shown(&tmp),
+        source,
+    })?;
+    std::fs::rename(&tmp, path).map_err(|source| StoreError::Io {
+        path: shown(path),
+        source,
+    })?;
     Ok(())
 }

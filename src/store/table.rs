@@ -22,51 +22,112 @@ pub struct Table {
 
 impl Table {
     pub fn new(name: &'static str, doc: &'static str) -> Self {
-        Table { name, doc, columns: vec![] }
+        Table {
+            name,
+            doc,
+            columns: vec![],
+        }
     }
 
     pub fn rows(&self) -> usize {
         self.columns.first().map_or(0, |c| c.data.len())
     }
 
-    fn push(mut self, name: &'static str, unit: &'static str, doc: &'static str, nullable: bool, data: ArrayRef) -> Self {
+    fn push(
+        mut self,
+        name: &'static str,
+        unit: &'static str,
+        doc: &'static str,
+        nullable: bool,
+        data: ArrayRef,
+    ) -> Self {
         if let Some(first) = self.columns.first() {
-            assert_eq!(first.data.len(), data.len(), "column {name} of table {} has a different length", self.name);
+            assert_eq!(
+                first.data.len(),
+                data.len(),
+                "column {name} of table {} has a different length",
+                self.name
+            );
         }
-        self.columns.push(Col { name, unit, doc, nullable, data });
+        self.columns.push(Col {
+            name,
+            unit,
+            doc,
+            nullable,
+            data,
+        });
         self
     }
 
-    pub fn f64(self, name: &'static str, unit: &'static str, doc: &'static str, v: impl IntoIterator<Item = f64>) -> Self {
+    pub fn f64(
+        self,
+        name: &'static str,
+        unit: &'static str,
+        doc: &'static str,
+        v: impl IntoIterator<Item = f64>,
+    ) -> Self {
         self.push(name, unit, doc, false, Arc::new(Float64Array::from_iter_values(v)))
     }
 
-    pub fn u64(self, name: &'static str, unit: &'static str, doc: &'static str, v: impl IntoIterator<Item = u64>) -> Self {
+    pub fn u64(
+        self,
+        name: &'static str,
+        unit: &'static str,
+        doc: &'static str,
+        v: impl IntoIterator<Item = u64>,
+    ) -> Self {
         self.push(name, unit, doc, false, Arc::new(UInt64Array::from_iter_values(v)))
     }
 
-    pub fn u32(self, name: &'static str, unit: &'static str, doc: &'static str, v: impl IntoIterator<Item = u32>) -> Self {
+    pub fn u32(
+        self,
+        name: &'static str,
+        unit: &'static str,
+        doc: &'static str,
+        v: impl IntoIterator<Item = u32>,
+    ) -> Self {
         self.push(name, unit, doc, false, Arc::new(UInt32Array::from_iter_values(v)))
     }
 
-    pub fn bool(self, name: &'static str, unit: &'static str, doc: &'static str, v: impl IntoIterator<Item = bool>) -> Self {
+    pub fn bool(
+        self,
+        name: &'static str,
+        unit: &'static str,
+        doc: &'static str,
+        v: impl IntoIterator<Item = bool>,
+    ) -> Self {
         let a: BooleanArray = v.into_iter().map(Some).collect();
         self.push(name, unit, doc, false, Arc::new(a))
     }
 
-    pub fn str<S: AsRef<str>>(self, name: &'static str, unit: &'static str, doc: &'static str, v: impl IntoIterator<Item = S>) -> Self {
+    pub fn str<S: AsRef<str>>(
+        self,
+        name: &'static str,
+        unit: &'static str,
+        doc: &'static str,
+        v: impl IntoIterator<Item = S>,
+    ) -> Self {
         let a: StringArray = v.into_iter().map(|s| Some(s.as_ref().to_string())).collect();
         self.push(name, unit, doc, false, Arc::new(a))
     }
 
-    pub fn opt_str(self, name: &'static str, unit: &'static str, doc: &'static str, v: impl IntoIterator<Item = Option<String>>) -> Self {
+    pub fn opt_str(
+        self,
+        name: &'static str,
+        unit: &'static str,
+        doc: &'static str,
+        v: impl IntoIterator<Item = Option<String>>,
+    ) -> Self {
         let a: StringArray = v.into_iter().collect();
         self.push(name, unit, doc, true, Arc::new(a))
     }
 
     /// The published description: a Markdown page with one row per column.
     pub fn describe(&self) -> String {
-        let mut s = format!("# Table `{}`\n\n{}\n\n| column | Arrow type | unit | nullable | meaning |\n|---|---|---|---|---|\n", self.name, self.doc);
+        let mut s = format!(
+            "# Table `{}`\n\n{}\n\n| column | Arrow type | unit | nullable | meaning |\n|---|---|---|---|---|\n",
+            self.name, self.doc
+        );
         for c in &self.columns {
             s += &format!(
                 "| `{}` | {} | {} | {} | {} |\n",

@@ -15,7 +15,7 @@ pub struct RunInfo<'a> {
     pub wall_seconds: f64,
 }
 
-fn rep<'a>(id: &'a str, n: usize) -> impl Iterator<Item = &'a str> {
+fn rep(id: &str, n: usize) -> impl Iterator<Item = &str> {
     std::iter::repeat_n(id, n)
 }
 
@@ -27,56 +27,187 @@ pub fn timeseries(id: &str, o: &RunOutput) -> Table {
         .f64("t_star", "t*", "coarsening time K t / R̄²", s.iter().map(|x| x.t_star))
         .u64("n", "", "number of bubbles", s.iter().map(|x| x.n as u64))
         .f64("mean_r", "length", "⟨R⟩ over all bubbles", s.iter().map(|x| x.mean_r))
-        .f64("mean_r_nr", "length", "⟨R⟩ over non-rattlers (NaN when all are rattlers)", s.iter().map(|x| x.mean_r_nr))
+        .f64(
+            "mean_r_nr",
+            "length",
+            "⟨R⟩ over non-rattlers (NaN when all are rattlers)",
+            s.iter().map(|x| x.mean_r_nr),
+        )
         .f64("mean_r2", "length²", "⟨R²⟩", s.iter().map(|x| x.mean_r2))
         .f64("min_r", "length", "smallest radius", s.iter().map(|x| x.min_r))
         .f64("max_r", "length", "largest radius", s.iter().map(|x| x.max_r))
-        .f64("phi", "", "gas fraction Σ V / (Lx Ly)", s.iter().map(|x| x.phi))
-        .f64("total_volume", "length²", "total gas volume Σ V", s.iter().map(|x| x.total_volume))
-        .f64("volume_drift", "", "(Σ V − Σ V(0)) / Σ V(0): 0 to round-off for conserving R_c forms", s.iter().map(|x| x.volume_drift))
-        .f64("z", "", "mean coordination of non-rattlers (MODEL.md §7)", s.iter().map(|x| x.z))
+        .f64(
+            "gas_fraction",
+            "",
+            "current gas fraction Σ V / (Lx Ly) (`runs.phi` is the target φ0)",
+            s.iter().map(|x| x.phi),
+        )
+        .f64(
+            "total_volume",
+            "length²",
+            "total gas volume Σ V",
+            s.iter().map(|x| x.total_volume),
+        )
+        .f64(
+            "volume_drift",
+            "",
+            "(Σ V − Σ V(0)) / Σ V(0): 0 to round-off for conserving R_c forms",
+            s.iter().map(|x| x.volume_drift),
+        )
+        .f64(
+            "z",
+            "",
+            "mean coordination of non-rattlers (MODEL.md §7)",
+            s.iter().map(|x| x.z),
+        )
         .f64("z_minus_zc", "", "z − 4", s.iter().map(|x| x.z_minus_zc))
-        .f64("z_iso", "", "finite-size isostatic value 4 − 2/N'", s.iter().map(|x| x.z_iso))
-        .f64("rattler_fraction", "", "fraction of bubbles that are rattlers", s.iter().map(|x| x.rattler_fraction))
-        .u64("backbone_contacts", "", "contacts among non-rattlers", s.iter().map(|x| x.backbone_contacts as u64))
+        .f64(
+            "z_iso",
+            "",
+            "finite-size isostatic value 4 − 2/N'",
+            s.iter().map(|x| x.z_iso),
+        )
+        .f64(
+            "rattler_fraction",
+            "",
+            "fraction of bubbles that are rattlers",
+            s.iter().map(|x| x.rattler_fraction),
+        )
+        .u64(
+            "backbone_contacts",
+            "",
+            "contacts among non-rattlers",
+            s.iter().map(|x| x.backbone_contacts as u64),
+        )
         .f64("energy", "F0 · length", "elastic energy U", s.iter().map(|x| x.energy))
-        .f64("pressure", "F0 / length", "p = Σ f r / (2 V)", s.iter().map(|x| x.pressure))
-        .f64("shear_stress", "F0 / length", "σ_xy = −Σ f r n_x n_y / V", s.iter().map(|x| x.shear_stress))
-        .f64("max_residual_force", "F0", "max_i |Σ_j F_ij| (quasistatic diagnostic)", s.iter().map(|x| x.max_residual_force))
-        .f64("residual_rel", "", "max residual force / mean contact force", s.iter().map(|x| x.residual_rel))
-        .f64("mean_residual_rel", "", "mean residual force / mean contact force", s.iter().map(|x| x.mean_residual_rel))
-        .u64("removed", "", "bubbles removed since t* = 0", s.iter().map(|x| x.removed as u64))
-        .u64("steps_accepted", "", "accepted steps since the previous row", s.iter().map(|x| x.steps.accepted))
-        .u64("steps_rejected", "", "rejected steps (error or volume) since the previous row", s.iter().map(|x| x.steps.rejected_error + x.steps.rejected_volume))
-        .f64("dt_mean", "mechanical time", "mean accepted step since the previous row (NaN if none)", s.iter().map(|x| x.steps.mean_dt()))
-        .f64("dt_min", "mechanical time", "smallest accepted step since the previous row (inf if none)", s.iter().map(|x| x.steps.dt_min))
-        .f64("dt_max", "mechanical time", "largest accepted step since the previous row", s.iter().map(|x| x.steps.dt_max))
-        .u64("neighbour_builds", "", "neighbour-list builds so far", s.iter().map(|x| x.neighbour_builds))
+        .f64(
+            "pressure",
+            "F0 / length",
+            "p = Σ f r / (2 V)",
+            s.iter().map(|x| x.pressure),
+        )
+        .f64(
+            "shear_stress",
+            "F0 / length",
+            "σ_xy = −Σ f r n_x n_y / V",
+            s.iter().map(|x| x.shear_stress),
+        )
+        .f64(
+            "max_residual_force",
+            "F0",
+            "max_i |Σ_j F_ij| (quasistatic diagnostic)",
+            s.iter().map(|x| x.max_residual_force),
+        )
+        .f64(
+            "residual_rel",
+            "",
+            "max residual force / mean contact force",
+            s.iter().map(|x| x.residual_rel),
+        )
+        .f64(
+            "mean_residual_rel",
+            "",
+            "mean residual force / mean contact force",
+            s.iter().map(|x| x.mean_residual_rel),
+        )
+        .u64(
+            "removed",
+            "",
+            "bubbles removed since t* = 0",
+            s.iter().map(|x| x.removed as u64),
+        )
+        .u64(
+            "steps_accepted",
+            "",
+            "accepted steps since the previous row",
+            s.iter().map(|x| x.steps.accepted),
+        )
+        .u64(
+            "steps_rejected",
+            "",
+            "rejected steps (error or volume) since the previous row",
+            s.iter().map(|x| x.steps.rejected_error + x.steps.rejected_volume),
+        )
+        .f64(
+            "dt_mean",
+            "mechanical time",
+            "mean accepted step since the previous row (NaN if none)",
+            s.iter().map(|x| x.steps.mean_dt()),
+        )
+        .f64(
+            "dt_min",
+            "mechanical time",
+            "smallest accepted step since the previous row (inf if none)",
+            s.iter().map(|x| x.steps.dt_min),
+        )
+        .f64(
+            "dt_max",
+            "mechanical time",
+            "largest accepted step since the previous row",
+            s.iter().map(|x| x.steps.dt_max),
+        )
+        .u64(
+            "neighbour_builds",
+            "",
+            "neighbour-list builds so far",
+            s.iter().map(|x| x.neighbour_builds),
+        )
 }
 
 pub fn distributions(id: &str, o: &RunOutput) -> Table {
     let n: usize = o.distributions.iter().map(|d| d.r_over_mean.len()).sum();
-    let t = o.distributions.iter().flat_map(|d| std::iter::repeat_n(d.t_star, d.r_over_mean.len()));
+    let t = o
+        .distributions
+        .iter()
+        .flat_map(|d| std::iter::repeat_n(d.t_star, d.r_over_mean.len()));
     let v = o.distributions.iter().flat_map(|d| d.r_over_mean.iter().copied());
-    Table::new("distributions", "One row per bubble at each distribution time: the size distribution of R/⟨R⟩.")
-        .str("run_id", "", "replica identity", rep(id, n))
-        .f64("t_star", "t*", "coarsening time", t)
-        .f64("r_over_mean", "", "R / ⟨R⟩", v)
+    Table::new(
+        "distributions",
+        "One row per bubble at each distribution time: the size distribution of R/⟨R⟩.",
+    )
+    .str("run_id", "", "replica identity", rep(id, n))
+    .f64("t_star", "t*", "coarsening time", t)
+    .f64("r_over_mean", "", "R / ⟨R⟩", v)
 }
 
 pub fn snapshots(id: &str, o: &RunOutput) -> Table {
     let sn = &o.snapshots;
     let n: usize = sn.iter().map(|s| s.id.len()).sum();
-    let each = |f: fn(&crate::engine::observe::Snapshot) -> f64| sn.iter().flat_map(move |s| std::iter::repeat_n(f(s), s.id.len()));
-    Table::new("snapshots", "One row per bubble at each snapshot time: the configuration.")
-        .str("run_id", "", "replica identity", rep(id, n))
-        .f64("t_star", "t*", "coarsening time", each(|s| s.t_star))
-        .f64("lx", "length", "box width", each(|s| s.lx))
-        .f64("ly", "length", "box height", each(|s| s.ly))
-        .u32("bubble", "", "stable bubble identity (index at preparation)", sn.iter().flat_map(|s| s.id.iter().copied()))
-        .f64("x", "length", "position, wrapped into [0, lx)", sn.iter().flat_map(|s| s.pos.iter().map(|p| p[0])))
-        .f64("y", "length", "position, wrapped into [0, ly)", sn.iter().flat_map(|s| s.pos.iter().map(|p| p[1])))
-        .f64("radius", "length", "radius", sn.iter().flat_map(|s| s.radius.iter().copied()))
+    let each = |f: fn(&crate::engine::observe::Snapshot) -> f64| {
+        sn.iter().flat_map(move |s| std::iter::repeat_n(f(s), s.id.len()))
+    };
+    Table::new(
+        "snapshots",
+        "One row per bubble at each snapshot time: the configuration.",
+    )
+    .str("run_id", "", "replica identity", rep(id, n))
+    .f64("t_star", "t*", "coarsening time", each(|s| s.t_star))
+    .f64("lx", "length", "box width", each(|s| s.lx))
+    .f64("ly", "length", "box height", each(|s| s.ly))
+    .u32(
+        "bubble",
+        "",
+        "stable bubble identity (index at preparation)",
+        sn.iter().flat_map(|s| s.id.iter().copied()),
+    )
+    .f64(
+        "x",
+        "length",
+        "position, wrapped into [0, lx)",
+        sn.iter().flat_map(|s| s.pos.iter().map(|p| p[0])),
+    )
+    .f64(
+        "y",
+        "length",
+        "position, wrapped into [0, ly)",
+        sn.iter().flat_map(|s| s.pos.iter().map(|p| p[1])),
+    )
+    .f64(
+        "radius",
+        "length",
+        "radius",
+        sn.iter().flat_map(|s| s.radius.iter().copied()),
+    )
 }
 
 /// One row per replica: parameters, provenance and outcome.
@@ -84,47 +215,206 @@ pub fn runs(rows: &[(RunInfo<'_>, &RunOutput)]) -> Table {
     let p = |f: fn(&ModelParams) -> f64| rows.iter().map(move |(i, _)| f(i.params)).collect::<Vec<_>>();
     let first = |o: &RunOutput, f: fn(&crate::engine::observe::Sample) -> f64| o.samples.first().map_or(f64::NAN, f);
     let last = |o: &RunOutput, f: fn(&crate::engine::observe::Sample) -> f64| o.samples.last().map_or(f64::NAN, f);
-    let prep = |o: &RunOutput, f: fn(&crate::engine::prepare::Preparation) -> f64| o.preparation.as_ref().map_or(f64::NAN, f);
-    Table::new("runs", "One row per replica: every parameter, provenance and how the run ended.")
-        .str("run_id", "", "replica identity", rows.iter().map(|(i, _)| i.run_id))
-        .u64("seed", "", "seed of the replica's ChaCha8 stream", rows.iter().map(|(i, _)| i.params.seed))
-        .f64("phi", "", "target gas fraction φ0", p(|m| m.phi))
-        .f64("kappa", "", "κ", p(|m| m.kappa))
-        .u64("n", "", "initial number of bubbles", rows.iter().map(|(i, _)| i.params.n as u64))
-        .f64("mean_radius", "length", "R̄", p(|m| m.mean_radius))
-        .f64("polydispersity", "", "sd of initial radii / R̄", p(|m| m.polydispersity))
-        .f64("t_end", "t*", "requested end", p(|m| m.t_end))
-        .u64("n_min", "", "run ends below this many bubbles", rows.iter().map(|(i, _)| i.params.n_min as u64))
-        .f64("tol", "length", "Heun absolute tolerance", p(|m| m.tol))
-        .str("mean_field", "", "R_c form: harmonic | arithmetic | free_perimeter", rows.iter().map(|(i, _)| i.params.mean_field.name()))
-        .str("removal", "", "vanishing threshold read as volume | radius", rows.iter().map(|(i, _)| format!("{:?}", i.params.removal).to_lowercase()))
-        .f64("removal_threshold", "length² or length", "vanishing threshold", p(|m| m.removal_threshold))
-        .f64("eps_k", "", "ε_K = K / R̄² per unit mechanical time", p(|m| m.eps_k))
-        .bool("films", "", "thin-film exchange on", rows.iter().map(|(i, _)| i.params.films))
-        .bool("frozen_positions", "", "positions frozen during coarsening", rows.iter().map(|(i, _)| i.params.frozen_positions))
-        .f64("contact_tol", "", "overlap above which a pair is a contact", p(|m| m.contact_tol))
-        .f64("phi_initial", "", "gas fraction of the random placement", p(|m| m.phi_initial))
-        .f64("compress_time", "mechanical time", "duration of the compression", p(|m| m.compress_time))
-        .f64("relax_dt", "mechanical time", "step of compression and relaxation", p(|m| m.relax_dt))
-        .str("relax", "", "relaxation method: paper | fire", rows.iter().map(|(i, _)| format!("{:?}", i.params.relax).to_lowercase()))
-        .f64("skin", "R̄", "Verlet skin", p(|m| m.skin))
-        .str("status", "", "done | failed", rows.iter().map(|(_, o)| if o.end.error().is_some() { "failed" } else { "done" }))
-        .str("end_reason", "", "t_end | n_min | error", rows.iter().map(|(_, o)| o.end.reason()))
-        .opt_str("error", "", "why the run failed (null when it did not)", rows.iter().map(|(_, o)| o.end.error()))
-        .f64("t_star_final", "t*", "coarsening time reached", rows.iter().map(|(_, o)| o.t_star_final))
-        .u64("n_final", "", "bubbles left", rows.iter().map(|(_, o)| o.samples.last().map_or(0, |s| s.n as u64)))
-        .u64("removed", "", "bubbles removed", rows.iter().map(|(_, o)| o.removed as u64))
-        .f64("volume_drift_final", "", "relative change of Σ V over the run", rows.iter().map(|(_, o)| last(o, |s| s.volume_drift)))
-        .f64("mean_r_initial", "length", "⟨R⟩ at t* = 0", rows.iter().map(|(_, o)| first(o, |s| s.mean_r)))
-        .f64("mean_r_final", "length", "⟨R⟩ at the end", rows.iter().map(|(_, o)| last(o, |s| s.mean_r)))
-        .u64("relax_iterations", "", "iterations of the relaxation", rows.iter().map(|(_, o)| o.preparation.as_ref().map_or(0, |p| p.relax.iterations as u64)))
-        .bool("relax_converged", "", "whether the relaxation criterion was met", rows.iter().map(|(_, o)| o.preparation.as_ref().is_some_and(|p| p.relax.converged)))
-        .f64("relax_residual", "", "max residual / mean contact force after relaxation", rows.iter().map(|(_, o)| prep(o, |p| p.relax.residual)))
-        .u64("steps_accepted", "", "accepted coarsening steps", rows.iter().map(|(_, o)| o.steps.accepted))
-        .u64("steps_rejected", "", "rejected coarsening steps", rows.iter().map(|(_, o)| o.steps.rejected_error + o.steps.rejected_volume))
-        .f64("wall_seconds", "s", "wall time of the replica (not part of the deterministic data)", rows.iter().map(|(i, _)| i.wall_seconds))
-        .str("engine_version", "", "wetfoam version", rows.iter().map(|_| env!("CARGO_PKG_VERSION")))
-        .str("schema_version", "", "results-schema version", rows.iter().map(|_| SCHEMA_VERSION))
+    let prep =
+        |o: &RunOutput, f: fn(&crate::engine::prepare::Preparation) -> f64| o.preparation.as_ref().map_or(f64::NAN, f);
+    Table::new(
+        "runs",
+        "One row per replica: every parameter, provenance and how the run ended.",
+    )
+    .str("run_id", "", "replica identity", rows.iter().map(|(i, _)| i.run_id))
+    .u64(
+        "seed",
+        "",
+        "seed of the replica's ChaCha8 stream",
+        rows.iter().map(|(i, _)| i.params.seed),
+    )
+    .f64("phi", "", "target gas fraction φ0", p(|m| m.phi))
+    .f64("kappa", "", "κ", p(|m| m.kappa))
+    .u64(
+        "n",
+        "",
+        "initial number of bubbles",
+        rows.iter().map(|(i, _)| i.params.n as u64),
+    )
+    .f64("mean_radius", "length", "R̄", p(|m| m.mean_radius))
+    .f64("polydispersity", "", "sd of initial radii / R̄", p(|m| m.polydispersity))
+    .f64("t_end", "t*", "requested end", p(|m| m.t_end))
+    .u64(
+        "n_min",
+        "",
+        "run ends below this many bubbles",
+        rows.iter().map(|(i, _)| i.params.n_min as u64),
+    )
+    .f64("tol", "length", "Heun absolute tolerance", p(|m| m.tol))
+    .str(
+        "mean_field",
+        "",
+        "R_c form: harmonic | arithmetic | free_perimeter",
+        rows.iter().map(|(i, _)| i.params.mean_field.name()),
+    )
+    .str(
+        "removal",
+        "",
+        "vanishing threshold read as volume | radius",
+        rows.iter()
+            .map(|(i, _)| format!("{:?}", i.params.removal).to_lowercase()),
+    )
+    .f64(
+        "removal_threshold",
+        "length² or length",
+        "vanishing threshold",
+        p(|m| m.removal_threshold),
+    )
+    .f64("eps_k", "", "ε_K = K / R̄² per unit mechanical time", p(|m| m.eps_k))
+    .bool(
+        "films",
+        "",
+        "thin-film exchange on",
+        rows.iter().map(|(i, _)| i.params.films),
+    )
+    .bool(
+        "frozen_positions",
+        "",
+        "positions frozen during coarsening",
+        rows.iter().map(|(i, _)| i.params.frozen_positions),
+    )
+    .f64(
+        "contact_tol",
+        "",
+        "overlap above which a pair is a contact",
+        p(|m| m.contact_tol),
+    )
+    .f64(
+        "phi_initial",
+        "",
+        "gas fraction of the random placement",
+        p(|m| m.phi_initial),
+    )
+    .f64(
+        "compress_time",
+        "mechanical time",
+        "duration of the compression",
+        p(|m| m.compress_time),
+    )
+    .f64(
+        "relax_dt",
+        "mechanical time",
+        "step of compression and relaxation",
+        p(|m| m.relax_dt),
+    )
+    .str(
+        "relax",
+        "",
+        "relaxation method: paper | fire",
+        rows.iter().map(|(i, _)| format!("{:?}", i.params.relax).to_lowercase()),
+    )
+    .f64("skin", "R̄", "Verlet skin", p(|m| m.skin))
+    .str(
+        "status",
+        "",
+        "done | failed",
+        rows.iter()
+            .map(|(_, o)| if o.end.error().is_some() { "failed" } else { "done" }),
+    )
+    .str(
+        "end_reason",
+        "",
+        "t_end | n_min | error",
+        rows.iter().map(|(_, o)| o.end.reason()),
+    )
+    .opt_str(
+        "error",
+        "",
+        "why the run failed (null when it did not)",
+        rows.iter().map(|(_, o)| o.end.error()),
+    )
+    .f64(
+        "t_star_final",
+        "t*",
+        "coarsening time reached",
+        rows.iter().map(|(_, o)| o.t_star_final),
+    )
+    .u64(
+        "n_final",
+        "",
+        "bubbles left",
+        rows.iter().map(|(_, o)| o.samples.last().map_or(0, |s| s.n as u64)),
+    )
+    .u64(
+        "removed",
+        "",
+        "bubbles removed",
+        rows.iter().map(|(_, o)| o.removed as u64),
+    )
+    .f64(
+        "volume_drift_final",
+        "",
+        "relative change of Σ V over the run",
+        rows.iter().map(|(_, o)| last(o, |s| s.volume_drift)),
+    )
+    .f64(
+        "mean_r_initial",
+        "length",
+        "⟨R⟩ at t* = 0",
+        rows.iter().map(|(_, o)| first(o, |s| s.mean_r)),
+    )
+    .f64(
+        "mean_r_final",
+        "length",
+        "⟨R⟩ at the end",
+        rows.iter().map(|(_, o)| last(o, |s| s.mean_r)),
+    )
+    .u64(
+        "relax_iterations",
+        "",
+        "iterations of the relaxation",
+        rows.iter()
+            .map(|(_, o)| o.preparation.as_ref().map_or(0, |p| p.relax.iterations as u64)),
+    )
+    .bool(
+        "relax_converged",
+        "",
+        "whether the relaxation criterion was met",
+        rows.iter()
+            .map(|(_, o)| o.preparation.as_ref().is_some_and(|p| p.relax.converged)),
+    )
+    .f64(
+        "relax_residual",
+        "",
+        "max residual / mean contact force after relaxation",
+        rows.iter().map(|(_, o)| prep(o, |p| p.relax.residual)),
+    )
+    .u64(
+        "steps_accepted",
+        "",
+        "accepted coarsening steps",
+        rows.iter().map(|(_, o)| o.steps.accepted),
+    )
+    .u64(
+        "steps_rejected",
+        "",
+        "rejected coarsening steps",
+        rows.iter()
+            .map(|(_, o)| o.steps.rejected_error + o.steps.rejected_volume),
+    )
+    .f64(
+        "wall_seconds",
+        "s",
+        "wall time of the replica (not part of the deterministic data)",
+        rows.iter().map(|(i, _)| i.wall_seconds),
+    )
+    .str(
+        "engine_version",
+        "",
+        "wetfoam version",
+        rows.iter().map(|_| env!("CARGO_PKG_VERSION")),
+    )
+    .str(
+        "schema_version",
+        "",
+        "results-schema version",
+        rows.iter().map(|_| SCHEMA_VERSION),
+    )
 }
 
 /// The published description of every table (results-schema/<table>.md), generated from
@@ -140,10 +430,17 @@ pub fn schema_pages() -> Vec<(&'static str, String)> {
         steps: Default::default(),
         removed: 0,
     };
-    let tables = [timeseries("", &empty), distributions("", &empty), snapshots("", &empty), runs(&[])];
+    let tables = [
+        timeseries("", &empty),
+        distributions("", &empty),
+        snapshots("", &empty),
+        runs(&[]),
+    ];
     let mut out: Vec<(&'static str, String)> = tables.iter().map(|t| (t.name, t.describe())).collect();
-    out.push(("README", format!(
-        "# wetfoam results schema, version {SCHEMA_VERSION}\n\n\
+    out.push((
+        "README",
+        format!(
+            "# wetfoam results schema, version {SCHEMA_VERSION}\n\n\
          Generated by `wetfoam schema --write results-schema`; a test fails when this directory\n\
          and the writer disagree.\n\n\
          - Lengths are in the units of MODEL.md §6 (mean initial radius R̄ = 0.006 by default);\n\
@@ -158,6 +455,7 @@ pub fn schema_pages() -> Vec<(&'static str, String)> {
            multi-file scan.\n\
          - Determinism: every table but the `wall_seconds` column of `runs` is bit-identical for\n\
            the same parameters and seed.\n\nTables: timeseries, distributions, snapshots, runs.\n"
-    )));
+        ),
+    ));
     out
 }
