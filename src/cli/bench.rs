@@ -25,14 +25,22 @@ pub struct BenchArgs {
     /// Skip the (slow) standard-preparation timing.
     #[arg(long)]
     pub skip_preparation: bool,
+    /// Accepted coarsening steps timed per size (after 100 warm-up steps).
+    #[arg(long, default_value_t = 1000)]
+    pub coarsening_steps: usize,
+    /// Measure only the coarsening step (for profilers).
+    #[arg(long)]
+    pub only_coarsening: bool,
 }
 
 pub fn main(a: BenchArgs) -> Result<i32> {
     println!("wetfoam bench (one core; φ = 0.90)");
     for &n in &a.sizes {
-        euler(n, a.euler_steps)?;
-        rebuild(n)?;
-        coarsening(n, !a.skip_preparation)?;
+        if !a.only_coarsening {
+            euler(n, a.euler_steps)?;
+            rebuild(n)?;
+        }
+        coarsening(n, a.coarsening_steps, !a.skip_preparation && !a.only_coarsening)?;
     }
     Ok(0)
 }
@@ -83,7 +91,7 @@ fn rebuild(n: usize) -> Result<()> {
 }
 
 /// Accepted coarsening steps (films + continuous phase, Heun) on a prepared packing.
-fn coarsening(n: usize, time_preparation: bool) -> Result<()> {
+fn coarsening(n: usize, steps: usize, time_preparation: bool) -> Result<()> {
     let p = ModelParams {
         n,
         phi: 0.90,
@@ -126,7 +134,6 @@ fn coarsening(n: usize, time_preparation: bool) -> Result<()> {
     for _ in 0..100 {
         step(&mut foam, &mut heun, &mut list)?;
     }
-    let steps = 1000;
     let a0 = heun.stats;
     let t = Instant::now();
     for _ in 0..steps {

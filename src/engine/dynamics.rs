@@ -3,7 +3,7 @@
 
 use super::chord::chord_with_inverse;
 use super::energy::ContactSums;
-use super::gas::{ContinuousPhase, film_flux, free_perimeter_in_place};
+use super::gas::{ContinuousPhase, film_flux};
 use super::params::{MeanField, ModelParams};
 use super::partition::Pair;
 use super::space::PeriodicBox;
@@ -45,64 +45,105 @@ impl Dynamics {
         dvol: &mut [f64],
         scratch: &mut RatesScratch,
     ) {
-        let n = radius.len();
-        vel.iter_mut().for_each(|v| *v = [0.0, 0.0]);
-        dvol.iter_mut().for_each(|v| *v = 0.0);
         let need_cover = self.continuous.form == MeanField::FreePerimeter && self.continuous.kappa > 0.0;
-        scratch.covered.clear();
-        scratch.covered.resize(n, 0.0);
+        // Pack what the pair loop reads, (x, y, R, 1/R), and what it writes,
+        // (v_x, v_y, dV/dt, Σ_j A_ij), one cache line per bubble.
+        scratch.state.clear();
+        scratch
+            .state
+            .extend(pos.iter().zip(radius).map(|(p, &r)| [p[0], p[1], r, 1.0 / r]));
+        scratch.acc.clear();
+        scratch.acc.resize(radius.len(), [0.0; 4]);
+        let (st, acc) = (&scratch.state[..], &mut scratch.acc[..]);
+        match (self.mobile, self.films, need_cover) {
+            (false, false, false) => {}
+            (true, false, false) => self.pair_loop::<true, false, false>(st, bx, pairs, acc),
+            (false, true, false) => self.pair_loop::<false, true, false>(st, bx, pairs, acc),
+            (true, true, false) => self.pair_loop::<true, true, false>(st, bx, pairs, acc),
+            (false, false, true) => self.pair_loop::<false, false, true>(st, bx, pairs, acc),
+            (true, false, true) => self.pair_loop::<true, false, true>(st, bx, pairs, acc),
+            (false, true, true) => self.pair_loop::<false, true, true>(st, bx, pairs, acc),
+            (true, true, true) => self.pair_loop::<true, true, true>(st, bx, pairs, acc),
+        }
+        let free_perimeter = &mut scratch.free_perimeter;
+        free_perimeter.clear();
+        if need_cover {
+            // F_i = max(0, 2π R_i − Σ_j A_ij)
+            free_perimeter.extend(
+                acc.iter()
+                    .zip(radius)
+                    .map(|(a, &r)| (2.0 * std::f64::consts::PI * r - a[3]).max(0.0)),
+            );
+        }
+        for ((v, dv), a) in vel.iter_mut().zip(dvol.iter_mut()).zip(acc.iter()) {
+            *v = [a[0], a[1]];
+            *dv = a[2];
+        }
         scratch.inv_r.clear();
-        scratch.inv_r.extend(radius.iter().map(|r| 1.0 / r));
-        let (covered, inv_r) = (&mut scratch.covered, &scratch.inv_r);
+        scratch.inv_r.extend(st.iter().map(|s| s[3]));
+        let phi = super::foam::Foam::phi_of(radius, bx);
+        self.continuous.add(radius, &scratch.inv_r, phi, free_perimeter, dvol);
+    }
+
+    /// The pair loop, specialised on what it computes: the mechanics (`M`), the thin-film
+    /// term (`F`) and the covered perimeter (`C`).
+    #[inline]
+    fn pair_loop<const M: bool, const F: bool, const C: bool>(
+        &self,
+        st: &[[f64; 4]],
+        bx: &PeriodicBox,
+        pairs: &[Pair],
+        acc: &mut [[f64; 4]],
+    ) {
         let (f0, k) = (self.f0, self.continuous.k);
-        if self.mobile || self.films || need_cover {
-            for p in pairs {
-                let (i, j) = (p.i as usize, p.j as usize);
-                let dx = pos[i][0] - pos[j][0] + p.sx as f64 * bx.lx;
-                let dy = pos[i][1] - pos[j][1] + p.sy as f64 * bx.ly;
-                let (ri, rj) = (radius[i], radius[j]);
-                let sum_r = ri + rj;
-                let d2 = dx * dx + dy * dy;
-                if d2 >= sum_r * sum_r {
-                    continue;
-                }
-                let d = d2.sqrt();
-                let inv_d = 1.0 / d;
-                if self.mobile {
-                    let c = f0 * (1.0 - d / sum_r) * inv_d;
-                    vel[i][0] += c * dx;
-                    vel[i][1] += c * dy;
-                    vel[j][0] -= c * dx;
-                    vel[j][1] -= c * dy;
-                }
-                if self.films || need_cover {
-                    let a = chord_with_inverse(d2, inv_d, ri, rj);
-                    if self.films {
-                        // thin-film term, once per pair (antisymmetric)
-                        let q = film_flux(k, a, inv_r[i], inv_r[j]);
-                        dvol[i] += q;
-                        dvol[j] -= q;
-                    }
-                    if need_cover {
-                        covered[i] += a;
-                        covered[j] += a;
-                    }
+        for p in pairs {
+            let (i, j) = (p.i as usize, p.j as usize);
+            let (a, b) = (st[i], st[j]);
+            let dx = a[0] - b[0] + p.sx as f64 * bx.lx;
+            let dy = a[1] - b[1] + p.sy as f64 * bx.ly;
+            let (ri, rj) = (a[2], b[2]);
+            let sum_r = ri + rj;
+            let d2 = dx * dx + dy * dy;
+            if d2 >= sum_r * sum_r {
+                continue;
+            }
+            let d = d2.sqrt();
+            let inv_d = 1.0 / d;
+            let (mut fx, mut fy, mut q, mut chord) = (0.0, 0.0, 0.0, 0.0);
+            if M {
+                // F0 ε n (MODEL.md §2)
+                let c = f0 * (1.0 - d / sum_r) * inv_d;
+                fx = c * dx;
+                fy = c * dy;
+            }
+            if F || C {
+                chord = chord_with_inverse(d2, inv_d, ri, rj);
+                if F {
+                    // thin-film term, once per pair (antisymmetric)
+                    q = film_flux(k, chord, a[3], b[3]);
                 }
             }
+            let ai = &mut acc[i];
+            ai[0] += fx;
+            ai[1] += fy;
+            ai[2] += q;
+            ai[3] += chord;
+            let aj = &mut acc[j];
+            aj[0] -= fx;
+            aj[1] -= fy;
+            aj[2] -= q;
+            aj[3] += chord;
         }
-        if need_cover {
-            free_perimeter_in_place(radius, covered);
-        }
-        let phi = super::foam::Foam::phi_of(radius, bx);
-        self.continuous.add(radius, inv_r, phi, covered, dvol);
     }
 }
 
 /// Per-bubble scratch of `Dynamics::rates` (reused; no allocation once sized).
 #[derive(Clone, Debug, Default)]
 pub struct RatesScratch {
-    covered: Vec<f64>,
+    state: Vec<[f64; 4]>,
+    acc: Vec<[f64; 4]>,
     inv_r: Vec<f64>,
+    free_perimeter: Vec<f64>,
 }
 
 impl super::foam::Foam {

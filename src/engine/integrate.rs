@@ -132,17 +132,19 @@ impl Heun {
             if h.is_nan() || h < DT_FLOOR {
                 return Err(StepError::Underflow(h, DT_FLOOR));
             }
-            // predictor
+            // predictor (slices of equal length let the loop run without bounds checks)
             let mut positive = true;
-            for k in 0..n {
-                self.pos1[k] = [
-                    foam.pos[k][0] + h * self.vel0[k][0],
-                    foam.pos[k][1] + h * self.vel0[k][1],
-                ];
-                let v = foam.vol[k] + h * self.dvol0[k];
-                positive &= v > 0.0;
-                self.vol1[k] = v;
-                self.rad1[k] = radius_of(v);
+            {
+                let (pos, vol) = (&foam.pos[..n], &foam.vol[..n]);
+                let (vel0, dvol0) = (&self.vel0[..n], &self.dvol0[..n]);
+                let (pos1, vol1, rad1) = (&mut self.pos1[..n], &mut self.vol1[..n], &mut self.rad1[..n]);
+                for k in 0..n {
+                    pos1[k] = [pos[k][0] + h * vel0[k][0], pos[k][1] + h * vel0[k][1]];
+                    let v = vol[k] + h * dvol0[k];
+                    positive &= v > 0.0;
+                    vol1[k] = v;
+                    rad1[k] = radius_of(v.max(0.0));
+                }
             }
             if !positive {
                 self.stats.rejected_volume += 1;
@@ -164,19 +166,29 @@ impl Heun {
             // corrector and error estimate, without writing the state yet
             let half = 0.5 * h;
             let mut err = 0.0f64;
+            let mut finite = true;
             let mut positive = true;
-            for k in 0..n {
-                let ex = (half * (self.vel1[k][0] - self.vel0[k][0])).abs();
-                let ey = (half * (self.vel1[k][1] - self.vel0[k][1])).abs();
-                let v2 = foam.vol[k] + half * (self.dvol0[k] + self.dvol1[k]);
-                positive &= v2 > 0.0;
-                let r2 = radius_of(v2.max(0.0));
-                self.rad2[k] = r2;
-                let er = (r2 - self.rad1[k]).abs();
-                err = err.max(ex).max(ey).max(er);
+            {
+                let vol = &foam.vol[..n];
+                let (vel0, dvol0, vel1, dvol1) = (&self.vel0[..n], &self.dvol0[..n], &self.vel1[..n], &self.dvol1[..n]);
+                let (rad1, rad2) = (&self.rad1[..n], &mut self.rad2[..n]);
+                for k in 0..n {
+                    let ex = (half * (vel1[k][0] - vel0[k][0])).abs();
+                    let ey = (half * (vel1[k][1] - vel0[k][1])).abs();
+                    let v2 = vol[k] + half * (dvol0[k] + dvol1[k]);
+                    positive &= v2 > 0.0;
+                    let r2 = radius_of(v2.max(0.0));
+                    rad2[k] = r2;
+                    let er = (r2 - rad1[k]).abs();
+                    // plain comparisons: f64::max would hide a NaN, `finite` catches it
+                    let e = if ex > ey { ex } else { ey };
+                    let e = if er > e { er } else { e };
+                    finite &= (ex + ey + er).is_finite();
+                    err = if e > err { e } else { err };
+                }
             }
-            if !err.is_finite() {
-                return Err(StepError::NonFinite(err));
+            if !finite || !err.is_finite() {
+                return Err(StepError::NonFinite(if finite { err } else { f64::NAN }));
             }
             if !positive {
                 self.stats.rejected_volume += 1;
@@ -193,11 +205,16 @@ impl Heun {
                 self.dt = h * factor.min(1.0);
                 continue;
             }
-            for k in 0..n {
-                foam.pos[k][0] += half * (self.vel0[k][0] + self.vel1[k][0]);
-                foam.pos[k][1] += half * (self.vel0[k][1] + self.vel1[k][1]);
-                foam.vol[k] += half * (self.dvol0[k] + self.dvol1[k]);
-                foam.radius[k] = self.rad2[k];
+            {
+                let (pos, vol, radius) = (&mut foam.pos[..n], &mut foam.vol[..n], &mut foam.radius[..n]);
+                let (vel0, dvol0, vel1, dvol1) = (&self.vel0[..n], &self.dvol0[..n], &self.vel1[..n], &self.dvol1[..n]);
+                let rad2 = &self.rad2[..n];
+                for k in 0..n {
+                    pos[k][0] += half * (vel0[k][0] + vel1[k][0]);
+                    pos[k][1] += half * (vel0[k][1] + vel1[k][1]);
+                    vol[k] += half * (dvol0[k] + dvol1[k]);
+                    radius[k] = rad2[k];
+                }
             }
             let next = h * factor;
             self.dt = if capped { self.dt.max(next) } else { next };
