@@ -208,13 +208,13 @@ impl Heun {
             {
                 let (pos, vol, radius) = (&mut foam.pos[..n], &mut foam.vol[..n], &mut foam.radius[..n]);
                 let (vel0, dvol0, vel1, dvol1) = (&self.vel0[..n], &self.dvol0[..n], &self.vel1[..n], &self.dvol1[..n]);
-                let rad2 = &self.rad2[..n];
                 for k in 0..n {
                     pos[k][0] += half * (vel0[k][0] + vel1[k][0]);
                     pos[k][1] += half * (vel0[k][1] + vel1[k][1]);
                     vol[k] += half * (dvol0[k] + dvol1[k]);
-                    radius[k] = rad2[k];
                 }
+                // the corrector's radii, computed from the same volumes
+                radius.copy_from_slice(&self.rad2[..n]);
             }
             let next = h * factor;
             self.dt = if capped { self.dt.max(next) } else { next };
