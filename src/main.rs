@@ -20,6 +20,12 @@ struct Cli {
 enum Command {
     /// Prepare and coarsen one replica; write its tables as Parquet.
     Run(cli::run::RunArgs),
+    /// Print the replicas a sweep manifest expands into, without running.
+    Plan(cli::plan::PlanArgs),
+    /// Run the replicas of a sweep manifest that are not complete yet.
+    Sweep(cli::sweep::SweepArgs),
+    /// Summarise a sweep's results directory: done / failed / missing per grid point.
+    Status(cli::status::StatusArgs),
     /// Print figures for the engine's hot paths.
     Bench(cli::bench::BenchArgs),
     /// Print the published description of every table.
@@ -31,6 +37,9 @@ fn main() {
     let result = match cli.command {
         Command::Run(a) => cli::run::main(a),
         Command::Bench(a) => cli::bench::main(a),
+        Command::Plan(a) => cli::plan::main(a),
+        Command::Sweep(a) => cli::sweep::main(a),
+        Command::Status(a) => cli::status::main(a),
         Command::Schema(a) => cli::schema::main(a),
     };
     match result {

@@ -1,5 +1,8 @@
 //! The command line: one file per subcommand.
 
 pub mod bench;
+pub mod plan;
 pub mod run;
 pub mod schema;
+pub mod status;
+pub mod sweep;

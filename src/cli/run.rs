@@ -200,6 +200,9 @@ pub fn main(a: RunArgs) -> Result<i32> {
         run_id: &id,
         params: &p,
         wall_seconds: wall,
+        sweep: "",
+        replica: 0,
+        manifest_hash: "",
     };
     for t in [
         tables::timeseries(&id, &out),

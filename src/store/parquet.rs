@@ -48,13 +48,17 @@ pub fn arrow_schema(t: &Table) -> Schema {
 /// file) with the given key-value metadata.
 pub fn write_table(t: &Table, path: &Path, metadata: &[(String, String)]) -> Result<(), StoreError> {
     let schema = Arc::new(arrow_schema(t));
-    let batch =
-        RecordBatch::try_new(schema.clone(), t.columns.iter().map(|c| c.data.clone()).collect()).map_err(|source| {
-            StoreError::Arrow {
-                table: t.name.to_string(),
-                source,
-            }
-        })?;
+    let batch = RecordBatch::try_new(schema, t.columns.iter().map(|c| c.data.clone()).collect()).map_err(|source| {
+        StoreError::Arrow {
+            table: t.name.to_string(),
+            source,
+        }
+    })?;
+    write_batch(&batch, path, metadata)
+}
+
+/// Write one batch atomically as zstd Parquet.
+pub fn write_batch(batch: &RecordBatch, path: &Path, metadata: &[(String, String)]) -> Result<(), StoreError> {
     let kv = metadata
         .iter()
         .map(|(k, v)| KeyValue::new(k.clone(), v.clone()))
@@ -73,8 +77,8 @@ pub fn write_table(t: &Table, path: &Path, metadata: &[(String, String)]) -> Res
         path: shown(&tmp),
         source,
     };
-    let mut w = ArrowWriter::try_new(file, schema, Some(props)).map_err(pq)?;
-    w.write(&batch).map_err(pq)?;
+    let mut w = ArrowWriter::try_new(file, batch.schema(), Some(props)).map_err(pq)?;
+    w.write(batch).map_err(pq)?;
     let file = w.into_inner().map_err(pq)?;
     file.sync_all().map_err(|source| StoreError::Io {
         path: shown(&tmp),

@@ -13,7 +13,16 @@ pub struct RunInfo<'a> {
     pub run_id: &'a str,
     pub params: &'a ModelParams,
     pub wall_seconds: f64,
+    /// Sweep name ("" for a single `wetfoam run`).
+    pub sweep: &'a str,
+    /// Replica index within its grid point.
+    pub replica: usize,
+    /// BLAKE3 of the manifest text ("" for a single run).
+    pub manifest_hash: &'a str,
 }
+
+/// The git commit wetfoam was built from ("" when unknown).
+pub const GIT_COMMIT: &str = env!("WETFOAM_GIT_COMMIT");
 
 fn rep(id: &str, n: usize) -> impl Iterator<Item = &str> {
     std::iter::repeat_n(id, n)
@@ -222,6 +231,18 @@ pub fn runs(rows: &[(RunInfo<'_>, &RunOutput)]) -> Table {
         "One row per replica: every parameter, provenance and how the run ended.",
     )
     .str("run_id", "", "replica identity", rows.iter().map(|(i, _)| i.run_id))
+    .str(
+        "sweep",
+        "",
+        "sweep name (empty for a single run)",
+        rows.iter().map(|(i, _)| i.sweep),
+    )
+    .u64(
+        "replica",
+        "",
+        "replica index within its grid point",
+        rows.iter().map(|(i, _)| i.replica as u64),
+    )
     .u64(
         "seed",
         "",
@@ -408,6 +429,18 @@ pub fn runs(rows: &[(RunInfo<'_>, &RunOutput)]) -> Table {
         "",
         "wetfoam version",
         rows.iter().map(|_| env!("CARGO_PKG_VERSION")),
+    )
+    .str(
+        "git_commit",
+        "",
+        "git commit of the build (empty when unknown)",
+        rows.iter().map(|_| GIT_COMMIT),
+    )
+    .str(
+        "manifest_hash",
+        "",
+        "BLAKE3 of the manifest text (empty for a single run)",
+        rows.iter().map(|(i, _)| i.manifest_hash),
     )
     .str(
         "schema_version",

@@ -1,0 +1,66 @@
+//! `wetfoam sweep`: run every replica of a manifest that is not complete yet.
+
+use anyhow::Result;
+use clap::Args;
+use std::path::PathBuf;
+use wetfoam::sweep::{exec, expand, manifest};
+
+#[derive(Args, Debug)]
+#[command(
+    after_help = "EXAMPLES:\n  wetfoam sweep sweeps/smoke.toml\n  wetfoam sweep sweeps/phi-scan.toml --out /scratch/phi-scan --jobs 16\n  wetfoam sweep sweeps/smoke.toml --force   # rerun everything"
+)]
+pub struct SweepArgs {
+    /// The sweep manifest (TOML).
+    pub manifest: PathBuf,
+    /// Results directory [default: results/<sweep name>].
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Replicas run at once [default: the number of cores].
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Rerun replicas that are already complete.
+    #[arg(long)]
+    pub force: bool,
+    /// No progress output.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+pub fn main(a: SweepArgs) -> Result<i32> {
+    let (m, src) = manifest::load(&a.manifest)?;
+    let plan = expand::expand(&m)?;
+    let out = a.out.unwrap_or_else(|| PathBuf::from("results").join(&m.name));
+    let jobs = a
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    if !a.quiet {
+        eprintln!(
+            "sweep {}: {} replicas -> {} ({} jobs)",
+            m.name,
+            plan.len(),
+            out.display(),
+            jobs
+        );
+    }
+    let o = exec::Options {
+        out: out.clone(),
+        jobs,
+        force: a.force,
+        quiet: a.quiet,
+    };
+    let r = exec::run_sweep(&m, &src, &plan, &o)?;
+    println!(
+        "sweep {}: {} planned, {} already complete, {} run, {} failed, {:.1} s -> {}",
+        m.name,
+        r.planned,
+        r.skipped,
+        r.ran,
+        r.failed.len(),
+        r.wall_seconds,
+        out.display()
+    );
+    for (id, point, e) in &r.failed {
+        println!("  failed {id} ({point}): {e}");
+    }
+    Ok(if r.failed.is_empty() { 0 } else { 3 })
+}

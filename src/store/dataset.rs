@@ -1,0 +1,159 @@
+//! A sweep's results directory: one part file per replica and table, written atomically,
+//! the replica's `runs` row written last as its completion record, and `runs.parquet`
+//! assembled from those rows.
+//!
+//!     <dir>/manifest.toml
+//!     <dir>/runs.parquet                      assembled, one row per replica of the plan
+//!     <dir>/runs/<run_id>.parquet             one row: written last, marks completion
+//!     <dir>/timeseries/<run_id>.parquet       (and distributions/, snapshots/)
+
+use super::parquet::{StoreError, write_table};
+use super::table::Table;
+use arrow_array::{Array, RecordBatch, StringArray};
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use std::path::{Path, PathBuf};
+
+pub const PART_TABLES: [&str; 3] = ["timeseries", "distributions", "snapshots"];
+
+pub struct Dataset {
+    pub dir: PathBuf,
+}
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> StoreError + '_ {
+    move |source| StoreError::Io {
+        path: path.display().to_string(),
+        source,
+    }
+}
+
+/// How a replica's completion record reads.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum PartState {
+    Missing,
+    Done,
+    Failed(String),
+    /// The record exists but cannot be read (truncated or corrupt).
+    Corrupt(String),
+}
+
+impl Dataset {
+    /// Open (creating the directories) a results directory.
+    pub fn create(dir: &Path) -> Result<Dataset, StoreError> {
+        for sub in ["runs", "timeseries", "distributions", "snapshots"] {
+            let d = dir.join(sub);
+            std::fs::create_dir_all(&d).map_err(io(&d))?;
+        }
+        Ok(Dataset { dir: dir.to_path_buf() })
+    }
+
+    pub fn open(dir: &Path) -> Dataset {
+        Dataset { dir: dir.to_path_buf() }
+    }
+
+    pub fn part(&self, table: &str, run_id: &str) -> PathBuf {
+        self.dir.join(table).join(format!("{run_id}.parquet"))
+    }
+
+    /// Remove temporary files left by an interrupted writer.
+    pub fn clean_temporaries(&self) -> Result<usize, StoreError> {
+        let mut n = 0;
+        for sub in ["", "runs", "timeseries", "distributions", "snapshots"] {
+            let d = self.dir.join(sub);
+            let Ok(rd) = std::fs::read_dir(&d) else { continue };
+            for e in rd.flatten() {
+                if e.file_name().to_string_lossy().ends_with(".tmp") {
+                    std::fs::remove_file(e.path()).map_err(io(&e.path()))?;
+                    n += 1;
+                }
+            }
+        }
+        Ok(n)
+    }
+
+    /// Write a replica: its long tables first, its `runs` row last.
+    pub fn write_replica(
+        &self,
+        run_id: &str,
+        parts: &[Table],
+        run_row: &Table,
+        md: &[(String, String)],
+    ) -> Result<(), StoreError> {
+        for t in parts {
+            write_table(t, &self.part(t.name, run_id), md)?;
+        }
+        write_table(run_row, &self.part("runs", run_id), md)
+    }
+
+    /// Read a replica's completion record.
+    pub fn state(&self, run_id: &str) -> PartState {
+        let path = self.part("runs", run_id);
+        if !path.exists() {
+            return PartState::Missing;
+        }
+        let read = || -> Result<Option<String>, String> {
+            let b = read_all(&path).map_err(|e| e.to_string())?;
+            let col = b.column_by_name("status").ok_or("no status column")?;
+            let status = col
+                .as_any()
+                .downcast_ref::<StringArray>()
+                .ok_or("status is not a string")?;
+            if status.len() != 1 {
+                return Err(format!("{} rows, expected 1", status.len()));
+            }
+            if status.value(0) == "done" {
+                Ok(None)
+            } else {
+                let err = b
+                    .column_by_name("error")
+                    .and_then(|c| c.as_any().downcast_ref::<StringArray>().map(|a| a.value(0).to_string()));
+                Ok(Some(err.unwrap_or_default()))
+            }
+        };
+        match read() {
+            Ok(None) => {
+                // the long tables must be readable too
+                for t in PART_TABLES {
+                    if let Err(e) = read_all(&self.part(t, run_id)) {
+                        return PartState::Corrupt(format!("{t}: {e}"));
+                    }
+                }
+                PartState::Done
+            }
+            Ok(Some(e)) => PartState::Failed(e),
+            Err(e) => PartState::Corrupt(e),
+        }
+    }
+
+    /// Assemble `runs.parquet` from the completion records of `run_ids` that exist, in
+    /// that order. Returns the number of rows.
+    pub fn assemble_runs(&self, run_ids: &[String], md: &[(String, String)]) -> Result<usize, StoreError> {
+        let mut batches = vec![];
+        for id in run_ids {
+            let p = self.part("runs", id);
+            if p.exists() {
+                batches.push(read_all(&p)?);
+            }
+        }
+        let Some(first) = batches.first() else { return Ok(0) };
+        let schema = first.schema();
+        let all = arrow_select::concat::concat_batches(&schema, &batches).map_err(|source| StoreError::Arrow {
+            table: "runs".into(),
+            source,
+        })?;
+        super::parquet::write_batch(&all, &self.dir.join("runs.parquet"), md)?;
+        Ok(all.num_rows())
+    }
+}
+
+/// Read a whole Parquet file into one batch.
+pub fn read_all(path: &Path) -> Result<RecordBatch, StoreError> {
+    let shown = || path.display().to_string();
+    let f = std::fs::File::open(path).map_err(io(path))?;
+    let pq = |source| StoreError::Parquet { path: shown(), source };
+    let b = ParquetRecordBatchReaderBuilder::try_new(f).map_err(pq)?;
+    let schema = b.schema().clone();
+    let batches: Result<Vec<_>, _> = b.build().map_err(pq)?.collect();
+    let batches = batches.map_err(|source| StoreError::Arrow { table: shown(), source })?;
+    arrow_select::concat::concat_batches(&schema, &batches)
+        .map_err(|source| StoreError::Arrow { table: shown(), source })
+}

@@ -1,0 +1,198 @@
+//! Running a sweep: the replicas not yet complete, most expensive first, on a rayon pool of
+//! `jobs` threads; each replica is written as soon as it ends, its completion record last,
+//! so that an interrupted sweep resumes where it was.
+
+use super::expand::Replica;
+use super::manifest::Manifest;
+use crate::engine::run::run;
+use crate::store::dataset::{Dataset, PartState};
+use crate::store::{StoreError, tables};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use rayon::prelude::*;
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+pub struct Options {
+    pub out: PathBuf,
+    pub jobs: usize,
+    pub force: bool,
+    pub quiet: bool,
+}
+
+#[derive(Debug, Default)]
+pub struct Report {
+    pub planned: usize,
+    pub skipped: usize,
+    pub ran: usize,
+    /// (run_id, point, error) of every failed replica.
+    pub failed: Vec<(String, String, String)>,
+    pub wall_seconds: f64,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum SweepError {
+    #[error(transparent)]
+    Store(#[from] StoreError),
+    #[error("cannot build a thread pool: {0}")]
+    Pool(#[from] rayon::ThreadPoolBuildError),
+}
+
+fn metadata(m: &Manifest, r: &Replica) -> Vec<(String, String)> {
+    vec![
+        ("wetfoam.version".into(), env!("CARGO_PKG_VERSION").into()),
+        ("wetfoam.schema_version".into(), tables::SCHEMA_VERSION.into()),
+        ("wetfoam.git_commit".into(), tables::GIT_COMMIT.into()),
+        ("wetfoam.sweep".into(), m.name.clone()),
+        ("wetfoam.manifest_hash".into(), m.hash.clone()),
+        ("wetfoam.run_id".into(), r.run_id.clone()),
+        ("wetfoam.seed".into(), r.seed.to_string()),
+    ]
+}
+
+/// Run one replica and write it; Err only when the store fails.
+fn run_one(m: &Manifest, ds: &Dataset, r: &Replica) -> Result<Option<String>, StoreError> {
+    let t0 = Instant::now();
+    let out = run(&r.params, &m.schedule, &mut |_| {});
+    let info = tables::RunInfo {
+        run_id: &r.run_id,
+        params: &r.params,
+        wall_seconds: t0.elapsed().as_secs_f64(),
+        sweep: &m.name,
+        replica: r.replica,
+        manifest_hash: &m.hash,
+    };
+    let parts = [
+        tables::timeseries(&r.run_id, &out),
+        tables::distributions(&r.run_id, &out),
+        tables::snapshots(&r.run_id, &out),
+    ];
+    ds.write_replica(&r.run_id, &parts, &tables::runs(&[(info, &out)]), &metadata(m, r))?;
+    Ok(out.end.error())
+}
+
+pub fn run_sweep(m: &Manifest, src: &str, plan: &[Replica], o: &Options) -> Result<Report, SweepError> {
+    let started = Instant::now();
+    let ds = Dataset::create(&o.out)?;
+    ds.clean_temporaries()?;
+    // the manifest beside its results (atomically)
+    let mpath = o.out.join("manifest.toml");
+    let tmp = o.out.join("manifest.toml.tmp");
+    std::fs::write(&tmp, src).map_err(|source| StoreError::Io {
+        path: tmp.display().to_string(),
+        source,
+    })?;
+    std::fs::rename(&tmp, &mpath).map_err(|source| StoreError::Io {
+        path: mpath.display().to_string(),
+        source,
+    })?;
+
+    let mut todo: Vec<&Replica> = plan
+        .iter()
+        .filter(|r| o.force || ds.state(&r.run_id) != PartState::Done)
+        .collect();
+    let mut report = Report {
+        planned: plan.len(),
+        skipped: plan.len() - todo.len(),
+        ..Report::default()
+    };
+    // most expensive first, ties by identity (deterministic order of submission)
+    todo.sort_by(|a, b| b.cost().total_cmp(&a.cost()).then_with(|| a.run_id.cmp(&b.run_id)));
+
+    let pb = ProgressBar::new(todo.len() as u64);
+    let tty = std::io::stderr().is_terminal();
+    if o.quiet || !tty {
+        pb.set_draw_target(ProgressDrawTarget::hidden());
+    }
+    pb.set_style(
+        ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} {msg} ETA {eta}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    let (done, failed, running) = (AtomicUsize::new(0), AtomicUsize::new(0), AtomicUsize::new(0));
+    let msg = |pb: &ProgressBar| {
+        pb.set_message(format!(
+            "done {} failed {} running {}",
+            done.load(Ordering::Relaxed),
+            failed.load(Ordering::Relaxed),
+            running.load(Ordering::Relaxed)
+        ))
+    };
+    msg(&pb);
+    let failures = Mutex::new(vec![]);
+    let store_error: Mutex<Option<StoreError>> = Mutex::new(None);
+    let log = |line: String| {
+        if o.quiet {
+        } else if tty {
+            pb.println(line)
+        } else {
+            eprintln!("{line}")
+        }
+    };
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(o.jobs.max(1)).build()?;
+    pool.install(|| {
+        todo.par_iter().for_each(|r| {
+            if store_error.lock().expect("lock").is_some() {
+                return; // the disk failed: stop starting replicas
+            }
+            running.fetch_add(1, Ordering::Relaxed);
+            msg(&pb);
+            let t0 = Instant::now();
+            let res = run_one(m, &ds, r);
+            running.fetch_sub(1, Ordering::Relaxed);
+            match res {
+                Ok(None) => {
+                    done.fetch_add(1, Ordering::Relaxed);
+                    if !tty {
+                        log(format!(
+                            "  done   {} {} replica {} ({:.1} s)",
+                            r.run_id,
+                            r.point_label(),
+                            r.replica,
+                            t0.elapsed().as_secs_f64()
+                        ));
+                    }
+                }
+                Ok(Some(e)) => {
+                    failed.fetch_add(1, Ordering::Relaxed);
+                    log(format!(
+                        "  FAILED {} {} replica {}: {e}",
+                        r.run_id,
+                        r.point_label(),
+                        r.replica
+                    ));
+                    failures
+                        .lock()
+                        .expect("lock")
+                        .push((r.run_id.clone(), r.point_label(), e));
+                }
+                Err(e) => {
+                    log(format!("  STORE ERROR {}: {e}", r.run_id));
+                    *store_error.lock().expect("lock") = Some(e);
+                }
+            }
+            pb.inc(1);
+            msg(&pb);
+        })
+    });
+    pb.finish_and_clear();
+    if let Some(e) = store_error.into_inner().expect("lock") {
+        return Err(e.into());
+    }
+    let ids: Vec<String> = plan.iter().map(|r| r.run_id.clone()).collect();
+    let md = vec![
+        ("wetfoam.version".into(), env!("CARGO_PKG_VERSION").into()),
+        ("wetfoam.schema_version".into(), tables::SCHEMA_VERSION.into()),
+        ("wetfoam.sweep".into(), m.name.clone()),
+        ("wetfoam.manifest_hash".into(), m.hash.clone()),
+    ];
+    ds.assemble_runs(&ids, &md)?;
+    report.ran = todo.len();
+    let mut f = failures.into_inner().expect("lock");
+    f.sort();
+    report.failed = f;
+    report.wall_seconds = started.elapsed().as_secs_f64();
+    Ok(report)
+}

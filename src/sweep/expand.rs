@@ -1,0 +1,152 @@
+//! Expansion of a manifest into replicas, with identities and seeds (id scheme v1):
+//!
+//! - run_id = first 16 hex digits of BLAKE3("wetfoam-replica-v1\n" + TOML of the replica's
+//!   parameters with seed = 0 + "\nreplica=" + index). It depends only on that replica's
+//!   parameters and index, so adding grid points or replicas never changes an existing id.
+//! - seed = the first 8 bytes (little endian) of BLAKE3("wetfoam-seed-v1\n" + sweep seed +
+//!   "\n" + run_id), for the replica's ChaCha8 stream.
+
+use super::manifest::{AxisValue, Manifest, ManifestError, canonical_f64};
+use crate::engine::params::ModelParams;
+use serde::Deserialize;
+use toml::Value;
+
+/// One replica to run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Replica {
+    pub run_id: String,
+    pub seed: u64,
+    pub replica: usize,
+    /// The grid point, as (axis, value) in axis order.
+    pub point: Vec<(String, AxisValue)>,
+    pub params: ModelParams,
+}
+
+impl Replica {
+    /// A label of the grid point, e.g. `kappa=0.1 phi=0.9`.
+    pub fn point_label(&self) -> String {
+        let parts: Vec<String> = self.point.iter().map(|(k, v)| format!("{k}={v}")).collect();
+        if parts.is_empty() {
+            "(single point)".into()
+        } else {
+            parts.join(" ")
+        }
+    }
+
+    /// Relative cost: bubble-steps ∝ n · t_end / ε_K.
+    pub fn cost(&self) -> f64 {
+        self.params.n as f64 * self.params.t_end / self.params.eps_k
+    }
+}
+
+pub fn run_id(params: &ModelParams, replica: usize) -> String {
+    let canon = toml::to_string(&ModelParams {
+        seed: 0,
+        ..params.clone()
+    })
+    .expect("parameters serialise");
+    blake3::hash(format!("wetfoam-replica-v1\n{canon}\nreplica={replica}").as_bytes()).to_hex()[..16].to_string()
+}
+
+pub fn replica_seed(sweep_seed: u64, run_id: &str) -> u64 {
+    let h = blake3::hash(format!("wetfoam-seed-v1\n{sweep_seed}\n{run_id}").as_bytes());
+    u64::from_le_bytes(h.as_bytes()[..8].try_into().expect("8 bytes"))
+}
+
+fn matches(v: Option<&Value>, want: &AxisValue) -> bool {
+    match (v, want) {
+        (Some(Value::Float(x)), AxisValue::Float(w)) => canonical_f64(*x) == *w,
+        (Some(Value::Integer(x)), AxisValue::Float(w)) => canonical_f64(*x as f64) == *w,
+        (Some(Value::Integer(x)), AxisValue::Int(w)) => x == w,
+        (Some(Value::String(x)), AxisValue::Str(w)) => x == w,
+        (Some(Value::Boolean(x)), AxisValue::Bool(w)) => x == w,
+        _ => false,
+    }
+}
+
+/// Number of grid points (product of the axis lengths).
+pub fn points(m: &Manifest) -> usize {
+    m.axes.iter().map(|(_, v)| v.len()).product()
+}
+
+/// Every replica of the manifest, grid points in axis order, replicas within a point.
+pub fn expand(m: &Manifest) -> Result<Vec<Replica>, ManifestError> {
+    let n_points = points(m);
+    let mut out = Vec::with_capacity(n_points * m.replicas);
+    let mut idx = vec![0usize; m.axes.len()];
+    for _ in 0..n_points {
+        let point: Vec<(String, AxisValue)> = m
+            .axes
+            .iter()
+            .zip(&idx)
+            .map(|((k, vals), &i)| (k.clone(), vals[i].clone()))
+            .collect();
+        let mut t = m.model.clone();
+        for (k, v) in &point {
+            t.insert(k.clone(), v.to_toml());
+        }
+        let mut hits = vec![];
+        for o in &m.overrides {
+            if o.when.iter().all(|(k, w)| matches(t.get(k), w)) {
+                for (k, v) in &o.set {
+                    t.insert(k.clone(), v.clone());
+                }
+                hits.push(o.line);
+            }
+        }
+        let err = |key: &str, message: String| {
+            let line = hits.last().copied().or_else(|| m.lines.get(key).copied()).unwrap_or(0);
+            ManifestError {
+                file: m.file.clone(),
+                line,
+                message,
+            }
+        };
+        let base =
+            ModelParams::deserialize(t).map_err(|e| err("", format!("at {}: {}", label(&point), e.message())))?;
+        base.validate().map_err(|e| {
+            let line = m.lines.get(e.name).copied();
+            let line = if point.iter().any(|(k, _)| k == e.name) {
+                line
+            } else {
+                hits.last().copied().or(line)
+            };
+            ManifestError {
+                file: m.file.clone(),
+                line: line.unwrap_or(0),
+                message: format!("at {}: {e}", label(&point)),
+            }
+        })?;
+        for r in 0..m.replicas {
+            let id = run_id(&base, r);
+            let seed = replica_seed(m.seed, &id);
+            out.push(Replica {
+                run_id: id,
+                seed,
+                replica: r,
+                point: point.clone(),
+                params: ModelParams { seed, ..base.clone() },
+            });
+        }
+        // odometer over the axes, last axis fastest
+        for a in (0..idx.len()).rev() {
+            idx[a] += 1;
+            if idx[a] < m.axes[a].1.len() {
+                break;
+            }
+            idx[a] = 0;
+        }
+    }
+    Ok(out)
+}
+
+fn label(point: &[(String, AxisValue)]) -> String {
+    if point.is_empty() {
+        return "the single grid point".into();
+    }
+    point
+        .iter()
+        .map(|(k, v)| format!("{k}={v}"))
+        .collect::<Vec<_>>()
+        .join(" ")
+}

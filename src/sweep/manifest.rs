@@ -1,0 +1,437 @@
+//! Sweep manifests (TOML): parsing and validation with errors that name the file, the line
+//! and the key. Nothing here runs or writes anything.
+
+use crate::engine::observe::Schedule;
+use crate::engine::params::ModelParams;
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use toml::{Spanned, Value};
+
+/// The manifest format this code reads.
+pub const MANIFEST_SCHEMA_VERSION: i64 = 1;
+
+/// A manifest error: where and what.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{file}:{line}: {message}")]
+pub struct ManifestError {
+    pub file: String,
+    pub line: usize,
+    pub message: String,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct RawManifest {
+    schema_version: Spanned<i64>,
+    sweep: Spanned<RawSweep>,
+    #[serde(default)]
+    model: BTreeMap<Spanned<String>, Spanned<Value>>,
+    grid: Spanned<BTreeMap<Spanned<String>, Spanned<Value>>>,
+    #[serde(default, rename = "override")]
+    overrides: Vec<Spanned<RawOverride>>,
+    #[serde(default)]
+    output: Option<Spanned<RawOutput>>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct RawSweep {
+    name: Spanned<String>,
+    seed: Spanned<i64>,
+    #[serde(default)]
+    description: String,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct RawOverride {
+    #[serde(rename = "where")]
+    when: BTreeMap<Spanned<String>, Spanned<Value>>,
+    set: BTreeMap<Spanned<String>, Spanned<Value>>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct RawOutput {
+    n_log: Option<Spanned<i64>>,
+    t_first: Option<Spanned<f64>>,
+    dt_linear: Option<Spanned<f64>>,
+    distribution_times: Option<Spanned<Vec<f64>>>,
+    snapshot_times: Option<Spanned<Vec<f64>>>,
+}
+
+/// One value of a grid axis, canonicalised so that equal numbers compare and hash equal.
+#[derive(Clone, Debug, PartialEq, PartialOrd)]
+pub enum AxisValue {
+    Int(i64),
+    Float(f64),
+    Str(String),
+    Bool(bool),
+}
+
+impl AxisValue {
+    pub fn to_toml(&self) -> Value {
+        match self {
+            AxisValue::Int(i) => Value::Integer(*i),
+            AxisValue::Float(x) => Value::Float(*x),
+            AxisValue::Str(s) => Value::String(s.clone()),
+            AxisValue::Bool(b) => Value::Boolean(*b),
+        }
+    }
+}
+
+impl std::fmt::Display for AxisValue {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            AxisValue::Int(i) => write!(f, "{i}"),
+            AxisValue::Float(x) => write!(f, "{x}"),
+            AxisValue::Str(s) => write!(f, "{s}"),
+            AxisValue::Bool(b) => write!(f, "{b}"),
+        }
+    }
+}
+
+/// Round to 13 significant digits: `0.82 + 5 * 0.01` and `0.87` become the same number.
+pub fn canonical_f64(x: f64) -> f64 {
+    if x == 0.0 {
+        return 0.0; // folds −0
+    }
+    format!("{x:.12e}").parse().expect("formatted float parses")
+}
+
+/// A validated manifest.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Manifest {
+    pub file: String,
+    pub name: String,
+    pub seed: u64,
+    pub description: String,
+    /// The engine parameters every replica starts from ([model] over the defaults).
+    pub model: toml::Table,
+    /// Axes in key order, each a sorted list of distinct values.
+    pub axes: Vec<(String, Vec<AxisValue>)>,
+    pub replicas: usize,
+    pub overrides: Vec<Override>,
+    pub schedule: Schedule,
+    /// BLAKE3 of the manifest text.
+    pub hash: String,
+    /// Line of each user-given key, for errors found while expanding.
+    pub(crate) lines: BTreeMap<String, usize>,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Override {
+    pub when: Vec<(String, AxisValue)>,
+    pub set: toml::Table,
+    pub line: usize,
+}
+
+struct Ctx<'a> {
+    file: &'a str,
+    src: &'a str,
+}
+
+impl Ctx<'_> {
+    fn line(&self, offset: usize) -> usize {
+        self.src[..offset.min(self.src.len())]
+            .bytes()
+            .filter(|&b| b == b'\n')
+            .count()
+            + 1
+    }
+    fn err_at(&self, offset: usize, message: impl Into<String>) -> ManifestError {
+        ManifestError {
+            file: self.file.to_string(),
+            line: self.line(offset),
+            message: message.into(),
+        }
+    }
+}
+
+/// The names and default values of every engine parameter.
+pub fn parameter_defaults() -> toml::Table {
+    toml::Table::try_from(ModelParams::default()).expect("parameters serialise")
+}
+
+/// Parameters a manifest may not set: the seed comes from [sweep] seed.
+const RESERVED: &[&str] = &["seed"];
+
+impl Ctx<'_> {
+    /// Check that `key = value` is a valid engine parameter on its own.
+    fn check_param(&self, key: &Spanned<String>, value: &Value, defaults: &toml::Table) -> Result<(), ManifestError> {
+        let k = key.get_ref();
+        if RESERVED.contains(&k.as_str()) {
+            return Err(self.err_at(
+                key.span().start,
+                format!("`{k}` cannot be set here: replica seeds derive from [sweep] seed"),
+            ));
+        }
+        if !defaults.contains_key(k) {
+            let known: Vec<&str> = defaults
+                .keys()
+                .map(|s| s.as_str())
+                .filter(|s| !RESERVED.contains(s))
+                .collect();
+            return Err(self.err_at(
+                key.span().start,
+                format!("unknown parameter `{k}`; expected one of: {}", known.join(", ")),
+            ));
+        }
+        let mut t = defaults.clone();
+        t.insert(k.clone(), value.clone());
+        if let Err(e) = ModelParams::deserialize(t) {
+            return Err(self.err_at(key.span().start, format!("`{k}`: {}", e.message())));
+        }
+        Ok(())
+    }
+
+    fn scalar(&self, key: &str, v: &Spanned<Value>, float: bool) -> Result<AxisValue, ManifestError> {
+        Ok(match v.get_ref() {
+            Value::Integer(i) if float => AxisValue::Float(canonical_f64(*i as f64)),
+            Value::Integer(i) => AxisValue::Int(*i),
+            Value::Float(x) if x.is_finite() => AxisValue::Float(canonical_f64(*x)),
+            Value::String(s) => AxisValue::Str(s.clone()),
+            Value::Boolean(b) => AxisValue::Bool(*b),
+            other => {
+                return Err(self.err_at(
+                    v.span().start,
+                    format!(
+                        "`{key}`: expected a finite number, a string or a boolean, found {}",
+                        other.type_str()
+                    ),
+                ));
+            }
+        })
+    }
+
+    /// `{ from, to, step }` expanded, endpoints included.
+    fn range(&self, key: &str, t: &toml::Table, at: usize, float: bool) -> Result<Vec<AxisValue>, ManifestError> {
+        for k in t.keys() {
+            if !["from", "to", "step"].contains(&k.as_str()) {
+                return Err(self.err_at(
+                    at,
+                    format!("`{key}`: unknown range key `{k}`; a range is {{ from, to, step }}"),
+                ));
+            }
+        }
+        let get = |k: &str| -> Result<&Value, ManifestError> {
+            t.get(k).ok_or_else(|| {
+                self.err_at(
+                    at,
+                    format!("`{key}`: range needs `{k}`; a range is {{ from, to, step }}"),
+                )
+            })
+        };
+        let (from, to, step) = (get("from")?, get("to")?, get("step")?);
+        let num = |v: &Value| match v {
+            Value::Integer(i) => Some(*i as f64),
+            Value::Float(x) if x.is_finite() => Some(*x),
+            _ => None,
+        };
+        let (Some(a), Some(b), Some(s)) = (num(from), num(to), num(step)) else {
+            return Err(self.err_at(at, format!("`{key}`: range from, to and step must be finite numbers")));
+        };
+        if s <= 0.0 {
+            return Err(self.err_at(at, format!("`{key}`: range step must be > 0, got {s}")));
+        }
+        if b < a {
+            return Err(self.err_at(at, format!("`{key}`: range has to = {b} < from = {a}")));
+        }
+        let count = ((b - a) / s * (1.0 + 1e-12) + 1e-9).floor() as usize + 1;
+        if count > 1_000_000 {
+            return Err(self.err_at(at, format!("`{key}`: range has {count} values (at most 1000000)")));
+        }
+        let ints = !float && [from, step].iter().all(|v| matches!(v, Value::Integer(_)));
+        Ok((0..count)
+            .map(|k| {
+                if ints {
+                    AxisValue::Int((a + s * k as f64).round() as i64)
+                } else {
+                    AxisValue::Float(canonical_f64(a + s * k as f64))
+                }
+            })
+            .collect())
+    }
+
+    fn axis(&self, key: &str, v: &Spanned<Value>, float: bool) -> Result<Vec<AxisValue>, ManifestError> {
+        let at = v.span().start;
+        let mut vals = match v.get_ref() {
+            Value::Table(t) => self.range(key, t, at, float)?,
+            Value::Array(items) => {
+                let mut out = vec![];
+                for item in items {
+                    match item {
+                        Value::Table(t) => out.extend(self.range(key, t, at, float)?),
+                        other => out.push(self.scalar(key, &Spanned::new(at..at, other.clone()), float)?),
+                    }
+                }
+                out
+            }
+            _ => vec![self.scalar(key, v, float)?],
+        };
+        if vals.is_empty() {
+            return Err(self.err_at(at, format!("`{key}`: empty grid axis")));
+        }
+        vals.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
+        vals.dedup();
+        Ok(vals)
+    }
+}
+
+/// Parse and validate a manifest given its text; `file` names it in errors.
+pub fn parse(file: &str, src: &str) -> Result<Manifest, ManifestError> {
+    let cx = Ctx { file, src };
+    let raw: RawManifest = toml::from_str(src).map_err(|e| {
+        let at = e.span().map_or(0, |s| s.start);
+        cx.err_at(at, e.message().trim().to_string())
+    })?;
+    if *raw.schema_version.get_ref() != MANIFEST_SCHEMA_VERSION {
+        return Err(cx.err_at(
+            raw.schema_version.span().start,
+            format!(
+                "`schema_version` = {}: this wetfoam reads version {MANIFEST_SCHEMA_VERSION}",
+                raw.schema_version.get_ref()
+            ),
+        ));
+    }
+    let sweep = raw.sweep.get_ref();
+    let name = sweep.name.get_ref().clone();
+    let name_ok = !name.is_empty()
+        && name.len() <= 100
+        && name != "."
+        && name != ".."
+        && name.chars().all(|c| c.is_ascii_alphanumeric() || "._-".contains(c))
+        && !name.starts_with('.');
+    if !name_ok {
+        return Err(cx.err_at(
+            sweep.name.span().start,
+            format!("`name` = {name:?}: expected 1–100 characters from A–Z a–z 0–9 . _ - not starting with '.' (it becomes a directory name)"),
+        ));
+    }
+    if *sweep.seed.get_ref() < 0 {
+        return Err(cx.err_at(sweep.seed.span().start, "`seed`: expected an integer >= 0"));
+    }
+    let defaults = parameter_defaults();
+    let mut lines = BTreeMap::new();
+    let mut model = defaults.clone();
+    for (k, v) in &raw.model {
+        cx.check_param(k, v.get_ref(), &defaults)?;
+        lines.insert(k.get_ref().clone(), cx.line(k.span().start));
+        model.insert(k.get_ref().clone(), v.get_ref().clone());
+    }
+    let is_float = |k: &str| matches!(defaults.get(k), Some(Value::Float(_)));
+    let mut replicas = None;
+    let mut axes = vec![];
+    for (k, v) in raw.grid.get_ref() {
+        let key = k.get_ref();
+        if key == "replicas" {
+            match v.get_ref() {
+                Value::Integer(r) if *r >= 1 && *r <= 100_000 => replicas = Some(*r as usize),
+                _ => return Err(cx.err_at(k.span().start, "`replicas`: expected an integer from 1 to 100000")),
+            }
+            continue;
+        }
+        let vals = cx.axis(key, v, is_float(key))?;
+        for val in &vals {
+            cx.check_param(k, &val.to_toml(), &defaults)?;
+        }
+        lines.insert(key.clone(), cx.line(k.span().start));
+        axes.push((key.clone(), vals));
+    }
+    let replicas = replicas.ok_or_else(|| cx.err_at(raw.grid.span().start, "[grid] needs `replicas = <count>`"))?;
+    let mut overrides = vec![];
+    for o in &raw.overrides {
+        let line = cx.line(o.span().start);
+        let r = o.get_ref();
+        if r.set.is_empty() {
+            return Err(cx.err_at(o.span().start, "[[override]] `set` is empty"));
+        }
+        let mut when = vec![];
+        for (k, v) in &r.when {
+            if !defaults.contains_key(k.get_ref()) {
+                return Err(cx.err_at(
+                    k.span().start,
+                    format!("[[override]] `where` names unknown parameter `{}`", k.get_ref()),
+                ));
+            }
+            when.push((k.get_ref().clone(), cx.scalar(k.get_ref(), v, is_float(k.get_ref()))?));
+        }
+        let mut set = toml::Table::new();
+        for (k, v) in &r.set {
+            cx.check_param(k, v.get_ref(), &defaults)?;
+            set.insert(k.get_ref().clone(), v.get_ref().clone());
+        }
+        overrides.push(Override { when, set, line });
+    }
+    let mut schedule = Schedule::default();
+    if let Some(o) = &raw.output {
+        let o = o.get_ref();
+        if let Some(n) = &o.n_log {
+            if *n.get_ref() < 0 {
+                return Err(cx.err_at(n.span().start, "`n_log`: expected an integer >= 0"));
+            }
+            schedule.n_log = *n.get_ref() as usize;
+        }
+        for (name, v, target) in [
+            ("t_first", &o.t_first, &mut schedule.t_first),
+            ("dt_linear", &o.dt_linear, &mut schedule.dt_linear),
+        ] {
+            if let Some(x) = v {
+                let ok =
+                    x.get_ref().is_finite() && (*x.get_ref() > 0.0 || (name == "dt_linear" && *x.get_ref() == 0.0));
+                if !ok {
+                    return Err(cx.err_at(
+                        x.span().start,
+                        format!(
+                            "`{name}`: expected a finite number > 0{}",
+                            if name == "dt_linear" { " (or 0 for none)" } else { "" }
+                        ),
+                    ));
+                }
+                *target = *x.get_ref();
+            }
+        }
+        for (name, v, target) in [
+            (
+                "distribution_times",
+                &o.distribution_times,
+                &mut schedule.distribution_times,
+            ),
+            ("snapshot_times", &o.snapshot_times, &mut schedule.snapshot_times),
+        ] {
+            if let Some(ts) = v {
+                if let Some(t) = ts.get_ref().iter().find(|t| !(t.is_finite() && **t >= 0.0)) {
+                    return Err(cx.err_at(
+                        ts.span().start,
+                        format!("`{name}`: times must be finite and >= 0, found {t}"),
+                    ));
+                }
+                *target = ts.get_ref().clone();
+            }
+        }
+    }
+    Ok(Manifest {
+        file: file.to_string(),
+        name,
+        seed: *sweep.seed.get_ref() as u64,
+        description: sweep.description.clone(),
+        model,
+        axes,
+        replicas,
+        overrides,
+        schedule,
+        hash: blake3::hash(src.as_bytes()).to_hex().to_string(),
+        lines,
+    })
+}
+
+/// Read and parse a manifest file.
+pub fn load(path: &std::path::Path) -> Result<(Manifest, String), ManifestError> {
+    let file = path.display().to_string();
+    let src = std::fs::read_to_string(path).map_err(|e| ManifestError {
+        file: file.clone(),
+        line: 0,
+        message: format!("cannot read: {e}"),
+    })?;
+    Ok((parse(&file, &src)?, src))
+}

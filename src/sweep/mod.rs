@@ -1,0 +1,7 @@
+//! Sweeps: manifests (TOML) that expand into seeded replicas, run in parallel, and land as
+//! a directory of Parquet tables. The engine sees only `ModelParams`; the store sees only
+//! tables and paths.
+
+pub mod exec;
+pub mod expand;
+pub mod manifest;
