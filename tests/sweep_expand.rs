@@ -1,0 +1,110 @@
+//! Manifest expansion: products, unions of ranges, exact de-duplication, overrides, and
+//! identities and seeds that stay put when the grid grows.
+
+use wetfoam::sweep::expand::{expand, points};
+use wetfoam::sweep::manifest::{AxisValue, parse};
+
+fn manifest(grid: &str, extra: &str) -> String {
+    format!("schema_version = 1\n[sweep]\nname = \"t\"\nseed = 7\n[model]\nn = 100\n[grid]\n{grid}\n{extra}")
+}
+
+#[test]
+fn union_of_ranges_merges_duplicates_exactly() {
+    let src = manifest(
+        "phi = [{ from = 0.82, to = 0.95, step = 0.01 }, { from = 0.870, to = 0.880, step = 0.001 }, 0.873]\nreplicas = 1",
+        "",
+    );
+    let m = parse("t.toml", &src).unwrap();
+    let phi = &m.axes[0].1;
+    // 14 coarse + 11 fine − 2 shared (0.87, 0.88); 0.873 already in the fine range
+    assert_eq!(phi.len(), 23, "{phi:?}");
+    assert!(phi.contains(&AxisValue::Float(0.87)) && phi.contains(&AxisValue::Float(0.873)));
+    assert!(phi.windows(2).all(|w| w[0] < w[1]));
+    assert_eq!(phi.first(), Some(&AxisValue::Float(0.82)));
+    assert_eq!(phi.last(), Some(&AxisValue::Float(0.95)));
+}
+
+#[test]
+fn product_of_axes_with_replicas() {
+    let m = parse(
+        "t.toml",
+        &manifest("phi = [0.86, 0.9]\nkappa = [0, 0.1, 0.5]\nreplicas = 3", ""),
+    )
+    .unwrap();
+    assert_eq!(points(&m), 6);
+    let plan = expand(&m).unwrap();
+    assert_eq!(plan.len(), 18);
+    let mut ids: Vec<&str> = plan.iter().map(|r| r.run_id.as_str()).collect();
+    ids.sort();
+    ids.dedup();
+    assert_eq!(ids.len(), 18, "ids are unique");
+    let mut seeds: Vec<u64> = plan.iter().map(|r| r.seed).collect();
+    seeds.sort();
+    seeds.dedup();
+    assert_eq!(seeds.len(), 18, "seeds are distinct");
+    assert!(plan.iter().all(|r| r.params.seed == r.seed && r.params.n == 100));
+}
+
+#[test]
+fn overrides_apply_where_they_match() {
+    let extra = "[[override]]\nwhere = { kappa = 0 }\nset = { n = 3000 }\n";
+    let m = parse("t.toml", &manifest("kappa = [0, 0.1]\nreplicas = 1", extra)).unwrap();
+    let plan = expand(&m).unwrap();
+    let n_of = |k: f64| plan.iter().find(|r| r.params.kappa == k).unwrap().params.n;
+    assert_eq!(n_of(0.0), 3000);
+    assert_eq!(n_of(0.1), 100);
+}
+
+#[test]
+fn ids_and_seeds_survive_a_growing_grid() {
+    let small = expand(&parse("t.toml", &manifest("phi = [0.86, 0.9]\nreplicas = 2", "")).unwrap()).unwrap();
+    let big = expand(
+        &parse(
+            "t.toml",
+            &manifest("phi = [0.84, 0.86, 0.88, 0.9]\nkappa = 0.1\nreplicas = 4", ""),
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    for r in &small {
+        let same = big
+            .iter()
+            .find(|b| b.run_id == r.run_id)
+            .expect("existing replica keeps its id");
+        assert_eq!(same.seed, r.seed);
+        assert_eq!(same.params, r.params);
+    }
+    // a different sweep seed changes seeds, not identities
+    let other = expand(
+        &parse(
+            "t.toml",
+            &manifest("phi = [0.86, 0.9]\nreplicas = 2", "").replace("seed = 7", "seed = 8"),
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    for (a, b) in small.iter().zip(&other) {
+        assert_eq!(a.run_id, b.run_id);
+        assert_ne!(a.seed, b.seed);
+    }
+}
+
+#[test]
+fn integer_and_float_spellings_are_one_value() {
+    let m = parse("t.toml", &manifest("kappa = [0, 0.0, 1, 1.0]\nreplicas = 1", "")).unwrap();
+    assert_eq!(m.axes[0].1, vec![AxisValue::Float(0.0), AxisValue::Float(1.0)]);
+}
+
+#[test]
+fn ten_thousand_replicas_expand() {
+    let m = parse(
+        "t.toml",
+        &manifest(
+            "phi = { from = 0.82, to = 0.95, step = 0.001 }\nkappa = [0, 0.1, 0.5]\nreplicas = 25",
+            "",
+        ),
+    )
+    .unwrap();
+    let plan = expand(&m).unwrap();
+    assert_eq!(plan.len(), 131 * 3 * 25);
+}

@@ -1,0 +1,159 @@
+//! `wetfoam sweep` end to end: identical tables for any number of jobs, and a sweep killed
+//! mid-run that resumes to the same tables, nothing lost or duplicated.
+
+use arrow_array::{Array, StringArray};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+use wetfoam::store::dataset::read_all;
+
+const BIN: &str = env!("CARGO_BIN_EXE_wetfoam");
+
+const MANIFEST: &str = r#"
+schema_version = 1
+[sweep]
+name = "tiny"
+seed = 99
+[model]
+n = 200
+t_end = 5.0
+n_min = 40
+eps_k = 4e-3
+compress_time = 20.0
+[grid]
+phi = [0.88, 0.9]
+kappa = [0, 0.2]
+replicas = 2
+[output]
+n_log = 12
+distribution_times = [0.0, 2.0]
+snapshot_times = [1.0]
+"#;
+
+fn setup(name: &str) -> (PathBuf, PathBuf) {
+    let d = std::env::temp_dir().join(format!("wetfoam-sweep-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    let m = d.join("tiny.toml");
+    std::fs::write(&m, MANIFEST).unwrap();
+    (m, d.join("out"))
+}
+
+fn sweep(m: &Path, out: &Path, jobs: &str) {
+    let o = Command::new(BIN)
+        .args(["sweep", "--quiet", "--jobs", jobs])
+        .arg(m)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut out = vec![];
+    for sub in ["timeseries", "distributions", "snapshots"] {
+        for e in std::fs::read_dir(dir.join(sub)).unwrap() {
+            let p = e.unwrap().path();
+            out.push((
+                format!("{sub}/{}", p.file_name().unwrap().to_string_lossy()),
+                std::fs::read(&p).unwrap(),
+            ));
+        }
+    }
+    out.sort();
+    out
+}
+
+/// The runs table without its wall-time column, as printable rows.
+fn runs_rows(dir: &Path) -> Vec<String> {
+    let b = read_all(&dir.join("runs.parquet")).unwrap();
+    let keep: Vec<usize> = (0..b.num_columns())
+        .filter(|&i| b.schema().field(i).name() != "wall_seconds")
+        .collect();
+    let b = b.project(&keep).unwrap();
+    (0..b.num_rows())
+        .map(|r| {
+            b.columns()
+                .iter()
+                .map(|c| arrow_cast_display(c.as_ref(), r))
+                .collect::<Vec<_>>()
+                .join("|")
+        })
+        .collect()
+}
+
+fn arrow_cast_display(a: &dyn Array, r: usize) -> String {
+    format!("{:?}", a.slice(r, 1))
+}
+
+#[test]
+fn jobs_1_and_2_give_identical_tables() {
+    let (m, a) = setup("j1");
+    let (_, b) = setup("j2");
+    sweep(&m, &a, "1");
+    sweep(&m, &b, "2");
+    let (fa, fb) = (files(&a), files(&b));
+    assert_eq!(fa.len(), 24);
+    assert!(fa == fb, "part files differ between --jobs 1 and --jobs 2");
+    assert_eq!(runs_rows(&a), runs_rows(&b));
+    assert_eq!(runs_rows(&a).len(), 8);
+}
+
+#[test]
+fn a_killed_sweep_resumes_to_the_same_tables() {
+    let (m, reference) = setup("ref");
+    sweep(&m, &reference, "1");
+    let (_, out) = setup("kill");
+    let mut child = Command::new(BIN)
+        .args(["sweep", "--quiet", "--jobs", "1"])
+        .arg(&m)
+        .arg("--out")
+        .arg(&out)
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    let done_records = || {
+        std::fs::read_dir(out.join("runs")).map_or(0, |d| {
+            d.filter(|e| e.as_ref().unwrap().path().extension().is_some_and(|x| x == "parquet"))
+                .count()
+        })
+    };
+    while done_records() < 2 && t0.elapsed() < Duration::from_secs(60) {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    let at_kill = done_records();
+    assert!(
+        (2..8).contains(&at_kill),
+        "the kill must land mid-sweep ({at_kill} of 8 complete)"
+    );
+    // no partial file is visible as a result
+    for (name, bytes) in files(&out) {
+        assert!(!name.ends_with(".tmp") && bytes.len() > 8, "{name}");
+    }
+    let o = Command::new(BIN).arg("status").arg(&out).output().unwrap();
+    assert_eq!(o.status.code(), Some(3), "status reports the sweep incomplete");
+    sweep(&m, &out, "1");
+    assert!(
+        files(&out) == files(&reference),
+        "resumed tables differ from an uninterrupted run"
+    );
+    let rows = runs_rows(&out);
+    assert_eq!(rows, runs_rows(&reference));
+    let b = read_all(&out.join("runs.parquet")).unwrap();
+    let ids = b
+        .column_by_name("run_id")
+        .unwrap()
+        .as_any()
+        .downcast_ref::<StringArray>()
+        .unwrap()
+        .clone();
+    let mut v: Vec<&str> = (0..ids.len()).map(|i| ids.value(i)).collect();
+    v.sort();
+    v.dedup();
+    assert_eq!(v.len(), 8, "every replica exactly once");
+    let o = Command::new(BIN).arg("status").arg(&out).output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stdout));
+}
