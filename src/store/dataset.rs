@@ -2,10 +2,12 @@
 //! the replica's `runs` row written last as its completion record, and `runs.parquet`
 //! assembled from those rows.
 //!
-//!     <dir>/manifest.toml
-//!     <dir>/runs.parquet                      assembled, one row per replica of the plan
-//!     <dir>/runs/<run_id>.parquet             one row: written last, marks completion
-//!     <dir>/timeseries/<run_id>.parquet       (and distributions/, snapshots/)
+//! ```text
+//! <dir>/manifest.toml
+//! <dir>/runs.parquet                      assembled, one row per replica of the plan
+//! <dir>/runs/<run_id>.parquet             one row: written last, marks completion
+//! <dir>/timeseries/<run_id>.parquet       (and distributions/, snapshots/)
+//! ```
 
 use super::parquet::{StoreError, write_table};
 use super::table::Table;
