@@ -2,5 +2,6 @@
 //! and the tables and fits a paper needs. See docs/DESIGN.md for the layers.
 
 pub mod engine;
+pub mod fit;
 pub mod store;
 pub mod sweep;

@@ -1,5 +1,5 @@
 //! wetfoam: the command-line front of the library. Exit codes: 0 success, 1 error,
-//! 3 a run or sweep that failed.
+//! 3 a run or sweep that failed (or is incomplete, for `status`), 4 a check that found moved fits.
 
 use clap::{Parser, Subcommand};
 
@@ -26,6 +26,10 @@ enum Command {
     Sweep(cli::sweep::SweepArgs),
     /// Summarise a sweep's results directory: done / failed / missing per grid point.
     Status(cli::status::StatusArgs),
+    /// Fit α, τ_c, z crossings and the jamming divergence; write fits.parquet.
+    Fit(cli::fit::FitArgs),
+    /// Compare a results directory's fits with a stored reference.
+    Check(cli::check::CheckArgs),
     /// Print figures for the engine's hot paths.
     Bench(cli::bench::BenchArgs),
     /// Print the published description of every table.
@@ -38,6 +42,8 @@ fn main() {
         Command::Run(a) => cli::run::main(a),
         Command::Bench(a) => cli::bench::main(a),
         Command::Plan(a) => cli::plan::main(a),
+        Command::Fit(a) => cli::fit::main(a),
+        Command::Check(a) => cli::check::main(a),
         Command::Sweep(a) => cli::sweep::main(a),
         Command::Status(a) => cli::status::main(a),
         Command::Schema(a) => cli::schema::main(a),

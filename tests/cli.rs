@@ -52,6 +52,8 @@ fn same_seed_gives_bit_identical_tables_with_1_and_2_threads() {
 fn written_tables_conform_to_the_published_schema() {
     let d = tmpdir("schema");
     small_run(&d, "2");
+    let o = Command::new(BIN).args(["fit", "--quiet"]).arg(&d).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let pages = wetfoam::store::tables::schema_pages();
     for (name, page) in &pages {
         if *name == "README" {

@@ -1,6 +1,8 @@
 //! The command line: one file per subcommand.
 
 pub mod bench;
+pub mod check;
+pub mod fit;
 pub mod plan;
 pub mod run;
 pub mod schema;

@@ -159,3 +159,36 @@ pub fn read_all(path: &Path) -> Result<RecordBatch, StoreError> {
     arrow_select::concat::concat_batches(&schema, &batches)
         .map_err(|source| StoreError::Arrow { table: shown(), source })
 }
+
+/// A column read back as numbers (integers are widened), strings, for the fit layer.
+pub fn column_f64(b: &RecordBatch, name: &str) -> Result<Vec<f64>, String> {
+    use arrow_array::{Float64Array, UInt32Array, UInt64Array};
+    let c = b.column_by_name(name).ok_or_else(|| format!("no column `{name}`"))?;
+    if let Some(a) = c.as_any().downcast_ref::<Float64Array>() {
+        return Ok(a.iter().map(|x| x.unwrap_or(f64::NAN)).collect());
+    }
+    if let Some(a) = c.as_any().downcast_ref::<UInt64Array>() {
+        return Ok(a.iter().map(|x| x.map_or(f64::NAN, |v| v as f64)).collect());
+    }
+    if let Some(a) = c.as_any().downcast_ref::<UInt32Array>() {
+        return Ok(a.iter().map(|x| x.map_or(f64::NAN, |v| v as f64)).collect());
+    }
+    Err(format!("column `{name}` is {}, not numeric", c.data_type()))
+}
+
+pub fn column_str(b: &RecordBatch, name: &str) -> Result<Vec<String>, String> {
+    let c = b.column_by_name(name).ok_or_else(|| format!("no column `{name}`"))?;
+    let a = c
+        .as_any()
+        .downcast_ref::<StringArray>()
+        .ok_or_else(|| format!("column `{name}` is not a string"))?;
+    Ok((0..a.len())
+        .map(|i| {
+            if a.is_null(i) {
+                String::new()
+            } else {
+                a.value(i).to_string()
+            }
+        })
+        .collect())
+}

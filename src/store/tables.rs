@@ -468,6 +468,8 @@ pub fn schema_pages() -> Vec<(&'static str, String)> {
         distributions("", &empty),
         snapshots("", &empty),
         runs(&[]),
+        crate::fit::report::fits_table(&[]),
+        crate::fit::report::slopes_table(&[]),
     ];
     let mut out: Vec<(&'static str, String)> = tables.iter().map(|t| (t.name, t.describe())).collect();
     out.push((
@@ -479,15 +481,24 @@ pub fn schema_pages() -> Vec<(&'static str, String)> {
          - Lengths are in the units of MODEL.md §6 (mean initial radius R̄ = 0.006 by default);\n\
            F0 = R̄ and μ0 = 1; time is the coarsening clock t* = K t / R̄² (ε_K = K/R̄² per unit of\n\
            mechanical time, column `eps_k` of `runs`).\n\
-         - `run_id` (16 hex digits) is the first 64 bits of BLAKE3(\"wetfoam-run-v1\\n\" + the\n\
-           replica's parameters serialised as TOML); it joins every table to `runs`.\n\
+         - `run_id` (16 hex digits) joins every table to `runs`. In a sweep (id scheme v1) it is\n\
+           the first 64 bits of BLAKE3(\"wetfoam-replica-v1\\n\" + the replica's parameters as TOML\n\
+           with seed = 0 + \"\\nreplica=\" + its index), so adding grid points or replicas never\n\
+           changes an existing id; its seed is the first 8 bytes (little endian) of\n\
+           BLAKE3(\"wetfoam-seed-v1\\n\" + sweep seed + \"\\n\" + run_id). A single `wetfoam run`\n\
+           uses BLAKE3(\"wetfoam-run-v1\\n\" + its parameters as TOML, seed included).\n\
+         - A sweep directory holds manifest.toml, runs.parquet (assembled), and one part file per\n\
+           replica in runs/, timeseries/, distributions/, snapshots/ (<run_id>.parquet); a replica\n\
+           is complete when its runs/ part exists (written last). Scan with e.g.\n\
+           `polars.scan_parquet(\"results/smoke/timeseries/*.parquet\")`.\n\
          - `seed` seeds the replica's ChaCha8 stream (rand_chacha), which draws the radii and\n\
            then the positions of the preparation protocol.\n\
          - Parquet key-value metadata: wetfoam.version, wetfoam.schema_version, wetfoam.run_id,\n\
            wetfoam.seed. The same facts are columns of `runs`, since metadata does not survive a\n\
            multi-file scan.\n\
          - Determinism: every table but the `wall_seconds` column of `runs` is bit-identical for\n\
-           the same parameters and seed.\n\nTables: timeseries, distributions, snapshots, runs.\n"
+           the same parameters and seed.\n\nTables: timeseries, distributions, snapshots, runs (per replica, by `wetfoam run` and\n\
+         `wetfoam sweep`); fits, local_slopes (by `wetfoam fit`).\n"
         ),
     ));
     out

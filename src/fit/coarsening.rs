@@ -1,0 +1,147 @@
+//! Coarsening observables of one replica (MODEL.md §8): the coarsening time τ_c, the growth
+//! exponent α over a late-time window, the bubble-number exponent, the local slope, and
+//! the moments the packing unjams (z below z_c = 4).
+
+use super::lsq::{LineFit, line};
+
+/// τ_c is when ⟨R⟩ first reaches this multiple of its value at t* = 0 (MODEL.md §8).
+pub const TAU_C_FACTOR: f64 = 1.5;
+/// Isostatic coordination z_c = 2D.
+pub const Z_C: f64 = 4.0;
+
+/// The coarsening time τ_c: the first t* with r(t*) ≥ 1.5 r(0), interpolated linearly in
+/// ln t* between the bracketing samples (linearly in t* from t* = 0). `None` when never
+/// reached. Samples with non-finite r are skipped.
+pub fn coarsening_time(t: &[f64], r: &[f64]) -> Option<f64> {
+    let pts: Vec<(f64, f64)> = t
+        .iter()
+        .zip(r)
+        .filter(|(a, b)| a.is_finite() && b.is_finite())
+        .map(|(&a, &b)| (a, b))
+        .collect();
+    let &(t0, r0) = pts.first()?;
+    if t0 != 0.0 {
+        return None;
+    }
+    let target = TAU_C_FACTOR * r0;
+    for w in pts.windows(2) {
+        let ((ta, ra), (tb, rb)) = (w[0], w[1]);
+        if rb >= target {
+            let f = ((target - ra) / (rb - ra)).clamp(0.0, 1.0);
+            return Some(if ta > 0.0 {
+                (ta.ln() + f * (tb.ln() - ta.ln())).exp()
+            } else {
+                ta + f * (tb - ta)
+            });
+        }
+    }
+    None
+}
+
+/// The late-time window rule for α: t* ≥ max(3 τ_c, t_end/10) and N ≥ n_min
+/// (t* ≥ t_end/10 when τ_c was not reached).
+pub fn late_window(tau_c: Option<f64>, t_end: f64) -> f64 {
+    let floor = t_end / 10.0;
+    tau_c.map_or(floor, |tc| (3.0 * tc).max(floor))
+}
+
+/// Exponents over a window: α from ⟨R⟩ ∝ t*^α and ν from N ∝ t*^ν (ν = −Dα in a scaling state).
+#[derive(Clone, Copy, Debug)]
+pub struct Exponents {
+    pub alpha: LineFit,
+    pub nu: LineFit,
+    pub t_lo: f64,
+    pub t_hi: f64,
+}
+
+pub fn exponents(t: &[f64], r: &[f64], n: &[f64], n_min: f64, t_lo: f64) -> Result<Exponents, String> {
+    let sel: Vec<usize> = (0..t.len())
+        .filter(|&k| t[k] >= t_lo && t[k] > 0.0 && n[k] >= n_min && r[k].is_finite() && r[k] > 0.0 && n[k] > 0.0)
+        .collect();
+    if sel.len() < 3 {
+        return Err(format!(
+            "no late-time window: {} samples with t* >= {t_lo:.4} and N >= {n_min}",
+            sel.len()
+        ));
+    }
+    let lt: Vec<f64> = sel.iter().map(|&k| t[k].ln()).collect();
+    let lr: Vec<f64> = sel.iter().map(|&k| r[k].ln()).collect();
+    let ln: Vec<f64> = sel.iter().map(|&k| n[k].ln()).collect();
+    Ok(Exponents {
+        alpha: line(&lt, &lr)?,
+        nu: line(&lt, &ln)?,
+        t_lo: t[sel[0]],
+        t_hi: t[*sel.last().expect("non-empty")],
+    })
+}
+
+/// Local slopes d ln⟨R⟩/d ln t* and d ln N/d ln t* by centred differences at interior
+/// samples with t* > 0 (NaN where a value is not positive).
+pub fn local_slope(t: &[f64], r: &[f64], n: &[f64]) -> Vec<(f64, f64, f64)> {
+    let d = |y: &[f64], k: usize| {
+        if y[k - 1] > 0.0 && y[k + 1] > 0.0 {
+            (y[k + 1].ln() - y[k - 1].ln()) / (t[k + 1].ln() - t[k - 1].ln())
+        } else {
+            f64::NAN
+        }
+    };
+    (1..t.len().saturating_sub(1))
+        .filter(|&k| t[k - 1] > 0.0)
+        .map(|k| (t[k], d(r, k), d(n, k)))
+        .collect()
+}
+
+/// When z first drops below z_c (interpolated linearly in t*) and the fraction of the run's
+/// t* span spent below it (interval by interval, by the mean of its end values).
+pub fn z_crossing(t: &[f64], z: &[f64]) -> (Option<f64>, f64) {
+    let pts: Vec<(f64, f64)> = t
+        .iter()
+        .zip(z)
+        .filter(|(a, b)| a.is_finite() && b.is_finite())
+        .map(|(&a, &b)| (a, b))
+        .collect();
+    let mut first = None;
+    if let Some(&(t0, z0)) = pts.first()
+        && z0 < Z_C
+    {
+        first = Some(t0);
+    }
+    let (mut below, mut span) = (0.0, 0.0);
+    for w in pts.windows(2) {
+        let ((ta, za), (tb, zb)) = (w[0], w[1]);
+        if first.is_none() && zb < Z_C {
+            first = Some(ta + (za - Z_C) / (za - zb) * (tb - ta));
+        }
+        span += tb - ta;
+        if 0.5 * (za + zb) < Z_C {
+            below += tb - ta;
+        }
+    }
+    (first, if span > 0.0 { below / span } else { 0.0 })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tau_c_interpolates_in_log_time() {
+        // r = 1 + t: reaches 1.5 at t = 0.5 exactly on a grid containing no 0.5
+        let t = [0.0, 0.1, 0.3, 0.9, 2.7];
+        let r: Vec<f64> = t.iter().map(|x| 1.0 + x).collect();
+        let tc = coarsening_time(&t, &r).unwrap();
+        // linear in ln t between 0.3 (1.3) and 0.9 (1.9): f = 1/3
+        assert!((tc - (0.3f64.ln() + (0.9f64.ln() - 0.3f64.ln()) / 3.0).exp()).abs() < 1e-12);
+        assert_eq!(coarsening_time(&t, &[1.0, 1.1, 1.2, 1.3, 1.4]), None);
+    }
+
+    #[test]
+    fn z_crossing_and_fraction() {
+        let t = [0.0, 1.0, 2.0, 3.0, 4.0];
+        let z = [4.4, 4.2, 3.8, 3.6, 3.6];
+        let (first, frac) = z_crossing(&t, &z);
+        assert!((first.unwrap() - 1.5).abs() < 1e-12);
+        // interval means: 4.3, 4.0, 3.7, 3.6 → two of four below
+        assert!((frac - 0.5).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,21 @@
+//! Fits: the numbers a paper needs, computed from a results directory's tables (never from
+//! engine structs), with uncertainties. Long-form rows, one per quantity and group.
+//!
+//! | quantity            | level      | method |
+//! |---------------------|------------|--------|
+//! | `tau_c`, `tau_c_nr` | replica    | first t* with ⟨R⟩ ≥ 1.5 ⟨R⟩(0), interpolated in ln t* |
+//! | `alpha`, `nu`       | replica    | OLS of ln⟨R⟩ (ln N) on ln t* over t* ≥ max(3τ_c, t_end/10), N ≥ n_min |
+//! | `alpha_plus_nu_over_d` | replica | α + ν/D: 0 in a scaling state (N ∝ t*^(−Dα)) |
+//! | `z_cross`, `z_below_fraction` | replica | first t* with z < 4; t* fraction with z < 4 |
+//! | all of the above    | grid point | mean over replicas, standard error, 95% t interval |
+//! | `jamming`           | grid point | stays_jammed / unjams / fluctuates (z crossings) |
+//! | `phi_c_bracket_low/high` | per κ | highest φ that unjams, lowest that stays jammed |
+//! | `phi_c`, `beta` (`_nr`) | κ = 0   | τ_c = A(φ−φ_c)^(−β), profile + seeded bootstrap over replicas |
+
+pub mod coarsening;
+pub mod jamming;
+pub mod lsq;
+pub mod reference;
+pub mod report;
+
+pub use report::{FitRow, fit_directory};

@@ -1,0 +1,441 @@
+//! From a results directory to fit rows (and back to tables).
+
+use super::coarsening::{TAU_C_FACTOR, coarsening_time, exponents, late_window, local_slope, z_crossing};
+use super::jamming::divergence;
+use super::lsq::t95;
+use crate::store::dataset::{column_f64, column_str, read_all};
+use crate::store::table::Table;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// One fitted number. Group-level rows have an empty `run_id`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FitRow {
+    pub quantity: String,
+    pub run_id: String,
+    pub phi: f64,
+    pub kappa: f64,
+    pub n: f64,
+    pub eps_k: f64,
+    pub value: f64,
+    pub stderr: f64,
+    pub ci_low: f64,
+    pub ci_high: f64,
+    pub n_replicas: u64,
+    pub method: String,
+    pub window_lo: f64,
+    pub window_hi: f64,
+    /// R² of a line fit, or the bootstrap size, as the method says (NaN when none).
+    pub gof: f64,
+    pub note: String,
+}
+
+struct Series {
+    run_id: String,
+    key: [f64; 4],
+    t_end: f64,
+    n_min: f64,
+    t: Vec<f64>,
+    r: Vec<f64>,
+    r_nr: Vec<f64>,
+    n: Vec<f64>,
+    z: Vec<f64>,
+}
+
+/// Read the runs table and every replica's time series.
+fn load(dir: &Path) -> Result<Vec<Series>, String> {
+    let runs = read_all(&dir.join("runs.parquet")).map_err(|e| e.to_string())?;
+    let ids = column_str(&runs, "run_id")?;
+    let status = column_str(&runs, "status")?;
+    let cols = ["phi", "kappa", "n", "eps_k", "t_end", "n_min"].map(|c| column_f64(&runs, c));
+    let [phi, kappa, n, eps, t_end, n_min] = cols;
+    let (phi, kappa, n, eps, t_end, n_min) = (phi?, kappa?, n?, eps?, t_end?, n_min?);
+    let parts = dir.join("timeseries");
+    let mut out = vec![];
+    for (k, id) in ids.iter().enumerate() {
+        if status[k] != "done" {
+            continue;
+        }
+        let path = if parts.is_dir() {
+            parts.join(format!("{id}.parquet"))
+        } else {
+            dir.join("timeseries.parquet")
+        };
+        let ts = read_all(&path).map_err(|e| e.to_string())?;
+        let rid = column_str(&ts, "run_id")?;
+        let sel: Vec<usize> = (0..rid.len()).filter(|&i| &rid[i] == id).collect();
+        let pick = |name: &str| -> Result<Vec<f64>, String> {
+            let c = column_f64(&ts, name)?;
+            Ok(sel.iter().map(|&i| c[i]).collect())
+        };
+        out.push(Series {
+            run_id: id.clone(),
+            key: [phi[k], kappa[k], n[k], eps[k]],
+            t_end: t_end[k],
+            n_min: n_min[k],
+            t: pick("t_star")?,
+            r: pick("mean_r")?,
+            r_nr: pick("mean_r_nr")?,
+            n: pick("n")?,
+            z: pick("z")?,
+        });
+    }
+    if out.is_empty() {
+        return Err(format!("{}: no completed replica to fit", dir.display()));
+    }
+    Ok(out)
+}
+
+fn row(q: &str, s_key: [f64; 4], run_id: &str, value: f64, method: &str) -> FitRow {
+    FitRow {
+        quantity: q.into(),
+        run_id: run_id.into(),
+        phi: s_key[0],
+        kappa: s_key[1],
+        n: s_key[2],
+        eps_k: s_key[3],
+        value,
+        stderr: f64::NAN,
+        ci_low: f64::NAN,
+        ci_high: f64::NAN,
+        n_replicas: 1,
+        method: method.into(),
+        window_lo: f64::NAN,
+        window_hi: f64::NAN,
+        gof: f64::NAN,
+        note: String::new(),
+    }
+}
+
+/// Mean, standard error and 95% t interval of replica values.
+fn summarise(q: &str, key: [f64; 4], vals: &[f64], total: usize, method: &str) -> FitRow {
+    let k = vals.len();
+    let mut r = row(q, key, "", f64::NAN, method);
+    r.n_replicas = k as u64;
+    if k == 0 {
+        r.note = format!("no replica of {total} has a value");
+        return r;
+    }
+    let m = vals.iter().sum::<f64>() / k as f64;
+    r.value = m;
+    if k >= 2 {
+        let sd = (vals.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (k - 1) as f64).sqrt();
+        r.stderr = sd / (k as f64).sqrt();
+        let h = t95(k - 1) * r.stderr;
+        (r.ci_low, r.ci_high) = (m - h, m + h);
+    } else {
+        r.note = "one replica: no error estimate".into();
+    }
+    if k < total {
+        let more = format!("{} of {total} replicas have no value", total - k);
+        r.note = if r.note.is_empty() {
+            more
+        } else {
+            format!("{}; {more}", r.note)
+        };
+    }
+    r
+}
+
+/// Fit everything in a results directory; also returns the local-slope series.
+pub fn fit_directory(dir: &Path, bootstrap: usize, seed: u64) -> Result<(Vec<FitRow>, Table), String> {
+    let series = load(dir)?;
+    let mut rows = vec![];
+    let mut slopes: Vec<(String, f64, f64, f64)> = vec![];
+    // per grid point: quantity -> values
+    let mut groups: BTreeMap<[u64; 4], (usize, BTreeMap<&'static str, Vec<f64>>)> = BTreeMap::new();
+    for s in &series {
+        let gk = s.key.map(f64::to_bits);
+        let g = groups.entry(gk).or_default();
+        g.0 += 1;
+        let tc = coarsening_time(&s.t, &s.r);
+        let tc_nr = coarsening_time(&s.t, &s.r_nr);
+        let m_tc = format!("first t* with <R> >= {TAU_C_FACTOR} <R>(0), interpolated in ln t*");
+        for (q, v) in [("tau_c", tc), ("tau_c_nr", tc_nr)] {
+            let mut r = row(q, s.key, &s.run_id, v.unwrap_or(f64::NAN), &m_tc);
+            if let Some(v) = v {
+                g.1.entry(q).or_default().push(v);
+            } else {
+                r.note = "never reached".into();
+            }
+            rows.push(r);
+        }
+        let lo = late_window(tc, s.t_end);
+        match exponents(&s.t, &s.r, &s.n, s.n_min, lo) {
+            Ok(e) => {
+                let method = "OLS of ln y on ln t* over t* >= max(3 tau_c, t_end/10), N >= n_min";
+                for (q, f) in [("alpha", e.alpha), ("nu", e.nu)] {
+                    let mut r = row(q, s.key, &s.run_id, f.slope, method);
+                    r.stderr = f.se_slope;
+                    let h = t95(f.points - 2) * f.se_slope;
+                    (r.ci_low, r.ci_high) = (f.slope - h, f.slope + h);
+                    (r.window_lo, r.window_hi, r.gof) = (e.t_lo, e.t_hi, f.r2);
+                    if tc.is_none() {
+                        r.note = "tau_c not reached: window from t_end/10".into();
+                    }
+                    g.1.entry(q).or_default().push(f.slope);
+                    rows.push(r);
+                }
+                let c = e.alpha.slope + e.nu.slope / 2.0;
+                let mut r = row(
+                    "alpha_plus_nu_over_d",
+                    s.key,
+                    &s.run_id,
+                    c,
+                    "alpha + nu/D (0 in a scaling state)",
+                );
+                r.stderr = (e.alpha.se_slope.powi(2) + (e.nu.se_slope / 2.0).powi(2)).sqrt();
+                (r.window_lo, r.window_hi) = (e.t_lo, e.t_hi);
+                g.1.entry("alpha_plus_nu_over_d").or_default().push(c);
+                rows.push(r);
+            }
+            Err(e) => {
+                let mut r = row("alpha", s.key, &s.run_id, f64::NAN, "OLS of ln <R> on ln t*");
+                r.note = e;
+                rows.push(r);
+            }
+        }
+        let (zc, below) = z_crossing(&s.t, &s.z);
+        let mut r = row(
+            "z_cross",
+            s.key,
+            &s.run_id,
+            zc.unwrap_or(f64::NAN),
+            "first t* with z < 4, linear in t*",
+        );
+        if zc.is_none() {
+            r.note = "z never below 4".into();
+        }
+        rows.push(r);
+        rows.push(row(
+            "z_below_fraction",
+            s.key,
+            &s.run_id,
+            below,
+            "fraction of the t* span with z < 4",
+        ));
+        g.1.entry("z_below_fraction").or_default().push(below);
+        g.1.entry("crossed")
+            .or_default()
+            .push(if zc.is_some() { 1.0 } else { 0.0 });
+        if let Some(v) = zc {
+            g.1.entry("z_cross").or_default().push(v);
+        }
+        for (t, sr, sn) in local_slope(&s.t, &s.r, &s.n) {
+            slopes.push((s.run_id.clone(), t, sr, sn));
+        }
+    }
+    // grid-point summaries
+    let mut jam_by_kappa: BTreeMap<u64, Vec<(f64, &'static str)>> = BTreeMap::new();
+    let mut tau_by_phi: BTreeMap<u64, (f64, Vec<f64>, Vec<f64>)> = BTreeMap::new();
+    for (gk, (total, vals)) in &groups {
+        let key = gk.map(f64::from_bits);
+        for q in [
+            "tau_c",
+            "tau_c_nr",
+            "alpha",
+            "nu",
+            "alpha_plus_nu_over_d",
+            "z_cross",
+            "z_below_fraction",
+        ] {
+            let v = vals.get(q).cloned().unwrap_or_default();
+            rows.push(summarise(q, key, &v, *total, "mean over replicas, 95% t interval"));
+        }
+        let crossed = vals.get("crossed").cloned().unwrap_or_default();
+        let frac = vals.get("z_below_fraction").cloned().unwrap_or_default();
+        let class = if crossed.iter().all(|&c| c == 0.0) {
+            "stays_jammed"
+        } else if crossed.iter().all(|&c| c == 1.0) && frac.iter().all(|&f| f > 0.5) {
+            "unjams"
+        } else {
+            "fluctuates"
+        };
+        let mut r = row(
+            "jamming",
+            key,
+            "",
+            crossed.iter().sum::<f64>() / crossed.len() as f64,
+            "fraction of replicas with z < 4 at some t*",
+        );
+        r.n_replicas = *total as u64;
+        r.note = class.into();
+        rows.push(r);
+        jam_by_kappa.entry(key[1].to_bits()).or_default().push((key[0], class));
+        if key[1] == 0.0 {
+            let e = tau_by_phi.entry(key[0].to_bits()).or_insert((key[0], vec![], vec![]));
+            e.1.extend(vals.get("tau_c").cloned().unwrap_or_default());
+            e.2.extend(vals.get("tau_c_nr").cloned().unwrap_or_default());
+        }
+    }
+    for (kb, list) in &jam_by_kappa {
+        let kappa = f64::from_bits(*kb);
+        let low = list
+            .iter()
+            .filter(|(_, c)| *c == "unjams")
+            .map(|(p, _)| *p)
+            .fold(f64::NAN, f64::max);
+        let high = list
+            .iter()
+            .filter(|(_, c)| *c == "stays_jammed")
+            .map(|(p, _)| *p)
+            .fold(f64::NAN, f64::min);
+        for (q, v, what) in [
+            ("phi_c_bracket_low", low, "highest phi that unjams"),
+            ("phi_c_bracket_high", high, "lowest phi that stays jammed"),
+        ] {
+            let mut r = row(q, [f64::NAN, kappa, f64::NAN, f64::NAN], "", v, what);
+            r.n_replicas = 0;
+            if v.is_nan() {
+                r.note = "no such grid point".into();
+            }
+            rows.push(r);
+        }
+    }
+    if tau_by_phi.len() >= 4 {
+        for (suffix, pick) in [("", 1usize), ("_nr", 2usize)] {
+            let samples: Vec<(f64, Vec<f64>)> = tau_by_phi
+                .values()
+                .map(|(p, a, b)| (*p, if pick == 1 { a.clone() } else { b.clone() }))
+                .collect();
+            let method = "tau_c = A (phi - phi_c)^-beta: profile over phi_c, OLS in log space; bootstrap over replicas";
+            match divergence(&samples, bootstrap, seed) {
+                Ok(d) => {
+                    for (q, v, se, ci) in [
+                        ("phi_c", d.phi_c, d.se_phi_c, d.ci_phi_c),
+                        ("beta", d.beta, d.se_beta, d.ci_beta),
+                    ] {
+                        let mut r = row(
+                            &format!("{q}{suffix}"),
+                            [f64::NAN, 0.0, f64::NAN, f64::NAN],
+                            "",
+                            v,
+                            method,
+                        );
+                        (r.stderr, r.ci_low, r.ci_high, r.gof) = (se, ci.0, ci.1, d.bootstrap as f64);
+                        r.n_replicas = samples.iter().map(|s| s.1.len() as u64).sum();
+                        rows.push(r);
+                    }
+                }
+                Err(e) => {
+                    let mut r = row(
+                        &format!("phi_c{suffix}"),
+                        [f64::NAN, 0.0, f64::NAN, f64::NAN],
+                        "",
+                        f64::NAN,
+                        method,
+                    );
+                    r.note = e;
+                    rows.push(r);
+                }
+            }
+        }
+    }
+    Ok((rows, slopes_table(&slopes)))
+}
+
+/// Local slopes per replica and time (results-schema/local_slopes.md).
+pub fn slopes_table(slopes: &[(String, f64, f64, f64)]) -> Table {
+    Table::new(
+        "local_slopes",
+        "Local slopes d ln<R>/d ln t* and d ln N/d ln t* per replica and time: has a scaling state been reached?",
+    )
+    .str("run_id", "", "replica identity", slopes.iter().map(|s| s.0.as_str()))
+    .f64("t_star", "t*", "coarsening time", slopes.iter().map(|s| s.1))
+    .f64("slope_r", "", "d ln<R> / d ln t* (centred)", slopes.iter().map(|s| s.2))
+    .f64("slope_n", "", "d ln N / d ln t* (centred)", slopes.iter().map(|s| s.3))
+}
+
+/// The fits as a table (results-schema/fits.md).
+pub fn fits_table(rows: &[FitRow]) -> Table {
+    Table::new(
+        "fits",
+        "Fitted quantities in long form: per replica (run_id set) and per grid point (run_id empty).",
+    )
+    .str(
+        "quantity",
+        "",
+        "what was fitted (see src/fit/mod.rs)",
+        rows.iter().map(|r| r.quantity.as_str()),
+    )
+    .str(
+        "run_id",
+        "",
+        "replica, or empty for a grid-point summary",
+        rows.iter().map(|r| r.run_id.as_str()),
+    )
+    .f64(
+        "phi",
+        "",
+        "target gas fraction (NaN when not a grouping key)",
+        rows.iter().map(|r| r.phi),
+    )
+    .f64("kappa", "", "κ", rows.iter().map(|r| r.kappa))
+    .f64(
+        "n",
+        "",
+        "initial bubble count (NaN when not a grouping key)",
+        rows.iter().map(|r| r.n),
+    )
+    .f64(
+        "eps_k",
+        "",
+        "ε_K (NaN when not a grouping key)",
+        rows.iter().map(|r| r.eps_k),
+    )
+    .f64("value", "quantity's", "the estimate", rows.iter().map(|r| r.value))
+    .f64(
+        "stderr",
+        "quantity's",
+        "standard error (NaN when none)",
+        rows.iter().map(|r| r.stderr),
+    )
+    .f64(
+        "ci_low",
+        "quantity's",
+        "95% interval, low end",
+        rows.iter().map(|r| r.ci_low),
+    )
+    .f64(
+        "ci_high",
+        "quantity's",
+        "95% interval, high end",
+        rows.iter().map(|r| r.ci_high),
+    )
+    .u64(
+        "n_replicas",
+        "",
+        "replicas behind the value",
+        rows.iter().map(|r| r.n_replicas),
+    )
+    .str(
+        "method",
+        "",
+        "how it was computed",
+        rows.iter().map(|r| r.method.as_str()),
+    )
+    .f64(
+        "window_lo",
+        "t*",
+        "fit window start (NaN when none)",
+        rows.iter().map(|r| r.window_lo),
+    )
+    .f64(
+        "window_hi",
+        "t*",
+        "fit window end (NaN when none)",
+        rows.iter().map(|r| r.window_hi),
+    )
+    .f64(
+        "gof",
+        "",
+        "R² of a line fit or bootstrap size, per method (NaN when none)",
+        rows.iter().map(|r| r.gof),
+    )
+    .str(
+        "note",
+        "",
+        "caveats: never reached, no window, classification",
+        rows.iter().map(|r| r.note.as_str()),
+    )
+}

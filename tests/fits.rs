@@ -1,0 +1,161 @@
+//! Fits against synthetic data with known answers, degenerate input, and the regression
+//! check against a stored reference.
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+use std::process::Command;
+use wetfoam::fit::coarsening::{coarsening_time, exponents};
+use wetfoam::fit::jamming::divergence;
+use wetfoam::fit::lsq::t95;
+
+#[test]
+fn growth_exponent_intervals_cover_the_truth() {
+    let alpha = 0.43;
+    let noise = Normal::new(0.0, 0.02).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let t: Vec<f64> = (0..25).map(|k| 10f64.powf(k as f64 / 8.0)).collect();
+    let mut covered = 0;
+    for _ in 0..200 {
+        let r: Vec<f64> = t
+            .iter()
+            .map(|x| 0.006 * x.powf(alpha) * (noise.sample(&mut rng) as f64).exp())
+            .collect();
+        let n: Vec<f64> = t.iter().map(|x| 1e4 * x.powf(-2.0 * alpha)).collect();
+        let e = exponents(&t, &r, &n, 1.0, 1.0).unwrap();
+        let h = t95(e.alpha.points - 2) * e.alpha.se_slope;
+        if (e.alpha.slope - alpha).abs() <= h {
+            covered += 1;
+        }
+        // N exact: ν = −2α to round-off
+        assert!((e.nu.slope + 2.0 * alpha).abs() < 1e-10);
+    }
+    eprintln!("coverage: alpha {covered}/200");
+    assert!(covered >= 180, "95% intervals covered α in {covered}/200 trials");
+}
+
+fn synthetic_taus(rng: &mut ChaCha8Rng, phi_c: f64, beta: f64, reps: usize) -> Vec<(f64, Vec<f64>)> {
+    let noise = Normal::new(0.0, 0.1).unwrap();
+    [0.877, 0.88, 0.885, 0.89, 0.90, 0.92]
+        .iter()
+        .map(|&p| {
+            (
+                p,
+                (0..reps)
+                    .map(|_| 2.0 * (p - phi_c as f64).powf(-beta) * (noise.sample(rng) as f64).exp())
+                    .collect(),
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn jamming_divergence_recovers_phi_c_and_beta_with_covering_intervals() {
+    let (phi_c, beta) = (0.873, 0.7);
+    let mut rng = ChaCha8Rng::seed_from_u64(2);
+    let (mut cov_b, mut cov_p) = (0, 0);
+    let trials = 200;
+    for trial in 0..trials {
+        let s = synthetic_taus(&mut rng, phi_c, beta, 10);
+        let d = divergence(&s, 100, trial as u64).unwrap();
+        if d.ci_beta.0 <= beta && beta <= d.ci_beta.1 {
+            cov_b += 1;
+        }
+        if d.ci_phi_c.0 <= phi_c && phi_c <= d.ci_phi_c.1 {
+            cov_p += 1;
+        }
+    }
+    eprintln!("coverage: beta {cov_b}/{trials}, phi_c {cov_p}/{trials}");
+    assert!(
+        cov_b >= trials * 9 / 10 && cov_p >= trials * 9 / 10,
+        "coverage β {cov_b}/{trials}, φ_c {cov_p}/{trials}"
+    );
+    // and without noise the fit is exact
+    let exact: Vec<(f64, Vec<f64>)> = [0.877, 0.88, 0.885, 0.89, 0.90, 0.92]
+        .iter()
+        .map(|&p| (p, vec![2.0 * (p - phi_c).powf(-beta)]))
+        .collect();
+    let d = divergence(&exact, 0, 0).unwrap();
+    assert!((d.phi_c - phi_c).abs() < 1e-6 && (d.beta - beta).abs() < 1e-4, "{d:?}");
+}
+
+#[test]
+fn degenerate_input_gives_messages_not_numbers() {
+    // one point
+    assert!(
+        exponents(&[1.0], &[1.0], &[10.0], 1.0, 0.0)
+            .unwrap_err()
+            .contains("no late-time window")
+    );
+    // no late-time window
+    let t = [0.0, 1.0, 2.0, 3.0];
+    assert!(
+        exponents(&t, &[1.0, 1.1, 1.2, 1.3], &[9.0; 4], 1.0, 10.0)
+            .unwrap_err()
+            .contains("no late-time window")
+    );
+    // NaN rows are skipped, not propagated
+    // (0, 1) and (2, 2) remain; 1.5 is reached halfway, linearly in t* from t* = 0
+    assert_eq!(coarsening_time(&[0.0, 1.0, 2.0], &[1.0, f64::NAN, 2.0]), Some(1.0));
+    // all τ_c missing: the divergence refuses
+    let none: Vec<(f64, Vec<f64>)> = (0..5).map(|k| (0.88 + 0.01 * k as f64, vec![])).collect();
+    assert!(divergence(&none, 10, 0).unwrap_err().contains("at least 4"));
+}
+
+#[test]
+fn check_passes_unchanged_and_fails_edited_reference() {
+    let bin = env!("CARGO_BIN_EXE_wetfoam");
+    let d = std::env::temp_dir().join(format!("wetfoam-fits-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    let m = d.join("m.toml");
+    std::fs::write(
+        &m,
+        "schema_version = 1\n[sweep]\nname = \"f\"\nseed = 3\n[model]\nn = 150\nt_end = 8.0\nn_min = 30\neps_k = 4e-3\ncompress_time = 20.0\nkappa = 0.3\n[grid]\nphi = [0.9]\nreplicas = 2\n",
+    )
+    .unwrap();
+    let out = d.join("out");
+    let st = Command::new(bin)
+        .args(["sweep", "--quiet"])
+        .arg(&m)
+        .arg("--out")
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let reference = d.join("ref.toml");
+    let o = Command::new(bin)
+        .args(["fit", "--quiet"])
+        .arg(&out)
+        .arg("--save-reference")
+        .arg(&reference)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let check = |r: &std::path::Path| {
+        Command::new(bin)
+            .arg("check")
+            .arg(&out)
+            .arg("--against")
+            .arg(r)
+            .output()
+            .unwrap()
+    };
+    let o = check(&reference);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stdout));
+    // edit one stored value beyond its tolerance
+    let text = std::fs::read_to_string(&reference).unwrap();
+    let mut r: wetfoam::fit::reference::Reference = toml::from_str(&text).unwrap();
+    assert!(!r.quantity.is_empty());
+    let q = r
+        .quantity
+        .iter_mut()
+        .find(|q| q.quantity == "alpha")
+        .expect("alpha in the reference");
+    q.value += 10.0 * q.tol + 1e-6;
+    let edited = d.join("edited.toml");
+    std::fs::write(&edited, toml::to_string(&r).unwrap()).unwrap();
+    let o = check(&edited);
+    assert_eq!(o.status.code(), Some(4));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("MOVED"));
+}
