@@ -19,7 +19,7 @@ fn growth_exponent_intervals_cover_the_truth() {
     for _ in 0..200 {
         let r: Vec<f64> = t
             .iter()
-            .map(|x| 0.006 * x.powf(alpha) * (noise.sample(&mut rng) as f64).exp())
+            .map(|x| 0.006 * x.powf(alpha) * noise.sample(&mut rng).exp())
             .collect();
         let n: Vec<f64> = t.iter().map(|x| 1e4 * x.powf(-2.0 * alpha)).collect();
         let e = exponents(&t, &r, &n, 1.0, 1.0).unwrap();
@@ -42,7 +42,7 @@ fn synthetic_taus(rng: &mut ChaCha8Rng, phi_c: f64, beta: f64, reps: usize) -> V
             (
                 p,
                 (0..reps)
-                    .map(|_| 2.0 * (p - phi_c as f64).powf(-beta) * (noise.sample(rng) as f64).exp())
+                    .map(|_| 2.0 * (p - phi_c).powf(-beta) * noise.sample(rng).exp())
                     .collect(),
             )
         })

@@ -137,13 +137,17 @@ fn summarise(q: &str, key: [f64; 4], vals: &[f64], total: usize, method: &str) -
     r
 }
 
+/// Replicas of one grid point (keyed by the bits of φ, κ, n, ε_K): their count and the
+/// replica values of each quantity.
+type Group = (usize, BTreeMap<&'static str, Vec<f64>>);
+
 /// Fit everything in a results directory; also returns the local-slope series.
 pub fn fit_directory(dir: &Path, bootstrap: usize, seed: u64) -> Result<(Vec<FitRow>, Table), String> {
     let series = load(dir)?;
     let mut rows = vec![];
     let mut slopes: Vec<(String, f64, f64, f64)> = vec![];
     // per grid point: quantity -> values
-    let mut groups: BTreeMap<[u64; 4], (usize, BTreeMap<&'static str, Vec<f64>>)> = BTreeMap::new();
+    let mut groups: BTreeMap<[u64; 4], Group> = BTreeMap::new();
     for s in &series {
         let gk = s.key.map(f64::to_bits);
         let g = groups.entry(gk).or_default();
