@@ -12,7 +12,7 @@ use wetfoam::fit::lsq::t95;
 #[test]
 fn growth_exponent_intervals_cover_the_truth() {
     let alpha = 0.43;
-    let noise = Normal::new(0.0, 0.02).unwrap();
+    let noise = Normal::new(0.0f64, 0.02).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     let t: Vec<f64> = (0..25).map(|k| 10f64.powf(k as f64 / 8.0)).collect();
     let mut covered = 0;
@@ -35,7 +35,7 @@ fn growth_exponent_intervals_cover_the_truth() {
 }
 
 fn synthetic_taus(rng: &mut ChaCha8Rng, phi_c: f64, beta: f64, reps: usize) -> Vec<(f64, Vec<f64>)> {
-    let noise = Normal::new(0.0, 0.1).unwrap();
+    let noise = Normal::new(0.0f64, 0.1).unwrap();
     [0.877, 0.88, 0.885, 0.89, 0.90, 0.92]
         .iter()
         .map(|&p| {
