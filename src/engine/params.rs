@@ -130,7 +130,7 @@ impl Default for ModelParams {
 }
 
 /// Default ε_K, chosen by the convergence study in docs/eps_k-convergence.md.
-pub const DEFAULT_EPS_K: f64 = 1e-3;
+pub const DEFAULT_EPS_K: f64 = 1.25e-4;
 
 /// The literature's bubble count: 3000 for κ = 0, 10000 otherwise (MODEL.md §6).
 pub fn protocol_n(kappa: f64) -> usize {
