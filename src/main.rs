@@ -51,6 +51,12 @@ fn main() {
     match result {
         Ok(code) => std::process::exit(code),
         Err(e) => {
+            // a closed pipe (`wetfoam plan … | head`) is not an error
+            if e.downcast_ref::<std::io::Error>()
+                .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+            {
+                std::process::exit(0);
+            }
             eprintln!("error: {e:#}");
             std::process::exit(1);
         }

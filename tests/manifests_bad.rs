@@ -55,3 +55,19 @@ fn the_binary_refuses_them_and_writes_nothing() {
         assert!(!out.exists(), "{}: nothing may be written", f.display());
     }
 }
+
+#[test]
+fn every_shipped_manifest_expands() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps");
+    let mut n = 0;
+    for f in std::fs::read_dir(&dir).unwrap() {
+        let f = f.unwrap().path();
+        if f.extension().is_some_and(|x| x == "toml") {
+            let (m, _) = manifest::load(&f).unwrap_or_else(|e| panic!("{e}"));
+            let plan = expand::expand(&m).unwrap_or_else(|e| panic!("{e}"));
+            assert!(!plan.is_empty());
+            n += 1;
+        }
+    }
+    assert!(n >= 6, "{n} manifests in sweeps/");
+}

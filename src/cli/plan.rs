@@ -2,6 +2,7 @@
 
 use anyhow::Result;
 use clap::Args;
+use std::io::Write;
 use std::path::PathBuf;
 use wetfoam::sweep::{expand, manifest};
 
@@ -21,32 +22,35 @@ pub fn main(a: PlanArgs) -> Result<i32> {
     let (m, _) = manifest::load(&a.manifest)?;
     let plan = expand::expand(&m)?;
     let points = expand::points(&m);
-    println!(
-        "sweep {}: {} grid points x {} replicas = {} replicas (seed {})",
+    let mut out = std::io::BufWriter::new(std::io::stdout().lock());
+    let total: f64 = plan.iter().map(|r| r.cost()).sum();
+    writeln!(
+        out,
+        "sweep {}: {points} grid points x {} replicas = {} replicas (seed {})",
         m.name,
-        points,
         m.replicas,
         plan.len(),
         m.seed
-    );
+    )?;
     for (k, v) in &m.axes {
         let vals: Vec<String> = v.iter().map(|x| x.to_string()).collect();
-        println!("  axis {k} ({}): {}", v.len(), vals.join(", "));
+        writeln!(out, "  axis {k} ({}): {}", v.len(), vals.join(", "))?;
     }
-    let total: f64 = plan.iter().map(|r| r.cost()).sum();
-    println!("  relative cost (Σ n·t_end/ε_K): {total:.3e}");
+    writeln!(out, "  relative cost (Σ n·t_end/ε_K): {total:.3e}")?;
     if !a.summary {
-        println!("{:<18} {:>20} {:>4} {:>7}  point", "run_id", "seed", "rep", "n");
+        writeln!(out, "{:<18} {:>20} {:>4} {:>7}  point", "run_id", "seed", "rep", "n")?;
         for r in &plan {
-            println!(
+            writeln!(
+                out,
                 "{:<18} {:>20} {:>4} {:>7}  {}",
                 r.run_id,
                 r.seed,
                 r.replica,
                 r.params.n,
                 r.point_label()
-            );
+            )?;
         }
     }
+    out.flush()?;
     Ok(0)
 }

@@ -69,6 +69,9 @@ pub fn compress(
     Ok(steps)
 }
 
+/// Relative force tolerance of FIRE in the preparation protocol.
+pub const FIRE_PREPARATION_FTOL: f64 = 1e-10;
+
 /// What the preparation did.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Preparation {
@@ -95,8 +98,11 @@ pub fn prepare(p: &ModelParams) -> Result<(Foam, Preparation), BoxTooSmall> {
             p.relax_max_iter,
             |_| {},
         )?,
+        // FIRE stops at max|F| ≤ 1e-10 · mean contact force here: tighter targets approach
+        // round-off for large packings (the tests drive it to 1e-12 on small ones).
         Relax::Fire => Fire {
             max_iter: p.relax_max_iter,
+            ftol: FIRE_PREPARATION_FTOL,
             ..Fire::default()
         }
         .minimize(f0, &mut foam, &mut list)?,
