@@ -3,5 +3,6 @@
 
 pub mod engine;
 pub mod fit;
+pub mod mechanics;
 pub mod store;
 pub mod sweep;

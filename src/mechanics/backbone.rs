@@ -1,0 +1,122 @@
+//! The backbone of a frozen packing (MECHANICS.md §1): brought to force balance, rattlers
+//! removed (MODEL.md §7), contacts listed with the separations r_ij = r_j − r_i.
+
+use crate::engine::foam::Foam;
+use crate::engine::minimize::{Fire, RelaxReport};
+use crate::engine::partition::{BoxTooSmall, NeighbourList};
+use crate::engine::structure::{Backbone as RattlerRule, contacts};
+
+/// One backbone contact in backbone numbering.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Contact {
+    pub i: usize,
+    pub j: usize,
+    /// r_ij⁰ = r_j − r_i (minimum image).
+    pub rij: [f64; 2],
+    /// R_i + R_j.
+    pub sum_r: f64,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Backbone {
+    /// Backbone bubbles' indices in the foam.
+    pub members: Vec<usize>,
+    pub contacts: Vec<Contact>,
+    /// Box area V.
+    pub volume: f64,
+    /// Force scale F0 (pair stiffness k = F0 / (R_i + R_j)).
+    pub f0: f64,
+    /// Relaxation that preceded it.
+    pub relax: RelaxReport,
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum BackboneError {
+    #[error(transparent)]
+    Box(#[from] BoxTooSmall),
+    #[error("the packing has no backbone: every bubble is a rattler (unjammed)")]
+    Empty,
+}
+
+impl Backbone {
+    /// Freeze the radii, minimise with FIRE to `ftol` (max|F| relative to the mean contact
+    /// force), and keep the rattler-free contact network.
+    pub fn of(foam: &Foam, f0: f64, skin: f64, contact_tol: f64, ftol: f64) -> Result<(Backbone, Foam), BackboneError> {
+        let mut foam = foam.clone();
+        let mut list = NeighbourList::new(skin);
+        let relax = Fire {
+            ftol,
+            ..Fire::default()
+        }
+        .minimize(f0, &mut foam, &mut list)?;
+        list.build(&foam.pos, &foam.radius, &foam.bx)?;
+        let c = contacts(&foam.pos, &foam.radius, &foam.bx, &list.pairs, contact_tol);
+        let rule = RattlerRule::find(foam.len(), &c);
+        let mut index = vec![usize::MAX; foam.len()];
+        let mut members = vec![];
+        for (k, &r) in rule.rattler.iter().enumerate() {
+            if !r {
+                index[k] = members.len();
+                members.push(k);
+            }
+        }
+        if members.is_empty() {
+            return Err(BackboneError::Empty);
+        }
+        let mut out = vec![];
+        for p in &list.pairs {
+            let (a, b) = (p.i as usize, p.j as usize);
+            if index[a] == usize::MAX || index[b] == usize::MAX {
+                continue;
+            }
+            // the list stores r_a − r_b + shift; r_ab in MECHANICS.md is r_b − r_a
+            let dx = foam.pos[a][0] - foam.pos[b][0] + p.sx as f64 * foam.bx.lx;
+            let dy = foam.pos[a][1] - foam.pos[b][1] + p.sy as f64 * foam.bx.ly;
+            let sum_r = foam.radius[a] + foam.radius[b];
+            let d = (dx * dx + dy * dy).sqrt();
+            if 1.0 - d / sum_r > contact_tol {
+                out.push(Contact {
+                    i: index[a],
+                    j: index[b],
+                    rij: [-dx, -dy],
+                    sum_r,
+                });
+            }
+        }
+        Ok((
+            Backbone {
+                members,
+                contacts: out,
+                volume: foam.bx.area(),
+                f0,
+                relax,
+            },
+            foam,
+        ))
+    }
+
+    pub fn len(&self) -> usize {
+        self.members.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.members.is_empty()
+    }
+
+    /// Mean coordination of the backbone.
+    pub fn z(&self) -> f64 {
+        2.0 * self.contacts.len() as f64 / self.len() as f64
+    }
+
+    /// Pressure p = Σ f r / (2V) over backbone contacts (MECHANICS.md §6).
+    pub fn pressure(&self) -> f64 {
+        self.contacts
+            .iter()
+            .map(|c| {
+                let r = (c.rij[0] * c.rij[0] + c.rij[1] * c.rij[1]).sqrt();
+                self.f0 / c.sum_r * (c.sum_r - r) * r
+            })
+            .sum::<f64>()
+            / (2.0 * self.volume)
+    }
+}
