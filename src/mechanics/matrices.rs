@@ -29,9 +29,8 @@ impl Blocks {
 
     /// Add one contact's 2×2 block M between bubbles i and j with strain lever y_ij.
     fn add_pair(&mut self, i: usize, j: usize, m: [[f64; 2]; 2], y_ij: f64) {
-        for a in 0..2 {
-            for b in 0..2 {
-                let v = m[a][b];
+        for (a, row) in m.iter().enumerate() {
+            for (b, &v) in row.iter().enumerate() {
                 self.pp.push((2 * i + a, 2 * i + b, v));
                 self.pp.push((2 * j + a, 2 * j + b, v));
                 self.pp.push((2 * i + a, 2 * j + b, -v));
@@ -39,8 +38,8 @@ impl Blocks {
             }
         }
         // c = y_ij M e_x; K_jγ += c, K_iγ −= c
-        for a in 0..2 {
-            let c = y_ij * m[a][0];
+        for (a, row) in m.iter().enumerate() {
+            let c = y_ij * row[0];
             self.pg[2 * j + a] += c;
             self.pg[2 * i + a] -= c;
         }
