@@ -30,6 +30,8 @@ enum Command {
     Fit(cli::fit::FitArgs),
     /// Compare a results directory's fits with a stored reference.
     Check(cli::check::CheckArgs),
+    /// The complex shear modulus G*(ω) of one saved snapshot.
+    Moduli(cli::moduli::ModuliArgs),
     /// Print figures for the engine's hot paths.
     Bench(cli::bench::BenchArgs),
     /// Print the published description of every table.
@@ -43,6 +45,7 @@ fn main() {
         Command::Bench(a) => cli::bench::main(a),
         Command::Plan(a) => cli::plan::main(a),
         Command::Fit(a) => cli::fit::main(a),
+        Command::Moduli(a) => cli::moduli::main(a),
         Command::Check(a) => cli::check::main(a),
         Command::Sweep(a) => cli::sweep::main(a),
         Command::Status(a) => cli::status::main(a),

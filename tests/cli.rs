@@ -48,6 +48,26 @@ fn same_seed_gives_bit_identical_tables_with_1_and_2_threads() {
     }
 }
 
+fn mechanics_sweep() -> std::path::PathBuf {
+    let d = tmpdir("mech");
+    let m = d.join("m.toml");
+    std::fs::write(
+        &m,
+        "schema_version = 1\n[sweep]\nname = \"m\"\nseed = 5\n[model]\nn = 120\nt_end = 2.0\nkappa = 0.0\neps_k = 4e-3\nn_min = 20\ncompress_time = 20.0\n[grid]\nphi = 0.9\nreplicas = 1\n[mechanics]\nages = [0.0, 2.0]\nomega = { from = 1e-3, to = 10.0, n = 8 }\n",
+    )
+    .unwrap();
+    let out = d.join("out");
+    let o = Command::new(BIN)
+        .args(["sweep", "--quiet"])
+        .arg(&m)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    out
+}
+
 #[test]
 fn written_tables_conform_to_the_published_schema() {
     let d = tmpdir("schema");
@@ -59,7 +79,19 @@ fn written_tables_conform_to_the_published_schema() {
         if *name == "README" {
             continue;
         }
-        let f = std::fs::File::open(d.join(format!("{name}.parquet"))).unwrap();
+        let file = if ["moduli", "mechanics"].contains(name) {
+            // written by sweeps with a [mechanics] section
+            let dir = mechanics_sweep().join(name);
+            std::fs::read_dir(&dir)
+                .unwrap()
+                .next()
+                .expect("a part file")
+                .unwrap()
+                .path()
+        } else {
+            d.join(format!("{name}.parquet"))
+        };
+        let f = std::fs::File::open(file).unwrap();
         let r = ParquetRecordBatchReaderBuilder::try_new(f).unwrap();
         let schema = r.schema().clone();
         let rows: usize = r.build().unwrap().map(|b| b.unwrap().num_rows()).sum();

@@ -28,12 +28,18 @@ pub struct BenchArgs {
     /// Accepted coarsening steps timed per size (after 100 warm-up steps).
     #[arg(long, default_value_t = 1000)]
     pub coarsening_steps: usize,
+    /// Measure G*(ω) at 64 frequencies for prepared packings of these sizes instead.
+    #[arg(long, value_delimiter = ',')]
+    pub mechanics: Option<Vec<usize>>,
     /// Measure only the coarsening step (for profilers).
     #[arg(long)]
     pub only_coarsening: bool,
 }
 
 pub fn main(a: BenchArgs) -> Result<i32> {
+    if let Some(sizes) = &a.mechanics {
+        return mechanics(sizes);
+    }
     println!("wetfoam bench (one core; φ = 0.90)");
     for &n in &a.sizes {
         if !a.only_coarsening {
@@ -147,4 +153,57 @@ fn coarsening(n: usize, steps: usize, time_preparation: bool) -> Result<()> {
         (heun.stats.dt_sum - a0.dt_sum) / steps as f64
     );
     Ok(())
+}
+
+/// G*(ω) at 64 frequencies (contact damping, sparse Schur complement) on FIRE-prepared
+/// packings at φ = 0.90, and the dense mode sums for the smallest.
+fn mechanics(sizes: &[usize]) -> Result<i32> {
+    use wetfoam::mechanics::backbone::Backbone;
+    use wetfoam::mechanics::matrices::{Damping, damping, stiffness};
+    use wetfoam::mechanics::modes::Modes;
+    use wetfoam::mechanics::modulus::{complex_modulus, log_grid};
+    println!("wetfoam bench --mechanics (one core; φ = 0.90, contact damping, 64 frequencies)");
+    let omegas = log_grid(1e-5, 1e2, 64);
+    for (k, &n) in sizes.iter().enumerate() {
+        let p = ModelParams {
+            n,
+            phi: 0.90,
+            seed: 9,
+            relax: wetfoam::engine::params::Relax::Fire,
+            ..ModelParams::default()
+        };
+        let (foam, _) = prepare(&p)?;
+        let (bb, _) = Backbone::of(&foam, p.mean_radius, p.skin * p.mean_radius, p.contact_tol, 1e-10)?;
+        let t = Instant::now();
+        let kk = stiffness(&bb);
+        let d = Damping::contact(1.0);
+        let b = damping(&bb, d);
+        let t_asm = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let g = complex_modulus(&kk, &b, d, bb.volume, &omegas)?;
+        let t_sparse = t.elapsed().as_secs_f64();
+        println!(
+            "N = {n:>6} (backbone {:>6}): assembly {:.3} s, sparse G*(ω) at 64 ω {:.3} s ({:.1} ms per ω)",
+            bb.len(),
+            t_asm,
+            t_sparse,
+            t_sparse * 1e3 / 64.0
+        );
+        if k == 0 {
+            let t = Instant::now();
+            let modes = Modes::new(&kk, &b, d, bb.volume).map_err(anyhow::Error::msg)?;
+            let gd: Vec<_> = omegas.iter().map(|&w| modes.modulus(w)).collect();
+            let t_dense = t.elapsed().as_secs_f64();
+            let dev = g
+                .iter()
+                .zip(&gd)
+                .map(|(a, b)| (a - b).norm() / a.norm())
+                .fold(0.0, f64::max);
+            println!(
+                "               dense eigenproblem + 64 mode sums {t_dense:.3} s ({:.0}x the sparse solve; max relative difference {dev:.1e})",
+                t_dense / t_sparse
+            );
+        }
+    }
+    Ok(0)
 }

@@ -46,6 +46,7 @@ impl Backbone {
         let mut list = NeighbourList::new(skin);
         let relax = Fire {
             ftol,
+            max_iter: 500_000,
             ..Fire::default()
         }
         .minimize(f0, &mut foam, &mut list)?;

@@ -7,3 +7,4 @@ pub mod backbone;
 pub mod matrices;
 pub mod modes;
 pub mod modulus;
+pub mod response;

@@ -41,7 +41,14 @@ pub enum PartState {
 impl Dataset {
     /// Open (creating the directories) a results directory.
     pub fn create(dir: &Path) -> Result<Dataset, StoreError> {
-        for sub in ["runs", "timeseries", "distributions", "snapshots"] {
+        for sub in [
+            "runs",
+            "timeseries",
+            "distributions",
+            "snapshots",
+            "moduli",
+            "mechanics",
+        ] {
             let d = dir.join(sub);
             std::fs::create_dir_all(&d).map_err(io(&d))?;
         }
@@ -59,7 +66,15 @@ impl Dataset {
     /// Remove temporary files left by an interrupted writer.
     pub fn clean_temporaries(&self) -> Result<usize, StoreError> {
         let mut n = 0;
-        for sub in ["", "runs", "timeseries", "distributions", "snapshots"] {
+        for sub in [
+            "",
+            "runs",
+            "timeseries",
+            "distributions",
+            "snapshots",
+            "moduli",
+            "mechanics",
+        ] {
             let d = self.dir.join(sub);
             let Ok(rd) = std::fs::read_dir(&d) else { continue };
             for e in rd.flatten() {

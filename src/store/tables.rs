@@ -5,6 +5,7 @@
 use super::table::Table;
 use crate::engine::params::ModelParams;
 use crate::engine::run::RunOutput;
+use crate::mechanics::response::Response;
 
 pub const SCHEMA_VERSION: &str = "1";
 
@@ -216,6 +217,109 @@ pub fn snapshots(id: &str, o: &RunOutput) -> Table {
         "length",
         "radius",
         sn.iter().flat_map(|s| s.radius.iter().copied()),
+    )
+}
+
+/// G*(ω) of the states sampled at mechanics ages (MODEL.md §9).
+pub fn moduli(id: &str, states: &[(f64, Result<Response, String>)]) -> Table {
+    let ok: Vec<(f64, &Response)> = states
+        .iter()
+        .filter_map(|(t, r)| r.as_ref().ok().map(|r| (*t, r)))
+        .collect();
+    let n: usize = ok.iter().map(|(_, r)| r.omegas.len()).sum();
+    Table::new(
+        "moduli",
+        "One row per replica, age and frequency: the complex shear modulus G*(ω) = G' + i G''.",
+    )
+    .str("run_id", "", "replica identity", rep(id, n))
+    .f64(
+        "t_star",
+        "t*",
+        "age of the frozen state",
+        ok.iter().flat_map(|(t, r)| std::iter::repeat_n(*t, r.omegas.len())),
+    )
+    .f64(
+        "omega",
+        "1 / mechanical time",
+        "angular frequency ω",
+        ok.iter().flat_map(|(_, r)| r.omegas.iter().copied()),
+    )
+    .f64(
+        "g1",
+        "F0 / length",
+        "storage modulus G'",
+        ok.iter().flat_map(|(_, r)| r.g.iter().map(|g| g.re)),
+    )
+    .f64(
+        "g2",
+        "F0 / length",
+        "loss modulus G''",
+        ok.iter().flat_map(|(_, r)| r.g.iter().map(|g| g.im)),
+    )
+}
+
+/// One row per replica and age: τ_r and the reference moduli (MECHANICS.md §4–5).
+pub fn mechanics(id: &str, damping: &str, states: &[(f64, Result<Response, String>)]) -> Table {
+    let n = states.len();
+    let get = |f: fn(&Response) -> f64| states.iter().map(move |(_, r)| r.as_ref().map_or(f64::NAN, f));
+    Table::new(
+        "mechanics",
+        "One row per replica and mechanics age: relaxation time and reference moduli of the frozen state.",
+    )
+    .str("run_id", "", "replica identity", rep(id, n))
+    .f64(
+        "t_star",
+        "t*",
+        "age of the frozen state",
+        states.iter().map(|(t, _)| *t),
+    )
+    .str("damping", "", "contact | mean_field", std::iter::repeat_n(damping, n))
+    .f64(
+        "tau_r",
+        "mechanical time",
+        "1/ω at the G' = G'' crossing (NaN when none on the grid)",
+        get(|r| r.tau_r.unwrap_or(f64::NAN)),
+    )
+    .f64(
+        "g_static",
+        "F0 / length",
+        "Maloney–Lemaître static modulus",
+        get(|r| r.g_static),
+    )
+    .f64("g_aff", "F0 / length", "affine (Born) modulus K_γγ/V", get(|r| r.g_aff))
+    .f64(
+        "g_inf",
+        "F0 / length",
+        "contact damping: G'(∞) = ψ_BᵀKψ_B/V (NaN for mean-field)",
+        get(|r| r.g_inf),
+    )
+    .f64(
+        "eta_inf",
+        "F0 · time / length",
+        "contact damping: lim G''/ω (NaN for mean-field)",
+        get(|r| r.eta_inf),
+    )
+    .u64(
+        "n_backbone",
+        "",
+        "non-rattler bubbles",
+        states
+            .iter()
+            .map(|(_, r)| r.as_ref().map_or(0, |r| r.n_backbone as u64)),
+    )
+    .f64("z", "", "backbone mean coordination", get(|r| r.z))
+    .f64("pressure", "F0 / length", "backbone pressure", get(|r| r.pressure))
+    .f64(
+        "residual",
+        "",
+        "max|F| / mean contact force after the force balance",
+        get(|r| r.residual),
+    )
+    .opt_str(
+        "error",
+        "",
+        "why no response was measured (e.g. unjammed), null otherwise",
+        states.iter().map(|(_, r)| r.as_ref().err().cloned()),
     )
 }
 
@@ -470,6 +574,8 @@ pub fn schema_pages() -> Vec<(&'static str, String)> {
         runs(&[]),
         crate::fit::report::fits_table(&[]),
         crate::fit::report::slopes_table(&[]),
+        moduli("", &[]),
+        mechanics("", "", &[]),
     ];
     let mut out: Vec<(&'static str, String)> = tables.iter().map(|t| (t.name, t.describe())).collect();
     out.push((
@@ -498,7 +604,8 @@ pub fn schema_pages() -> Vec<(&'static str, String)> {
            multi-file scan.\n\
          - Determinism: every table but the `wall_seconds` column of `runs` is bit-identical for\n\
            the same parameters and seed.\n\nTables: timeseries, distributions, snapshots, runs (per replica, by `wetfoam run` and\n\
-         `wetfoam sweep`); fits, local_slopes (by `wetfoam fit`).\n"
+         `wetfoam sweep`); fits, local_slopes (by `wetfoam fit`); moduli, mechanics (by sweeps with a\n\
+         [mechanics] section, in moduli/ and mechanics/ part files).\n"
         ),
     ));
     out

@@ -3,8 +3,12 @@
 //! so that an interrupted sweep resumes where it was.
 
 use super::expand::Replica;
-use super::manifest::Manifest;
+use super::manifest::{Manifest, MechanicsSpec};
+use crate::engine::foam::Foam;
+use crate::engine::run::RunOutput;
 use crate::engine::run::run;
+use crate::engine::space::PeriodicBox;
+use crate::mechanics::response::{Response, ResponseSpec, respond};
 use crate::store::dataset::{Dataset, PartState};
 use crate::store::{StoreError, tables};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -64,13 +68,47 @@ fn run_one(m: &Manifest, ds: &Dataset, r: &Replica) -> Result<Option<String>, St
         replica: r.replica,
         manifest_hash: &m.hash,
     };
-    let parts = [
+    let mut parts = vec![
         tables::timeseries(&r.run_id, &out),
         tables::distributions(&r.run_id, &out),
         tables::snapshots(&r.run_id, &out),
     ];
+    if let Some(spec) = &m.mechanics {
+        let states = probe(&r.params, spec, &out);
+        parts.push(tables::moduli(&r.run_id, &states));
+        parts.push(tables::mechanics(&r.run_id, &spec.damping_name, &states));
+    }
     ds.write_replica(&r.run_id, &parts, &tables::runs(&[(info, &out)]), &metadata(m, r))?;
     Ok(out.end.error())
+}
+
+/// The linear response of the snapshots taken at the mechanics ages (MODEL.md §9).
+fn probe(
+    p: &crate::engine::params::ModelParams,
+    spec: &MechanicsSpec,
+    out: &RunOutput,
+) -> Vec<(f64, Result<Response, String>)> {
+    let rs = ResponseSpec {
+        omegas: spec.omegas.clone(),
+        damping: spec.damping,
+        ftol: 1e-10,
+        contact_tol: p.contact_tol,
+        skin: p.skin * p.mean_radius,
+    };
+    let mut states = vec![];
+    for &age in &spec.ages {
+        // ages past the end of the run have no state
+        let Some(s) = out
+            .snapshots
+            .iter()
+            .find(|s| (s.t_star - age).abs() <= 1e-12 * age.max(1.0))
+        else {
+            continue;
+        };
+        let foam = Foam::new(PeriodicBox { lx: s.lx, ly: s.ly }, s.pos.clone(), s.radius.clone());
+        states.push((age, respond(&foam, p.mean_radius, &rs).map_err(|e| e.to_string())));
+    }
+    states
 }
 
 pub fn run_sweep(m: &Manifest, src: &str, plan: &[Replica], o: &Options) -> Result<Report, SweepError> {

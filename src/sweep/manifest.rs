@@ -31,6 +31,37 @@ struct RawManifest {
     overrides: Vec<Spanned<RawOverride>>,
     #[serde(default)]
     output: Option<Spanned<RawOutput>>,
+    #[serde(default)]
+    mechanics: Option<Spanned<RawMechanics>>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct RawMechanics {
+    ages: Spanned<Vec<f64>>,
+    omega: Spanned<RawOmega>,
+    #[serde(default)]
+    damping: Option<Spanned<String>>,
+    /// Damping coefficient b (μ0 = 1 by default).
+    #[serde(default)]
+    b: Option<Spanned<f64>>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct RawOmega {
+    from: f64,
+    to: f64,
+    n: i64,
+}
+
+/// The [mechanics] section: ages at which each replica's state is frozen and probed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MechanicsSpec {
+    pub ages: Vec<f64>,
+    pub omegas: Vec<f64>,
+    pub damping: crate::mechanics::matrices::Damping,
+    pub damping_name: String,
 }
 
 #[derive(Deserialize, Debug)]
@@ -113,6 +144,7 @@ pub struct Manifest {
     pub replicas: usize,
     pub overrides: Vec<Override>,
     pub schedule: Schedule,
+    pub mechanics: Option<MechanicsSpec>,
     /// BLAKE3 of the manifest text.
     pub hash: String,
     /// Line of each user-given key, for errors found while expanding.
@@ -410,6 +442,56 @@ pub fn parse(file: &str, src: &str) -> Result<Manifest, ManifestError> {
             }
         }
     }
+    let mut mechanics = None;
+    if let Some(mspec) = &raw.mechanics {
+        let r = mspec.get_ref();
+        if r.ages.get_ref().is_empty() {
+            return Err(cx.err_at(r.ages.span().start, "`ages`: expected at least one age"));
+        }
+        if let Some(t) = r.ages.get_ref().iter().find(|t| !(t.is_finite() && **t >= 0.0)) {
+            return Err(cx.err_at(
+                r.ages.span().start,
+                format!("`ages`: ages must be finite and >= 0, found {t}"),
+            ));
+        }
+        let o = r.omega.get_ref();
+        if !(o.from > 0.0 && o.to >= o.from && o.to.is_finite() && (1..=10_000).contains(&o.n)) {
+            return Err(cx.err_at(
+                r.omega.span().start,
+                "`omega`: expected { from > 0, to >= from, n from 1 to 10000 }",
+            ));
+        }
+        let b = match &r.b {
+            Some(b) if !(b.get_ref().is_finite() && *b.get_ref() > 0.0) => {
+                return Err(cx.err_at(b.span().start, "`b`: expected a finite number > 0"));
+            }
+            Some(b) => *b.get_ref(),
+            None => 1.0,
+        };
+        let name = r
+            .damping
+            .as_ref()
+            .map_or("contact".to_string(), |d| d.get_ref().clone());
+        let damping = match name.as_str() {
+            "contact" => crate::mechanics::matrices::Damping::contact(b),
+            "mean_field" => crate::mechanics::matrices::Damping::MeanField { b },
+            other => {
+                let at = r.damping.as_ref().map_or(mspec.span().start, |d| d.span().start);
+                return Err(cx.err_at(
+                    at,
+                    format!("`damping` = {other:?}: expected \"contact\" or \"mean_field\""),
+                ));
+            }
+        };
+        // the engine records a snapshot at every mechanics age
+        schedule.snapshot_times.extend(r.ages.get_ref().iter().copied());
+        mechanics = Some(MechanicsSpec {
+            ages: r.ages.get_ref().clone(),
+            omegas: crate::mechanics::modulus::log_grid(o.from, o.to, o.n as usize),
+            damping,
+            damping_name: name,
+        });
+    }
     Ok(Manifest {
         file: file.to_string(),
         name,
@@ -420,6 +502,7 @@ pub fn parse(file: &str, src: &str) -> Result<Manifest, ManifestError> {
         replicas,
         overrides,
         schedule,
+        mechanics,
         hash: blake3::hash(src.as_bytes()).to_hex().to_string(),
         lines,
     })
