@@ -24,7 +24,7 @@ pub fn main(a: CheckArgs) -> Result<i32> {
     let text = std::fs::read_to_string(&a.against).with_context(|| format!("cannot read {}", a.against.display()))?;
     let r: reference::Reference =
         toml::from_str(&text).with_context(|| format!("{} is not a reference file", a.against.display()))?;
-    let (rows, _) = fit_directory(&a.dir, a.bootstrap, a.seed).map_err(anyhow::Error::msg)?;
+    let (rows, _) = fit_directory(&a.dir, a.bootstrap, a.seed, None).map_err(anyhow::Error::msg)?;
     let diffs = reference::check(&r, &rows);
     print!("{}", reference::render(&diffs));
     let moved = diffs.iter().filter(|d| !d.ok).count();

@@ -22,6 +22,9 @@ pub struct FitArgs {
     /// Seed of the bootstrap stream.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// φ_c for the collapse of τ_r(t*) [default: the κ = 0 divergence fit's].
+    #[arg(long)]
+    pub phi_c: Option<f64>,
     /// Print nothing but errors.
     #[arg(long)]
     pub quiet: bool,
@@ -55,7 +58,7 @@ pub fn print_rows(rows: &[wetfoam::fit::FitRow]) {
 }
 
 pub fn main(a: FitArgs) -> Result<i32> {
-    let (rows, slopes) = fit_directory(&a.dir, a.bootstrap, a.seed)
+    let (rows, slopes) = fit_directory(&a.dir, a.bootstrap, a.seed, a.phi_c)
         .map_err(anyhow::Error::msg)
         .with_context(|| format!("cannot fit {}", a.dir.display()))?;
     let md = vec![

@@ -11,8 +11,10 @@
 //! | `jamming`           | grid point | stays_jammed / unjams / fluctuates (z crossings) |
 //! | `phi_c_bracket_low/high` | per κ | highest φ that unjams, lowest that stays jammed |
 //! | `phi_c`, `beta` (`_nr`) | κ = 0   | τ_c = A(φ−φ_c)^(−β), profile + seeded bootstrap over replicas |
+//! | `beta_collapse`     | sweep      | β collapsing τ_r(t*) curves of the mechanics tables (`collapse`) |
 
 pub mod coarsening;
+pub mod collapse;
 pub mod jamming;
 pub mod lsq;
 pub mod reference;

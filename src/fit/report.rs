@@ -142,7 +142,13 @@ fn summarise(q: &str, key: [f64; 4], vals: &[f64], total: usize, method: &str) -
 type Group = (usize, BTreeMap<&'static str, Vec<f64>>);
 
 /// Fit everything in a results directory; also returns the local-slope series.
-pub fn fit_directory(dir: &Path, bootstrap: usize, seed: u64) -> Result<(Vec<FitRow>, Table), String> {
+/// `phi_c` fixes φ_c for the β collapse; otherwise the divergence fit's φ_c is used.
+pub fn fit_directory(
+    dir: &Path,
+    bootstrap: usize,
+    seed: u64,
+    phi_c: Option<f64>,
+) -> Result<(Vec<FitRow>, Table), String> {
     let series = load(dir)?;
     let mut rows = vec![];
     let mut slopes: Vec<(String, f64, f64, f64)> = vec![];
@@ -335,7 +341,84 @@ pub fn fit_directory(dir: &Path, bootstrap: usize, seed: u64) -> Result<(Vec<Fit
             }
         }
     }
+    let mech = dir.join("mechanics");
+    if mech.is_dir() {
+        let fitted = rows
+            .iter()
+            .find(|r| r.quantity == "phi_c" && r.value.is_finite())
+            .map(|r| r.value);
+        rows.push(beta_collapse(dir, &mech, phi_c.or(fitted), &series)?);
+    }
     Ok((rows, slopes_table(&slopes)))
+}
+
+/// The collapse exponent β of τ_r(t*) curves, one per φ (means over replicas).
+fn beta_collapse(dir: &Path, mech: &Path, phi_c: Option<f64>, series: &[Series]) -> Result<FitRow, String> {
+    let method = "minimise the pairwise log-log dispersion of (t* dphi^beta, tau_r dphi^beta); width where it doubles";
+    let mut r = row(
+        "beta_collapse",
+        [f64::NAN, f64::NAN, f64::NAN, f64::NAN],
+        "",
+        f64::NAN,
+        method,
+    );
+    r.n_replicas = 0;
+    let Some(phi_c) = phi_c else {
+        r.note = "no phi_c: fit the kappa = 0 divergence first or pass --phi-c".into();
+        return Ok(r);
+    };
+    let phi_of: BTreeMap<&str, f64> = series.iter().map(|s| (s.run_id.as_str(), s.key[0])).collect();
+    let mut per: BTreeMap<(u64, u64), Vec<f64>> = BTreeMap::new();
+    let mut files: Vec<_> = std::fs::read_dir(mech)
+        .map_err(|e| format!("{}: {e}", mech.display()))?
+        .flatten()
+        .map(|e| e.path())
+        .collect();
+    files.sort();
+    for f in files.iter().filter(|f| f.extension().is_some_and(|x| x == "parquet")) {
+        let b = read_all(f).map_err(|e| e.to_string())?;
+        let (ids, t, tau) = (
+            column_str(&b, "run_id")?,
+            column_f64(&b, "t_star")?,
+            column_f64(&b, "tau_r")?,
+        );
+        for k in 0..ids.len() {
+            if let Some(&phi) = phi_of.get(ids[k].as_str())
+                && tau[k].is_finite()
+                && t[k] > 0.0
+            {
+                per.entry((phi.to_bits(), t[k].to_bits())).or_default().push(tau[k]);
+            }
+        }
+    }
+    let mut curves: BTreeMap<u64, super::collapse::Curve> = BTreeMap::new();
+    for ((pb, tb), v) in &per {
+        let phi = f64::from_bits(*pb);
+        let c = curves.entry(*pb).or_insert(super::collapse::Curve {
+            dphi: phi - phi_c,
+            points: vec![],
+        });
+        c.points
+            .push((f64::from_bits(*tb), v.iter().sum::<f64>() / v.len() as f64));
+        r.n_replicas = r.n_replicas.max(v.len() as u64);
+    }
+    let curves: Vec<_> = curves.into_values().collect();
+    match super::collapse::collapse(&curves, 0.05, 4.0) {
+        Ok(c) => {
+            (r.value, r.stderr, r.gof) = (c.beta, c.width, c.measure);
+            r.phi = phi_c;
+            r.note = format!(
+                "phi_c = {phi_c}; {} curves, {} overlapping points",
+                curves.len(),
+                c.overlaps
+            );
+            if c.beta - 0.05 < 1e-3 || 4.0 - c.beta < 1e-3 {
+                r.note += "; beta at the search boundary [0.05, 4]: not determined by these curves";
+            }
+        }
+        Err(e) => r.note = format!("{}: {e}", dir.display()),
+    }
+    Ok(r)
 }
 
 /// Local slopes per replica and time (results-schema/local_slopes.md).
