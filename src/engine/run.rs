@@ -128,21 +128,29 @@ pub fn coarsen(
     };
     let mut steps_since_clock = 0u32;
     let mut new_index = Vec::new();
+    let observe = |t_star: f64,
+                   foam: &Foam,
+                   list: &mut NeighbourList,
+                   removed: usize,
+                   steps: StepStats,
+                   force: &mut Vec<[f64; 2]>| {
+        sample(
+            t_star,
+            dy.f0,
+            p.contact_tol,
+            foam,
+            list,
+            initial_volume,
+            removed,
+            steps,
+            force,
+        )
+    };
     let end = 'run: loop {
         // record every stop we are at
         while next < stops.len() && t >= stops[next].t_star * to_mech {
             let st = stops[next];
-            match sample(
-                st.t_star,
-                dy.f0,
-                p.contact_tol,
-                &foam,
-                &mut list,
-                initial_volume,
-                out.removed,
-                interval,
-                &mut force,
-            ) {
+            match observe(st.t_star, &foam, &mut list, out.removed, interval, &mut force) {
                 Ok(s) => {
                     progress(&s);
                     out.samples.push(s);
@@ -193,17 +201,7 @@ pub fn coarsen(
     out.t_star_final = t / to_mech;
     // the final state is always observed once
     if out.samples.last().is_none_or(|s| s.t_star < out.t_star_final) {
-        if let Ok(s) = sample(
-            out.t_star_final,
-            dy.f0,
-            p.contact_tol,
-            &foam,
-            &mut list,
-            initial_volume,
-            out.removed,
-            interval,
-            &mut force,
-        ) {
+        if let Ok(s) = observe(out.t_star_final, &foam, &mut list, out.removed, interval, &mut force) {
             out.samples.push(s);
         }
         merge(&mut out.steps, &interval);

@@ -17,6 +17,16 @@ use std::path::{Path, PathBuf};
 
 pub const PART_TABLES: [&str; 3] = ["timeseries", "distributions", "snapshots"];
 
+/// Every directory of part files (the completion records in runs/ included).
+const PART_DIRS: [&str; 6] = [
+    "runs",
+    "timeseries",
+    "distributions",
+    "snapshots",
+    "moduli",
+    "mechanics",
+];
+
 pub struct Dataset {
     pub dir: PathBuf,
 }
@@ -41,14 +51,7 @@ pub enum PartState {
 impl Dataset {
     /// Open (creating the directories) a results directory.
     pub fn create(dir: &Path) -> Result<Dataset, StoreError> {
-        for sub in [
-            "runs",
-            "timeseries",
-            "distributions",
-            "snapshots",
-            "moduli",
-            "mechanics",
-        ] {
+        for sub in PART_DIRS {
             let d = dir.join(sub);
             std::fs::create_dir_all(&d).map_err(io(&d))?;
         }
@@ -66,15 +69,7 @@ impl Dataset {
     /// Remove temporary files left by an interrupted writer.
     pub fn clean_temporaries(&self) -> Result<usize, StoreError> {
         let mut n = 0;
-        for sub in [
-            "",
-            "runs",
-            "timeseries",
-            "distributions",
-            "snapshots",
-            "moduli",
-            "mechanics",
-        ] {
+        for sub in std::iter::once("").chain(PART_DIRS) {
             let d = self.dir.join(sub);
             let Ok(rd) = std::fs::read_dir(&d) else { continue };
             for e in rd.flatten() {
