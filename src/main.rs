@@ -24,6 +24,8 @@ enum Command {
     Plan(cli::plan::PlanArgs),
     /// Run the replicas of a sweep manifest that are not complete yet.
     Sweep(cli::sweep::SweepArgs),
+    /// Merge a sharded sweep: the manifest copy and the runs table from every shard's parts.
+    Merge(cli::merge::MergeArgs),
     /// Summarise a sweep's results directory: done / failed / missing per grid point.
     Status(cli::status::StatusArgs),
     /// Fit α, τ_c, z crossings and the jamming divergence; write fits.parquet.
@@ -49,6 +51,7 @@ fn main() {
         Command::Check(a) => cli::check::main(a),
         Command::Sweep(a) => cli::sweep::main(a),
         Command::Status(a) => cli::status::main(a),
+        Command::Merge(a) => cli::merge::main(a),
         Command::Schema(a) => cli::schema::main(a),
     };
     match result {

@@ -157,3 +157,87 @@ fn a_killed_sweep_resumes_to_the_same_tables() {
     let o = Command::new(BIN).arg("status").arg(&out).output().unwrap();
     assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stdout));
 }
+
+#[test]
+fn shards_cover_every_replica_once_and_merge_to_the_same_tables() {
+    let (m, reference) = setup("unsharded");
+    sweep(&m, &reference, "2");
+    let (_, out) = setup("sharded");
+    for i in 0..3 {
+        let o = Command::new(BIN)
+            .args(["sweep", "--quiet", "--jobs", "1", "--shard", &format!("{i}/3")])
+            .arg(&m)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        // shards write no shared file
+        assert!(!out.join("runs.parquet").exists() && !out.join("manifest.toml").exists());
+    }
+    let o = Command::new(BIN)
+        .arg("merge")
+        .arg(&m)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stdout));
+    assert!(files(&out) == files(&reference));
+    assert_eq!(runs_rows(&out), runs_rows(&reference));
+}
+
+#[test]
+fn shard_partitions_are_exact_for_any_count() {
+    let src = MANIFEST.replace("replicas = 2", "replicas = 7");
+    let m = wetfoam::sweep::manifest::parse("tiny.toml", &src).unwrap();
+    let plan = wetfoam::sweep::expand::expand(&m).unwrap();
+    for n in 1..=9 {
+        let mut seen: Vec<String> = (0..n)
+            .flat_map(|i| wetfoam::sweep::shard::shard(&plan, i, n))
+            .map(|r| r.run_id)
+            .collect();
+        seen.sort();
+        let mut all: Vec<String> = plan.iter().map(|r| r.run_id.clone()).collect();
+        all.sort();
+        assert_eq!(seen, all, "N = {n}");
+    }
+    let env = |k: &str| match k {
+        "SLURM_ARRAY_TASK_ID" => Some("5".to_string()),
+        "SLURM_ARRAY_TASK_COUNT" => Some("4".to_string()),
+        "SLURM_ARRAY_TASK_MIN" => Some("3".to_string()),
+        _ => None,
+    };
+    assert_eq!(wetfoam::sweep::shard::parse("auto", env), Ok((2, 4)));
+    assert!(wetfoam::sweep::shard::parse("auto", |_| None).is_err());
+    for bad in ["3/3", "1", "a/b", "-1/2", "0/0"] {
+        assert!(wetfoam::sweep::shard::parse(bad, |_| None).is_err(), "{bad}");
+    }
+}
+
+#[test]
+fn a_held_lock_stops_a_second_orchestrator_and_a_stale_one_is_taken_over() {
+    let (m, out) = setup("lock");
+    std::fs::create_dir_all(&out).unwrap();
+    let host = wetfoam::store::lock::hostname();
+    // held by a live process (this test)
+    std::fs::write(out.join(".wetfoam.lock"), format!("{} {host}\n", std::process::id())).unwrap();
+    let o = Command::new(BIN)
+        .args(["sweep", "--quiet"])
+        .arg(&m)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains(&format!("locked by pid {} on host {host}", std::process::id())),
+        "{err}"
+    );
+    assert!(!out.join("runs.parquet").exists());
+    // left by a process that is gone
+    std::fs::write(out.join(".wetfoam.lock"), format!("4194303999 {host}\n")).unwrap();
+    sweep(&m, &out, "2");
+    assert!(!out.join(".wetfoam.lock").exists(), "the lock is released at the end");
+}

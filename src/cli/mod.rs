@@ -3,6 +3,7 @@
 pub mod bench;
 pub mod check;
 pub mod fit;
+pub mod merge;
 pub mod moduli;
 pub mod plan;
 pub mod run;

@@ -21,6 +21,11 @@ pub struct SweepArgs {
     /// Rerun replicas that are already complete.
     #[arg(long)]
     pub force: bool,
+    /// Run only a deterministic, cost-balanced share: `I/N` (0-based) or `auto` (from
+    /// SLURM_ARRAY_TASK_ID and SLURM_ARRAY_TASK_COUNT). Shards write only their own
+    /// replicas' files; `wetfoam merge` assembles the runs table.
+    #[arg(long)]
+    pub shard: Option<String>,
     /// No progress output.
     #[arg(long)]
     pub quiet: bool,
@@ -42,8 +47,14 @@ pub fn main(a: SweepArgs) -> Result<i32> {
             jobs
         );
     }
+    let shard = a
+        .shard
+        .as_deref()
+        .map(|s| wetfoam::sweep::shard::parse(s, |k| std::env::var(k).ok()))
+        .transpose()?;
     let o = exec::Options {
         out: out.clone(),
+        shard,
         jobs,
         force: a.force,
         quiet: a.quiet,

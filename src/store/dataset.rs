@@ -82,6 +82,21 @@ impl Dataset {
         Ok(n)
     }
 
+    /// Remove the temporary files of these replicas only (a shard must not touch others').
+    pub fn clean_temporaries_of(&self, run_ids: &[&str]) -> Result<usize, StoreError> {
+        let mut n = 0;
+        for sub in PART_DIRS {
+            for id in run_ids {
+                let p = self.dir.join(sub).join(format!("{id}.parquet.tmp"));
+                if p.exists() {
+                    std::fs::remove_file(&p).map_err(io(&p))?;
+                    n += 1;
+                }
+            }
+        }
+        Ok(n)
+    }
+
     /// Write a replica: its long tables first, its `runs` row last.
     pub fn write_replica(
         &self,

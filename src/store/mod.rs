@@ -2,6 +2,7 @@
 //! not the physics.
 
 pub mod dataset;
+pub mod lock;
 pub mod parquet;
 pub mod table;
 pub mod tables;

@@ -10,6 +10,7 @@ use crate::engine::run::run;
 use crate::engine::space::PeriodicBox;
 use crate::mechanics::response::{Response, ResponseSpec, respond};
 use crate::store::dataset::{Dataset, PartState};
+use crate::store::lock::DirLock;
 use crate::store::{StoreError, tables};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
@@ -21,6 +22,8 @@ use std::time::Instant;
 
 pub struct Options {
     pub out: PathBuf,
+    /// Run only shard I of N (0-based) and write no shared file.
+    pub shard: Option<(usize, usize)>,
     pub jobs: usize,
     pub force: bool,
     pub quiet: bool,
@@ -40,6 +43,8 @@ pub struct Report {
 pub enum SweepError {
     #[error(transparent)]
     Store(#[from] StoreError),
+    #[error(transparent)]
+    Lock(#[from] crate::store::lock::LockError),
     #[error("cannot build a thread pool: {0}")]
     Pool(#[from] rayon::ThreadPoolBuildError),
 }
@@ -111,13 +116,9 @@ fn probe(
     states
 }
 
-pub fn run_sweep(m: &Manifest, src: &str, plan: &[Replica], o: &Options) -> Result<Report, SweepError> {
-    let started = Instant::now();
-    let ds = Dataset::create(&o.out)?;
-    ds.clean_temporaries()?;
-    // the manifest beside its results (atomically)
-    let mpath = o.out.join("manifest.toml");
-    let tmp = o.out.join("manifest.toml.tmp");
+fn write_manifest(out: &std::path::Path, src: &str) -> Result<(), StoreError> {
+    let mpath = out.join("manifest.toml");
+    let tmp = out.join("manifest.toml.tmp");
     std::fs::write(&tmp, src).map_err(|source| StoreError::Io {
         path: tmp.display().to_string(),
         source,
@@ -125,7 +126,48 @@ pub fn run_sweep(m: &Manifest, src: &str, plan: &[Replica], o: &Options) -> Resu
     std::fs::rename(&tmp, &mpath).map_err(|source| StoreError::Io {
         path: mpath.display().to_string(),
         source,
-    })?;
+    })
+}
+
+/// The merge step of a sharded sweep: the manifest beside its results and `runs.parquet`
+/// assembled from every completion record of the plan. Returns the rows written.
+pub fn merge(m: &Manifest, src: &str, plan: &[Replica], out: &std::path::Path) -> Result<usize, StoreError> {
+    let ds = Dataset::create(out)?;
+    write_manifest(out, src)?;
+    let ids: Vec<String> = plan.iter().map(|r| r.run_id.clone()).collect();
+    ds.assemble_runs(&ids, &runs_metadata(m))
+}
+
+fn runs_metadata(m: &Manifest) -> Vec<(String, String)> {
+    vec![
+        ("wetfoam.version".into(), env!("CARGO_PKG_VERSION").into()),
+        ("wetfoam.schema_version".into(), tables::SCHEMA_VERSION.into()),
+        ("wetfoam.sweep".into(), m.name.clone()),
+        ("wetfoam.manifest_hash".into(), m.hash.clone()),
+    ]
+}
+
+/// Run the plan (or, with `o.shard`, its share): a local sweep locks the directory, writes the
+/// manifest and assembles `runs.parquet`; a shard writes only its own replicas' files.
+pub fn run_sweep(m: &Manifest, src: &str, plan: &[Replica], o: &Options) -> Result<Report, SweepError> {
+    let started = Instant::now();
+    let ds = Dataset::create(&o.out)?;
+    let full_plan = plan;
+    let shard_plan;
+    let (_lock, plan) = match o.shard {
+        None => {
+            let lock = DirLock::acquire(&o.out)?;
+            ds.clean_temporaries()?;
+            write_manifest(&o.out, src)?;
+            (Some(lock), plan)
+        }
+        Some((i, n)) => {
+            shard_plan = super::shard::shard(plan, i, n);
+            let ids: Vec<&str> = shard_plan.iter().map(|r| r.run_id.as_str()).collect();
+            ds.clean_temporaries_of(&ids)?;
+            (None, &shard_plan[..])
+        }
+    };
 
     let mut todo: Vec<&Replica> = plan
         .iter()
@@ -219,14 +261,10 @@ pub fn run_sweep(m: &Manifest, src: &str, plan: &[Replica], o: &Options) -> Resu
     if let Some(e) = store_error.into_inner().expect("lock") {
         return Err(e.into());
     }
-    let ids: Vec<String> = plan.iter().map(|r| r.run_id.clone()).collect();
-    let md = vec![
-        ("wetfoam.version".into(), env!("CARGO_PKG_VERSION").into()),
-        ("wetfoam.schema_version".into(), tables::SCHEMA_VERSION.into()),
-        ("wetfoam.sweep".into(), m.name.clone()),
-        ("wetfoam.manifest_hash".into(), m.hash.clone()),
-    ];
-    ds.assemble_runs(&ids, &md)?;
+    if o.shard.is_none() {
+        let ids: Vec<String> = full_plan.iter().map(|r| r.run_id.clone()).collect();
+        ds.assemble_runs(&ids, &runs_metadata(m))?;
+    }
     report.ran = todo.len();
     let mut f = failures.into_inner().expect("lock");
     f.sort();

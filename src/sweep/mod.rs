@@ -5,3 +5,4 @@
 pub mod exec;
 pub mod expand;
 pub mod manifest;
+pub mod shard;

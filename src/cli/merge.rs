@@ -1,0 +1,33 @@
+//! `wetfoam merge`: the merge step of a sharded sweep (manifest copy and runs table).
+
+use anyhow::Result;
+use clap::Args;
+use std::path::PathBuf;
+use wetfoam::store::dataset::{Dataset, PartState};
+use wetfoam::sweep::{exec, expand, manifest};
+
+#[derive(Args, Debug)]
+#[command(after_help = "EXAMPLES:\n  wetfoam merge sweeps/phi-scan.toml --out /scratch/phi-scan")]
+pub struct MergeArgs {
+    /// The sweep manifest (TOML).
+    pub manifest: PathBuf,
+    /// Results directory [default: results/<sweep name>].
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+pub fn main(a: MergeArgs) -> Result<i32> {
+    let (m, src) = manifest::load(&a.manifest)?;
+    let plan = expand::expand(&m)?;
+    let out = a.out.unwrap_or_else(|| PathBuf::from("results").join(&m.name));
+    let rows = exec::merge(&m, &src, &plan, &out)?;
+    let ds = Dataset::open(&out);
+    let done = plan.iter().filter(|r| ds.state(&r.run_id) == PartState::Done).count();
+    println!(
+        "merged {}: runs.parquet has {rows} of {} replicas ({done} done) -> {}",
+        m.name,
+        plan.len(),
+        out.display()
+    );
+    Ok(if done == plan.len() { 0 } else { 3 })
+}
