@@ -26,6 +26,8 @@ enum Command {
     Sweep(cli::sweep::SweepArgs),
     /// Merge a sharded sweep: the manifest copy and the runs table from every shard's parts.
     Merge(cli::merge::MergeArgs),
+    /// Write (and with --submit, submit) Slurm job-array scripts for a sweep.
+    Slurm(cli::slurm::SlurmArgs),
     /// Summarise a sweep's results directory: done / failed / missing per grid point.
     Status(cli::status::StatusArgs),
     /// Fit α, τ_c, z crossings and the jamming divergence; write fits.parquet.
@@ -52,6 +54,7 @@ fn main() {
         Command::Sweep(a) => cli::sweep::main(a),
         Command::Status(a) => cli::status::main(a),
         Command::Merge(a) => cli::merge::main(a),
+        Command::Slurm(a) => cli::slurm::main(a),
         Command::Schema(a) => cli::schema::main(a),
     };
     match result {

@@ -8,5 +8,6 @@ pub mod moduli;
 pub mod plan;
 pub mod run;
 pub mod schema;
+pub mod slurm;
 pub mod status;
 pub mod sweep;

@@ -6,3 +6,4 @@ pub mod exec;
 pub mod expand;
 pub mod manifest;
 pub mod shard;
+pub mod slurm;

@@ -1,0 +1,97 @@
+//! `wetfoam slurm`: sbatch scripts for a sweep (a job array of shards and a dependent merge
+//! and fit job), and optionally their submission.
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use std::path::PathBuf;
+use std::process::Command;
+use wetfoam::sweep::slurm::{SlurmSpec, scripts};
+use wetfoam::sweep::{expand, manifest};
+
+#[derive(Args, Debug)]
+#[command(
+    after_help = "EXAMPLES:\n  wetfoam slurm sweeps/jamming-fine-scan.toml --tasks 44 --time 12:00:00 --partition standard\n  wetfoam slurm sweeps/smoke.toml --tasks 4 --time 10 --submit"
+)]
+pub struct SlurmArgs {
+    /// The sweep manifest (TOML).
+    pub manifest: PathBuf,
+    /// Results directory [default: results/<sweep name>]; the scripts go to <out>/slurm/.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Array tasks (each runs a cost-balanced share) [default: min(replicas, 100)].
+    #[arg(long)]
+    pub tasks: Option<usize>,
+    /// Time limit of each task (Slurm syntax).
+    #[arg(long, default_value = "24:00:00")]
+    pub time: String,
+    #[arg(long)]
+    pub partition: Option<String>,
+    #[arg(long)]
+    pub account: Option<String>,
+    /// Cores per task (replicas run at once within a task).
+    #[arg(long, default_value_t = 1)]
+    pub cpus_per_task: usize,
+    /// Submit with sbatch and print the job ids.
+    #[arg(long)]
+    pub submit: bool,
+}
+
+pub fn main(a: SlurmArgs) -> Result<i32> {
+    let (m, _) = manifest::load(&a.manifest)?;
+    let plan = expand::expand(&m)?;
+    let out = a.out.unwrap_or_else(|| PathBuf::from("results").join(&m.name));
+    let dir = out.join("slurm");
+    let spec = SlurmSpec {
+        sweep: m.name.clone(),
+        wetfoam: std::env::current_exe().context("cannot locate the wetfoam binary")?,
+        manifest: std::fs::canonicalize(&a.manifest)?,
+        out: std::path::absolute(&out)?,
+        tasks: a.tasks.unwrap_or(plan.len().min(100)),
+        cpus_per_task: a.cpus_per_task,
+        time: a.time,
+        partition: a.partition,
+        account: a.account,
+    };
+    let (array, merge) = scripts(&spec)?;
+    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let (pa, pm) = (dir.join("array.sbatch"), dir.join("merge.sbatch"));
+    std::fs::write(&pa, array)?;
+    std::fs::write(&pm, merge)?;
+    println!(
+        "{} replicas in {} array tasks: {} and {}",
+        plan.len(),
+        spec.tasks,
+        pa.display(),
+        pm.display()
+    );
+    if !a.submit {
+        println!(
+            "submit with: wetfoam slurm {} --submit (or sbatch them, the merge with --dependency=afterok:<array id>)",
+            a.manifest.display()
+        );
+        return Ok(0);
+    }
+    let sbatch = |args: &[&str]| -> Result<String> {
+        let o = Command::new("sbatch")
+            .args(args)
+            .output()
+            .context("cannot run sbatch (is Slurm installed?)")?;
+        if !o.status.success() {
+            bail!("sbatch {args:?} failed: {}", String::from_utf8_lossy(&o.stderr).trim());
+        }
+        Ok(String::from_utf8_lossy(&o.stdout)
+            .trim()
+            .split(';')
+            .next()
+            .unwrap_or("")
+            .to_string())
+    };
+    let array_id = sbatch(&["--parsable", pa.to_str().context("non-UTF-8 path")?])?;
+    let merge_id = sbatch(&[
+        "--parsable",
+        &format!("--dependency=afterok:{array_id}"),
+        pm.to_str().context("non-UTF-8 path")?,
+    ])?;
+    println!("submitted array job {array_id} and merge job {merge_id}");
+    Ok(0)
+}
