@@ -241,3 +241,24 @@ fn a_held_lock_stops_a_second_orchestrator_and_a_stale_one_is_taken_over() {
     sweep(&m, &out, "2");
     assert!(!out.join(".wetfoam.lock").exists(), "the lock is released at the end");
 }
+
+#[test]
+fn a_truncated_part_file_is_detected_and_rerun() {
+    let (m, out) = setup("corrupt");
+    sweep(&m, &out, "2");
+    let before = files(&out);
+    let victim = std::fs::read_dir(out.join("timeseries"))
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap()
+        .path();
+    let bytes = std::fs::read(&victim).unwrap();
+    std::fs::write(&victim, &bytes[..bytes.len() / 2]).unwrap();
+    let o = Command::new(BIN).arg("status").arg(&out).output().unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(3));
+    assert!(text.contains("corrupt"), "{text}");
+    sweep(&m, &out, "2");
+    assert!(files(&out) == before, "the rerun restores the same tables");
+}
