@@ -3,10 +3,8 @@
 //! and the affine triangular crystal.
 
 use faer::c64;
-use wetfoam::engine::foam::Foam;
 use wetfoam::engine::params::{ModelParams, Relax};
 use wetfoam::engine::prepare::prepare;
-use wetfoam::engine::space::PeriodicBox;
 use wetfoam::mechanics::backbone::Backbone;
 use wetfoam::mechanics::matrices::{Blocks, Damping, damping, stiffness};
 use wetfoam::mechanics::modes::Modes;
@@ -223,19 +221,8 @@ fn pinning_equals_the_pseudo_inverse_under_contact_damping() {
 
 #[test]
 fn triangular_crystal_deforms_affinely() {
-    let (nx, ny, a) = (8usize, 8usize, 2.0 * R * 0.98);
-    let h = a * 3f64.sqrt() / 2.0;
-    let bx = PeriodicBox {
-        lx: nx as f64 * a,
-        ly: ny as f64 * h,
-    };
-    let mut pos = vec![];
-    for j in 0..ny {
-        for i in 0..nx {
-            pos.push([(i as f64 + 0.5 * (j % 2) as f64) * a, j as f64 * h]);
-        }
-    }
-    let foam = Foam::new(bx, pos, vec![R; nx * ny]);
+    let (nx, ny) = (8usize, 8usize);
+    let foam = wetfoam::engine::prepare::triangular_lattice(nx, ny, 2.0 * R * 0.98, R);
     let (bb, _) = Backbone::of(&foam, R, 0.3 * R, 1e-9, 1e-12).unwrap();
     assert_eq!(bb.len(), nx * ny);
     assert!((bb.z() - 6.0).abs() < 1e-12);

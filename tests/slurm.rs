@@ -7,6 +7,8 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 use wetfoam::sweep::slurm::{SlurmSpec, scripts};
 
+mod common;
+
 const BIN: &str = env!("CARGO_BIN_EXE_wetfoam");
 
 fn tmp(name: &str) -> PathBuf {
@@ -158,18 +160,7 @@ fn job_state(id: &str) -> String {
 }
 
 fn parts(dir: &Path) -> Vec<(String, Vec<u8>)> {
-    let mut out = vec![];
-    for sub in ["timeseries", "distributions", "snapshots"] {
-        for e in std::fs::read_dir(dir.join(sub)).unwrap() {
-            let p = e.unwrap().path();
-            out.push((
-                format!("{sub}/{}", p.file_name().unwrap().to_string_lossy()),
-                std::fs::read(&p).unwrap(),
-            ));
-        }
-    }
-    out.sort();
-    out
+    common::part_files(dir)
 }
 
 #[test]

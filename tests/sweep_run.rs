@@ -7,6 +7,8 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 use wetfoam::store::dataset::read_all;
 
+mod common;
+
 const BIN: &str = env!("CARGO_BIN_EXE_wetfoam");
 
 const MANIFEST: &str = r#"
@@ -51,18 +53,7 @@ fn sweep(m: &Path, out: &Path, jobs: &str) {
 }
 
 fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
-    let mut out = vec![];
-    for sub in ["timeseries", "distributions", "snapshots"] {
-        for e in std::fs::read_dir(dir.join(sub)).unwrap() {
-            let p = e.unwrap().path();
-            out.push((
-                format!("{sub}/{}", p.file_name().unwrap().to_string_lossy()),
-                std::fs::read(&p).unwrap(),
-            ));
-        }
-    }
-    out.sort();
-    out
+    common::part_files(dir)
 }
 
 /// The runs table without its wall-time column, as printable rows.

@@ -72,6 +72,20 @@ pub fn compress(
 /// Relative force tolerance of FIRE in the preparation protocol.
 pub const FIRE_PREPARATION_FTOL: f64 = 1e-10;
 
+/// A monodisperse triangular crystal of `nx` × `ny` bubbles (ny even) with nearest-neighbour
+/// spacing `a`, filling its periodic box exactly: the ordered reference packing.
+pub fn triangular_lattice(nx: usize, ny: usize, a: f64, radius: f64) -> Foam {
+    let h = a * 3f64.sqrt() / 2.0;
+    let bx = PeriodicBox {
+        lx: nx as f64 * a,
+        ly: ny as f64 * h,
+    };
+    let pos = (0..ny)
+        .flat_map(|j| (0..nx).map(move |i| [(i as f64 + 0.5 * (j % 2) as f64) * a, j as f64 * h]))
+        .collect();
+    Foam::new(bx, pos, vec![radius; nx * ny])
+}
+
 /// What the preparation did.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Preparation {

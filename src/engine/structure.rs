@@ -119,20 +119,8 @@ mod tests {
     use crate::engine::partition::NeighbourList;
 
     fn triangular(nx: usize, ny: usize, a: f64, r: f64) -> (Vec<[f64; 2]>, Vec<f64>, PeriodicBox) {
-        let h = a * 3f64.sqrt() / 2.0;
-        let bx = PeriodicBox {
-            lx: nx as f64 * a,
-            ly: ny as f64 * h,
-        };
-        let mut pos = vec![];
-        for j in 0..ny {
-            for i in 0..nx {
-                let x = (i as f64 + 0.5 * (j % 2) as f64) * a;
-                pos.push([x, j as f64 * h]);
-            }
-        }
-        let n = pos.len();
-        (pos, vec![r; n], bx)
+        let f = crate::engine::prepare::triangular_lattice(nx, ny, a, r);
+        (f.pos, f.radius, f.bx)
     }
 
     fn backbone_of(pos: &[[f64; 2]], radius: &[f64], bx: &PeriodicBox) -> Backbone {
