@@ -4,7 +4,7 @@
 
 use super::dynamics::Dynamics;
 use super::foam::Foam;
-use super::integrate::{Heun, StepError, StepStats};
+use super::integrate::{DT_FLOOR, Heun, StepError, StepStats};
 use super::observe::{Distribution, Sample, Schedule, Snapshot, distribution, sample, snapshot};
 use super::params::ModelParams;
 use super::partition::{BoxTooSmall, NeighbourList};
@@ -180,8 +180,15 @@ pub fn coarsen(
             Err(e) => break End::Failed(e.into()),
         };
         interval = heun.stats;
-        // land exactly on the stop when the step was cut to reach it
-        t = if h >= t_next - t { t_next } else { t + h };
+        // land exactly on the stop when the step was cut to reach it, or when it ended
+        // within round-off of it (a remaining sliver below the step floor would otherwise
+        // end the run with a step-size underflow)
+        let snap = 1e-12 * t_next.abs().max(1.0) + DT_FLOOR;
+        t = if h >= t_next - t || t_next - (t + h) <= snap {
+            t_next
+        } else {
+            t + h
+        };
         let gone = remove_vanishing(&mut foam, p.removal, p.removal_threshold, &mut new_index);
         if gone > 0 {
             out.removed += gone;
