@@ -5,6 +5,8 @@ use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use std::path::Path;
 use std::process::Command;
 
+mod common;
+
 const BIN: &str = env!("CARGO_BIN_EXE_wetfoam");
 
 fn tmpdir(name: &str) -> std::path::PathBuf {
@@ -57,14 +59,7 @@ fn mechanics_sweep() -> std::path::PathBuf {
     )
     .unwrap();
     let out = d.join("out");
-    let o = Command::new(BIN)
-        .args(["sweep", "--quiet"])
-        .arg(&m)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    common::sweep_ok(&m, &out, &[]);
     out
 }
 

@@ -5,6 +5,8 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use std::process::Command;
+
+mod common;
 use wetfoam::fit::coarsening::{coarsening_time, exponents};
 use wetfoam::fit::jamming::divergence;
 use wetfoam::fit::lsq::t95;
@@ -115,14 +117,7 @@ fn check_passes_unchanged_and_fails_edited_reference() {
     )
     .unwrap();
     let out = d.join("out");
-    let st = Command::new(bin)
-        .args(["sweep", "--quiet"])
-        .arg(&m)
-        .arg("--out")
-        .arg(&out)
-        .status()
-        .unwrap();
-    assert!(st.success());
+    common::sweep_ok(&m, &out, &[]);
     let reference = d.join("ref.toml");
     let o = Command::new(bin)
         .args(["fit", "--quiet"])

@@ -42,14 +42,7 @@ fn setup(name: &str) -> (PathBuf, PathBuf) {
 }
 
 fn sweep(m: &Path, out: &Path, jobs: &str) {
-    let o = Command::new(BIN)
-        .args(["sweep", "--quiet", "--jobs", jobs])
-        .arg(m)
-        .arg("--out")
-        .arg(out)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    common::sweep_ok(m, out, &["--jobs", jobs]);
 }
 
 fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
@@ -213,13 +206,7 @@ fn a_held_lock_stops_a_second_orchestrator_and_a_stale_one_is_taken_over() {
     let host = wetfoam::store::lock::hostname();
     // held by a live process (this test)
     std::fs::write(out.join(".wetfoam.lock"), format!("{} {host}\n", std::process::id())).unwrap();
-    let o = Command::new(BIN)
-        .args(["sweep", "--quiet"])
-        .arg(&m)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
+    let o = common::sweep_output(&m, &out, &[]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{err}");
     assert!(

@@ -2,8 +2,7 @@
 //! gas exchange (§3) evaluated in one pass over the listed pairs.
 
 use super::chord::chord_with_inverse;
-use super::energy::ContactSums;
-use super::gas::{ContinuousPhase, film_flux};
+use super::gas::{ContinuousPhase, film_flux, free_perimeter};
 use super::params::{MeanField, ModelParams};
 use super::partition::Pair;
 use super::space::PeriodicBox;
@@ -48,10 +47,15 @@ impl Dynamics {
         let need_cover = self.continuous.form == MeanField::FreePerimeter && self.continuous.kappa > 0.0;
         // Pack what the pair loop reads, (x, y, R, 1/R), and what it writes,
         // (v_x, v_y, dV/dt, Σ_j A_ij), one cache line per bubble.
+        scratch.inv_r.clear();
+        scratch.inv_r.extend(radius.iter().map(|r| 1.0 / r));
         scratch.state.clear();
-        scratch
-            .state
-            .extend(pos.iter().zip(radius).map(|(p, &r)| [p[0], p[1], r, 1.0 / r]));
+        scratch.state.extend(
+            pos.iter()
+                .zip(radius)
+                .zip(&scratch.inv_r)
+                .map(|((p, &r), &ir)| [p[0], p[1], r, ir]),
+        );
         scratch.acc.clear();
         scratch.acc.resize(radius.len(), [0.0; 4]);
         let (st, acc) = (&scratch.state[..], &mut scratch.acc[..]);
@@ -65,24 +69,18 @@ impl Dynamics {
             (false, true, true) => self.pair_loop::<false, true, true>(st, bx, pairs, acc),
             (true, true, true) => self.pair_loop::<true, true, true>(st, bx, pairs, acc),
         }
-        let free_perimeter = &mut scratch.free_perimeter;
-        free_perimeter.clear();
+        let free = &mut scratch.free_perimeter;
+        free.clear();
         if need_cover {
             // F_i = max(0, 2π R_i − Σ_j A_ij)
-            free_perimeter.extend(
-                acc.iter()
-                    .zip(radius)
-                    .map(|(a, &r)| (2.0 * std::f64::consts::PI * r - a[3]).max(0.0)),
-            );
+            free.extend(acc.iter().zip(radius).map(|(a, &r)| free_perimeter(r, a[3])));
         }
         for ((v, dv), a) in vel.iter_mut().zip(dvol.iter_mut()).zip(acc.iter()) {
             *v = [a[0], a[1]];
             *dv = a[2];
         }
-        scratch.inv_r.clear();
-        scratch.inv_r.extend(st.iter().map(|s| s[3]));
         let phi = super::foam::Foam::phi_of(radius, bx);
-        self.continuous.add(radius, &scratch.inv_r, phi, free_perimeter, dvol);
+        self.continuous.add(radius, &scratch.inv_r, phi, free, dvol);
     }
 
     /// The pair loop, specialised on what it computes: the mechanics (`M`), the thin-film
@@ -151,21 +149,4 @@ impl super::foam::Foam {
     pub fn phi_of(radius: &[f64], bx: &PeriodicBox) -> f64 {
         radius.iter().map(|&r| super::foam::volume_of(r)).sum::<f64>() / bx.area()
     }
-}
-
-/// Mechanical sums (energy, pressure, stress) and the largest residual force at a configuration.
-pub fn mechanical_state(
-    f0: f64,
-    pos: &[[f64; 2]],
-    radius: &[f64],
-    bx: &PeriodicBox,
-    pairs: &[Pair],
-    force: &mut [[f64; 2]],
-) -> (ContactSums, f64) {
-    let s = super::energy::forces::<true>(pos, radius, bx, pairs, f0, force);
-    let fmax = force
-        .iter()
-        .map(|f| (f[0] * f[0] + f[1] * f[1]).sqrt())
-        .fold(0.0, f64::max);
-    (s, fmax)
 }

@@ -35,6 +35,25 @@ pub struct ContactSums {
     pub contacts: usize,
 }
 
+impl ContactSums {
+    /// Mean contact force magnitude (NaN without contacts): the scale of force residuals.
+    pub fn mean_contact_force(&self) -> f64 {
+        if self.contacts > 0 {
+            self.force_sum / self.contacts as f64
+        } else {
+            f64::NAN
+        }
+    }
+}
+
+/// max_i |F_i|: the largest residual force.
+pub fn max_force(force: &[[f64; 2]]) -> f64 {
+    force
+        .iter()
+        .map(|f| (f[0] * f[0] + f[1] * f[1]).sqrt())
+        .fold(0.0, f64::max)
+}
+
 /// Forces on every bubble from the listed pairs; `force` is overwritten.
 /// With `SUMS` the energy and stress sums are accumulated as well.
 #[inline]

@@ -41,11 +41,10 @@ pub fn reference_inverse_radius(form: MeanField, radius: &[f64], inv_r: &[f64], 
     }
 }
 
-/// Free perimeter F_i = max(0, 2π R_i − Σ_j A_ij), written over `covered` (which holds Σ_j A_ij).
-pub fn free_perimeter_in_place(radius: &[f64], covered: &mut [f64]) {
-    for (c, &r) in covered.iter_mut().zip(radius) {
-        *c = (2.0 * PI * r - *c).max(0.0);
-    }
+/// Free perimeter F_i = max(0, 2π R_i − Σ_j A_ij) of a bubble whose films cover `covered`.
+#[inline]
+pub fn free_perimeter(radius: f64, covered: f64) -> f64 {
+    (2.0 * PI * radius - covered).max(0.0)
 }
 
 impl ContinuousPhase {

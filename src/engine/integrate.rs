@@ -37,6 +37,16 @@ impl Default for StepStats {
 }
 
 impl StepStats {
+    /// Add another stretch's statistics to these.
+    pub fn absorb(&mut self, s: &StepStats) {
+        self.accepted += s.accepted;
+        self.rejected_error += s.rejected_error;
+        self.rejected_volume += s.rejected_volume;
+        self.dt_sum += s.dt_sum;
+        self.dt_min = self.dt_min.min(s.dt_min);
+        self.dt_max = self.dt_max.max(s.dt_max);
+    }
+
     pub fn mean_dt(&self) -> f64 {
         if self.accepted == 0 {
             f64::NAN

@@ -3,7 +3,7 @@
 //! (Guénolé et al., Comput. Mater. Sci. 175, 109584 (2020)) with LAMMPS's `min_style fire`
 //! defaults.
 
-use super::energy::{ContactSums, forces};
+use super::energy::{ContactSums, forces, max_force};
 use super::foam::Foam;
 use super::partition::{BoxTooSmall, NeighbourList};
 
@@ -49,16 +49,7 @@ pub fn residual(
     force.resize(foam.len(), [0.0; 2]);
     list.ensure(&foam.pos, &foam.radius, &foam.bx)?;
     let s = forces::<true>(&foam.pos, &foam.radius, &foam.bx, &list.pairs, f0, force);
-    let fmax = force
-        .iter()
-        .map(|f| (f[0] * f[0] + f[1] * f[1]).sqrt())
-        .fold(0.0, f64::max);
-    let mean = if s.contacts > 0 {
-        s.force_sum / s.contacts as f64
-    } else {
-        f64::NAN
-    };
-    Ok((fmax / mean, s))
+    Ok((max_force(force) / s.mean_contact_force(), s))
 }
 
 /// The literature's criterion: overdamped steps of `dt` until the energy changes by less
@@ -159,8 +150,7 @@ impl Fire {
             if s.energy <= floor {
                 return true;
             }
-            let fmax = f.iter().map(|x| (x[0] * x[0] + x[1] * x[1]).sqrt()).fold(0.0, f64::max);
-            s.contacts > 0 && fmax <= self.ftol * s.force_sum / s.contacts as f64
+            s.contacts > 0 && max_force(f) <= self.ftol * s.mean_contact_force()
         };
         let mut it = 0;
         let mut converged = converged_now(&f, &s);
@@ -213,17 +203,11 @@ impl Fire {
             s = forces::<true>(&foam.pos, &foam.radius, &foam.bx, &list.pairs, f0, &mut f);
             converged = converged_now(&f, &s);
         }
-        let fmax = f.iter().map(|x| (x[0] * x[0] + x[1] * x[1]).sqrt()).fold(0.0, f64::max);
-        let mean = if s.contacts > 0 {
-            s.force_sum / s.contacts as f64
-        } else {
-            f64::NAN
-        };
         Ok(RelaxReport {
             iterations: it,
             converged,
             energy: s.energy,
-            residual: fmax / mean,
+            residual: max_force(&f) / s.mean_contact_force(),
         })
     }
 }

@@ -1,11 +1,11 @@
 //! Observables (MODEL.md §8): one `Sample` per output time, the size distribution and
 //! configuration snapshots at selected times, and the output schedule.
 
-use super::dynamics::mechanical_state;
+use super::energy::{forces, max_force};
 use super::foam::Foam;
 use super::integrate::StepStats;
 use super::partition::NeighbourList;
-use super::structure::{Backbone, Z_C, contacts};
+use super::structure::{Backbone, Z_C, contacts, edges};
 
 /// One row of the time series.
 #[derive(Clone, Debug, PartialEq)]
@@ -77,9 +77,10 @@ pub fn sample(
     let n = foam.len();
     force.resize(n, [0.0; 2]);
     list.ensure(&foam.pos, &foam.radius, &foam.bx)?;
-    let (sums, fmax) = mechanical_state(f0, &foam.pos, &foam.radius, &foam.bx, &list.pairs, force);
+    let sums = forces::<true>(&foam.pos, &foam.radius, &foam.bx, &list.pairs, f0, force);
+    let fmax = max_force(force);
     let c = contacts(&foam.pos, &foam.radius, &foam.bx, &list.pairs, contact_tol);
-    let bb = Backbone::find(n, &c);
+    let bb = Backbone::find(n, &edges(&c));
     let nf = n as f64;
     let mean_r = foam.radius.iter().sum::<f64>() / nf;
     let mean_r2 = foam.radius.iter().map(|r| r * r).sum::<f64>() / nf;
@@ -96,11 +97,7 @@ pub fn sample(
     };
     let total_volume = foam.total_volume();
     let area = foam.bx.area();
-    let mean_f = if sums.contacts > 0 {
-        sums.force_sum / sums.contacts as f64
-    } else {
-        f64::NAN
-    };
+    let mean_f = sums.mean_contact_force();
     let z = bb.z();
     Ok(Sample {
         t_star,

@@ -20,6 +20,18 @@ pub struct Pair {
     pub sy: f32,
 }
 
+impl Pair {
+    /// The separation r_i − r_j of this pair (MODEL.md §1) for positions as they are now.
+    #[inline]
+    pub fn separation(&self, pos: &[[f64; 2]], bx: &PeriodicBox) -> [f64; 2] {
+        let (i, j) = (self.i as usize, self.j as usize);
+        [
+            pos[i][0] - pos[j][0] + self.sx as f64 * bx.lx,
+            pos[i][1] - pos[j][1] + self.sy as f64 * bx.ly,
+        ]
+    }
+}
+
 #[derive(Clone, Debug, Default)]
 pub struct NeighbourList {
     pub pairs: Vec<Pair>,
@@ -275,10 +287,8 @@ impl NeighbourList {
             .pairs
             .iter()
             .filter(|p| {
-                let (i, j) = (p.i as usize, p.j as usize);
-                let dx = pos[i][0] - pos[j][0] + p.sx as f64 * bx.lx;
-                let dy = pos[i][1] - pos[j][1] + p.sy as f64 * bx.ly;
-                let s = radius[i] + radius[j];
+                let [dx, dy] = p.separation(pos, bx);
+                let s = radius[p.i as usize] + radius[p.j as usize];
                 dx * dx + dy * dy < s * s
             })
             .map(|p| (p.i.min(p.j), p.i.max(p.j)))

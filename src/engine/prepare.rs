@@ -49,22 +49,19 @@ pub fn compress(
     let l0 = foam.bx.lx;
     let l1 = (foam.total_volume() / phi).sqrt();
     let steps = (duration / dt).ceil() as usize;
-    let mut force = Vec::new();
-    for k in 1..=steps.max(1) {
-        let l = if steps == 0 {
-            l1
-        } else {
-            l0 + (l1 - l0) * (k as f64 / steps as f64)
-        };
+    let rescale = |foam: &mut Foam, l: f64| {
         let s = l / foam.bx.lx;
-        for p in foam.pos.iter_mut() {
-            p[0] *= s;
-            p[1] *= s;
-        }
+        foam.pos.iter_mut().for_each(|p| *p = [p[0] * s, p[1] * s]);
         foam.bx = PeriodicBox::square(l);
-        if steps > 0 {
-            overdamped_step::<false>(f0, foam, list, &mut force, dt)?;
-        }
+    };
+    if steps == 0 {
+        rescale(foam, l1);
+        return Ok(0);
+    }
+    let mut force = Vec::new();
+    for k in 1..=steps {
+        rescale(foam, l0 + (l1 - l0) * (k as f64 / steps as f64));
+        overdamped_step::<false>(f0, foam, list, &mut force, dt)?;
     }
     Ok(steps)
 }

@@ -118,14 +118,6 @@ pub fn coarsen(
     let mut t = 0.0f64;
     let mut next = 0usize;
     let mut interval = StepStats::default();
-    let merge = |total: &mut StepStats, s: &StepStats| {
-        total.accepted += s.accepted;
-        total.rejected_error += s.rejected_error;
-        total.rejected_volume += s.rejected_volume;
-        total.dt_sum += s.dt_sum;
-        total.dt_min = total.dt_min.min(s.dt_min);
-        total.dt_max = total.dt_max.max(s.dt_max);
-    };
     let mut steps_since_clock = 0u32;
     let mut new_index = Vec::new();
     let observe = |t_star: f64,
@@ -163,7 +155,7 @@ pub fn coarsen(
             if st.snapshot {
                 out.snapshots.push(snapshot(st.t_star, &foam));
             }
-            merge(&mut out.steps, &interval);
+            out.steps.absorb(&interval);
             interval = StepStats::default();
             next += 1;
         }
@@ -211,7 +203,7 @@ pub fn coarsen(
         if let Ok(s) = observe(out.t_star_final, &foam, &mut list, out.removed, interval, &mut force) {
             out.samples.push(s);
         }
-        merge(&mut out.steps, &interval);
+        out.steps.absorb(&interval);
     }
     if schedule.final_state {
         if out.distributions.last().is_none_or(|d| d.t_star < out.t_star_final) {

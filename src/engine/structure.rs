@@ -9,18 +9,20 @@ pub const Z_C: f64 = 4.0;
 
 /// Contacts: listed pairs whose overlap ε exceeds `tol` (rattler contacts sit at ε ≈ 0 in a
 /// relaxed packing, so a strictly positive tolerance keeps them out).
-pub fn contacts(pos: &[[f64; 2]], radius: &[f64], bx: &PeriodicBox, pairs: &[Pair], tol: f64) -> Vec<(u32, u32)> {
-    let mut out = Vec::new();
-    for p in pairs {
-        let (i, j) = (p.i as usize, p.j as usize);
-        let dx = pos[i][0] - pos[j][0] + p.sx as f64 * bx.lx;
-        let dy = pos[i][1] - pos[j][1] + p.sy as f64 * bx.ly;
-        let d = (dx * dx + dy * dy).sqrt();
-        if overlap(d, radius[i], radius[j]) > tol {
-            out.push((p.i, p.j));
-        }
-    }
-    out
+pub fn contacts(pos: &[[f64; 2]], radius: &[f64], bx: &PeriodicBox, pairs: &[Pair], tol: f64) -> Vec<Pair> {
+    pairs
+        .iter()
+        .filter(|p| {
+            let [dx, dy] = p.separation(pos, bx);
+            overlap((dx * dx + dy * dy).sqrt(), radius[p.i as usize], radius[p.j as usize]) > tol
+        })
+        .copied()
+        .collect()
+}
+
+/// The contact graph's edges, as the rattler rule takes them.
+pub fn edges(contacts: &[Pair]) -> Vec<(u32, u32)> {
+    contacts.iter().map(|p| (p.i, p.j)).collect()
 }
 
 /// The result of the rattler rule.
@@ -127,7 +129,7 @@ mod tests {
         let mut list = NeighbourList::new(0.1 * radius[0]);
         list.build(pos, radius, bx).unwrap();
         let c = contacts(pos, radius, bx, &list.pairs, 1e-9);
-        Backbone::find(pos.len(), &c)
+        Backbone::find(pos.len(), &edges(&c))
     }
 
     #[test]

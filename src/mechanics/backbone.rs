@@ -4,7 +4,7 @@
 use crate::engine::foam::Foam;
 use crate::engine::minimize::{Fire, RelaxReport};
 use crate::engine::partition::{BoxTooSmall, NeighbourList};
-use crate::engine::structure::{Backbone as RattlerRule, contacts};
+use crate::engine::structure::{Backbone as RattlerRule, contacts, edges};
 
 /// One backbone contact in backbone numbering.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -52,7 +52,7 @@ impl Backbone {
         .minimize(f0, &mut foam, &mut list)?;
         list.build(&foam.pos, &foam.radius, &foam.bx)?;
         let c = contacts(&foam.pos, &foam.radius, &foam.bx, &list.pairs, contact_tol);
-        let rule = RattlerRule::find(foam.len(), &c);
+        let rule = RattlerRule::find(foam.len(), &edges(&c));
         let mut index = vec![usize::MAX; foam.len()];
         let mut members = vec![];
         for (k, &r) in rule.rattler.iter().enumerate() {
@@ -64,26 +64,21 @@ impl Backbone {
         if members.is_empty() {
             return Err(BackboneError::Empty);
         }
-        let mut out = vec![];
-        for p in &list.pairs {
-            let (a, b) = (p.i as usize, p.j as usize);
-            if index[a] == usize::MAX || index[b] == usize::MAX {
-                continue;
-            }
-            // the list stores r_a − r_b + shift; r_ab in MECHANICS.md is r_b − r_a
-            let dx = foam.pos[a][0] - foam.pos[b][0] + p.sx as f64 * foam.bx.lx;
-            let dy = foam.pos[a][1] - foam.pos[b][1] + p.sy as f64 * foam.bx.ly;
-            let sum_r = foam.radius[a] + foam.radius[b];
-            let d = (dx * dx + dy * dy).sqrt();
-            if 1.0 - d / sum_r > contact_tol {
-                out.push(Contact {
-                    i: index[a],
-                    j: index[b],
+        // contacts among non-rattlers; a pair's separation is r_a − r_b, MECHANICS.md's
+        // r_ab is r_b − r_a
+        let out = c
+            .iter()
+            .filter(|p| index[p.i as usize] != usize::MAX && index[p.j as usize] != usize::MAX)
+            .map(|p| {
+                let [dx, dy] = p.separation(&foam.pos, &foam.bx);
+                Contact {
+                    i: index[p.i as usize],
+                    j: index[p.j as usize],
                     rij: [-dx, -dy],
-                    sum_r,
-                });
-            }
-        }
+                    sum_r: foam.radius[p.i as usize] + foam.radius[p.j as usize],
+                }
+            })
+            .collect();
         Ok((
             Backbone {
                 members,

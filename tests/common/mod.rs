@@ -1,4 +1,5 @@
 //! Helpers shared by the integration tests.
+#![allow(dead_code)] // each test crate uses a subset
 
 use std::path::Path;
 
@@ -16,4 +17,22 @@ pub fn part_files(dir: &Path) -> Vec<(String, Vec<u8>)> {
     }
     out.sort();
     out
+}
+
+/// `wetfoam sweep --quiet EXTRA… MANIFEST --out OUT`.
+pub fn sweep_output(manifest: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_wetfoam"))
+        .args(["sweep", "--quiet"])
+        .args(extra)
+        .arg(manifest)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap()
+}
+
+/// The same, asserting success.
+pub fn sweep_ok(manifest: &Path, out: &Path, extra: &[&str]) {
+    let o = sweep_output(manifest, out, extra);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
