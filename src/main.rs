@@ -1,5 +1,6 @@
 //! wetfoam: the command-line front of the library. Exit codes: 0 success, 1 error,
-//! 3 a run or sweep that failed (or is incomplete, for `status`), 4 a check that found moved fits.
+//! 3 a run or sweep that failed (or is incomplete, for `status`), 4 a check that found moved fits,
+//! 75 a sweep stopped by SIGTERM/SIGINT after checkpointing (rerun to resume).
 
 use clap::{Parser, Subcommand};
 

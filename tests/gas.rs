@@ -3,7 +3,6 @@
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::f64::consts::PI;
-use std::time::Instant;
 use wetfoam::engine::chord::chord;
 use wetfoam::engine::dynamics::Dynamics;
 use wetfoam::engine::foam::Foam;
@@ -94,7 +93,7 @@ fn total_volume_is_conserved_over_a_run_with_removals() {
         let p = small_params(form);
         let (foam, _) = wetfoam::engine::prepare::prepare(&p).unwrap();
         let v0 = foam.total_volume();
-        let out = coarsen(&p, foam, &Schedule::default(), Instant::now(), &mut |_| {});
+        let out = coarsen(&p, foam, &Schedule::default(), &mut |_| {});
         assert!(out.end.error().is_none(), "{:?}", out.end);
         assert!(
             out.removed > 50,
@@ -118,7 +117,7 @@ fn total_volume_is_conserved_over_a_run_with_removals() {
 fn arithmetic_drift_is_reported() {
     let p = small_params(MeanField::Arithmetic);
     let (foam, _) = wetfoam::engine::prepare::prepare(&p).unwrap();
-    let out = coarsen(&p, foam, &Schedule::default(), Instant::now(), &mut |_| {});
+    let out = coarsen(&p, foam, &Schedule::default(), &mut |_| {});
     let last = out.samples.last().unwrap();
     assert!(
         last.volume_drift < -1e-4,
@@ -157,7 +156,7 @@ fn two_bubbles_small_shrinks_into_large_at_the_film_rate() {
         t_first: 1.0,
         ..Schedule::default()
     };
-    let out = coarsen(&p, foam, &sched, Instant::now(), &mut |_| {});
+    let out = coarsen(&p, foam, &sched, &mut |_| {});
     assert_eq!(out.end, End::NMin, "{:?}", out.end);
     assert_eq!(out.removed, 1);
     let last = out.samples.last().unwrap();

@@ -3,7 +3,14 @@
 use anyhow::Result;
 use clap::Args;
 use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+use std::time::Duration;
 use wetfoam::sweep::{exec, expand, manifest};
+
+/// Exit code of a sweep stopped by SIGTERM or SIGINT after checkpointing its running replicas
+/// (EX_TEMPFAIL: rerun the same command to resume; the Slurm scripts requeue on it).
+pub const EXIT_CHECKPOINTED: i32 = 75;
 
 #[derive(Args, Debug)]
 #[command(
@@ -26,9 +33,25 @@ pub struct SweepArgs {
     /// replicas' files; `wetfoam merge` assembles the runs table.
     #[arg(long)]
     pub shard: Option<String>,
+    /// Seconds between checkpoints of a running replica (0: only when stopped by SIGTERM or
+    /// SIGINT). A rerun resumes each replica from its checkpoint, bit-identically.
+    #[arg(long, default_value_t = 300.0, value_name = "SECONDS")]
+    pub checkpoint_every: f64,
     /// No progress output.
     #[arg(long)]
     pub quiet: bool,
+}
+
+/// The first SIGTERM or SIGINT sets the flag (checkpoint and stop); a second one ends the
+/// process at once (exit 1), in case stopping takes too long for whoever sent it.
+fn stop_flag() -> Result<Arc<AtomicBool>> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    let flag = Arc::new(AtomicBool::new(false));
+    for sig in [SIGTERM, SIGINT] {
+        signal_hook::flag::register_conditional_shutdown(sig, 1, Arc::clone(&flag))?;
+        signal_hook::flag::register(sig, Arc::clone(&flag))?;
+    }
+    Ok(flag)
 }
 
 pub fn main(a: SweepArgs) -> Result<i32> {
@@ -47,6 +70,12 @@ pub fn main(a: SweepArgs) -> Result<i32> {
             jobs
         );
     }
+    if !(a.checkpoint_every.is_finite() && a.checkpoint_every >= 0.0) {
+        anyhow::bail!(
+            "--checkpoint-every {}: expected a number of seconds ≥ 0",
+            a.checkpoint_every
+        );
+    }
     let shard = a
         .shard
         .as_deref()
@@ -58,6 +87,8 @@ pub fn main(a: SweepArgs) -> Result<i32> {
         jobs,
         force: a.force,
         quiet: a.quiet,
+        checkpoint_every: (a.checkpoint_every > 0.0).then(|| Duration::from_secs_f64(a.checkpoint_every)),
+        stop: Some(stop_flag()?),
     };
     let r = exec::run_sweep(&m, &src, &plan, &o)?;
     println!(
@@ -72,6 +103,21 @@ pub fn main(a: SweepArgs) -> Result<i32> {
     );
     for (id, point, e) in &r.failed {
         println!("  failed {id} ({point}): {e}");
+    }
+    for (id, why) in &r.discarded_checkpoints {
+        println!("  checkpoint of {id} discarded (replica rerun from the start): {why}");
+    }
+    if !r.suspended.is_empty() || r.not_started > 0 {
+        println!(
+            "sweep {}: stopped by a signal: {} replicas checkpointed, {} not started; rerun the same command to resume",
+            m.name,
+            r.suspended.len(),
+            r.not_started
+        );
+        for (id, t_star) in &r.suspended {
+            println!("  checkpointed {id} at t* = {t_star:.6}");
+        }
+        return Ok(EXIT_CHECKPOINTED);
     }
     Ok(if r.failed.is_empty() { 0 } else { 3 })
 }

@@ -4,7 +4,7 @@
 use super::space::PeriodicBox;
 use std::f64::consts::PI;
 
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Foam {
     pub bx: PeriodicBox,
     pub pos: Vec<[f64; 2]>,

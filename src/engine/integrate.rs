@@ -11,7 +11,7 @@ use super::foam::{Foam, radius_of};
 use super::partition::{BoxTooSmall, NeighbourList};
 
 /// Step-size statistics over some stretch of a run.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct StepStats {
     pub accepted: u64,
     /// Rejected because the error exceeded tol.
@@ -69,21 +69,31 @@ pub enum StepError {
 /// Smallest step (mechanical time) before the run is declared stuck.
 pub const DT_FLOOR: f64 = 1e-12;
 
-/// The Heun integrator with its workspace; no allocation once sized.
-#[derive(Clone, Debug)]
+/// The Heun integrator with its workspace; no allocation once sized. Serialized without the
+/// workspace, which every step overwrites before reading.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Heun {
     /// Proposed next step (mechanical time).
     pub dt: f64,
     pub tol: f64,
     pub stats: StepStats,
+    #[serde(skip)]
     vel0: Vec<[f64; 2]>,
+    #[serde(skip)]
     dvol0: Vec<f64>,
+    #[serde(skip)]
     pos1: Vec<[f64; 2]>,
+    #[serde(skip)]
     vol1: Vec<f64>,
+    #[serde(skip)]
     rad1: Vec<f64>,
+    #[serde(skip)]
     vel1: Vec<[f64; 2]>,
+    #[serde(skip)]
     dvol1: Vec<f64>,
+    #[serde(skip)]
     rad2: Vec<f64>,
+    #[serde(skip)]
     scratch: RatesScratch,
 }
 

@@ -30,7 +30,7 @@ pub fn overdamped_step<const SUMS: bool>(
 }
 
 /// Outcome of a relaxation.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RelaxReport {
     pub iterations: usize,
     pub converged: bool,

@@ -8,7 +8,7 @@ use super::partition::NeighbourList;
 use super::structure::{Backbone, Z_C, contacts, edges};
 
 /// One row of the time series.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Sample {
     pub t_star: f64,
     pub n: usize,
@@ -44,14 +44,14 @@ pub struct Sample {
 }
 
 /// R/⟨R⟩ of every bubble at one time.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Distribution {
     pub t_star: f64,
     pub r_over_mean: Vec<f64>,
 }
 
 /// Positions (wrapped into the box), radii and identities at one time.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Snapshot {
     pub t_star: f64,
     pub lx: f64,
@@ -147,7 +147,7 @@ pub fn snapshot(t_star: f64, foam: &Foam) -> Snapshot {
 }
 
 /// When to record, in coarsening time t*.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Schedule {
     /// Log-spaced sample times between `t_first` and t_end (count).
     pub n_log: usize,

@@ -12,7 +12,7 @@ use super::space::PeriodicBox;
 
 /// One listed pair with the periodic image that joins them at build time:
 /// the separation r_i − r_j is `pos[i] − pos[j] + (sx Lx, sy Ly)`.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Pair {
     pub i: u32,
     pub j: u32,
@@ -32,7 +32,9 @@ impl Pair {
     }
 }
 
-#[derive(Clone, Debug, Default)]
+/// Serialized with its pair order and reference state (not its build scratch): the order of
+/// the pairs is the order of the force sums, so a resumed run needs it to stay bit-identical.
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct NeighbourList {
     pub pairs: Vec<Pair>,
     /// Absolute skin (a length).
@@ -42,11 +44,15 @@ pub struct NeighbourList {
     ref_box: Option<PeriodicBox>,
     /// Cutoff 2 R_max + skin at the last build.
     ref_cut: f64,
+    #[serde(skip)]
     cell_head: Vec<u32>,
+    #[serde(skip)]
     cell_next: Vec<u32>,
     /// Scratch of a build: positions wrapped into the box, and how many box lengths
     /// each was moved by (so that pairs need no rounding).
+    #[serde(skip)]
     wrapped: Vec<[f64; 2]>,
+    #[serde(skip)]
     image: Vec<[f64; 2]>,
     pub builds: u64,
 }

@@ -84,7 +84,7 @@ pub fn triangular_lattice(nx: usize, ny: usize, a: f64, radius: f64) -> Foam {
 }
 
 /// What the preparation did.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Preparation {
     pub compress_steps: usize,
     pub relax: RelaxReport,

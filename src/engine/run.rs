@@ -64,10 +64,221 @@ pub struct RunOutput {
     pub removed: usize,
 }
 
-/// Prepare a packing with the standard protocol, then coarsen it.
-pub fn run(p: &ModelParams, schedule: &Schedule, progress: &mut dyn FnMut(&Sample)) -> RunOutput {
-    let started = Instant::now();
-    let fail = |e: RunError| RunOutput {
+/// What a caller's hook tells a run after each step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Control {
+    Continue,
+    /// Stop here and hand the state back (to be checkpointed and resumed later).
+    Suspend,
+}
+
+/// A run either finished or was suspended by its hook.
+#[derive(Clone, Debug)]
+pub enum Outcome {
+    Finished(Box<RunOutput>),
+    Suspended(Box<Coarsening>),
+}
+
+/// A replica's coarsening in progress: everything its future depends on and everything it
+/// has observed so far. Resuming a deserialized copy gives, bit for bit, what the
+/// uninterrupted run gives: the integrator's next step size and the neighbour list's pair
+/// order (the order of every force sum) are part of it. The random stream is not: it is
+/// used only by the preparation, which is over once a `Coarsening` exists.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct Coarsening {
+    pub foam: Foam,
+    list: NeighbourList,
+    heun: Heun,
+    /// Mechanical time t (t* = ε_K t).
+    t: f64,
+    /// Index of the next output stop.
+    next: usize,
+    /// Step statistics since the last sample.
+    interval: StepStats,
+    initial_volume: f64,
+    /// Engine seconds spent in earlier processes (the wall-time budget spans restarts).
+    pub seconds_before: f64,
+    preparation: Option<Preparation>,
+    samples: Vec<Sample>,
+    distributions: Vec<Distribution>,
+    snapshots: Vec<Snapshot>,
+    steps: StepStats,
+    removed: usize,
+}
+
+impl Coarsening {
+    /// The start of coarsening of a prepared foam at t* = 0.
+    pub fn new(p: &ModelParams, foam: Foam, preparation: Option<Preparation>) -> Self {
+        Coarsening {
+            initial_volume: foam.total_volume(),
+            foam,
+            list: NeighbourList::new(p.skin * p.mean_radius),
+            heun: Heun::new(p.relax_dt, p.tol),
+            t: 0.0,
+            next: 0,
+            interval: StepStats::default(),
+            seconds_before: 0.0,
+            preparation,
+            samples: vec![],
+            distributions: vec![],
+            snapshots: vec![],
+            steps: StepStats::default(),
+            removed: 0,
+        }
+    }
+
+    /// Coarsening time reached.
+    pub fn t_star(&self, p: &ModelParams) -> f64 {
+        self.t / (1.0 / p.eps_k)
+    }
+
+    /// Samples recorded so far.
+    pub fn samples(&self) -> &[Sample] {
+        &self.samples
+    }
+
+    /// Run on until the end or until `hook` (called after every step) says suspend.
+    pub fn advance(
+        mut self,
+        p: &ModelParams,
+        schedule: &Schedule,
+        progress: &mut dyn FnMut(&Sample),
+        hook: &mut dyn FnMut(&Coarsening) -> Control,
+    ) -> Outcome {
+        let started = Instant::now();
+        let dy = Dynamics::from_params(p);
+        let mut force = Vec::new();
+        let stops = schedule.stops(p.t_end);
+        // mechanical time t, coarsening time t* = ε_K t
+        let to_mech = 1.0 / p.eps_k;
+        let mut steps_since_clock = 0u32;
+        let mut new_index = Vec::new();
+        let end = 'run: loop {
+            // record every stop we are at
+            while self.next < stops.len() && self.t >= stops[self.next].t_star * to_mech {
+                let st = stops[self.next];
+                match self.observe(st.t_star, dy.f0, p, &mut force) {
+                    Ok(s) => {
+                        progress(&s);
+                        self.samples.push(s);
+                    }
+                    Err(e) => break 'run End::Failed(e.into()),
+                }
+                if st.distribution {
+                    self.distributions.push(distribution(st.t_star, &self.foam));
+                }
+                if st.snapshot {
+                    self.snapshots.push(snapshot(st.t_star, &self.foam));
+                }
+                self.steps.absorb(&self.interval);
+                self.interval = StepStats::default();
+                self.next += 1;
+            }
+            if self.next >= stops.len() {
+                break End::TEnd;
+            }
+            if self.foam.len() < p.n_min {
+                break End::NMin;
+            }
+            let t_next = stops[self.next].t_star * to_mech;
+            self.heun.stats = self.interval;
+            let h = match self.heun.step(&dy, &mut self.foam, &mut self.list, t_next - self.t) {
+                Ok(h) => h,
+                Err(e) => break End::Failed(e.into()),
+            };
+            self.interval = self.heun.stats;
+            // land exactly on the stop when the step was cut to reach it, or when it ended
+            // within round-off of it (a remaining sliver below the step floor would otherwise
+            // end the run with a step-size underflow)
+            let t = self.t;
+            let snap = 1e-12 * t_next.abs().max(1.0) + DT_FLOOR;
+            self.t = if h >= t_next - t || t_next - (t + h) <= snap {
+                t_next
+            } else {
+                t + h
+            };
+            let gone = remove_vanishing(&mut self.foam, p.removal, p.removal_threshold, &mut new_index);
+            if gone > 0 {
+                self.removed += gone;
+                self.list.follow_removal(&new_index);
+            }
+            steps_since_clock += 1;
+            if p.wall_time_limit > 0.0 && steps_since_clock >= 256 {
+                steps_since_clock = 0;
+                if self.seconds_before + started.elapsed().as_secs_f64() > p.wall_time_limit {
+                    break End::Failed(RunError::WallTime {
+                        limit: p.wall_time_limit,
+                        t_star: self.t / to_mech,
+                    });
+                }
+            }
+            if hook(&self) == Control::Suspend {
+                self.seconds_before += started.elapsed().as_secs_f64();
+                return Outcome::Suspended(Box::new(self));
+            }
+        };
+        Outcome::Finished(Box::new(self.finish(end, p, schedule, dy.f0, &mut force)))
+    }
+
+    fn observe(
+        &mut self,
+        t_star: f64,
+        f0: f64,
+        p: &ModelParams,
+        force: &mut Vec<[f64; 2]>,
+    ) -> Result<Sample, BoxTooSmall> {
+        sample(
+            t_star,
+            f0,
+            p.contact_tol,
+            &self.foam,
+            &mut self.list,
+            self.initial_volume,
+            self.removed,
+            self.interval,
+            force,
+        )
+    }
+
+    /// The final state is always observed once.
+    fn finish(
+        mut self,
+        end: End,
+        p: &ModelParams,
+        schedule: &Schedule,
+        f0: f64,
+        force: &mut Vec<[f64; 2]>,
+    ) -> RunOutput {
+        let t_star_final = self.t / (1.0 / p.eps_k);
+        if self.samples.last().is_none_or(|s| s.t_star < t_star_final) {
+            if let Ok(s) = self.observe(t_star_final, f0, p, force) {
+                self.samples.push(s);
+            }
+            self.steps.absorb(&self.interval);
+        }
+        if schedule.final_state {
+            if self.distributions.last().is_none_or(|d| d.t_star < t_star_final) {
+                self.distributions.push(distribution(t_star_final, &self.foam));
+            }
+            if self.snapshots.last().is_none_or(|d| d.t_star < t_star_final) {
+                self.snapshots.push(snapshot(t_star_final, &self.foam));
+            }
+        }
+        RunOutput {
+            preparation: self.preparation,
+            samples: self.samples,
+            distributions: self.distributions,
+            snapshots: self.snapshots,
+            end,
+            t_star_final,
+            steps: self.steps,
+            removed: self.removed,
+        }
+    }
+}
+
+fn failed(e: RunError) -> RunOutput {
+    RunOutput {
         preparation: None,
         samples: vec![],
         distributions: vec![],
@@ -76,143 +287,50 @@ pub fn run(p: &ModelParams, schedule: &Schedule, progress: &mut dyn FnMut(&Sampl
         t_star_final: 0.0,
         steps: StepStats::default(),
         removed: 0,
-    };
-    if let Err(e) = p.validate() {
-        return fail(e.into());
     }
-    let (foam, prep) = match prepare(p) {
-        Ok(x) => x,
-        Err(e) => return fail(e.into()),
+}
+
+/// Prepare a packing with the standard protocol (or take up `resume`), then coarsen it
+/// until the end or until `hook` suspends it.
+pub fn run_resumable(
+    p: &ModelParams,
+    schedule: &Schedule,
+    resume: Option<Coarsening>,
+    progress: &mut dyn FnMut(&Sample),
+    hook: &mut dyn FnMut(&Coarsening) -> Control,
+) -> Outcome {
+    if let Err(e) = p.validate() {
+        return Outcome::Finished(Box::new(failed(e.into())));
+    }
+    let state = match resume {
+        Some(c) => c,
+        None => {
+            let started = Instant::now();
+            match prepare(p) {
+                Ok((foam, prep)) => {
+                    let mut c = Coarsening::new(p, foam, Some(prep));
+                    c.seconds_before = started.elapsed().as_secs_f64();
+                    c
+                }
+                Err(e) => return Outcome::Finished(Box::new(failed(e.into()))),
+            }
+        }
     };
-    let mut out = coarsen(p, foam, schedule, started, progress);
-    out.preparation = Some(prep);
-    out
+    state.advance(p, schedule, progress, hook)
+}
+
+/// Prepare a packing with the standard protocol, then coarsen it.
+pub fn run(p: &ModelParams, schedule: &Schedule, progress: &mut dyn FnMut(&Sample)) -> RunOutput {
+    match run_resumable(p, schedule, None, progress, &mut |_| Control::Continue) {
+        Outcome::Finished(out) => *out,
+        Outcome::Suspended(_) => unreachable!("a hook that never suspends"),
+    }
 }
 
 /// Coarsen a prepared foam from t* = 0.
-pub fn coarsen(
-    p: &ModelParams,
-    mut foam: Foam,
-    schedule: &Schedule,
-    started: Instant,
-    progress: &mut dyn FnMut(&Sample),
-) -> RunOutput {
-    let dy = Dynamics::from_params(p);
-    let mut list = NeighbourList::new(p.skin * p.mean_radius);
-    let mut heun = Heun::new(p.relax_dt, p.tol);
-    let mut force = Vec::new();
-    let initial_volume = foam.total_volume();
-    let stops = schedule.stops(p.t_end);
-    let mut out = RunOutput {
-        preparation: None,
-        samples: vec![],
-        distributions: vec![],
-        snapshots: vec![],
-        end: End::TEnd,
-        t_star_final: 0.0,
-        steps: StepStats::default(),
-        removed: 0,
-    };
-    // mechanical time t, coarsening time t* = ε_K t
-    let to_mech = 1.0 / p.eps_k;
-    let mut t = 0.0f64;
-    let mut next = 0usize;
-    let mut interval = StepStats::default();
-    let mut steps_since_clock = 0u32;
-    let mut new_index = Vec::new();
-    let observe = |t_star: f64,
-                   foam: &Foam,
-                   list: &mut NeighbourList,
-                   removed: usize,
-                   steps: StepStats,
-                   force: &mut Vec<[f64; 2]>| {
-        sample(
-            t_star,
-            dy.f0,
-            p.contact_tol,
-            foam,
-            list,
-            initial_volume,
-            removed,
-            steps,
-            force,
-        )
-    };
-    let end = 'run: loop {
-        // record every stop we are at
-        while next < stops.len() && t >= stops[next].t_star * to_mech {
-            let st = stops[next];
-            match observe(st.t_star, &foam, &mut list, out.removed, interval, &mut force) {
-                Ok(s) => {
-                    progress(&s);
-                    out.samples.push(s);
-                }
-                Err(e) => break 'run End::Failed(e.into()),
-            }
-            if st.distribution {
-                out.distributions.push(distribution(st.t_star, &foam));
-            }
-            if st.snapshot {
-                out.snapshots.push(snapshot(st.t_star, &foam));
-            }
-            out.steps.absorb(&interval);
-            interval = StepStats::default();
-            next += 1;
-        }
-        if next >= stops.len() {
-            break End::TEnd;
-        }
-        if foam.len() < p.n_min {
-            break End::NMin;
-        }
-        let t_next = stops[next].t_star * to_mech;
-        heun.stats = interval;
-        let h = match heun.step(&dy, &mut foam, &mut list, t_next - t) {
-            Ok(h) => h,
-            Err(e) => break End::Failed(e.into()),
-        };
-        interval = heun.stats;
-        // land exactly on the stop when the step was cut to reach it, or when it ended
-        // within round-off of it (a remaining sliver below the step floor would otherwise
-        // end the run with a step-size underflow)
-        let snap = 1e-12 * t_next.abs().max(1.0) + DT_FLOOR;
-        t = if h >= t_next - t || t_next - (t + h) <= snap {
-            t_next
-        } else {
-            t + h
-        };
-        let gone = remove_vanishing(&mut foam, p.removal, p.removal_threshold, &mut new_index);
-        if gone > 0 {
-            out.removed += gone;
-            list.follow_removal(&new_index);
-        }
-        steps_since_clock += 1;
-        if p.wall_time_limit > 0.0 && steps_since_clock >= 256 {
-            steps_since_clock = 0;
-            if started.elapsed().as_secs_f64() > p.wall_time_limit {
-                break End::Failed(RunError::WallTime {
-                    limit: p.wall_time_limit,
-                    t_star: t / to_mech,
-                });
-            }
-        }
-    };
-    out.t_star_final = t / to_mech;
-    // the final state is always observed once
-    if out.samples.last().is_none_or(|s| s.t_star < out.t_star_final) {
-        if let Ok(s) = observe(out.t_star_final, &foam, &mut list, out.removed, interval, &mut force) {
-            out.samples.push(s);
-        }
-        out.steps.absorb(&interval);
+pub fn coarsen(p: &ModelParams, foam: Foam, schedule: &Schedule, progress: &mut dyn FnMut(&Sample)) -> RunOutput {
+    match Coarsening::new(p, foam, None).advance(p, schedule, progress, &mut |_| Control::Continue) {
+        Outcome::Finished(out) => *out,
+        Outcome::Suspended(_) => unreachable!("a hook that never suspends"),
     }
-    if schedule.final_state {
-        if out.distributions.last().is_none_or(|d| d.t_star < out.t_star_final) {
-            out.distributions.push(distribution(out.t_star_final, &foam));
-        }
-        if out.snapshots.last().is_none_or(|d| d.t_star < out.t_star_final) {
-            out.snapshots.push(snapshot(out.t_star_final, &foam));
-        }
-    }
-    out.end = end;
-    out
 }

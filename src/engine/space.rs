@@ -1,7 +1,7 @@
 //! Space: the periodic rectangle and its minimum-image convention (MODEL.md §1).
 
 /// A periodic Lx × Ly rectangle with origin at 0.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PeriodicBox {
     pub lx: f64,
     pub ly: f64,

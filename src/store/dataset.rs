@@ -7,6 +7,7 @@
 //! <dir>/runs.parquet                      assembled, one row per replica of the plan
 //! <dir>/runs/<run_id>.parquet             one row: written last, marks completion
 //! <dir>/timeseries/<run_id>.parquet       (and distributions/, snapshots/)
+//! <dir>/checkpoints/<run_id>.ckpt         a replica in progress; removed once it is complete
 //! ```
 
 use super::parquet::{StoreError, write_table};
@@ -26,6 +27,9 @@ const PART_DIRS: [&str; 6] = [
     "moduli",
     "mechanics",
 ];
+
+/// Checkpoints of replicas in progress (not results: never read by the fit layer).
+const CHECKPOINTS: &str = "checkpoints";
 
 pub struct Dataset {
     pub dir: PathBuf,
@@ -51,7 +55,7 @@ pub enum PartState {
 impl Dataset {
     /// Open (creating the directories) a results directory.
     pub fn create(dir: &Path) -> Result<Dataset, StoreError> {
-        for sub in PART_DIRS {
+        for sub in PART_DIRS.into_iter().chain([CHECKPOINTS]) {
             let d = dir.join(sub);
             std::fs::create_dir_all(&d).map_err(io(&d))?;
         }
@@ -66,10 +70,24 @@ impl Dataset {
         self.dir.join(table).join(format!("{run_id}.parquet"))
     }
 
+    /// Where a replica's checkpoint lives.
+    pub fn checkpoint(&self, run_id: &str) -> PathBuf {
+        self.dir.join(CHECKPOINTS).join(format!("{run_id}.ckpt"))
+    }
+
+    /// Drop a replica's checkpoint (once its completion record is written, or to rerun it).
+    pub fn remove_checkpoint(&self, run_id: &str) -> Result<(), StoreError> {
+        let p = self.checkpoint(run_id);
+        match std::fs::remove_file(&p) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(io(&p)(e)),
+            _ => Ok(()),
+        }
+    }
+
     /// Remove temporary files left by an interrupted writer.
     pub fn clean_temporaries(&self) -> Result<usize, StoreError> {
         let mut n = 0;
-        for sub in std::iter::once("").chain(PART_DIRS) {
+        for sub in std::iter::once("").chain(PART_DIRS).chain([CHECKPOINTS]) {
             let d = self.dir.join(sub);
             let Ok(rd) = std::fs::read_dir(&d) else { continue };
             for e in rd.flatten() {
@@ -85,9 +103,10 @@ impl Dataset {
     /// Remove the temporary files of these replicas only (a shard must not touch others').
     pub fn clean_temporaries_of(&self, run_ids: &[&str]) -> Result<usize, StoreError> {
         let mut n = 0;
-        for sub in PART_DIRS {
+        for sub in PART_DIRS.into_iter().chain([CHECKPOINTS]) {
+            let ext = if sub == CHECKPOINTS { "ckpt" } else { "parquet" };
             for id in run_ids {
-                let p = self.dir.join(sub).join(format!("{id}.parquet.tmp"));
+                let p = self.dir.join(sub).join(format!("{id}.{ext}.tmp"));
                 if p.exists() {
                     std::fs::remove_file(&p).map_err(io(&p))?;
                     n += 1;

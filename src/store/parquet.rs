@@ -77,13 +77,20 @@ pub fn write_batch(batch: &RecordBatch, path: &Path, metadata: &[(String, String
         path: shown(&tmp),
         source,
     };
-    let mut w = ArrowWriter::try_new(file, batch.schema(), Some(props)).map_err(pq)?;
-    w.write(batch).map_err(pq)?;
-    let file = w.into_inner().map_err(pq)?;
-    file.sync_all().map_err(|source| StoreError::Io {
-        path: shown(&tmp),
-        source,
-    })?;
+    let written = (|| {
+        let mut w = ArrowWriter::try_new(file, batch.schema(), Some(props)).map_err(pq)?;
+        w.write(batch).map_err(pq)?;
+        let file = w.into_inner().map_err(pq)?;
+        file.sync_all().map_err(|source| StoreError::Io {
+            path: shown(&tmp),
+            source,
+        })
+    })();
+    if let Err(e) = written {
+        // a full disk leaves no partial file behind (and frees what the attempt took)
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e);
+    }
     std::fs::rename(&tmp, path).map_err(|source| StoreError::Io {
         path: shown(path),
         source,

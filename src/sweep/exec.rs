@@ -1,14 +1,16 @@
 //! Running a sweep: the replicas not yet complete, most expensive first, on a rayon pool of
 //! `jobs` threads; each replica is written as soon as it ends, its completion record last,
-//! so that an interrupted sweep resumes where it was.
+//! so that an interrupted sweep resumes where it was. A long replica also writes its whole
+//! state as a checkpoint every `checkpoint_every` and when asked to stop (SIGTERM, SIGINT),
+//! and a rerun takes it up from there, bit-identically.
 
 use super::expand::Replica;
 use super::manifest::{Manifest, MechanicsSpec};
 use crate::engine::foam::Foam;
-use crate::engine::run::RunOutput;
-use crate::engine::run::run;
+use crate::engine::run::{Coarsening, Control, Outcome, RunOutput, run_resumable};
 use crate::engine::space::PeriodicBox;
 use crate::mechanics::response::{Response, ResponseSpec, respond};
+use crate::store::checkpoint;
 use crate::store::dataset::{Dataset, PartState};
 use crate::store::lock::DirLock;
 use crate::store::{StoreError, tables};
@@ -16,9 +18,9 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 use std::io::IsTerminal;
 use std::path::PathBuf;
-use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::time::Instant;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
 
 pub struct Options {
     pub out: PathBuf,
@@ -27,6 +29,11 @@ pub struct Options {
     pub jobs: usize,
     pub force: bool,
     pub quiet: bool,
+    /// Write a running replica's checkpoint this often (None: only when stopped).
+    pub checkpoint_every: Option<Duration>,
+    /// Set (by a signal handler) to stop: running replicas checkpoint and return, no new
+    /// replica starts.
+    pub stop: Option<Arc<AtomicBool>>,
 }
 
 #[derive(Debug, Default)]
@@ -36,6 +43,12 @@ pub struct Report {
     pub ran: usize,
     /// (run_id, point, error) of every failed replica.
     pub failed: Vec<(String, String, String)>,
+    /// (run_id, t*) of every replica checkpointed and stopped before its end.
+    pub suspended: Vec<(String, f64)>,
+    /// Replicas not started because a stop was requested.
+    pub not_started: usize,
+    /// Checkpoints that could not be resumed from (and were discarded), with why.
+    pub discarded_checkpoints: Vec<(String, String)>,
     pub wall_seconds: f64,
 }
 
@@ -61,14 +74,137 @@ fn metadata(m: &Manifest, r: &Replica) -> Vec<(String, String)> {
     ]
 }
 
-/// Run one replica and write it; Err only when the store fails.
-fn run_one(m: &Manifest, ds: &Dataset, r: &Replica) -> Result<Option<String>, StoreError> {
+/// How one replica's turn ended.
+enum Turn {
+    Done,
+    Failed(String),
+    /// Checkpointed at this t* and stopped on request.
+    Suspended(f64),
+}
+
+/// Everything a checkpoint's state depends on besides the program: the parameters and the
+/// output schedule.
+fn spec_hash(p: &crate::engine::params::ModelParams, schedule: &crate::engine::observe::Schedule) -> String {
+    let mut h = blake3::Hasher::new();
+    h.update(&postcard::to_stdvec(p).expect("parameters serialize"));
+    h.update(&postcard::to_stdvec(schedule).expect("a schedule serializes"));
+    h.finalize().to_hex().to_string()
+}
+
+fn program() -> String {
+    format!("wetfoam {} ({})", env!("CARGO_PKG_VERSION"), tables::GIT_COMMIT)
+}
+
+/// The state to resume from, if a usable checkpoint exists; a checkpoint that cannot be used
+/// is removed and reported through `discard`.
+fn resumable(ds: &Dataset, r: &Replica, spec: &str, discard: &mut dyn FnMut(String)) -> Option<Coarsening> {
+    let path = ds.checkpoint(&r.run_id);
+    if !path.exists() {
+        return None;
+    }
+    let why = match checkpoint::read::<Coarsening>(&path) {
+        Ok((h, state)) => {
+            if h.run_id != r.run_id {
+                format!("written for replica {}", h.run_id)
+            } else if h.spec_hash != spec {
+                "written for other parameters or output times".to_string()
+            } else if h.program != program() {
+                format!(
+                    "written by {} (this is {}): resuming would not be bit-identical",
+                    h.program,
+                    program()
+                )
+            } else {
+                return Some(state);
+            }
+        }
+        Err(e) => e.to_string(),
+    };
+    let _ = std::fs::remove_file(&path);
+    discard(why);
+    None
+}
+
+/// Run one replica (from its checkpoint if it has one) and write it; Err only when the
+/// store fails.
+fn run_one(
+    m: &Manifest,
+    ds: &Dataset,
+    r: &Replica,
+    o: &Options,
+    log: &(dyn Fn(String) + Sync),
+    discarded: &Mutex<Vec<(String, String)>>,
+) -> Result<Turn, StoreError> {
     let t0 = Instant::now();
-    let out = run(&r.params, &m.schedule, &mut |_| {});
+    let spec = spec_hash(&r.params, &m.schedule);
+    let path = ds.checkpoint(&r.run_id);
+    if o.force {
+        ds.remove_checkpoint(&r.run_id)?;
+    }
+    let resume = resumable(ds, r, &spec, &mut |why| {
+        log(format!(
+            "  checkpoint of {} discarded, replica restarts: {why}",
+            r.run_id
+        ));
+        discarded.lock().expect("lock").push((r.run_id.clone(), why));
+    });
+    let before = resume.as_ref().map_or(0.0, |c| c.seconds_before);
+    if let Some(c) = &resume {
+        log(format!("  resume {} at t* = {:.6}", r.run_id, c.t_star(&r.params)));
+    }
+    let mut last_save = Instant::now();
+    let mut calls = 0u32;
+    let mut stop_error = None;
+    let save = |c: &Coarsening| {
+        let header = checkpoint::Header {
+            run_id: r.run_id.clone(),
+            program: program(),
+            spec_hash: spec.clone(),
+            t_star: c.t_star(&r.params),
+            bubbles: c.foam.len() as u64,
+            written_unix: std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0, |d| d.as_secs()),
+        };
+        // the time this process spent counts in the saved state's budget
+        let mut c = c.clone();
+        c.seconds_before += t0.elapsed().as_secs_f64();
+        checkpoint::write(&path, &header, &c)
+    };
+    let mut hook = |c: &Coarsening| {
+        if o.stop.as_ref().is_some_and(|s| s.load(Ordering::Relaxed)) {
+            if let Err(e) = save(c) {
+                stop_error = Some(e);
+            }
+            return Control::Suspend;
+        }
+        calls += 1;
+        if let Some(every) = o.checkpoint_every
+            && calls % 16 == 0
+            && last_save.elapsed() >= every
+        {
+            // a failed periodic checkpoint (full disk) must not end a run that may still
+            // finish: the previous checkpoint stands and the next attempt may succeed
+            if let Err(e) = save(c) {
+                log(format!("  checkpoint of {} not written: {e}", r.run_id));
+            }
+            last_save = Instant::now();
+        }
+        Control::Continue
+    };
+    let out = match run_resumable(&r.params, &m.schedule, resume, &mut |_| {}, &mut hook) {
+        Outcome::Finished(out) => out,
+        Outcome::Suspended(c) => {
+            return match stop_error {
+                Some(e) => Err(e),
+                None => Ok(Turn::Suspended(c.t_star(&r.params))),
+            };
+        }
+    };
     let info = tables::RunInfo {
         run_id: &r.run_id,
         params: &r.params,
-        wall_seconds: t0.elapsed().as_secs_f64(),
+        wall_seconds: before + t0.elapsed().as_secs_f64(),
         sweep: &m.name,
         replica: r.replica,
         manifest_hash: &m.hash,
@@ -84,7 +220,12 @@ fn run_one(m: &Manifest, ds: &Dataset, r: &Replica) -> Result<Option<String>, St
         parts.push(tables::mechanics(&r.run_id, &spec.damping_name, &states));
     }
     ds.write_replica(&r.run_id, &parts, &tables::runs(&[(info, &out)]), &metadata(m, r))?;
-    Ok(out.end.error())
+    // the completion record is written: the checkpoint has served
+    ds.remove_checkpoint(&r.run_id)?;
+    Ok(match out.end.error() {
+        Some(e) => Turn::Failed(e),
+        None => Turn::Done,
+    })
 }
 
 /// The linear response of the snapshots taken at the mechanics ages (MODEL.md §9).
@@ -202,8 +343,11 @@ pub fn run_sweep(m: &Manifest, src: &str, plan: &[Replica], o: &Options) -> Resu
     };
     msg(&pb);
     let failures = Mutex::new(vec![]);
+    let suspended = Mutex::new(vec![]);
+    let discarded = Mutex::new(vec![]);
+    let not_started = AtomicUsize::new(0);
     let store_error: Mutex<Option<StoreError>> = Mutex::new(None);
-    let log = |line: String| {
+    let log = &|line: String| {
         if o.quiet {
         } else if tty {
             pb.println(line)
@@ -217,13 +361,17 @@ pub fn run_sweep(m: &Manifest, src: &str, plan: &[Replica], o: &Options) -> Resu
             if store_error.lock().expect("lock").is_some() {
                 return; // the disk failed: stop starting replicas
             }
+            if o.stop.as_ref().is_some_and(|s| s.load(Ordering::Relaxed)) {
+                not_started.fetch_add(1, Ordering::Relaxed);
+                return;
+            }
             running.fetch_add(1, Ordering::Relaxed);
             msg(&pb);
             let t0 = Instant::now();
-            let res = run_one(m, &ds, r);
+            let res = run_one(m, &ds, r, o, log, &discarded);
             running.fetch_sub(1, Ordering::Relaxed);
             match res {
-                Ok(None) => {
+                Ok(Turn::Done) => {
                     done.fetch_add(1, Ordering::Relaxed);
                     if !tty {
                         log(format!(
@@ -235,7 +383,11 @@ pub fn run_sweep(m: &Manifest, src: &str, plan: &[Replica], o: &Options) -> Resu
                         ));
                     }
                 }
-                Ok(Some(e)) => {
+                Ok(Turn::Suspended(t_star)) => {
+                    log(format!("  checkpointed {} at t* = {t_star:.6}", r.run_id));
+                    suspended.lock().expect("lock").push((r.run_id.clone(), t_star));
+                }
+                Ok(Turn::Failed(e)) => {
                     failed.fetch_add(1, Ordering::Relaxed);
                     log(format!(
                         "  FAILED {} {} replica {}: {e}",
@@ -265,10 +417,17 @@ pub fn run_sweep(m: &Manifest, src: &str, plan: &[Replica], o: &Options) -> Resu
         let ids: Vec<String> = full_plan.iter().map(|r| r.run_id.clone()).collect();
         ds.assemble_runs(&ids, &runs_metadata(m))?;
     }
-    report.ran = todo.len();
     let mut f = failures.into_inner().expect("lock");
     f.sort();
     report.failed = f;
+    let mut sus = suspended.into_inner().expect("lock");
+    sus.sort_by(|a, b| a.0.cmp(&b.0));
+    report.suspended = sus;
+    report.not_started = not_started.into_inner();
+    report.ran = todo.len() - report.not_started - report.suspended.len();
+    let mut d = discarded.into_inner().expect("lock");
+    d.sort();
+    report.discarded_checkpoints = d;
     report.wall_seconds = started.elapsed().as_secs_f64();
     Ok(report)
 }
