@@ -1,9 +1,11 @@
-//! `wetfoam status`: done / failed / missing replicas per grid point of a results directory.
+//! `wetfoam status`: done / failed / missing replicas per grid point of a results directory,
+//! and the checkpoints of replicas in progress.
 
 use anyhow::{Context, Result};
 use clap::Args;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
+use wetfoam::store::checkpoint;
 use wetfoam::store::dataset::{Dataset, PartState};
 use wetfoam::sweep::{expand, manifest};
 
@@ -30,7 +32,28 @@ pub fn main(a: StatusArgs) -> Result<i32> {
                 e[1] += 1;
                 problems.push(format!("failed  {} ({}): {err}", r.run_id, r.point_label()));
             }
-            PartState::Missing => e[2] += 1,
+            PartState::Missing => {
+                e[2] += 1;
+                let ck = ds.checkpoint(&r.run_id);
+                if ck.exists() {
+                    problems.push(match checkpoint::read_header(&ck) {
+                        Ok(h) => {
+                            let now = std::time::SystemTime::now()
+                                .duration_since(std::time::UNIX_EPOCH)
+                                .map_or(0, |d| d.as_secs());
+                            format!(
+                                "checkpoint {} ({}): t* = {:.6}, {} bubbles, written {} s ago; the next sweep resumes it",
+                                r.run_id,
+                                r.point_label(),
+                                h.t_star,
+                                h.bubbles,
+                                now.saturating_sub(h.written_unix)
+                            )
+                        }
+                        Err(e) => format!("checkpoint {} unusable, the replica will restart: {e}", r.run_id),
+                    });
+                }
+            }
             PartState::Corrupt(err) => {
                 e[3] += 1;
                 problems.push(format!("corrupt {} ({}): {err}", r.run_id, r.point_label()));

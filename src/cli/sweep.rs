@@ -1,6 +1,6 @@
 //! `wetfoam sweep`: run every replica of a manifest that is not complete yet.
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::Args;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -90,7 +90,12 @@ pub fn main(a: SweepArgs) -> Result<i32> {
         checkpoint_every: (a.checkpoint_every > 0.0).then(|| Duration::from_secs_f64(a.checkpoint_every)),
         stop: Some(stop_flag()?),
     };
-    let r = exec::run_sweep(&m, &src, &plan, &o)?;
+    let r = exec::run_sweep(&m, &src, &plan, &o).with_context(|| {
+        format!(
+            "sweep {} stopped (the replicas complete so far are kept; rerun the same command to resume)",
+            m.name
+        )
+    })?;
     println!(
         "sweep {}: {} planned, {} already complete, {} run, {} failed, {:.1} s -> {}",
         m.name,

@@ -35,8 +35,8 @@ pub struct Header {
 
 #[derive(Debug, thiserror::Error)]
 pub enum CheckpointError {
-    #[error("{path}: {source}")]
-    Io { path: String, source: std::io::Error },
+    #[error("{path}: {cause}")]
+    Io { path: String, cause: std::io::Error },
     #[error("{path}: not a wetfoam checkpoint or truncated ({why})")]
     Corrupt { path: String, why: String },
     #[error("{path}: checkpoint format {found}, this build reads format {FORMAT}")]
@@ -58,7 +58,7 @@ pub fn write<T: Serialize>(path: &Path, header: &Header, state: &T) -> Result<()
     let tmp = path.with_extension("ckpt.tmp");
     let io = |p: &Path| {
         let path = p.display().to_string();
-        move |source| StoreError::Io { path, source }
+        move |source| StoreError::Io { path, cause: source }
     };
     let written = (|| {
         let mut f = std::fs::File::create(&tmp)?;
@@ -75,7 +75,10 @@ pub fn write<T: Serialize>(path: &Path, header: &Header, state: &T) -> Result<()
 
 fn verified(path: &Path) -> Result<Vec<u8>, CheckpointError> {
     let shown = || path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|source| CheckpointError::Io { path: shown(), source })?;
+    let bytes = std::fs::read(path).map_err(|source| CheckpointError::Io {
+        path: shown(),
+        cause: source,
+    })?;
     let corrupt = |why: &str| CheckpointError::Corrupt {
         path: shown(),
         why: why.into(),

@@ -38,7 +38,7 @@ pub struct Dataset {
 fn io(path: &Path) -> impl FnOnce(std::io::Error) -> StoreError + '_ {
     move |source| StoreError::Io {
         path: path.display().to_string(),
-        source,
+        cause: source,
     }
 }
 
@@ -184,7 +184,7 @@ impl Dataset {
         let schema = first.schema();
         let all = arrow_select::concat::concat_batches(&schema, &batches).map_err(|source| StoreError::Arrow {
             table: "runs".into(),
-            source,
+            cause: source,
         })?;
         super::parquet::write_batch(&all, &self.dir.join("runs.parquet"), md)?;
         Ok(all.num_rows())
@@ -195,13 +195,21 @@ impl Dataset {
 pub fn read_all(path: &Path) -> Result<RecordBatch, StoreError> {
     let shown = || path.display().to_string();
     let f = std::fs::File::open(path).map_err(io(path))?;
-    let pq = |source| StoreError::Parquet { path: shown(), source };
+    let pq = |source| StoreError::Parquet {
+        path: shown(),
+        cause: source,
+    };
     let b = ParquetRecordBatchReaderBuilder::try_new(f).map_err(pq)?;
     let schema = b.schema().clone();
     let batches: Result<Vec<_>, _> = b.build().map_err(pq)?.collect();
-    let batches = batches.map_err(|source| StoreError::Arrow { table: shown(), source })?;
-    arrow_select::concat::concat_batches(&schema, &batches)
-        .map_err(|source| StoreError::Arrow { table: shown(), source })
+    let batches = batches.map_err(|source| StoreError::Arrow {
+        table: shown(),
+        cause: source,
+    })?;
+    arrow_select::concat::concat_batches(&schema, &batches).map_err(|source| StoreError::Arrow {
+        table: shown(),
+        cause: source,
+    })
 }
 
 /// A column read back as numbers (integers are widened), strings, for the fit layer.

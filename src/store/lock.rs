@@ -16,8 +16,8 @@ pub enum LockError {
         host: String,
         file: String,
     },
-    #[error("{path}: {source}")]
-    Io { path: String, source: std::io::Error },
+    #[error("{path}: {cause}")]
+    Io { path: String, cause: std::io::Error },
 }
 
 pub struct DirLock {
@@ -39,7 +39,7 @@ impl DirLock {
         let path = dir.join(".wetfoam.lock");
         let io = |source| LockError::Io {
             path: path.display().to_string(),
-            source,
+            cause: source,
         };
         for _ in 0..2 {
             match std::fs::OpenOptions::new().write(true).create_new(true).open(&path) {
@@ -69,7 +69,7 @@ impl DirLock {
         }
         Err(LockError::Io {
             path: path.display().to_string(),
-            source: std::io::Error::other("could not take over a stale lock"),
+            cause: std::io::Error::other("could not take over a stale lock"),
         })
     }
 }

@@ -13,17 +13,17 @@ use std::sync::Arc;
 
 #[derive(Debug, thiserror::Error)]
 pub enum StoreError {
-    #[error("{path}: {source}")]
-    Io { path: String, source: std::io::Error },
-    #[error("{path}: parquet: {source}")]
+    #[error("{path}: {cause}")]
+    Io { path: String, cause: std::io::Error },
+    #[error("{path}: parquet: {cause}")]
     Parquet {
         path: String,
-        source: parquet::errors::ParquetError,
+        cause: parquet::errors::ParquetError,
     },
-    #[error("table {table}: {source}")]
+    #[error("table {table}: {cause}")]
     Arrow {
         table: String,
-        source: arrow_schema::ArrowError,
+        cause: arrow_schema::ArrowError,
     },
 }
 
@@ -51,7 +51,7 @@ pub fn write_table(t: &Table, path: &Path, metadata: &[(String, String)]) -> Res
     let batch = RecordBatch::try_new(schema, t.columns.iter().map(|c| c.data.clone()).collect()).map_err(|source| {
         StoreError::Arrow {
             table: t.name.to_string(),
-            source,
+            cause: source,
         }
     })?;
     write_batch(&batch, path, metadata)
@@ -71,11 +71,11 @@ pub fn write_batch(batch: &RecordBatch, path: &Path, metadata: &[(String, String
     let shown = |p: &Path| p.display().to_string();
     let file = File::create(&tmp).map_err(|source| StoreError::Io {
         path: shown(&tmp),
-        source,
+        cause: source,
     })?;
     let pq = |source| StoreError::Parquet {
         path: shown(&tmp),
-        source,
+        cause: source,
     };
     let written = (|| {
         let mut w = ArrowWriter::try_new(file, batch.schema(), Some(props)).map_err(pq)?;
@@ -83,7 +83,7 @@ pub fn write_batch(batch: &RecordBatch, path: &Path, metadata: &[(String, String
         let file = w.into_inner().map_err(pq)?;
         file.sync_all().map_err(|source| StoreError::Io {
             path: shown(&tmp),
-            source,
+            cause: source,
         })
     })();
     if let Err(e) = written {
@@ -93,7 +93,7 @@ pub fn write_batch(batch: &RecordBatch, path: &Path, metadata: &[(String, String
     }
     std::fs::rename(&tmp, path).map_err(|source| StoreError::Io {
         path: shown(path),
-        source,
+        cause: source,
     })?;
     Ok(())
 }

@@ -180,7 +180,7 @@ fn run_one(
         }
         calls += 1;
         if let Some(every) = o.checkpoint_every
-            && calls % 16 == 0
+            && calls.is_multiple_of(16)
             && last_save.elapsed() >= every
         {
             // a failed periodic checkpoint (full disk) must not end a run that may still
@@ -262,11 +262,11 @@ fn write_manifest(out: &std::path::Path, src: &str) -> Result<(), StoreError> {
     let tmp = out.join("manifest.toml.tmp");
     std::fs::write(&tmp, src).map_err(|source| StoreError::Io {
         path: tmp.display().to_string(),
-        source,
+        cause: source,
     })?;
     std::fs::rename(&tmp, &mpath).map_err(|source| StoreError::Io {
         path: mpath.display().to_string(),
-        source,
+        cause: source,
     })
 }
 

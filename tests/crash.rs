@@ -1,0 +1,427 @@
+//! Crash safety of `wetfoam sweep`, end to end: kill −9 at seeded random moments during a
+//! sweep and during one long replica, SIGTERM (Slurm's time limit) with checkpoint and exit
+//! code 75, damaged checkpoints, a read-only output directory and a full disk. After each,
+//! no partial file is visible as a result, and the resumed sweep's tables are byte-identical
+//! to an uninterrupted run's, every replica exactly once.
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output};
+use std::time::{Duration, Instant};
+use wetfoam::store::checkpoint;
+use wetfoam::store::dataset::{Dataset, PartState, read_all};
+
+mod common;
+
+const BIN: &str = env!("CARGO_BIN_EXE_wetfoam");
+
+/// Eight short replicas.
+const SWEEP: &str = r#"
+schema_version = 1
+[sweep]
+name = "tiny"
+seed = 99
+[model]
+n = 200
+t_end = 5.0
+n_min = 40
+eps_k = 4e-3
+compress_time = 20.0
+[grid]
+phi = [0.88, 0.9]
+kappa = [0, 0.2]
+replicas = 2
+[output]
+n_log = 12
+distribution_times = [0.0, 2.0]
+snapshot_times = [1.0]
+"#;
+
+/// One replica of a few seconds, most of it coarsening.
+const LONG: &str = r#"
+schema_version = 1
+[sweep]
+name = "long"
+seed = 5
+[model]
+n = 400
+t_end = 40.0
+n_min = 10
+eps_k = 3e-5
+compress_time = 20.0
+[grid]
+phi = [0.9]
+kappa = [0.1]
+replicas = 1
+[output]
+n_log = 20
+distribution_times = [0.0, 2.0]
+snapshot_times = [1.0, 10.0]
+"#;
+
+fn setup(name: &str, manifest: &str) -> (PathBuf, PathBuf) {
+    let d = std::env::temp_dir().join(format!("wetfoam-crash-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    let m = d.join("m.toml");
+    std::fs::write(&m, manifest).unwrap();
+    (m, d.join("out"))
+}
+
+fn spawn(m: &Path, out: &Path, extra: &[&str]) -> Child {
+    Command::new(BIN)
+        .args(["sweep", "--quiet"])
+        .args(extra)
+        .arg(m)
+        .arg("--out")
+        .arg(out)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// The runs table without its wall-time column, as printable rows.
+fn runs_rows(dir: &Path) -> Vec<String> {
+    let b = read_all(&dir.join("runs.parquet")).unwrap();
+    let keep: Vec<usize> = (0..b.num_columns())
+        .filter(|&i| b.schema().field(i).name() != "wall_seconds")
+        .collect();
+    let b = b.project(&keep).unwrap();
+    (0..b.num_rows())
+        .map(|r| {
+            (0..b.num_columns())
+                .map(|c| arrow_cast_display(b.column(c).as_ref(), r))
+                .collect::<Vec<_>>()
+                .join("|")
+        })
+        .collect()
+}
+
+fn arrow_cast_display(a: &dyn arrow_array::Array, r: usize) -> String {
+    format!("{:?}", a.slice(r, 1))
+}
+
+/// Every result file is complete: each completion record reads as done with readable long
+/// tables, and no part file outside the temporaries is unreadable.
+fn assert_nothing_partial(out: &Path, run_ids: &[String]) {
+    let ds = Dataset::open(out);
+    for id in run_ids {
+        let s = ds.state(id);
+        assert!(
+            matches!(s, PartState::Done | PartState::Missing),
+            "{id}: {s:?} after a kill"
+        );
+    }
+    for (name, _) in common::part_files(out) {
+        if !name.ends_with(".tmp") {
+            read_all(&out.join(&name)).unwrap_or_else(|e| panic!("{name} is visible but unreadable: {e}"));
+        }
+    }
+}
+
+fn plan_ids(m: &Path) -> Vec<String> {
+    let (man, _) = wetfoam::sweep::manifest::load(m).unwrap();
+    wetfoam::sweep::expand::expand(&man)
+        .unwrap()
+        .into_iter()
+        .map(|r| r.run_id)
+        .collect()
+}
+
+fn assert_same_as(out: &Path, reference: &Path, n_replicas: usize) {
+    assert!(
+        common::part_files(out) == common::part_files(reference),
+        "resumed tables differ from an uninterrupted run"
+    );
+    let rows = runs_rows(out);
+    assert_eq!(rows, runs_rows(reference));
+    assert_eq!(rows.len(), n_replicas, "every replica exactly once");
+}
+
+/// Kill −9 `trials` times at seeded random moments in `window` after each start, resuming each
+/// time; returns how many kills found a checkpoint to resume from on the next start.
+fn kill_chain(m: &Path, out: &Path, extra: &[&str], seed: u64, trials: usize, window: (u64, u64)) -> usize {
+    let ids = plan_ids(m);
+    let ds = Dataset::open(out);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut with_checkpoint = 0;
+    let mut kills = 0;
+    while kills < trials {
+        let wait = Duration::from_millis(rng.random_range(window.0..window.1));
+        let mut child = spawn(m, out, extra);
+        std::thread::sleep(wait);
+        if child.try_wait().unwrap().is_some() {
+            panic!("the sweep finished within {wait:?}: the kill window is too late for this machine");
+        }
+        child.kill().unwrap(); // SIGKILL
+        child.wait().unwrap();
+        kills += 1;
+        assert_nothing_partial(out, &ids);
+        with_checkpoint += ids.iter().filter(|id| ds.checkpoint(id).exists()).count().min(1);
+    }
+    with_checkpoint
+}
+
+#[test]
+fn kill_9_at_random_moments_during_a_sweep_loses_nothing() {
+    let (m, reference) = setup("sweep-ref", SWEEP);
+    common::sweep_ok(&m, &reference, &["--jobs", "2"]);
+    let (_, out) = setup("sweep-kill", SWEEP);
+    let extra = ["--jobs", "2", "--checkpoint-every", "0.05"];
+    kill_chain(&m, &out, &extra, 7, 10, (30, 400));
+    let o = Command::new(BIN).arg("status").arg(&out).output().unwrap();
+    assert_eq!(o.status.code(), Some(3), "status reports the sweep incomplete");
+    common::sweep_ok(&m, &out, &extra);
+    assert_same_as(&out, &reference, 8);
+    let ds = Dataset::open(&out);
+    assert!(
+        plan_ids(&m).iter().all(|id| !ds.checkpoint(id).exists()),
+        "checkpoints outlive their replicas"
+    );
+}
+
+#[test]
+fn kill_9_at_random_moments_during_one_long_replica_resumes_from_checkpoints() {
+    // the reference run also times the preparation (until the first checkpoint appears):
+    // the kills are placed on that scale, whatever the machine's speed
+    let (m, reference) = setup("long-ref", LONG);
+    let extra = ["--checkpoint-every", "0.1"];
+    let ckpt = Dataset::open(&reference).checkpoint(&plan_ids(&m)[0]);
+    let t0 = Instant::now();
+    let mut child = spawn(&m, &reference, &extra);
+    while !ckpt.exists() && child.try_wait().unwrap().is_none() {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let t_first = t0.elapsed().as_millis() as u64;
+    assert!(child.wait().unwrap().success());
+    let t_ref = t0.elapsed().as_millis() as u64;
+    assert!(
+        t_ref > 12 * t_first,
+        "the replica ({t_ref} ms) is too short against its preparation ({t_first} ms)"
+    );
+    let (_, out) = setup("long-kill", LONG);
+    let resumed = kill_chain(&m, &out, &extra, 11, 10, (t_first / 3, 2 * t_first));
+    assert!(
+        resumed >= 5,
+        "only {resumed} of 10 kills left a checkpoint: the test does not exercise resuming"
+    );
+    common::sweep_ok(&m, &out, &extra);
+    // periodic checkpoints do not change the results either: the reference wrote them too
+    let (_, plain) = setup("long-plain", LONG);
+    common::sweep_ok(&m, &plain, &["--checkpoint-every", "0"]);
+    assert_same_as(&out, &reference, 1);
+    assert_same_as(&plain, &reference, 1);
+}
+
+fn term(child: &Child) {
+    let ok = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap()
+        .success();
+    assert!(ok, "kill -TERM failed");
+}
+
+fn wait_output(child: Child, limit: Duration) -> Output {
+    let t0 = Instant::now();
+    let mut child = child;
+    while child.try_wait().unwrap().is_none() {
+        assert!(t0.elapsed() < limit, "no exit within {limit:?} of SIGTERM");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    child.wait_with_output().unwrap()
+}
+
+#[test]
+fn sigterm_checkpoints_exits_75_and_resumes_bit_identically() {
+    let (m, reference) = setup("term-ref", LONG);
+    common::sweep_ok(&m, &reference, &[]);
+    let (_, out) = setup("term", LONG);
+    let ids = plan_ids(&m);
+    let ds = Dataset::open(&out);
+    let ckpt = ds.checkpoint(&ids[0]);
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let mut last_t = -1.0;
+    for trial in 0..3 {
+        // no periodic checkpoints: whatever is on disk was written on SIGTERM
+        let child = spawn(&m, &out, &["--checkpoint-every", "0"]);
+        std::thread::sleep(Duration::from_millis(rng.random_range(300..900)));
+        term(&child);
+        let o = wait_output(child, Duration::from_secs(30));
+        let stdout = String::from_utf8_lossy(&o.stdout);
+        assert_eq!(
+            o.status.code(),
+            Some(75),
+            "trial {trial}: {stdout}{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        assert!(stdout.contains("1 replicas checkpointed"), "{stdout}");
+        let h = checkpoint::read_header(&ckpt).unwrap();
+        assert_eq!(h.run_id, ids[0]);
+        assert!(
+            h.t_star > last_t,
+            "trial {trial}: t* {} did not advance past {last_t}",
+            h.t_star
+        );
+        last_t = h.t_star;
+        let st = Command::new(BIN).arg("status").arg(&out).output().unwrap();
+        let st_out = String::from_utf8_lossy(&st.stdout);
+        assert_eq!(st.status.code(), Some(3));
+        assert!(st_out.contains("checkpoint"), "status names the checkpoint: {st_out}");
+    }
+    common::sweep_ok(&m, &out, &["--checkpoint-every", "0"]);
+    assert_same_as(&out, &reference, 1);
+    assert!(!ckpt.exists(), "the checkpoint is removed once the replica is complete");
+}
+
+#[test]
+fn a_damaged_checkpoint_is_discarded_and_the_replica_rerun() {
+    let (m, reference) = setup("bad-ref", SWEEP);
+    common::sweep_ok(&m, &reference, &[]);
+    let (_, out) = setup("bad", SWEEP);
+    let ids = plan_ids(&m);
+    let ds = Dataset::create(&out).unwrap();
+    std::fs::write(ds.checkpoint(&ids[0]), b"WETFOAM-CKPT but torn").unwrap();
+    let o = common::sweep_output(&m, &out, &[]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{stdout}");
+    assert!(
+        stdout.contains(&format!("checkpoint of {} discarded", ids[0])) && stdout.contains("truncated"),
+        "{stdout}"
+    );
+    assert_same_as(&out, &reference, 8);
+}
+
+/// A tmpfs mounted for one test (needs root, as in CI); unmounted when dropped.
+struct Tmpfs(PathBuf);
+
+impl Tmpfs {
+    fn mount(dir: &Path, size: &str) -> Option<Tmpfs> {
+        std::fs::create_dir_all(dir).unwrap();
+        let ok = Command::new("mount")
+            .args(["-t", "tmpfs", "-o", &format!("size={size}"), "tmpfs"])
+            .arg(dir)
+            .status()
+            .is_ok_and(|s| s.success());
+        if !ok {
+            eprintln!(
+                "SKIPPED: cannot mount a tmpfs at {} (needs root, as CI has)",
+                dir.display()
+            );
+            return None;
+        }
+        Some(Tmpfs(dir.to_path_buf()))
+    }
+    fn remount(&self, opts: &str) {
+        let ok = Command::new("mount")
+            .args(["-o", &format!("remount,{opts}")])
+            .arg(&self.0)
+            .status()
+            .unwrap()
+            .success();
+        assert!(ok, "remount {opts}");
+    }
+}
+
+impl Drop for Tmpfs {
+    fn drop(&mut self) {
+        let _ = Command::new("umount").arg("-l").arg(&self.0).status();
+    }
+}
+
+/// Every file under `dir` with its bytes.
+fn snapshot_tree(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut out = vec![];
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                out.push((p.clone(), std::fs::read(&p).unwrap()));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+#[test]
+fn a_read_only_output_directory_is_a_clear_error_and_earlier_results_stay() {
+    let (m, _) = setup("ro", SWEEP);
+    let mnt = m.parent().unwrap().join("mnt");
+    let Some(fs) = Tmpfs::mount(&mnt, "16m") else { return };
+    let out = mnt.join("out");
+    // a first sweep over half the grid, then the whole grid on a read-only directory
+    let half = SWEEP.replace("phi = [0.88, 0.9]", "phi = [0.88]");
+    let mhalf = m.with_file_name("half.toml");
+    std::fs::write(&mhalf, half).unwrap();
+    common::sweep_ok(&mhalf, &out, &[]);
+    let before = snapshot_tree(&out);
+    fs.remount("ro");
+    for args in [vec!["sweep", "--quiet"], vec!["sweep", "--quiet", "--shard", "0/2"]] {
+        let o = Command::new(BIN)
+            .args(&args)
+            .arg(&m)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
+        assert!(
+            err.contains("Read-only file system") && err.contains(out.to_str().unwrap()),
+            "{args:?}: {err}"
+        );
+    }
+    let o = Command::new(BIN).args(["fit", "--quiet"]).arg(&out).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("Read-only file system"), "{err}");
+    assert!(snapshot_tree(&out) == before, "earlier results changed");
+    fs.remount("rw");
+    assert!(snapshot_tree(&out) == before);
+}
+
+#[test]
+fn a_full_disk_is_a_clear_error_and_the_sweep_resumes_once_there_is_room() {
+    let (m, reference) = setup("full-ref", SWEEP);
+    common::sweep_ok(&m, &reference, &["--jobs", "1"]);
+    let mnt = m.parent().unwrap().join("mnt");
+    let Some(fs) = Tmpfs::mount(&mnt, "160k") else { return };
+    let out = mnt.join("out");
+    let ids = plan_ids(&m);
+    let o = common::sweep_output(&m, &out, &["--jobs", "1", "--checkpoint-every", "0.01"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("No space left on device"), "{err}");
+    let ds = Dataset::open(&out);
+    let done = ids.iter().filter(|id| ds.state(id) == PartState::Done).count();
+    assert!(done < 8, "the disk must fill before the end ({done} of 8 done)");
+    assert_nothing_partial(&out, &ids);
+    // a failed write leaves no temporary behind
+    let tmp: Vec<_> = snapshot_tree(&out)
+        .into_iter()
+        .filter(|(p, _)| p.to_string_lossy().ends_with(".tmp"))
+        .collect();
+    assert!(
+        tmp.is_empty(),
+        "temporaries left: {:?}",
+        tmp.iter().map(|t| &t.0).collect::<Vec<_>>()
+    );
+    let before: Vec<_> = snapshot_tree(&out)
+        .into_iter()
+        .filter(|(p, _)| p.starts_with(out.join("timeseries")))
+        .collect();
+    fs.remount("size=16m");
+    common::sweep_ok(&m, &out, &["--jobs", "1"]);
+    // what was complete before stays byte for byte, and the rest matches an uninterrupted run
+    let after = snapshot_tree(&out);
+    for b in &before {
+        assert!(after.contains(b), "{} changed", b.0.display());
+    }
+    assert_same_as(&out, &reference, 8);
+}
