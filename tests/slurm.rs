@@ -29,6 +29,9 @@ fn spec(bin: &Path, manifest: &Path, out: &Path) -> SlurmSpec {
         time: "10".into(),
         partition: None,
         account: None,
+        checkpoint_every: 300,
+        signal_lead: 60,
+        max_requeues: 20,
     }
 }
 

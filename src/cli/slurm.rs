@@ -31,6 +31,16 @@ pub struct SlurmArgs {
     /// Cores per task (replicas run at once within a task).
     #[arg(long, default_value_t = 1)]
     pub cpus_per_task: usize,
+    /// Seconds between a running replica's checkpoints.
+    #[arg(long, default_value_t = 300)]
+    pub checkpoint_every: u64,
+    /// Seconds before the time limit at which Slurm sends SIGTERM; wetfoam then checkpoints,
+    /// and the task requeues itself.
+    #[arg(long, default_value_t = 300)]
+    pub signal_lead: u64,
+    /// How many times one task may requeue itself.
+    #[arg(long, default_value_t = 20)]
+    pub max_requeues: u32,
     /// Submit with sbatch and print the job ids.
     #[arg(long)]
     pub submit: bool,
@@ -51,6 +61,9 @@ pub fn main(a: SlurmArgs) -> Result<i32> {
         time: a.time,
         partition: a.partition,
         account: a.account,
+        checkpoint_every: a.checkpoint_every,
+        signal_lead: a.signal_lead,
+        max_requeues: a.max_requeues,
     };
     let (array, merge) = scripts(&spec)?;
     std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;

@@ -8,9 +8,6 @@ use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 use wetfoam::sweep::{exec, expand, manifest};
 
-/// Exit code of a sweep stopped by SIGTERM or SIGINT after checkpointing its running replicas
-/// (EX_TEMPFAIL: rerun the same command to resume; the Slurm scripts requeue on it).
-pub const EXIT_CHECKPOINTED: i32 = 75;
 
 #[derive(Args, Debug)]
 #[command(
@@ -122,7 +119,7 @@ pub fn main(a: SweepArgs) -> Result<i32> {
         for (id, t_star) in &r.suspended {
             println!("  checkpointed {id} at t* = {t_star:.6}");
         }
-        return Ok(EXIT_CHECKPOINTED);
+        return Ok(exec::EXIT_CHECKPOINTED);
     }
     Ok(if r.failed.is_empty() { 0 } else { 3 })
 }

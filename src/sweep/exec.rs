@@ -22,6 +22,10 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
+/// Exit code of a sweep stopped by SIGTERM or SIGINT after checkpointing its running replicas
+/// (EX_TEMPFAIL: rerun the same command to resume; the Slurm scripts requeue on it).
+pub const EXIT_CHECKPOINTED: i32 = 75;
+
 pub struct Options {
     pub out: PathBuf,
     /// Run only shard I of N (0-based) and write no shared file.

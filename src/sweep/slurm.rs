@@ -3,7 +3,13 @@
 //! `wetfoam merge` and `wetfoam fit`. Every value that reaches a script is validated (names,
 //! partition, account, time) or single-quoted (paths; control characters refused), so none
 //! can inject shell.
+//!
+//! Time limits: each task asks Slurm for SIGTERM `signal_lead` seconds before its limit
+//! (`--signal=B:TERM@…`, to the batch shell, which passes it on); wetfoam then checkpoints
+//! its running replicas and exits 75, and the task requeues itself (`scontrol requeue`, at
+//! most `max_requeues` times) to resume from the checkpoints.
 
+use super::exec::EXIT_CHECKPOINTED;
 use std::path::{Path, PathBuf};
 
 #[derive(Clone, Debug, PartialEq)]
@@ -17,6 +23,12 @@ pub struct SlurmSpec {
     pub time: String,
     pub partition: Option<String>,
     pub account: Option<String>,
+    /// Seconds between a running replica's checkpoints.
+    pub checkpoint_every: u64,
+    /// Seconds before the time limit at which Slurm sends SIGTERM.
+    pub signal_lead: u64,
+    /// How many times a task requeues itself after a checkpointed stop.
+    pub max_requeues: u32,
 }
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -40,7 +52,8 @@ fn token(what: &'static str, v: &str) -> Result<(), UnsafeValue> {
     }
 }
 
-fn time(v: &str) -> Result<(), UnsafeValue> {
+/// A validated Slurm time in seconds.
+fn time(v: &str) -> Result<u64, UnsafeValue> {
     // [days-]hours[:minutes[:seconds]] or minutes, digits only
     let (days, rest) = v.split_once('-').map_or((None, v), |(d, r)| (Some(d), r));
     let digits = |s: &str, max: usize| !s.is_empty() && s.len() <= max && s.chars().all(|c| c.is_ascii_digit());
@@ -50,7 +63,17 @@ fn time(v: &str) -> Result<(), UnsafeValue> {
         && digits(parts[0], 5)
         && parts[1..].iter().all(|p| digits(p, 2));
     if ok {
-        Ok(())
+        let n: Vec<u64> = parts.iter().map(|p| p.parse().expect("digits")).collect();
+        // minutes | minutes:seconds | hours:minutes:seconds; after days-: hours[:minutes[:seconds]]
+        let secs = match (days, n.as_slice()) {
+            (None, [m]) => m * 60,
+            (None, [m, s]) => m * 60 + s,
+            (_, [h, m, s]) => h * 3600 + m * 60 + s,
+            (Some(_), [h]) => h * 3600,
+            (Some(_), [h, m]) => h * 3600 + m * 60,
+            _ => unreachable!("1 to 3 parts"),
+        };
+        Ok(days.map_or(0, |d| d.parse::<u64>().expect("digits") * 86400) + secs)
     } else {
         Err(UnsafeValue {
             what: "time",
@@ -80,7 +103,14 @@ pub fn quote_path(what: &'static str, p: &Path) -> Result<String, UnsafeValue> {
 /// The array script and the merge script.
 pub fn scripts(s: &SlurmSpec) -> Result<(String, String), UnsafeValue> {
     token("sweep name", &s.sweep)?;
-    time(&s.time)?;
+    let limit = time(&s.time)?;
+    if s.signal_lead >= limit {
+        return Err(UnsafeValue {
+            what: "signal lead",
+            value: s.signal_lead.to_string(),
+            expected: "fewer seconds than the time limit (SIGTERM comes this long before it)",
+        });
+    }
     if let Some(p) = &s.partition {
         token("partition", p)?;
     }
@@ -132,13 +162,34 @@ pub fn scripts(s: &SlurmSpec) -> Result<(String, String), UnsafeValue> {
         }
         h
     };
+    // no `set -e`: the script must see wetfoam's exit code to decide on requeueing
     let array = format!(
-        "{}#SBATCH --array=0-{}\n#SBATCH --cpus-per-task={}\n#SBATCH --output={logs_str}/%A_%a.out\nset -euo pipefail\n\
-         # one cost-balanced shard per array task; reruns skip what is complete\n\
-         exec {bin} sweep {manifest} --out {out} --shard auto --jobs \"${{SLURM_CPUS_PER_TASK:-1}}\" --quiet\n",
+        "{}#SBATCH --array=0-{}\n#SBATCH --cpus-per-task={}\n#SBATCH --output={logs_str}/%A_%a.out\n\
+         #SBATCH --open-mode=append\n#SBATCH --requeue\n#SBATCH --signal=B:TERM@{}\n\
+         set -uo pipefail\n\
+         # one cost-balanced shard per array task; reruns skip what is complete and resume checkpoints\n\
+         {bin} sweep {manifest} --out {out} --shard auto --jobs \"${{SLURM_CPUS_PER_TASK:-1}}\" --quiet --checkpoint-every {} &\n\
+         pid=$!\n\
+         # Slurm signals this shell before the time limit: pass it on (wetfoam checkpoints, exits {EXIT_CHECKPOINTED})\n\
+         trap 'kill -TERM \"$pid\" 2>/dev/null' TERM\n\
+         wait \"$pid\"; rc=$?\n\
+         while kill -0 \"$pid\" 2>/dev/null; do wait \"$pid\"; rc=$?; done\n\
+         if [ \"$rc\" -eq {EXIT_CHECKPOINTED} ] && [ -n \"${{SLURM_JOB_ID:-}}\" ]; then\n\
+         \x20 if [ \"${{SLURM_RESTART_COUNT:-0}}\" -lt {} ]; then\n\
+         \x20   echo \"wetfoam: checkpointed; requeueing job $SLURM_JOB_ID (restart ${{SLURM_RESTART_COUNT:-0}})\"\n\
+         \x20   scontrol requeue \"$SLURM_JOB_ID\"\n\
+         \x20 else\n\
+         \x20   echo \"wetfoam: checkpointed, but requeued {} times already: resubmit to go on\"\n\
+         \x20 fi\n\
+         fi\n\
+         exit \"$rc\"\n",
         head(""),
         s.tasks - 1,
-        s.cpus_per_task
+        s.cpus_per_task,
+        s.signal_lead,
+        s.checkpoint_every,
+        s.max_requeues,
+        s.max_requeues,
     );
     let merge = format!(
         "{}#SBATCH --cpus-per-task=1\n#SBATCH --output={logs_str}/%j-merge.out\nset -euo pipefail\n\
