@@ -88,9 +88,32 @@ fn unsafe_values_are_refused_with_their_name() {
         "output path"
     );
     assert_eq!(
-        scripts(&SlurmSpec { tasks: 1001, ..base }).unwrap_err().what,
+        scripts(&SlurmSpec {
+            tasks: 1001,
+            ..base.clone()
+        })
+        .unwrap_err()
+        .what,
         "task count"
     );
+    // the time-limit warning must come before the limit: the limit parsed in seconds
+    for (time, secs) in [
+        ("10", 600),
+        ("30:00", 1800),
+        ("12:00:00", 43200),
+        ("1-00:00:00", 86400),
+        ("2-3", 183600),
+    ] {
+        let with = |lead| {
+            scripts(&SlurmSpec {
+                time: time.into(),
+                signal_lead: lead,
+                ..base.clone()
+            })
+        };
+        assert!(with(secs - 1).is_ok(), "{time}");
+        assert_eq!(with(secs).unwrap_err().what, "signal lead", "{time}");
+    }
 }
 
 #[test]
@@ -232,4 +255,180 @@ fn real_slurm_array_and_merge_match_a_local_run() {
         "tables from the Slurm array differ from the local run"
     );
     assert!(remote.join("runs.parquet").exists() && remote.join("fits.parquet").exists());
+}
+
+/// Run the array script with stand-ins for wetfoam (which exits 75 on SIGTERM, as the real
+/// one does after checkpointing) and scontrol (which records its arguments); signal the
+/// script as Slurm would and return what scontrol was asked.
+fn script_under_signal(name: &str, signal: &str, restarts: &str) -> (Option<i32>, String) {
+    let d = tmp(name);
+    let stub = d.join("wetfoam");
+    std::fs::write(
+        &stub,
+        format!(
+            "#!/bin/bash\ntouch '{}'\ntrap 'exit 75' TERM\nwhile :; do sleep 0.05; done\n",
+            d.join("started").display()
+        ),
+    )
+    .unwrap();
+    let bin = d.join("bin");
+    std::fs::create_dir_all(&bin).unwrap();
+    let record = d.join("scontrol.txt");
+    std::fs::write(
+        bin.join("scontrol"),
+        format!("#!/bin/sh\necho \"$@\" >> '{}'\n", record.display()),
+    )
+    .unwrap();
+    Command::new("chmod")
+        .arg("+x")
+        .arg(&stub)
+        .arg(bin.join("scontrol"))
+        .status()
+        .unwrap();
+    let (array, _) = scripts(&spec(&stub, &d.join("m.toml"), &d.join("out"))).unwrap();
+    let script = d.join("array.sbatch");
+    std::fs::write(&script, array).unwrap();
+    let path = format!("{}:{}", bin.display(), std::env::var("PATH").unwrap_or_default());
+    let mut child = Command::new("bash")
+        .arg(&script)
+        .env("PATH", path)
+        .env("SLURM_JOB_ID", "4242")
+        .env("SLURM_RESTART_COUNT", restarts)
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    while !d.join("started").exists() {
+        assert!(t0.elapsed() < Duration::from_secs(20), "the stand-in never started");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    std::thread::sleep(Duration::from_millis(100)); // the script reaches `wait`
+    Command::new("kill")
+        .args([&format!("-{signal}"), &child.id().to_string()])
+        .status()
+        .unwrap();
+    let t0 = Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        assert!(
+            t0.elapsed() < Duration::from_secs(20),
+            "the script did not end after {signal}"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let code = child.wait().unwrap().code();
+    (code, std::fs::read_to_string(&record).unwrap_or_default())
+}
+
+#[test]
+fn the_time_limit_warning_requeues_a_checkpointed_task_and_a_cancel_does_not() {
+    // Slurm's warning (USR1 to the batch shell) reaches wetfoam as TERM; exit 75 requeues
+    let (code, asked) = script_under_signal("usr1", "USR1", "0");
+    assert_eq!(code, Some(75));
+    assert_eq!(asked.trim(), "requeue 4242");
+    // a user's scancel (TERM) checkpoints too, but is not undone by a requeue
+    let (code, asked) = script_under_signal("term", "TERM", "0");
+    assert_eq!(code, Some(75));
+    assert_eq!(asked, "", "scancel must not requeue");
+    // requeueing is bounded
+    let (code, asked) = script_under_signal("bounded", "USR1", "20");
+    assert_eq!(code, Some(75));
+    assert_eq!(asked, "", "no requeue after max_requeues restarts");
+}
+
+fn wait_for(what: &str, limit: Duration, mut ready: impl FnMut() -> bool) {
+    let t0 = Instant::now();
+    while !ready() {
+        assert!(t0.elapsed() < limit, "{what}: not within {limit:?}");
+        std::thread::sleep(Duration::from_millis(200));
+    }
+}
+
+fn job_field(id: &str, key: &str) -> String {
+    let o = Command::new("timeout")
+        .args(["10", "scontrol", "show", "job", id])
+        .output()
+        .unwrap();
+    String::from_utf8_lossy(&o.stdout)
+        .split_whitespace()
+        .find_map(|w| w.strip_prefix(&format!("{key}=")).map(str::to_string))
+        .unwrap_or_default()
+}
+
+#[test]
+fn real_slurm_task_warned_of_its_time_limit_checkpoints_requeues_and_resumes() {
+    if Command::new("sbatch").arg("--version").output().is_err() || !slurm_running() {
+        eprintln!(
+            "SKIPPED real_slurm_task_warned_of_its_time_limit_checkpoints_requeues_and_resumes: no running Slurm; CI starts one with .ci/slurm-up.sh"
+        );
+        return;
+    }
+    let d = tmp("requeue");
+    let m = d.join("long.toml");
+    std::fs::write(
+        &m,
+        "schema_version = 1\n[sweep]\nname = \"long\"\nseed = 5\n[model]\nn = 400\nt_end = 40.0\nn_min = 10\neps_k = 5e-5\ncompress_time = 20.0\n[grid]\nphi = [0.9]\nkappa = [0.1]\nreplicas = 1\n",
+    )
+    .unwrap();
+    let local = d.join("local");
+    common::sweep_ok(&m, &local, &[]);
+    let remote = d.join("remote");
+    let o = Command::new(BIN)
+        .args([
+            "slurm",
+            "--tasks",
+            "1",
+            "--time",
+            "10",
+            "--checkpoint-every",
+            "1",
+            "--submit",
+        ])
+        .arg(&m)
+        .arg("--out")
+        .arg(&remote)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(o.status.success(), "{text}{}", String::from_utf8_lossy(&o.stderr));
+    let ids: Vec<&str> = text
+        .split_whitespace()
+        .filter(|w| w.chars().all(|c| c.is_ascii_digit()))
+        .collect();
+    let (task, merge_id) = (format!("{}_0", ids[ids.len() - 2]), ids[ids.len() - 1].to_string());
+    let ckpt_dir = remote.join("checkpoints");
+    let has_checkpoint = || {
+        std::fs::read_dir(&ckpt_dir)
+            .is_ok_and(|mut d| d.any(|e| e.is_ok_and(|e| e.path().extension().is_some_and(|x| x == "ckpt"))))
+    };
+    wait_for("a running task with a checkpoint", Duration::from_secs(120), || {
+        job_state(&task) == "RUNNING" && has_checkpoint()
+    });
+    // what --signal=B:USR1@lead does before the time limit
+    let ok = Command::new("scancel")
+        .args(["--batch", "--signal=USR1", &task])
+        .status()
+        .unwrap()
+        .success();
+    assert!(ok, "scancel --signal");
+    wait_for("the requeue", Duration::from_secs(60), || {
+        job_field(&task, "Restarts") == "1"
+    });
+    // a requeued job waits about two minutes before it is eligible again: not in a test
+    let _ = Command::new("scontrol")
+        .args(["update", &format!("JobId={task}"), "StartTime=now"])
+        .status();
+    wait_for("the merge job", Duration::from_secs(300), || {
+        !["PENDING", "RUNNING", "CONFIGURING", "COMPLETING"].contains(&job_state(&merge_id).as_str())
+    });
+    let log = std::fs::read_to_string(remote.join("slurm").join(format!("{task}.out"))).unwrap_or_default();
+    assert_eq!(job_state(&merge_id), "COMPLETED", "log:\n{log}");
+    assert!(
+        log.contains("checkpointed") && log.contains("requeueing"),
+        "log:\n{log}"
+    );
+    assert!(
+        parts(&remote) == parts(&local),
+        "tables after a checkpoint, requeue and resume differ from the local run"
+    );
+    assert!(!has_checkpoint(), "the checkpoint outlived its replica");
 }

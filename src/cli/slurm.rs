@@ -34,8 +34,8 @@ pub struct SlurmArgs {
     /// Seconds between a running replica's checkpoints.
     #[arg(long, default_value_t = 300)]
     pub checkpoint_every: u64,
-    /// Seconds before the time limit at which Slurm sends SIGTERM; wetfoam then checkpoints,
-    /// and the task requeues itself.
+    /// Seconds before the time limit at which Slurm warns the task (SIGUSR1); wetfoam then
+    /// checkpoints, and the task requeues itself. Slurm may warn up to a minute early.
     #[arg(long, default_value_t = 300)]
     pub signal_lead: u64,
     /// How many times one task may requeue itself.

@@ -8,7 +8,6 @@ use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 use wetfoam::sweep::{exec, expand, manifest};
 
-
 #[derive(Args, Debug)]
 #[command(
     after_help = "EXAMPLES:\n  wetfoam sweep sweeps/smoke.toml\n  wetfoam sweep sweeps/phi-scan.toml --out /scratch/phi-scan --jobs 16\n  wetfoam sweep sweeps/smoke.toml --force   # rerun everything"
@@ -52,6 +51,8 @@ fn stop_flag() -> Result<Arc<AtomicBool>> {
 }
 
 pub fn main(a: SweepArgs) -> Result<i32> {
+    // first, so that a signal arriving at once is already a checkpointed stop
+    let stop = stop_flag()?;
     let (m, src) = manifest::load(&a.manifest)?;
     let plan = expand::expand(&m)?;
     let out = a.out.unwrap_or_else(|| PathBuf::from("results").join(&m.name));
@@ -85,7 +86,7 @@ pub fn main(a: SweepArgs) -> Result<i32> {
         force: a.force,
         quiet: a.quiet,
         checkpoint_every: (a.checkpoint_every > 0.0).then(|| Duration::from_secs_f64(a.checkpoint_every)),
-        stop: Some(stop_flag()?),
+        stop: Some(stop),
     };
     let r = exec::run_sweep(&m, &src, &plan, &o).with_context(|| {
         format!(

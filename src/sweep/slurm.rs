@@ -4,10 +4,11 @@
 //! partition, account, time) or single-quoted (paths; control characters refused), so none
 //! can inject shell.
 //!
-//! Time limits: each task asks Slurm for SIGTERM `signal_lead` seconds before its limit
-//! (`--signal=B:TERM@…`, to the batch shell, which passes it on); wetfoam then checkpoints
-//! its running replicas and exits 75, and the task requeues itself (`scontrol requeue`, at
-//! most `max_requeues` times) to resume from the checkpoints.
+//! Time limits: each task asks Slurm for SIGUSR1 `signal_lead` seconds before its limit
+//! (`--signal=B:USR1@…`, to the batch shell, which passes it on to wetfoam as SIGTERM);
+//! wetfoam then checkpoints its running replicas and exits 75, and the task requeues itself
+//! (`scontrol requeue`, at most `max_requeues` times) to resume from the checkpoints. A plain
+//! SIGTERM (scancel) also checkpoints, but does not requeue.
 
 use super::exec::EXIT_CHECKPOINTED;
 use std::path::{Path, PathBuf};
@@ -108,7 +109,7 @@ pub fn scripts(s: &SlurmSpec) -> Result<(String, String), UnsafeValue> {
         return Err(UnsafeValue {
             what: "signal lead",
             value: s.signal_lead.to_string(),
-            expected: "fewer seconds than the time limit (SIGTERM comes this long before it)",
+            expected: "fewer seconds than the time limit (the warning comes this long before it)",
         });
     }
     if let Some(p) = &s.partition {
@@ -162,21 +163,27 @@ pub fn scripts(s: &SlurmSpec) -> Result<(String, String), UnsafeValue> {
         }
         h
     };
-    // no `set -e`: the script must see wetfoam's exit code to decide on requeueing
+    // No `set -e`: the script must see wetfoam's exit code to decide on requeueing. Slurm's
+    // warning before the time limit is USR1, so that a user's scancel (TERM) checkpoints
+    // but is not undone by a requeue.
     let array = format!(
         "{}#SBATCH --array=0-{}\n#SBATCH --cpus-per-task={}\n#SBATCH --output={logs_str}/%A_%a.out\n\
-         #SBATCH --open-mode=append\n#SBATCH --requeue\n#SBATCH --signal=B:TERM@{}\n\
+         #SBATCH --open-mode=append\n#SBATCH --requeue\n#SBATCH --signal=B:USR1@{}\n\
          set -uo pipefail\n\
+         requeue=0\n\
          # one cost-balanced shard per array task; reruns skip what is complete and resume checkpoints\n\
          {bin} sweep {manifest} --out {out} --shard auto --jobs \"${{SLURM_CPUS_PER_TASK:-1}}\" --quiet --checkpoint-every {} &\n\
          pid=$!\n\
-         # Slurm signals this shell before the time limit: pass it on (wetfoam checkpoints, exits {EXIT_CHECKPOINTED})\n\
+         # on either signal wetfoam checkpoints its running replicas and exits {EXIT_CHECKPOINTED}\n\
+         trap 'requeue=1; kill -TERM \"$pid\" 2>/dev/null' USR1\n\
          trap 'kill -TERM \"$pid\" 2>/dev/null' TERM\n\
          wait \"$pid\"; rc=$?\n\
          while kill -0 \"$pid\" 2>/dev/null; do wait \"$pid\"; rc=$?; done\n\
-         if [ \"$rc\" -eq {EXIT_CHECKPOINTED} ] && [ -n \"${{SLURM_JOB_ID:-}}\" ]; then\n\
+         # 143: killed by the forwarded TERM before it could install its handler (nothing lost\n\
+         # beyond the last checkpoint)\n\
+         if [ \"$requeue\" = 1 ] && {{ [ \"$rc\" -eq {EXIT_CHECKPOINTED} ] || [ \"$rc\" -eq 143 ]; }}; then\n\
          \x20 if [ \"${{SLURM_RESTART_COUNT:-0}}\" -lt {} ]; then\n\
-         \x20   echo \"wetfoam: checkpointed; requeueing job $SLURM_JOB_ID (restart ${{SLURM_RESTART_COUNT:-0}})\"\n\
+         \x20   echo \"wetfoam: time limit near, checkpointed; requeueing job $SLURM_JOB_ID (restart ${{SLURM_RESTART_COUNT:-0}})\"\n\
          \x20   scontrol requeue \"$SLURM_JOB_ID\"\n\
          \x20 else\n\
          \x20   echo \"wetfoam: checkpointed, but requeued {} times already: resubmit to go on\"\n\
