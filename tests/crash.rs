@@ -16,27 +16,7 @@ mod common;
 
 const BIN: &str = env!("CARGO_BIN_EXE_wetfoam");
 
-/// Eight short replicas.
-const SWEEP: &str = r#"
-schema_version = 1
-[sweep]
-name = "tiny"
-seed = 99
-[model]
-n = 200
-t_end = 5.0
-n_min = 40
-eps_k = 4e-3
-compress_time = 20.0
-[grid]
-phi = [0.88, 0.9]
-kappa = [0, 0.2]
-replicas = 2
-[output]
-n_log = 12
-distribution_times = [0.0, 2.0]
-snapshot_times = [1.0]
-"#;
+const SWEEP: &str = common::TINY_SWEEP;
 
 /// One replica of a few seconds, most of it coarsening.
 const LONG: &str = r#"
@@ -82,27 +62,6 @@ fn spawn(m: &Path, out: &Path, extra: &[&str]) -> Child {
         .unwrap()
 }
 
-/// The runs table without its wall-time column, as printable rows.
-fn runs_rows(dir: &Path) -> Vec<String> {
-    let b = read_all(&dir.join("runs.parquet")).unwrap();
-    let keep: Vec<usize> = (0..b.num_columns())
-        .filter(|&i| b.schema().field(i).name() != "wall_seconds")
-        .collect();
-    let b = b.project(&keep).unwrap();
-    (0..b.num_rows())
-        .map(|r| {
-            (0..b.num_columns())
-                .map(|c| arrow_cast_display(b.column(c).as_ref(), r))
-                .collect::<Vec<_>>()
-                .join("|")
-        })
-        .collect()
-}
-
-fn arrow_cast_display(a: &dyn arrow_array::Array, r: usize) -> String {
-    format!("{:?}", a.slice(r, 1))
-}
-
 /// Every result file is complete: each completion record reads as done with readable long
 /// tables, and no part file outside the temporaries is unreadable.
 fn assert_nothing_partial(out: &Path, run_ids: &[String]) {
@@ -135,8 +94,8 @@ fn assert_same_as(out: &Path, reference: &Path, n_replicas: usize) {
         common::part_files(out) == common::part_files(reference),
         "resumed tables differ from an uninterrupted run"
     );
-    let rows = runs_rows(out);
-    assert_eq!(rows, runs_rows(reference));
+    let rows = common::runs_rows(out);
+    assert_eq!(rows, common::runs_rows(reference));
     assert_eq!(rows.len(), n_replicas, "every replica exactly once");
 }
 

@@ -185,16 +185,43 @@ fn job_state(id: &str) -> String {
         .to_string()
 }
 
+/// Whether a Slurm is running to test against; prints why a test skips when not.
+fn slurm_or_skip(test: &str) -> bool {
+    let up = Command::new("sbatch").arg("--version").output().is_ok() && slurm_running();
+    if !up {
+        eprintln!("SKIPPED {test}: no running Slurm (sbatch/sinfo); CI starts one with .ci/slurm-up.sh");
+    }
+    up
+}
+
+/// `wetfoam slurm MANIFEST --out OUT ARGS… --submit`: the array and merge job ids.
+fn submit(m: &Path, out: &Path, args: &[&str]) -> (String, String) {
+    let o = Command::new(BIN)
+        .arg("slurm")
+        .args(args)
+        .arg("--submit")
+        .arg(m)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(o.status.success(), "{text}{}", String::from_utf8_lossy(&o.stderr));
+    let ids: Vec<&str> = text
+        .split_whitespace()
+        .filter(|w| w.chars().all(|c| c.is_ascii_digit()))
+        .collect();
+    assert!(ids.len() >= 2, "job ids printed: {text}");
+    (ids[ids.len() - 2].to_string(), ids[ids.len() - 1].to_string())
+}
+
 fn parts(dir: &Path) -> Vec<(String, Vec<u8>)> {
     common::part_files(dir)
 }
 
 #[test]
 fn real_slurm_array_and_merge_match_a_local_run() {
-    if Command::new("sbatch").arg("--version").output().is_err() || !slurm_running() {
-        eprintln!(
-            "SKIPPED real_slurm_array_and_merge_match_a_local_run: no running Slurm (sbatch/sinfo); CI starts one with .ci/slurm-up.sh"
-        );
+    if !slurm_or_skip("real_slurm_array_and_merge_match_a_local_run") {
         return;
     }
     let d = tmp("real");
@@ -214,20 +241,7 @@ fn real_slurm_array_and_merge_match_a_local_run() {
         .unwrap();
     assert!(o.status.success());
     let remote = d.join("remote");
-    let o = Command::new(BIN)
-        .args(["slurm", "--tasks", "4", "--time", "10", "--submit"])
-        .arg(&m)
-        .arg("--out")
-        .arg(&remote)
-        .output()
-        .unwrap();
-    let text = String::from_utf8_lossy(&o.stdout).to_string();
-    assert!(o.status.success(), "{text}{}", String::from_utf8_lossy(&o.stderr));
-    let ids: Vec<&str> = text
-        .split_whitespace()
-        .filter(|w| w.chars().all(|c| c.is_ascii_digit()))
-        .collect();
-    let merge_id = ids.last().expect("job ids printed").to_string();
+    let (_, merge_id) = submit(&m, &remote, &["--tasks", "4", "--time", "10"]);
     let t0 = Instant::now();
     let state = loop {
         let s = job_state(&merge_id);
@@ -356,10 +370,7 @@ fn job_field(id: &str, key: &str) -> String {
 
 #[test]
 fn real_slurm_task_warned_of_its_time_limit_checkpoints_requeues_and_resumes() {
-    if Command::new("sbatch").arg("--version").output().is_err() || !slurm_running() {
-        eprintln!(
-            "SKIPPED real_slurm_task_warned_of_its_time_limit_checkpoints_requeues_and_resumes: no running Slurm; CI starts one with .ci/slurm-up.sh"
-        );
+    if !slurm_or_skip("real_slurm_task_warned_of_its_time_limit_checkpoints_requeues_and_resumes") {
         return;
     }
     let d = tmp("requeue");
@@ -372,29 +383,12 @@ fn real_slurm_task_warned_of_its_time_limit_checkpoints_requeues_and_resumes() {
     let local = d.join("local");
     common::sweep_ok(&m, &local, &[]);
     let remote = d.join("remote");
-    let o = Command::new(BIN)
-        .args([
-            "slurm",
-            "--tasks",
-            "1",
-            "--time",
-            "10",
-            "--checkpoint-every",
-            "1",
-            "--submit",
-        ])
-        .arg(&m)
-        .arg("--out")
-        .arg(&remote)
-        .output()
-        .unwrap();
-    let text = String::from_utf8_lossy(&o.stdout).to_string();
-    assert!(o.status.success(), "{text}{}", String::from_utf8_lossy(&o.stderr));
-    let ids: Vec<&str> = text
-        .split_whitespace()
-        .filter(|w| w.chars().all(|c| c.is_ascii_digit()))
-        .collect();
-    let (task, merge_id) = (format!("{}_0", ids[ids.len() - 2]), ids[ids.len() - 1].to_string());
+    let (array_id, merge_id) = submit(
+        &m,
+        &remote,
+        &["--tasks", "1", "--time", "10", "--checkpoint-every", "1"],
+    );
+    let task = format!("{array_id}_0");
     let ckpt_dir = remote.join("checkpoints");
     let has_checkpoint = || {
         std::fs::read_dir(&ckpt_dir)

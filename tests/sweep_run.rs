@@ -11,26 +11,7 @@ mod common;
 
 const BIN: &str = env!("CARGO_BIN_EXE_wetfoam");
 
-const MANIFEST: &str = r#"
-schema_version = 1
-[sweep]
-name = "tiny"
-seed = 99
-[model]
-n = 200
-t_end = 5.0
-n_min = 40
-eps_k = 4e-3
-compress_time = 20.0
-[grid]
-phi = [0.88, 0.9]
-kappa = [0, 0.2]
-replicas = 2
-[output]
-n_log = 12
-distribution_times = [0.0, 2.0]
-snapshot_times = [1.0]
-"#;
+const MANIFEST: &str = common::TINY_SWEEP;
 
 fn setup(name: &str) -> (PathBuf, PathBuf) {
     let d = std::env::temp_dir().join(format!("wetfoam-sweep-{}-{name}", std::process::id()));
@@ -49,28 +30,6 @@ fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
     common::part_files(dir)
 }
 
-/// The runs table without its wall-time column, as printable rows.
-fn runs_rows(dir: &Path) -> Vec<String> {
-    let b = read_all(&dir.join("runs.parquet")).unwrap();
-    let keep: Vec<usize> = (0..b.num_columns())
-        .filter(|&i| b.schema().field(i).name() != "wall_seconds")
-        .collect();
-    let b = b.project(&keep).unwrap();
-    (0..b.num_rows())
-        .map(|r| {
-            b.columns()
-                .iter()
-                .map(|c| arrow_cast_display(c.as_ref(), r))
-                .collect::<Vec<_>>()
-                .join("|")
-        })
-        .collect()
-}
-
-fn arrow_cast_display(a: &dyn Array, r: usize) -> String {
-    format!("{:?}", a.slice(r, 1))
-}
-
 #[test]
 fn jobs_1_and_2_give_identical_tables() {
     let (m, a) = setup("j1");
@@ -80,8 +39,8 @@ fn jobs_1_and_2_give_identical_tables() {
     let (fa, fb) = (files(&a), files(&b));
     assert_eq!(fa.len(), 24);
     assert!(fa == fb, "part files differ between --jobs 1 and --jobs 2");
-    assert_eq!(runs_rows(&a), runs_rows(&b));
-    assert_eq!(runs_rows(&a).len(), 8);
+    assert_eq!(common::runs_rows(&a), common::runs_rows(&b));
+    assert_eq!(common::runs_rows(&a).len(), 8);
 }
 
 #[test]
@@ -124,8 +83,8 @@ fn a_killed_sweep_resumes_to_the_same_tables() {
         files(&out) == files(&reference),
         "resumed tables differ from an uninterrupted run"
     );
-    let rows = runs_rows(&out);
-    assert_eq!(rows, runs_rows(&reference));
+    let rows = common::runs_rows(&out);
+    assert_eq!(rows, common::runs_rows(&reference));
     let b = read_all(&out.join("runs.parquet")).unwrap();
     let ids = b
         .column_by_name("run_id")
@@ -168,7 +127,7 @@ fn shards_cover_every_replica_once_and_merge_to_the_same_tables() {
         .unwrap();
     assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stdout));
     assert!(files(&out) == files(&reference));
-    assert_eq!(runs_rows(&out), runs_rows(&reference));
+    assert_eq!(common::runs_rows(&out), common::runs_rows(&reference));
 }
 
 #[test]

@@ -3,6 +3,47 @@
 
 use std::path::Path;
 
+/// Eight short replicas (2 φ × 2 κ × 2), a second or two in all.
+pub const TINY_SWEEP: &str = r#"
+schema_version = 1
+[sweep]
+name = "tiny"
+seed = 99
+[model]
+n = 200
+t_end = 5.0
+n_min = 40
+eps_k = 4e-3
+compress_time = 20.0
+[grid]
+phi = [0.88, 0.9]
+kappa = [0, 0.2]
+replicas = 2
+[output]
+n_log = 12
+distribution_times = [0.0, 2.0]
+snapshot_times = [1.0]
+"#;
+
+/// The runs table without its wall-time column (the one machine-dependent column), as
+/// printable rows.
+pub fn runs_rows(dir: &Path) -> Vec<String> {
+    let b = wetfoam::store::dataset::read_all(&dir.join("runs.parquet")).unwrap();
+    let keep: Vec<usize> = (0..b.num_columns())
+        .filter(|&i| b.schema().field(i).name() != "wall_seconds")
+        .collect();
+    let b = b.project(&keep).unwrap();
+    (0..b.num_rows())
+        .map(|r| {
+            b.columns()
+                .iter()
+                .map(|c| format!("{:?}", c.slice(r, 1)))
+                .collect::<Vec<_>>()
+                .join("|")
+        })
+        .collect()
+}
+
 /// Every per-replica part file of the long tables, by name, with its bytes (sorted).
 pub fn part_files(dir: &Path) -> Vec<(String, Vec<u8>)> {
     let mut out = vec![];
