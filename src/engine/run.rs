@@ -93,11 +93,10 @@ pub struct Coarsening {
     t: f64,
     /// Index of the next output stop.
     next: usize,
-    /// Step statistics since the last sample.
-    interval: StepStats,
     initial_volume: f64,
-    /// Engine seconds spent in earlier processes (the wall-time budget spans restarts).
-    pub seconds_before: f64,
+    /// Engine seconds spent on this replica so far, in every process (the wall-time budget
+    /// spans restarts).
+    pub seconds: f64,
     preparation: Option<Preparation>,
     samples: Vec<Sample>,
     distributions: Vec<Distribution>,
@@ -116,8 +115,7 @@ impl Coarsening {
             heun: Heun::new(p.relax_dt, p.tol),
             t: 0.0,
             next: 0,
-            interval: StepStats::default(),
-            seconds_before: 0.0,
+            seconds: 0.0,
             preparation,
             samples: vec![],
             distributions: vec![],
@@ -132,11 +130,6 @@ impl Coarsening {
         self.t / (1.0 / p.eps_k)
     }
 
-    /// Samples recorded so far.
-    pub fn samples(&self) -> &[Sample] {
-        &self.samples
-    }
-
     /// Run on until the end or until `hook` (called after every step) says suspend.
     pub fn advance(
         mut self,
@@ -145,13 +138,12 @@ impl Coarsening {
         progress: &mut dyn FnMut(&Sample),
         hook: &mut dyn FnMut(&Coarsening) -> Control,
     ) -> Outcome {
-        let started = Instant::now();
+        let (started, seconds) = (Instant::now(), self.seconds);
         let dy = Dynamics::from_params(p);
         let mut force = Vec::new();
         let stops = schedule.stops(p.t_end);
         // mechanical time t, coarsening time t* = ε_K t
         let to_mech = 1.0 / p.eps_k;
-        let mut steps_since_clock = 0u32;
         let mut new_index = Vec::new();
         let end = 'run: loop {
             // record every stop we are at
@@ -170,8 +162,9 @@ impl Coarsening {
                 if st.snapshot {
                     self.snapshots.push(snapshot(st.t_star, &self.foam));
                 }
-                self.steps.absorb(&self.interval);
-                self.interval = StepStats::default();
+                // the integrator's statistics are those since the last sample
+                self.steps.absorb(&self.heun.stats);
+                self.heun.stats = StepStats::default();
                 self.next += 1;
             }
             if self.next >= stops.len() {
@@ -181,12 +174,10 @@ impl Coarsening {
                 break End::NMin;
             }
             let t_next = stops[self.next].t_star * to_mech;
-            self.heun.stats = self.interval;
             let h = match self.heun.step(&dy, &mut self.foam, &mut self.list, t_next - self.t) {
                 Ok(h) => h,
                 Err(e) => break End::Failed(e.into()),
             };
-            self.interval = self.heun.stats;
             // land exactly on the stop when the step was cut to reach it, or when it ended
             // within round-off of it (a remaining sliver below the step floor would otherwise
             // end the run with a step-size underflow)
@@ -202,18 +193,15 @@ impl Coarsening {
                 self.removed += gone;
                 self.list.follow_removal(&new_index);
             }
-            steps_since_clock += 1;
-            if p.wall_time_limit > 0.0 && steps_since_clock >= 256 {
-                steps_since_clock = 0;
-                if self.seconds_before + started.elapsed().as_secs_f64() > p.wall_time_limit {
-                    break End::Failed(RunError::WallTime {
-                        limit: p.wall_time_limit,
-                        t_star: self.t / to_mech,
-                    });
-                }
+            // a clock read costs nothing beside a step over every pair
+            self.seconds = seconds + started.elapsed().as_secs_f64();
+            if p.wall_time_limit > 0.0 && self.seconds > p.wall_time_limit {
+                break End::Failed(RunError::WallTime {
+                    limit: p.wall_time_limit,
+                    t_star: self.t / to_mech,
+                });
             }
             if hook(&self) == Control::Suspend {
-                self.seconds_before += started.elapsed().as_secs_f64();
                 return Outcome::Suspended(Box::new(self));
             }
         };
@@ -235,7 +223,7 @@ impl Coarsening {
             &mut self.list,
             self.initial_volume,
             self.removed,
-            self.interval,
+            self.heun.stats,
             force,
         )
     }
@@ -254,7 +242,7 @@ impl Coarsening {
             if let Ok(s) = self.observe(t_star_final, f0, p, force) {
                 self.samples.push(s);
             }
-            self.steps.absorb(&self.interval);
+            self.steps.absorb(&self.heun.stats);
         }
         if schedule.final_state {
             if self.distributions.last().is_none_or(|d| d.t_star < t_star_final) {
@@ -309,7 +297,7 @@ pub fn run_resumable(
             match prepare(p) {
                 Ok((foam, prep)) => {
                     let mut c = Coarsening::new(p, foam, Some(prep));
-                    c.seconds_before = started.elapsed().as_secs_f64();
+                    c.seconds = started.elapsed().as_secs_f64();
                     c
                 }
                 Err(e) => return Outcome::Finished(Box::new(failed(e.into()))),

@@ -152,7 +152,8 @@ fn run_one(
         ));
         discarded.lock().expect("lock").push((r.run_id.clone(), why));
     });
-    let before = resume.as_ref().map_or(0.0, |c| c.seconds_before);
+    // engine seconds of earlier processes, for the runs table's wall time
+    let before = resume.as_ref().map_or(0.0, |c| c.seconds);
     if let Some(c) = &resume {
         log(format!("  resume {} at t* = {:.6}", r.run_id, c.t_star(&r.params)));
     }
@@ -170,10 +171,7 @@ fn run_one(
                 .duration_since(std::time::UNIX_EPOCH)
                 .map_or(0, |d| d.as_secs()),
         };
-        // the time this process spent counts in the saved state's budget
-        let mut c = c.clone();
-        c.seconds_before += t0.elapsed().as_secs_f64();
-        checkpoint::write(&path, &header, &c)
+        checkpoint::write(&path, &header, c)
     };
     let mut hook = |c: &Coarsening| {
         if o.stop.as_ref().is_some_and(|s| s.load(Ordering::Relaxed)) {
