@@ -426,3 +426,68 @@ fn real_slurm_task_warned_of_its_time_limit_checkpoints_requeues_and_resumes() {
     );
     assert!(!has_checkpoint(), "the checkpoint outlived its replica");
 }
+
+#[test]
+fn real_slurm_time_limit_warns_checkpoints_requeues_and_resumes_further() {
+    if !slurm_or_skip("real_slurm_time_limit_warns_checkpoints_requeues_and_resumes_further") {
+        return;
+    }
+    // a replica far longer than the one-minute limit: each run gets warned (USR1, 45 s
+    // before the limit; Slurm may be up to a minute early or some seconds late) and requeues
+    let d = tmp("timelimit");
+    let m = d.join("longer.toml");
+    std::fs::write(
+        &m,
+        "schema_version = 1\n[sweep]\nname = \"longer\"\nseed = 5\n[model]\nn = 400\nt_end = 40.0\nn_min = 10\neps_k = 4e-6\ncompress_time = 20.0\n[grid]\nphi = [0.9]\nkappa = [0.1]\nreplicas = 1\n",
+    )
+    .unwrap();
+    let out = d.join("remote");
+    // no periodic checkpoints: what is on disk was written on the warning
+    let args = [
+        "--tasks",
+        "1",
+        "--time",
+        "1",
+        "--signal-lead",
+        "45",
+        "--checkpoint-every",
+        "3600",
+    ];
+    let (array_id, merge_id) = submit(&m, &out, &args);
+    let task = format!("{array_id}_0");
+    let checkpoint_t = || {
+        std::fs::read_dir(out.join("checkpoints"))
+            .ok()
+            .and_then(|mut it| it.find_map(|e| e.ok().filter(|e| e.path().extension().is_some_and(|x| x == "ckpt"))))
+            .map(|e| wetfoam::store::checkpoint::read_header(&e.path()).unwrap().t_star)
+    };
+    let mut t_stars = vec![];
+    for restart in 1..=2 {
+        wait_for(
+            "a warned, checkpointed, requeued task",
+            Duration::from_secs(150),
+            || job_field(&task, "Restarts") == restart.to_string(),
+        );
+        let t = checkpoint_t().expect("a checkpoint written on the warning");
+        t_stars.push(t);
+        // a requeued job waits about two minutes before it is eligible again: not in a test
+        let _ = Command::new("scontrol")
+            .args(["update", &format!("JobId={task}"), "StartTime=now"])
+            .status();
+    }
+    let _ = Command::new("scancel").args([&array_id, &merge_id]).status();
+    let log = std::fs::read_to_string(out.join("slurm").join(format!("{task}.out"))).unwrap_or_default();
+    assert_eq!(
+        log.matches("time limit near, checkpointed; requeueing").count(),
+        2,
+        "log:\n{log}"
+    );
+    // the second run went on from the first one's checkpoint instead of starting again
+    assert!(
+        t_stars[0] > 0.0 && t_stars[1] > 1.5 * t_stars[0],
+        "t* at the warnings: {t_stars:?}\n{log}"
+    );
+    wait_for("the cancelled jobs to leave", Duration::from_secs(60), || {
+        !["PENDING", "RUNNING", "COMPLETING"].contains(&job_state(&task).as_str())
+    });
+}

@@ -170,13 +170,16 @@ pub fn scripts(s: &SlurmSpec) -> Result<(String, String), UnsafeValue> {
         "{}#SBATCH --array=0-{}\n#SBATCH --cpus-per-task={}\n#SBATCH --output={logs_str}/%A_%a.out\n\
          #SBATCH --open-mode=append\n#SBATCH --requeue\n#SBATCH --signal=B:USR1@{}\n\
          set -uo pipefail\n\
-         requeue=0\n\
+         requeue=0 stopped=0 pid=\n\
+         # on either signal wetfoam checkpoints its running replicas and exits {EXIT_CHECKPOINTED}; the\n\
+         # traps come first, so that a signal arriving before wetfoam starts is not lost\n\
+         stop() {{ stopped=1; if [ -n \"$pid\" ]; then kill -TERM \"$pid\" 2>/dev/null; fi; }}\n\
+         trap 'requeue=1; stop' USR1\n\
+         trap 'stop' TERM\n\
          # one cost-balanced shard per array task; reruns skip what is complete and resume checkpoints\n\
          {bin} sweep {manifest} --out {out} --shard auto --jobs \"${{SLURM_CPUS_PER_TASK:-1}}\" --quiet --checkpoint-every {} &\n\
          pid=$!\n\
-         # on either signal wetfoam checkpoints its running replicas and exits {EXIT_CHECKPOINTED}\n\
-         trap 'requeue=1; kill -TERM \"$pid\" 2>/dev/null' USR1\n\
-         trap 'kill -TERM \"$pid\" 2>/dev/null' TERM\n\
+         if [ \"$stopped\" = 1 ]; then stop; fi\n\
          wait \"$pid\"; rc=$?\n\
          while kill -0 \"$pid\" 2>/dev/null; do wait \"$pid\"; rc=$?; done\n\
          # 143: killed by the forwarded TERM before it could install its handler (nothing lost\n\
