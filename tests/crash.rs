@@ -384,3 +384,46 @@ fn a_full_disk_is_a_clear_error_and_the_sweep_resumes_once_there_is_room() {
     }
     assert_same_as(&out, &reference, 8);
 }
+
+#[test]
+fn wetfoam_run_checkpoints_on_sigterm_and_resumes_bit_identically() {
+    let d = std::env::temp_dir().join(format!("wetfoam-crash-{}-run", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    let args = |out: &Path| {
+        let mut v: Vec<String> =
+            "run --phi 0.9 --kappa 0.1 --n 400 --t-end 40 --n-min 10 --eps-k 5e-5 --seed 3 --quiet --out"
+                .split(' ')
+                .map(String::from)
+                .collect();
+        v.push(out.display().to_string());
+        v
+    };
+    let (reference, out) = (d.join("ref"), d.join("out"));
+    assert!(Command::new(BIN).args(args(&reference)).status().unwrap().success());
+    let child = Command::new(BIN)
+        .args(args(&out))
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    term(&child);
+    let o = wait_output(child, Duration::from_secs(30));
+    assert_eq!(o.status.code(), Some(75), "{}", String::from_utf8_lossy(&o.stdout));
+    assert!(out.join("checkpoint.ckpt").exists());
+    assert!(!out.join("timeseries.parquet").exists(), "no result before the end");
+    let o = Command::new(BIN).args(args(&out)).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("resume"), "it resumed");
+    for t in ["timeseries", "distributions", "snapshots"] {
+        let f = format!("{t}.parquet");
+        assert!(
+            std::fs::read(out.join(&f)).unwrap() == std::fs::read(reference.join(&f)).unwrap(),
+            "{f} differs from the uninterrupted run"
+        );
+    }
+    assert!(
+        !out.join("checkpoint.ckpt").exists(),
+        "the checkpoint is removed at the end"
+    );
+}

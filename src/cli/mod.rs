@@ -11,3 +11,24 @@ pub mod schema;
 pub mod slurm;
 pub mod status;
 pub mod sweep;
+
+/// The first SIGTERM or SIGINT sets the flag (checkpoint and stop); a second one ends the
+/// process at once (exit 1), in case stopping takes too long for whoever sent it.
+pub fn stop_flag() -> anyhow::Result<std::sync::Arc<std::sync::atomic::AtomicBool>> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    use std::sync::Arc;
+    let flag = Arc::new(std::sync::atomic::AtomicBool::new(false));
+    for sig in [SIGTERM, SIGINT] {
+        signal_hook::flag::register_conditional_shutdown(sig, 1, Arc::clone(&flag))?;
+        signal_hook::flag::register(sig, Arc::clone(&flag))?;
+    }
+    Ok(flag)
+}
+
+/// `--checkpoint-every SECONDS` as a period (0: none).
+pub fn checkpoint_period(seconds: f64) -> anyhow::Result<Option<std::time::Duration>> {
+    if !(seconds.is_finite() && seconds >= 0.0) {
+        anyhow::bail!("--checkpoint-every {seconds}: expected a number of seconds ≥ 0");
+    }
+    Ok((seconds > 0.0).then(|| std::time::Duration::from_secs_f64(seconds)))
+}

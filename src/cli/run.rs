@@ -6,8 +6,9 @@ use std::path::PathBuf;
 use std::time::Instant;
 use wetfoam::engine::observe::Schedule;
 use wetfoam::engine::params::{MeanField, ModelParams, Relax, RemovalBy};
-use wetfoam::engine::run::{End, run};
+use wetfoam::engine::run::End;
 use wetfoam::store::{self, tables};
+use wetfoam::sweep::checkpointed::{Checkpointing, Ended, run_checkpointed};
 
 #[derive(Args, Debug)]
 #[command(
@@ -74,6 +75,10 @@ pub struct RunArgs {
     /// Wall-time budget in seconds (0 = none).
     #[arg(long, default_value_t = 0.0)]
     pub wall_time_limit: f64,
+    /// Seconds between checkpoints (OUT/checkpoint.ckpt; 0: only on SIGTERM/SIGINT, which
+    /// stop the run with exit code 75). Running the same command again resumes, bit-identically.
+    #[arg(long, default_value_t = 300.0, value_name = "SECONDS")]
+    pub checkpoint_every: f64,
     /// No progress lines.
     #[arg(long)]
     pub quiet: bool,
@@ -151,6 +156,9 @@ pub fn run_id(p: &ModelParams) -> String {
 }
 
 pub fn main(a: RunArgs) -> Result<i32> {
+    // first, so that a signal arriving at once is already a checkpointed stop
+    let stop = super::stop_flag()?;
+    let every = super::checkpoint_period(a.checkpoint_every)?;
     let p = a.params();
     p.validate().context("invalid parameters")?;
     let sched = a.schedule();
@@ -188,8 +196,27 @@ pub fn main(a: RunArgs) -> Result<i32> {
             );
         }
     };
-    let out = run(&p, &sched, &mut progress);
-    let wall = started.elapsed().as_secs_f64();
+    let ckpt = a.out.join("checkpoint.ckpt");
+    let c = Checkpointing {
+        path: &ckpt,
+        run_id: &id,
+        every,
+        stop: Some(&stop),
+    };
+    let log = |line: String| eprintln!("{line}");
+    let ended = run_checkpointed(&p, &sched, &c, &mut progress, &log, &mut |why| {
+        eprintln!("  checkpoint {} discarded, the run starts again: {why}", ckpt.display())
+    })?;
+    let (out, wall) = match ended {
+        Ended::Finished { out, seconds } => (out, seconds),
+        Ended::Suspended { t_star } => {
+            println!(
+                "run {id} stopped by a signal at t* = {t_star:.6}; checkpoint {} (run the same command to resume)",
+                ckpt.display()
+            );
+            return Ok(wetfoam::sweep::exec::EXIT_CHECKPOINTED);
+        }
+    };
     let md = vec![
         ("wetfoam.version".to_string(), env!("CARGO_PKG_VERSION").to_string()),
         ("wetfoam.schema_version".to_string(), tables::SCHEMA_VERSION.to_string()),
@@ -214,6 +241,9 @@ pub fn main(a: RunArgs) -> Result<i32> {
         store::write_table(&t, &path, &md)?;
     }
     std::fs::write(a.out.join("params.toml"), toml::to_string(&p)?)?;
+    if ckpt.exists() {
+        std::fs::remove_file(&ckpt).with_context(|| format!("cannot remove {}", ckpt.display()))?;
+    }
     let (first, last) = (out.samples.first(), out.samples.last());
     println!(
         "run {id} ended by {} at t* = {:.4} after {:.1} s",

@@ -3,9 +3,6 @@
 use anyhow::{Context, Result};
 use clap::Args;
 use std::path::PathBuf;
-use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
-use std::time::Duration;
 use wetfoam::sweep::{exec, expand, manifest};
 
 #[derive(Args, Debug)]
@@ -38,21 +35,9 @@ pub struct SweepArgs {
     pub quiet: bool,
 }
 
-/// The first SIGTERM or SIGINT sets the flag (checkpoint and stop); a second one ends the
-/// process at once (exit 1), in case stopping takes too long for whoever sent it.
-fn stop_flag() -> Result<Arc<AtomicBool>> {
-    use signal_hook::consts::{SIGINT, SIGTERM};
-    let flag = Arc::new(AtomicBool::new(false));
-    for sig in [SIGTERM, SIGINT] {
-        signal_hook::flag::register_conditional_shutdown(sig, 1, Arc::clone(&flag))?;
-        signal_hook::flag::register(sig, Arc::clone(&flag))?;
-    }
-    Ok(flag)
-}
-
 pub fn main(a: SweepArgs) -> Result<i32> {
     // first, so that a signal arriving at once is already a checkpointed stop
-    let stop = stop_flag()?;
+    let stop = super::stop_flag()?;
     let (m, src) = manifest::load(&a.manifest)?;
     let plan = expand::expand(&m)?;
     let out = a.out.unwrap_or_else(|| PathBuf::from("results").join(&m.name));
@@ -68,12 +53,7 @@ pub fn main(a: SweepArgs) -> Result<i32> {
             jobs
         );
     }
-    if !(a.checkpoint_every.is_finite() && a.checkpoint_every >= 0.0) {
-        anyhow::bail!(
-            "--checkpoint-every {}: expected a number of seconds ≥ 0",
-            a.checkpoint_every
-        );
-    }
+    let checkpoint_every = super::checkpoint_period(a.checkpoint_every)?;
     let shard = a
         .shard
         .as_deref()
@@ -85,7 +65,7 @@ pub fn main(a: SweepArgs) -> Result<i32> {
         jobs,
         force: a.force,
         quiet: a.quiet,
-        checkpoint_every: (a.checkpoint_every > 0.0).then(|| Duration::from_secs_f64(a.checkpoint_every)),
+        checkpoint_every,
         stop: Some(stop),
     };
     let r = exec::run_sweep(&m, &src, &plan, &o).with_context(|| {

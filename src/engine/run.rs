@@ -130,6 +130,11 @@ impl Coarsening {
         self.t / (1.0 / p.eps_k)
     }
 
+    /// The samples recorded so far.
+    pub fn samples(&self) -> &[Sample] {
+        &self.samples
+    }
+
     /// Run on until the end or until `hook` (called after every step) says suspend.
     pub fn advance(
         mut self,

@@ -4,13 +4,13 @@
 //! state as a checkpoint every `checkpoint_every` and when asked to stop (SIGTERM, SIGINT),
 //! and a rerun takes it up from there, bit-identically.
 
+use super::checkpointed::{Checkpointing, Ended, run_checkpointed};
 use super::expand::Replica;
 use super::manifest::{Manifest, MechanicsSpec};
 use crate::engine::foam::Foam;
-use crate::engine::run::{Coarsening, Control, Outcome, RunOutput, run_resumable};
+use crate::engine::run::RunOutput;
 use crate::engine::space::PeriodicBox;
 use crate::mechanics::response::{Response, ResponseSpec, respond};
-use crate::store::checkpoint;
 use crate::store::dataset::{Dataset, PartState};
 use crate::store::lock::DirLock;
 use crate::store::{StoreError, tables};
@@ -86,49 +86,6 @@ enum Turn {
     Suspended(f64),
 }
 
-/// Everything a checkpoint's state depends on besides the program: the parameters and the
-/// output schedule.
-fn spec_hash(p: &crate::engine::params::ModelParams, schedule: &crate::engine::observe::Schedule) -> String {
-    let mut h = blake3::Hasher::new();
-    h.update(&postcard::to_stdvec(p).expect("parameters serialize"));
-    h.update(&postcard::to_stdvec(schedule).expect("a schedule serializes"));
-    h.finalize().to_hex().to_string()
-}
-
-fn program() -> String {
-    format!("wetfoam {} ({})", env!("CARGO_PKG_VERSION"), tables::GIT_COMMIT)
-}
-
-/// The state to resume from, if a usable checkpoint exists; a checkpoint that cannot be used
-/// is removed and reported through `discard`.
-fn resumable(ds: &Dataset, r: &Replica, spec: &str, discard: &mut dyn FnMut(String)) -> Option<Coarsening> {
-    let path = ds.checkpoint(&r.run_id);
-    if !path.exists() {
-        return None;
-    }
-    let why = match checkpoint::read::<Coarsening>(&path) {
-        Ok((h, state)) => {
-            if h.run_id != r.run_id {
-                format!("written for replica {}", h.run_id)
-            } else if h.spec_hash != spec {
-                "written for other parameters or output times".to_string()
-            } else if h.program != program() {
-                format!(
-                    "written by {} (this is {}): resuming would not be bit-identical",
-                    h.program,
-                    program()
-                )
-            } else {
-                return Some(state);
-            }
-        }
-        Err(e) => e.to_string(),
-    };
-    let _ = std::fs::remove_file(&path);
-    discard(why);
-    None
-}
-
 /// Run one replica (from its checkpoint if it has one) and write it; Err only when the
 /// store fails.
 fn run_one(
@@ -139,74 +96,31 @@ fn run_one(
     log: &(dyn Fn(String) + Sync),
     discarded: &Mutex<Vec<(String, String)>>,
 ) -> Result<Turn, StoreError> {
-    let t0 = Instant::now();
-    let spec = spec_hash(&r.params, &m.schedule);
-    let path = ds.checkpoint(&r.run_id);
     if o.force {
         ds.remove_checkpoint(&r.run_id)?;
     }
-    let resume = resumable(ds, r, &spec, &mut |why| {
+    let path = ds.checkpoint(&r.run_id);
+    let c = Checkpointing {
+        path: &path,
+        run_id: &r.run_id,
+        every: o.checkpoint_every,
+        stop: o.stop.as_deref(),
+    };
+    let ended = run_checkpointed(&r.params, &m.schedule, &c, &mut |_| {}, log, &mut |why| {
         log(format!(
             "  checkpoint of {} discarded, replica restarts: {why}",
             r.run_id
         ));
         discarded.lock().expect("lock").push((r.run_id.clone(), why));
-    });
-    // engine seconds of earlier processes, for the runs table's wall time
-    let before = resume.as_ref().map_or(0.0, |c| c.seconds);
-    if let Some(c) = &resume {
-        log(format!("  resume {} at t* = {:.6}", r.run_id, c.t_star(&r.params)));
-    }
-    let mut last_save = Instant::now();
-    let mut calls = 0u32;
-    let mut stop_error = None;
-    let save = |c: &Coarsening| {
-        let header = checkpoint::Header {
-            run_id: r.run_id.clone(),
-            program: program(),
-            spec_hash: spec.clone(),
-            t_star: c.t_star(&r.params),
-            bubbles: c.foam.len() as u64,
-            written_unix: std::time::SystemTime::now()
-                .duration_since(std::time::UNIX_EPOCH)
-                .map_or(0, |d| d.as_secs()),
-        };
-        checkpoint::write(&path, &header, c)
-    };
-    let mut hook = |c: &Coarsening| {
-        if o.stop.as_ref().is_some_and(|s| s.load(Ordering::Relaxed)) {
-            if let Err(e) = save(c) {
-                stop_error = Some(e);
-            }
-            return Control::Suspend;
-        }
-        calls += 1;
-        if let Some(every) = o.checkpoint_every
-            && calls.is_multiple_of(16)
-            && last_save.elapsed() >= every
-        {
-            // a failed periodic checkpoint (full disk) must not end a run that may still
-            // finish: the previous checkpoint stands and the next attempt may succeed
-            if let Err(e) = save(c) {
-                log(format!("  checkpoint of {} not written: {e}", r.run_id));
-            }
-            last_save = Instant::now();
-        }
-        Control::Continue
-    };
-    let out = match run_resumable(&r.params, &m.schedule, resume, &mut |_| {}, &mut hook) {
-        Outcome::Finished(out) => out,
-        Outcome::Suspended(c) => {
-            return match stop_error {
-                Some(e) => Err(e),
-                None => Ok(Turn::Suspended(c.t_star(&r.params))),
-            };
-        }
+    })?;
+    let (out, seconds) = match ended {
+        Ended::Finished { out, seconds } => (out, seconds),
+        Ended::Suspended { t_star } => return Ok(Turn::Suspended(t_star)),
     };
     let info = tables::RunInfo {
         run_id: &r.run_id,
         params: &r.params,
-        wall_seconds: before + t0.elapsed().as_secs_f64(),
+        wall_seconds: seconds,
         sweep: &m.name,
         replica: r.replica,
         manifest_hash: &m.hash,

@@ -2,6 +2,7 @@
 //! a directory of Parquet tables. The engine sees only `ModelParams`; the store sees only
 //! tables and paths.
 
+pub mod checkpointed;
 pub mod exec;
 pub mod expand;
 pub mod manifest;

@@ -1,0 +1,137 @@
+//! One replica run with checkpoints: resumed from its checkpoint file when a usable one is
+//! there, saved every so often and when a stop is requested (then suspended). Shared by
+//! `wetfoam sweep` (one per replica) and `wetfoam run`.
+
+use crate::engine::observe::{Sample, Schedule};
+use crate::engine::params::ModelParams;
+use crate::engine::run::{Coarsening, Control, Outcome, RunOutput, run_resumable};
+use crate::store::{StoreError, checkpoint, tables};
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+/// Where and when one replica checkpoints.
+pub struct Checkpointing<'a> {
+    pub path: &'a Path,
+    pub run_id: &'a str,
+    /// Save this often while running (None: only on a stop).
+    pub every: Option<Duration>,
+    /// Set (by a signal handler) to checkpoint and suspend.
+    pub stop: Option<&'a AtomicBool>,
+}
+
+pub enum Ended {
+    /// The replica ran to its end; `seconds` is its engine time over every process.
+    Finished { out: Box<RunOutput>, seconds: f64 },
+    /// Checkpointed at this t* and suspended on request.
+    Suspended { t_star: f64 },
+}
+
+/// Everything a checkpoint's state depends on besides the program: the parameters and the
+/// output schedule.
+fn spec_hash(p: &ModelParams, schedule: &Schedule) -> String {
+    let mut h = blake3::Hasher::new();
+    h.update(&postcard::to_stdvec(p).expect("parameters serialize"));
+    h.update(&postcard::to_stdvec(schedule).expect("a schedule serializes"));
+    h.finalize().to_hex().to_string()
+}
+
+fn program() -> String {
+    format!("wetfoam {} ({})", env!("CARGO_PKG_VERSION"), tables::GIT_COMMIT)
+}
+
+/// The state to resume from, if a usable checkpoint exists; one that cannot be used is
+/// removed, and `discard` told why.
+fn resumable(c: &Checkpointing, spec: &str, discard: &mut dyn FnMut(String)) -> Option<Coarsening> {
+    if !c.path.exists() {
+        return None;
+    }
+    let why = match checkpoint::read::<Coarsening>(c.path) {
+        Ok((h, state)) => {
+            if h.run_id != c.run_id {
+                format!("written for replica {}", h.run_id)
+            } else if h.spec_hash != spec {
+                "written for other parameters or output times".to_string()
+            } else if h.program != program() {
+                format!(
+                    "written by {} (this is {}): resuming would not be bit-identical",
+                    h.program,
+                    program()
+                )
+            } else {
+                return Some(state);
+            }
+        }
+        Err(e) => e.to_string(),
+    };
+    let _ = std::fs::remove_file(c.path);
+    discard(why);
+    None
+}
+
+/// Run (or resume) one replica. On resuming, `progress` first sees the samples recorded
+/// before, so that a progress display shows the whole history. Err only when the
+/// checkpoint asked for by a stop cannot be written.
+pub fn run_checkpointed(
+    p: &ModelParams,
+    schedule: &Schedule,
+    c: &Checkpointing,
+    progress: &mut dyn FnMut(&Sample),
+    log: &dyn Fn(String),
+    discard: &mut dyn FnMut(String),
+) -> Result<Ended, StoreError> {
+    let t0 = Instant::now();
+    let spec = spec_hash(p, schedule);
+    let resume = resumable(c, &spec, discard);
+    // engine seconds of earlier processes
+    let before = resume.as_ref().map_or(0.0, |s| s.seconds);
+    if let Some(s) = &resume {
+        log(format!("  resume {} at t* = {:.6}", c.run_id, s.t_star(p)));
+        s.samples().iter().for_each(&mut *progress);
+    }
+    let save = |s: &Coarsening| {
+        let header = checkpoint::Header {
+            run_id: c.run_id.to_string(),
+            program: program(),
+            spec_hash: spec.clone(),
+            t_star: s.t_star(p),
+            bubbles: s.foam.len() as u64,
+            written_unix: std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0, |d| d.as_secs()),
+        };
+        checkpoint::write(c.path, &header, s)
+    };
+    let (mut last_save, mut calls, mut stop_error) = (Instant::now(), 0u32, None);
+    let mut hook = |s: &Coarsening| {
+        if c.stop.is_some_and(|f| f.load(Ordering::Relaxed)) {
+            if let Err(e) = save(s) {
+                stop_error = Some(e);
+            }
+            return Control::Suspend;
+        }
+        calls += 1;
+        if let Some(every) = c.every
+            && calls.is_multiple_of(16)
+            && last_save.elapsed() >= every
+        {
+            // a failed periodic checkpoint (full disk) must not end a run that may still
+            // finish: the previous checkpoint stands and the next attempt may succeed
+            if let Err(e) = save(s) {
+                log(format!("  checkpoint of {} not written: {e}", c.run_id));
+            }
+            last_save = Instant::now();
+        }
+        Control::Continue
+    };
+    match run_resumable(p, schedule, resume, progress, &mut hook) {
+        Outcome::Finished(out) => Ok(Ended::Finished {
+            out,
+            seconds: before + t0.elapsed().as_secs_f64(),
+        }),
+        Outcome::Suspended(s) => match stop_error {
+            Some(e) => Err(e),
+            None => Ok(Ended::Suspended { t_star: s.t_star(p) }),
+        },
+    }
+}
