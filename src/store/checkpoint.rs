@@ -58,7 +58,7 @@ pub fn write<T: Serialize>(path: &Path, header: &Header, state: &T) -> Result<()
     let tmp = path.with_extension("ckpt.tmp");
     let io = |p: &Path| {
         let path = p.display().to_string();
-        move |source| StoreError::Io { path, cause: source }
+        move |cause| StoreError::Io { path, cause }
     };
     let written = (|| {
         let mut f = std::fs::File::create(&tmp)?;
@@ -75,10 +75,7 @@ pub fn write<T: Serialize>(path: &Path, header: &Header, state: &T) -> Result<()
 
 fn verified(path: &Path) -> Result<Vec<u8>, CheckpointError> {
     let shown = || path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|source| CheckpointError::Io {
-        path: shown(),
-        cause: source,
-    })?;
+    let bytes = std::fs::read(path).map_err(|cause| CheckpointError::Io { path: shown(), cause })?;
     let corrupt = |why: &str| CheckpointError::Corrupt {
         path: shown(),
         why: why.into(),

@@ -36,9 +36,9 @@ pub struct Dataset {
 }
 
 fn io(path: &Path) -> impl FnOnce(std::io::Error) -> StoreError + '_ {
-    move |source| StoreError::Io {
+    move |cause| StoreError::Io {
         path: path.display().to_string(),
-        cause: source,
+        cause,
     }
 }
 
@@ -182,9 +182,9 @@ impl Dataset {
         }
         let Some(first) = batches.first() else { return Ok(0) };
         let schema = first.schema();
-        let all = arrow_select::concat::concat_batches(&schema, &batches).map_err(|source| StoreError::Arrow {
+        let all = arrow_select::concat::concat_batches(&schema, &batches).map_err(|cause| StoreError::Arrow {
             table: "runs".into(),
-            cause: source,
+            cause,
         })?;
         super::parquet::write_batch(&all, &self.dir.join("runs.parquet"), md)?;
         Ok(all.num_rows())
@@ -195,21 +195,12 @@ impl Dataset {
 pub fn read_all(path: &Path) -> Result<RecordBatch, StoreError> {
     let shown = || path.display().to_string();
     let f = std::fs::File::open(path).map_err(io(path))?;
-    let pq = |source| StoreError::Parquet {
-        path: shown(),
-        cause: source,
-    };
+    let pq = |cause| StoreError::Parquet { path: shown(), cause };
     let b = ParquetRecordBatchReaderBuilder::try_new(f).map_err(pq)?;
     let schema = b.schema().clone();
     let batches: Result<Vec<_>, _> = b.build().map_err(pq)?.collect();
-    let batches = batches.map_err(|source| StoreError::Arrow {
-        table: shown(),
-        cause: source,
-    })?;
-    arrow_select::concat::concat_batches(&schema, &batches).map_err(|source| StoreError::Arrow {
-        table: shown(),
-        cause: source,
-    })
+    let batches = batches.map_err(|cause| StoreError::Arrow { table: shown(), cause })?;
+    arrow_select::concat::concat_batches(&schema, &batches).map_err(|cause| StoreError::Arrow { table: shown(), cause })
 }
 
 /// A column read back as numbers (integers are widened), strings, for the fit layer.

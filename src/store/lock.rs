@@ -37,9 +37,9 @@ fn alive(pid: u32) -> bool {
 impl DirLock {
     pub fn acquire(dir: &Path) -> Result<DirLock, LockError> {
         let path = dir.join(".wetfoam.lock");
-        let io = |source| LockError::Io {
+        let io = |cause| LockError::Io {
             path: path.display().to_string(),
-            cause: source,
+            cause,
         };
         for _ in 0..2 {
             match std::fs::OpenOptions::new().write(true).create_new(true).open(&path) {

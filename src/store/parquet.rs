@@ -48,10 +48,10 @@ pub fn arrow_schema(t: &Table) -> Schema {
 /// file) with the given key-value metadata.
 pub fn write_table(t: &Table, path: &Path, metadata: &[(String, String)]) -> Result<(), StoreError> {
     let schema = Arc::new(arrow_schema(t));
-    let batch = RecordBatch::try_new(schema, t.columns.iter().map(|c| c.data.clone()).collect()).map_err(|source| {
+    let batch = RecordBatch::try_new(schema, t.columns.iter().map(|c| c.data.clone()).collect()).map_err(|cause| {
         StoreError::Arrow {
             table: t.name.to_string(),
-            cause: source,
+            cause,
         }
     })?;
     write_batch(&batch, path, metadata)
@@ -69,21 +69,21 @@ pub fn write_batch(batch: &RecordBatch, path: &Path, metadata: &[(String, String
         .build();
     let tmp = path.with_extension("parquet.tmp");
     let shown = |p: &Path| p.display().to_string();
-    let file = File::create(&tmp).map_err(|source| StoreError::Io {
+    let file = File::create(&tmp).map_err(|cause| StoreError::Io {
         path: shown(&tmp),
-        cause: source,
+        cause,
     })?;
-    let pq = |source| StoreError::Parquet {
+    let pq = |cause| StoreError::Parquet {
         path: shown(&tmp),
-        cause: source,
+        cause,
     };
     let written = (|| {
         let mut w = ArrowWriter::try_new(file, batch.schema(), Some(props)).map_err(pq)?;
         w.write(batch).map_err(pq)?;
         let file = w.into_inner().map_err(pq)?;
-        file.sync_all().map_err(|source| StoreError::Io {
+        file.sync_all().map_err(|cause| StoreError::Io {
             path: shown(&tmp),
-            cause: source,
+            cause,
         })
     })();
     if let Err(e) = written {
@@ -91,9 +91,9 @@ pub fn write_batch(batch: &RecordBatch, path: &Path, metadata: &[(String, String
         let _ = std::fs::remove_file(&tmp);
         return Err(e);
     }
-    std::fs::rename(&tmp, path).map_err(|source| StoreError::Io {
+    std::fs::rename(&tmp, path).map_err(|cause| StoreError::Io {
         path: shown(path),
-        cause: source,
+        cause,
     })?;
     Ok(())
 }

@@ -176,13 +176,13 @@ fn probe(
 fn write_manifest(out: &std::path::Path, src: &str) -> Result<(), StoreError> {
     let mpath = out.join("manifest.toml");
     let tmp = out.join("manifest.toml.tmp");
-    std::fs::write(&tmp, src).map_err(|source| StoreError::Io {
+    std::fs::write(&tmp, src).map_err(|cause| StoreError::Io {
         path: tmp.display().to_string(),
-        cause: source,
+        cause,
     })?;
-    std::fs::rename(&tmp, &mpath).map_err(|source| StoreError::Io {
+    std::fs::rename(&tmp, &mpath).map_err(|cause| StoreError::Io {
         path: mpath.display().to_string(),
-        cause: source,
+        cause,
     })
 }
 
