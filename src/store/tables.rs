@@ -525,7 +525,7 @@ pub fn runs(rows: &[(RunInfo<'_>, &RunOutput)]) -> Table {
     .f64(
         "wall_seconds",
         "s",
-        "wall time of the replica (not part of the deterministic data)",
+        "wall time of the replica's preparation and coarsening, summed over every process that worked on it (a resumed replica adds up); not part of the deterministic data",
         rows.iter().map(|(i, _)| i.wall_seconds),
     )
     .str(
@@ -603,7 +603,8 @@ pub fn schema_pages() -> Vec<(&'static str, String)> {
            wetfoam.seed. The same facts are columns of `runs`, since metadata does not survive a\n\
            multi-file scan.\n\
          - Determinism: every table but the `wall_seconds` column of `runs` is bit-identical for\n\
-           the same parameters and seed.\n\nTables: timeseries, distributions, snapshots, runs (per replica, by `wetfoam run` and\n\
+           the same parameters and seed, whether a replica ran at once or was stopped and resumed\n\
+           from checkpoints (checkpoints/<run_id>.ckpt while it runs; they are not results).\n\nTables: timeseries, distributions, snapshots, runs (per replica, by `wetfoam run` and\n\
          `wetfoam sweep`); fits, local_slopes (by `wetfoam fit`); moduli, mechanics (by sweeps with a\n\
          [mechanics] section, in moduli/ and mechanics/ part files).\n"
         ),
