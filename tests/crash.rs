@@ -123,13 +123,23 @@ fn kill_chain(m: &Path, out: &Path, extra: &[&str], seed: u64, trials: usize, wi
     with_checkpoint
 }
 
+/// Run `wetfoam sweep` to completion and return its wall time.
+fn timed_sweep(m: &Path, out: &Path, extra: &[&str]) -> Duration {
+    let t0 = Instant::now();
+    common::sweep_ok(m, out, extra);
+    t0.elapsed()
+}
+
 #[test]
 fn kill_9_at_random_moments_during_a_sweep_loses_nothing() {
-    let (m, reference) = setup("sweep-ref", SWEEP);
-    common::sweep_ok(&m, &reference, &["--jobs", "2"]);
-    let (_, out) = setup("sweep-kill", SWEEP);
+    // the tiny sweep with replicas of about a second each
+    let manifest = SWEEP.replace("eps_k = 4e-3", "eps_k = 1e-3");
+    let (m, reference) = setup("sweep-ref", &manifest);
     let extra = ["--jobs", "2", "--checkpoint-every", "0.05"];
-    kill_chain(&m, &out, &extra, 7, 10, (30, 400));
+    let t_ref = timed_sweep(&m, &reference, &extra).as_millis() as u64;
+    let (_, out) = setup("sweep-kill", &manifest);
+    // ten runs of at most t_ref/15 each cannot finish the sweep
+    kill_chain(&m, &out, &extra, 7, 10, (t_ref / 50, t_ref / 15));
     let o = Command::new(BIN).arg("status").arg(&out).output().unwrap();
     assert_eq!(o.status.code(), Some(3), "status reports the sweep incomplete");
     common::sweep_ok(&m, &out, &extra);
@@ -156,12 +166,13 @@ fn kill_9_at_random_moments_during_one_long_replica_resumes_from_checkpoints() {
     let t_first = t0.elapsed().as_millis() as u64;
     assert!(child.wait().unwrap().success());
     let t_ref = t0.elapsed().as_millis() as u64;
+    // ten runs of at most 1.5 t_first each cannot finish the replica
     assert!(
-        t_ref > 12 * t_first,
+        t_ref > 18 * t_first,
         "the replica ({t_ref} ms) is too short against its preparation ({t_first} ms)"
     );
     let (_, out) = setup("long-kill", LONG);
-    let resumed = kill_chain(&m, &out, &extra, 11, 10, (t_first / 3, 2 * t_first));
+    let resumed = kill_chain(&m, &out, &extra, 11, 10, (t_first / 3, 3 * t_first / 2));
     assert!(
         resumed >= 5,
         "only {resumed} of 10 kills left a checkpoint: the test does not exercise resuming"
