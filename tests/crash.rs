@@ -438,3 +438,27 @@ fn wetfoam_run_checkpoints_on_sigterm_and_resumes_bit_identically() {
         "the checkpoint is removed at the end"
     );
 }
+
+#[test]
+fn a_full_disk_stops_a_long_running_replica_too() {
+    // one replica of minutes (most expensive, so it starts first) beside three of a fraction
+    // of a second; the short ones fill the disk
+    let manifest = SWEEP.replace("replicas = 2", "replicas = 1")
+        + "[[override]]\nwhere = { phi = 0.9, kappa = 0.2 }\nset = { eps_k = 2e-6 }\n";
+    let (m, _) = setup("full-long", &manifest);
+    let mnt = m.parent().unwrap().join("mnt");
+    let Some(_fs) = Tmpfs::mount(&mnt, "100k") else { return };
+    let out = mnt.join("out");
+    let t0 = Instant::now();
+    let o = common::sweep_output(&m, &out, &["--jobs", "2", "--checkpoint-every", "0"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("No space left on device"), "{err}");
+    // the long replica alone takes minutes (2000 times the short ones' steps)
+    assert!(
+        t0.elapsed() < Duration::from_secs(60),
+        "the sweep went on computing for {:?} after the disk filled",
+        t0.elapsed()
+    );
+    assert_nothing_partial(&out, &plan_ids(&m));
+}

@@ -36,7 +36,7 @@ pub struct Options {
     /// Write a running replica's checkpoint this often (None: only when stopped).
     pub checkpoint_every: Option<Duration>,
     /// Set (by a signal handler) to stop: running replicas checkpoint and return, no new
-    /// replica starts.
+    /// replica starts. A failed write does the same.
     pub stop: Option<Arc<AtomicBool>>,
 }
 
@@ -94,6 +94,7 @@ fn run_one(
     r: &Replica,
     o: &Options,
     log: &(dyn Fn(String) + Sync),
+    stop: &AtomicBool,
     discarded: &Mutex<Vec<(String, String)>>,
 ) -> Result<Turn, StoreError> {
     if o.force {
@@ -104,7 +105,7 @@ fn run_one(
         path: &path,
         run_id: &r.run_id,
         every: o.checkpoint_every,
-        stop: o.stop.as_deref(),
+        stop: Some(stop),
     };
     let ended = run_checkpointed(&r.params, &m.schedule, &c, &mut |_| {}, log, &mut |why| {
         log(format!(
@@ -263,6 +264,9 @@ pub fn run_sweep(m: &Manifest, src: &str, plan: &[Replica], o: &Options) -> Resu
     let discarded = Mutex::new(vec![]);
     let not_started = AtomicUsize::new(0);
     let store_error: Mutex<Option<StoreError>> = Mutex::new(None);
+    // set by a signal, or by a failed write (a full disk): the running replicas checkpoint
+    // and stop rather than compute for hours what could not be stored
+    let stop = o.stop.clone().unwrap_or_default();
     let log = &|line: String| {
         if o.quiet {
         } else if tty {
@@ -274,17 +278,14 @@ pub fn run_sweep(m: &Manifest, src: &str, plan: &[Replica], o: &Options) -> Resu
     let pool = rayon::ThreadPoolBuilder::new().num_threads(o.jobs.max(1)).build()?;
     pool.install(|| {
         todo.par_iter().for_each(|r| {
-            if store_error.lock().expect("lock").is_some() {
-                return; // the disk failed: stop starting replicas
-            }
-            if o.stop.as_ref().is_some_and(|s| s.load(Ordering::Relaxed)) {
+            if stop.load(Ordering::Relaxed) {
                 not_started.fetch_add(1, Ordering::Relaxed);
                 return;
             }
             running.fetch_add(1, Ordering::Relaxed);
             msg(&pb);
             let t0 = Instant::now();
-            let res = run_one(m, &ds, r, o, log, &discarded);
+            let res = run_one(m, &ds, r, o, log, &stop, &discarded);
             running.fetch_sub(1, Ordering::Relaxed);
             match res {
                 Ok(Turn::Done) => {
@@ -318,7 +319,8 @@ pub fn run_sweep(m: &Manifest, src: &str, plan: &[Replica], o: &Options) -> Resu
                 }
                 Err(e) => {
                     log(format!("  STORE ERROR {}: {e}", r.run_id));
-                    *store_error.lock().expect("lock") = Some(e);
+                    stop.store(true, Ordering::Relaxed);
+                    store_error.lock().expect("lock").get_or_insert(e);
                 }
             }
             pb.inc(1);
