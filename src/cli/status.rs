@@ -38,9 +38,7 @@ pub fn main(a: StatusArgs) -> Result<i32> {
                 if ck.exists() {
                     problems.push(match checkpoint::read_header(&ck) {
                         Ok(h) => {
-                            let now = std::time::SystemTime::now()
-                                .duration_since(std::time::UNIX_EPOCH)
-                                .map_or(0, |d| d.as_secs());
+                            let now = checkpoint::unix_now();
                             format!(
                                 "checkpoint {} ({}): t* = {:.6}, {} bubbles, written {} s ago; the next sweep resumes it",
                                 r.run_id,

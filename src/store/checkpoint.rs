@@ -33,6 +33,13 @@ pub struct Header {
     pub written_unix: u64,
 }
 
+/// Seconds since the Unix epoch now (what `Header::written_unix` holds).
+pub fn unix_now() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs())
+}
+
 #[derive(Debug, thiserror::Error)]
 pub enum CheckpointError {
     #[error("{path}: {cause}")]

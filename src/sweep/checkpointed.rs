@@ -96,9 +96,7 @@ pub fn run_checkpointed(
             spec_hash: spec.clone(),
             t_star: s.t_star(p),
             bubbles: s.foam.len() as u64,
-            written_unix: std::time::SystemTime::now()
-                .duration_since(std::time::UNIX_EPOCH)
-                .map_or(0, |d| d.as_secs()),
+            written_unix: checkpoint::unix_now(),
         };
         checkpoint::write(c.path, &header, s)
     };
