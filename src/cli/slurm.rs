@@ -24,19 +24,21 @@ pub struct SlurmArgs {
     /// Time limit of each task (Slurm syntax).
     #[arg(long, default_value = "24:00:00")]
     pub time: String,
+    /// Slurm partition (A–Z a–z 0–9 . _ -).
     #[arg(long)]
     pub partition: Option<String>,
+    /// Slurm account to charge (A–Z a–z 0–9 . _ -).
     #[arg(long)]
     pub account: Option<String>,
     /// Cores per task (replicas run at once within a task).
     #[arg(long, default_value_t = 1)]
     pub cpus_per_task: usize,
     /// Seconds between a running replica's checkpoints.
-    #[arg(long, default_value_t = 300)]
+    #[arg(long, default_value_t = 300, value_name = "SECONDS")]
     pub checkpoint_every: u64,
     /// Seconds before the time limit at which Slurm warns the task (SIGUSR1); wetfoam then
     /// checkpoints, and the task requeues itself. Slurm may warn up to a minute early.
-    #[arg(long, default_value_t = 300)]
+    #[arg(long, default_value_t = 300, value_name = "SECONDS")]
     pub signal_lead: u64,
     /// How many times one task may requeue itself.
     #[arg(long, default_value_t = 20)]
