@@ -155,7 +155,7 @@ fn scripts_with_metacharacters_in_paths_are_inert() {
     }
     let args = std::fs::read_to_string(&record).unwrap();
     let lines: Vec<&str> = args.lines().collect();
-    // array: sweep MANIFEST --out OUT --shard auto --jobs 1 --quiet
+    // array: sweep MANIFEST --out OUT --shard auto --jobs 1 --checkpoint-every 300
     assert_eq!(lines[0], "sweep");
     assert_eq!(
         lines[1],
@@ -166,11 +166,18 @@ fn scripts_with_metacharacters_in_paths_are_inert() {
     assert!(args.contains("merge\n") && args.contains("fit\n"));
 }
 
+/// A controller answers and the node takes jobs (idle, or busy with another test's jobs).
 fn slurm_running() -> bool {
     Command::new("timeout")
         .args(["5", "sinfo", "-h", "-o", "%t"])
         .output()
-        .is_ok_and(|o| o.status.success() && String::from_utf8_lossy(&o.stdout).contains("idle"))
+        .is_ok_and(|o| {
+            o.status.success()
+                && String::from_utf8_lossy(&o.stdout).split_whitespace().any(|t| {
+                    ["idle", "mix", "alloc", "comp"]
+                        .contains(&t.trim_end_matches(['*', '~', '#', '!', '%', '$', '@', '^', '-']))
+                })
+        })
 }
 
 fn job_state(id: &str) -> String {
@@ -185,10 +192,15 @@ fn job_state(id: &str) -> String {
         .to_string()
 }
 
-/// Whether a Slurm is running to test against; prints why a test skips when not.
+/// Whether a Slurm is running to test against; prints why a test skips when not. Where one
+/// must be (CI sets WETFOAM_SLURM_REQUIRED after bringing it up), its absence is a failure.
 fn slurm_or_skip(test: &str) -> bool {
     let up = Command::new("sbatch").arg("--version").output().is_ok() && slurm_running();
     if !up {
+        assert!(
+            std::env::var_os("WETFOAM_SLURM_REQUIRED").is_none(),
+            "{test}: WETFOAM_SLURM_REQUIRED is set but no Slurm answers (sinfo)"
+        );
         eprintln!("SKIPPED {test}: no running Slurm (sbatch/sinfo); CI starts one with .ci/slurm-up.sh");
     }
     up

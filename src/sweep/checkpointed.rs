@@ -115,8 +115,16 @@ pub fn run_checkpointed(
         {
             // a failed periodic checkpoint (full disk) must not end a run that may still
             // finish: the previous checkpoint stands and the next attempt may succeed
-            if let Err(e) = save(s) {
-                log(format!("  checkpoint of {} not written: {e}", c.run_id));
+            match save(s) {
+                // also the heartbeat of a long replica in the log
+                Ok(()) => log(format!(
+                    "  checkpoint {} at t* = {:.4} of {}, {} bubbles",
+                    c.run_id,
+                    s.t_star(p),
+                    p.t_end,
+                    s.foam.len()
+                )),
+                Err(e) => log(format!("  checkpoint of {} not written: {e}", c.run_id)),
             }
             last_save = Instant::now();
         }

@@ -176,8 +176,9 @@ pub fn scripts(s: &SlurmSpec) -> Result<(String, String), UnsafeValue> {
          stop() {{ stopped=1; if [ -n \"$pid\" ]; then kill -TERM \"$pid\" 2>/dev/null; fi; }}\n\
          trap 'requeue=1; stop' USR1\n\
          trap 'stop' TERM\n\
-         # one cost-balanced shard per array task; reruns skip what is complete and resume checkpoints\n\
-         {bin} sweep {manifest} --out {out} --shard auto --jobs \"${{SLURM_CPUS_PER_TASK:-1}}\" --quiet --checkpoint-every {} &\n\
+         # one cost-balanced shard per array task; reruns skip what is complete and resume\n\
+         # checkpoints; the log gets a line per finished replica and per checkpoint\n\
+         {bin} sweep {manifest} --out {out} --shard auto --jobs \"${{SLURM_CPUS_PER_TASK:-1}}\" --checkpoint-every {} &\n\
          pid=$!\n\
          if [ \"$stopped\" = 1 ]; then stop; fi\n\
          wait \"$pid\"; rc=$?\n\
