@@ -276,6 +276,12 @@ impl Tmpfs {
             .status()
             .is_ok_and(|s| s.success());
         if !ok {
+            // CI sets this after checking that it can mount one: then a skip is a failure
+            assert!(
+                std::env::var_os("WETFOAM_TMPFS_REQUIRED").is_none(),
+                "WETFOAM_TMPFS_REQUIRED is set but no tmpfs can be mounted at {}",
+                dir.display()
+            );
             eprintln!(
                 "SKIPPED: cannot mount a tmpfs at {} (needs root, as CI has)",
                 dir.display()
