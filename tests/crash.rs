@@ -28,7 +28,7 @@ seed = 5
 n = 400
 t_end = 40.0
 n_min = 10
-eps_k = 3e-5
+eps_k = 2e-5
 compress_time = 20.0
 [grid]
 phi = [0.9]
@@ -166,13 +166,14 @@ fn kill_9_at_random_moments_during_one_long_replica_resumes_from_checkpoints() {
     let t_first = t0.elapsed().as_millis() as u64;
     assert!(child.wait().unwrap().success());
     let t_ref = t0.elapsed().as_millis() as u64;
-    // ten runs of at most 1.5 t_first each cannot finish the replica
+    // ten runs of at most 2.5 t_first each cannot finish the replica; most kills come after
+    // a first checkpoint (P(wait > t_first) = 3/4 each)
     assert!(
-        t_ref > 18 * t_first,
+        t_ref > 30 * t_first,
         "the replica ({t_ref} ms) is too short against its preparation ({t_first} ms)"
     );
     let (_, out) = setup("long-kill", LONG);
-    let resumed = kill_chain(&m, &out, &extra, 11, 10, (t_first / 3, 3 * t_first / 2));
+    let resumed = kill_chain(&m, &out, &extra, 11, 10, (t_first / 2, 5 * t_first / 2));
     assert!(
         resumed >= 5,
         "only {resumed} of 10 kills left a checkpoint: the test does not exercise resuming"
