@@ -214,7 +214,7 @@ pub fn main(a: RunArgs) -> Result<i32> {
                 "run {id} stopped by a signal at t* = {t_star:.6}; checkpoint {} (run the same command to resume)",
                 ckpt.display()
             );
-            return Ok(wetfoam::sweep::exec::EXIT_CHECKPOINTED);
+            return Ok(wetfoam::sweep::checkpointed::EXIT_CHECKPOINTED);
         }
     };
     let md = vec![
@@ -241,9 +241,8 @@ pub fn main(a: RunArgs) -> Result<i32> {
         store::write_table(&t, &path, &md)?;
     }
     std::fs::write(a.out.join("params.toml"), toml::to_string(&p)?)?;
-    if ckpt.exists() {
-        std::fs::remove_file(&ckpt).with_context(|| format!("cannot remove {}", ckpt.display()))?;
-    }
+    // the results are written: the checkpoint has served
+    wetfoam::store::checkpoint::remove(&ckpt)?;
     let (first, last) = (out.samples.first(), out.samples.last());
     println!(
         "run {id} ended by {} at t* = {:.4} after {:.1} s",

@@ -100,7 +100,7 @@ pub fn main(a: SweepArgs) -> Result<i32> {
         for (id, t_star) in &r.suspended {
             println!("  checkpointed {id} at t* = {t_star:.6}");
         }
-        return Ok(exec::EXIT_CHECKPOINTED);
+        return Ok(wetfoam::sweep::checkpointed::EXIT_CHECKPOINTED);
     }
     Ok(if r.failed.is_empty() { 0 } else { 3 })
 }

@@ -242,7 +242,7 @@ impl Coarsening {
         f0: f64,
         force: &mut Vec<[f64; 2]>,
     ) -> RunOutput {
-        let t_star_final = self.t / (1.0 / p.eps_k);
+        let t_star_final = self.t_star(p);
         if self.samples.last().is_none_or(|s| s.t_star < t_star_final) {
             if let Ok(s) = self.observe(t_star_final, f0, p, force) {
                 self.samples.push(s);
@@ -312,18 +312,20 @@ pub fn run_resumable(
     state.advance(p, schedule, progress, hook)
 }
 
-/// Prepare a packing with the standard protocol, then coarsen it.
-pub fn run(p: &ModelParams, schedule: &Schedule, progress: &mut dyn FnMut(&Sample)) -> RunOutput {
-    match run_resumable(p, schedule, None, progress, &mut |_| Control::Continue) {
+/// Run with a hook that never suspends.
+fn to_the_end(go: impl FnOnce(&mut dyn FnMut(&Coarsening) -> Control) -> Outcome) -> RunOutput {
+    match go(&mut |_| Control::Continue) {
         Outcome::Finished(out) => *out,
         Outcome::Suspended(_) => unreachable!("a hook that never suspends"),
     }
 }
 
+/// Prepare a packing with the standard protocol, then coarsen it.
+pub fn run(p: &ModelParams, schedule: &Schedule, progress: &mut dyn FnMut(&Sample)) -> RunOutput {
+    to_the_end(|hook| run_resumable(p, schedule, None, progress, hook))
+}
+
 /// Coarsen a prepared foam from t* = 0.
 pub fn coarsen(p: &ModelParams, foam: Foam, schedule: &Schedule, progress: &mut dyn FnMut(&Sample)) -> RunOutput {
-    match Coarsening::new(p, foam, None).advance(p, schedule, progress, &mut |_| Control::Continue) {
-        Outcome::Finished(out) => *out,
-        Outcome::Suspended(_) => unreachable!("a hook that never suspends"),
-    }
+    to_the_end(|hook| Coarsening::new(p, foam, None).advance(p, schedule, progress, hook))
 }

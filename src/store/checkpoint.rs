@@ -1,5 +1,5 @@
 //! Checkpoint files: the serialized state of one replica in progress, written atomically
-//! (temporary name, fsync, rename) and verified when read, so that a torn, truncated or
+//! (`store::atomic`) and verified when read, so that a torn, truncated or
 //! foreign file is refused, never resumed from.
 //!
 //! ```text
@@ -10,7 +10,6 @@
 use super::parquet::StoreError;
 use serde::Serialize;
 use serde::de::DeserializeOwned;
-use std::io::Write;
 use std::path::Path;
 
 const MAGIC: &[u8; 12] = b"WETFOAM-CKPT";
@@ -62,22 +61,15 @@ pub fn write<T: Serialize>(path: &Path, header: &Header, state: &T) -> Result<()
     let hash = blake3::hash(&bytes);
     bytes.extend_from_slice(hash.as_bytes());
 
-    let tmp = path.with_extension("ckpt.tmp");
-    let io = |p: &Path| {
-        let path = p.display().to_string();
-        move |cause| StoreError::Io { path, cause }
-    };
-    let written = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(&bytes)?;
-        f.sync_all()
-    })();
-    if let Err(e) = written {
-        // a full disk leaves no partial file behind, and the previous checkpoint stands
-        let _ = std::fs::remove_file(&tmp);
-        return Err(io(&tmp)(e));
+    super::atomic::write_bytes(path, &bytes)
+}
+
+/// Remove a checkpoint that has served (absent is fine).
+pub fn remove(path: &Path) -> Result<(), StoreError> {
+    match std::fs::remove_file(path) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(super::atomic::io_error(path)(e)),
+        _ => Ok(()),
     }
-    std::fs::rename(&tmp, path).map_err(io(path))
 }
 
 fn verified(path: &Path) -> Result<Vec<u8>, CheckpointError> {

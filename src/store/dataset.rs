@@ -10,6 +10,7 @@
 //! <dir>/checkpoints/<run_id>.ckpt         a replica in progress; removed once it is complete
 //! ```
 
+use super::atomic::{io_error as io, temporary};
 use super::parquet::{StoreError, write_table};
 use super::table::Table;
 use arrow_array::{Array, RecordBatch, StringArray};
@@ -33,13 +34,6 @@ const CHECKPOINTS: &str = "checkpoints";
 
 pub struct Dataset {
     pub dir: PathBuf,
-}
-
-fn io(path: &Path) -> impl FnOnce(std::io::Error) -> StoreError + '_ {
-    move |cause| StoreError::Io {
-        path: path.display().to_string(),
-        cause,
-    }
 }
 
 /// How a replica's completion record reads.
@@ -77,11 +71,12 @@ impl Dataset {
 
     /// Drop a replica's checkpoint (once its completion record is written, or to rerun it).
     pub fn remove_checkpoint(&self, run_id: &str) -> Result<(), StoreError> {
-        let p = self.checkpoint(run_id);
-        match std::fs::remove_file(&p) {
-            Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(io(&p)(e)),
-            _ => Ok(()),
-        }
+        super::checkpoint::remove(&self.checkpoint(run_id))
+    }
+
+    /// Write the sweep's manifest beside its results (atomically).
+    pub fn write_manifest(&self, src: &str) -> Result<(), StoreError> {
+        super::atomic::write_bytes(&self.dir.join("manifest.toml"), src.as_bytes())
     }
 
     /// Remove temporary files left by an interrupted writer.
@@ -103,10 +98,9 @@ impl Dataset {
     /// Remove the temporary files of these replicas only (a shard must not touch others').
     pub fn clean_temporaries_of(&self, run_ids: &[&str]) -> Result<usize, StoreError> {
         let mut n = 0;
-        for sub in PART_DIRS.into_iter().chain([CHECKPOINTS]) {
-            let ext = if sub == CHECKPOINTS { "ckpt" } else { "parquet" };
-            for id in run_ids {
-                let p = self.dir.join(sub).join(format!("{id}.{ext}.tmp"));
+        for id in run_ids {
+            let files = PART_DIRS.map(|sub| self.part(sub, id));
+            for p in files.iter().chain([&self.checkpoint(id)]).map(|f| temporary(f)) {
                 if p.exists() {
                     std::fs::remove_file(&p).map_err(io(&p))?;
                     n += 1;

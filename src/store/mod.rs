@@ -1,6 +1,7 @@
 //! Store: engine output as Parquet tables (results-schema/ describes them). Knows the schema,
 //! not the physics.
 
+pub mod atomic;
 pub mod checkpoint;
 pub mod dataset;
 pub mod lock;

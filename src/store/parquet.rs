@@ -7,7 +7,6 @@ use parquet::arrow::ArrowWriter;
 use parquet::basic::{Compression, ZstdLevel};
 use parquet::file::metadata::KeyValue;
 use parquet::file::properties::WriterProperties;
-use std::fs::File;
 use std::path::Path;
 use std::sync::Arc;
 
@@ -44,8 +43,7 @@ pub fn arrow_schema(t: &Table) -> Schema {
     Schema::new(fields)
 }
 
-/// Write `t` to `path` (via `path.tmp` and a rename, so that a reader never sees a partial
-/// file) with the given key-value metadata.
+/// Write `t` to `path` atomically (`store::atomic`) with the given key-value metadata.
 pub fn write_table(t: &Table, path: &Path, metadata: &[(String, String)]) -> Result<(), StoreError> {
     let schema = Arc::new(arrow_schema(t));
     let batch = RecordBatch::try_new(schema, t.columns.iter().map(|c| c.data.clone()).collect()).map_err(|cause| {
@@ -67,33 +65,13 @@ pub fn write_batch(batch: &RecordBatch, path: &Path, metadata: &[(String, String
         .set_compression(Compression::ZSTD(ZstdLevel::try_new(3).expect("valid zstd level")))
         .set_key_value_metadata(Some(kv))
         .build();
-    let tmp = path.with_extension("parquet.tmp");
-    let shown = |p: &Path| p.display().to_string();
-    let file = File::create(&tmp).map_err(|cause| StoreError::Io {
-        path: shown(&tmp),
-        cause,
-    })?;
-    let pq = |cause| StoreError::Parquet {
-        path: shown(&tmp),
-        cause,
-    };
-    let written = (|| {
+    super::atomic::write(path, |file, tmp| {
+        let pq = |cause| StoreError::Parquet {
+            path: tmp.display().to_string(),
+            cause,
+        };
         let mut w = ArrowWriter::try_new(file, batch.schema(), Some(props)).map_err(pq)?;
         w.write(batch).map_err(pq)?;
-        let file = w.into_inner().map_err(pq)?;
-        file.sync_all().map_err(|cause| StoreError::Io {
-            path: shown(&tmp),
-            cause,
-        })
-    })();
-    if let Err(e) = written {
-        // a full disk leaves no partial file behind (and frees what the attempt took)
-        let _ = std::fs::remove_file(&tmp);
-        return Err(e);
-    }
-    std::fs::rename(&tmp, path).map_err(|cause| StoreError::Io {
-        path: shown(path),
-        cause,
-    })?;
-    Ok(())
+        w.close().map(|_| ()).map_err(pq)
+    })
 }

@@ -10,6 +10,10 @@ use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+/// Exit code of `sweep` or `run` stopped by SIGTERM or SIGINT after checkpointing
+/// (EX_TEMPFAIL: rerun the same command to resume; the Slurm scripts requeue on it).
+pub const EXIT_CHECKPOINTED: i32 = 75;
+
 /// Where and when one replica checkpoints.
 pub struct Checkpointing<'a> {
     pub path: &'a Path,

@@ -22,10 +22,6 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-/// Exit code of a sweep stopped by SIGTERM or SIGINT after checkpointing its running replicas
-/// (EX_TEMPFAIL: rerun the same command to resume; the Slurm scripts requeue on it).
-pub const EXIT_CHECKPOINTED: i32 = 75;
-
 pub struct Options {
     pub out: PathBuf,
     /// Run only shard I of N (0-based) and write no shared file.
@@ -174,24 +170,11 @@ fn probe(
     states
 }
 
-fn write_manifest(out: &std::path::Path, src: &str) -> Result<(), StoreError> {
-    let mpath = out.join("manifest.toml");
-    let tmp = out.join("manifest.toml.tmp");
-    std::fs::write(&tmp, src).map_err(|cause| StoreError::Io {
-        path: tmp.display().to_string(),
-        cause,
-    })?;
-    std::fs::rename(&tmp, &mpath).map_err(|cause| StoreError::Io {
-        path: mpath.display().to_string(),
-        cause,
-    })
-}
-
 /// The merge step of a sharded sweep: the manifest beside its results and `runs.parquet`
 /// assembled from every completion record of the plan. Returns the rows written.
 pub fn merge(m: &Manifest, src: &str, plan: &[Replica], out: &std::path::Path) -> Result<usize, StoreError> {
     let ds = Dataset::create(out)?;
-    write_manifest(out, src)?;
+    ds.write_manifest(src)?;
     let ids: Vec<String> = plan.iter().map(|r| r.run_id.clone()).collect();
     ds.assemble_runs(&ids, &runs_metadata(m))
 }
@@ -216,7 +199,7 @@ pub fn run_sweep(m: &Manifest, src: &str, plan: &[Replica], o: &Options) -> Resu
         None => {
             let lock = DirLock::acquire(&o.out)?;
             ds.clean_temporaries()?;
-            write_manifest(&o.out, src)?;
+            ds.write_manifest(src)?;
             (Some(lock), plan)
         }
         Some((i, n)) => {

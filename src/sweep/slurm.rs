@@ -10,7 +10,7 @@
 //! (`scontrol requeue`, at most `max_requeues` times) to resume from the checkpoints. A plain
 //! SIGTERM (scancel) also checkpoints, but does not requeue.
 
-use super::exec::EXIT_CHECKPOINTED;
+use super::checkpointed::EXIT_CHECKPOINTED;
 use std::path::{Path, PathBuf};
 
 #[derive(Clone, Debug, PartialEq)]

@@ -1,0 +1,44 @@
+//! Atomic file writes: the content goes to `<path>.tmp`, is synced, and is renamed over
+//! `path`, so that a reader (or a process killed at any moment) never sees a partial file.
+//! A failed write removes its temporary: a full disk leaves nothing behind and the previous
+//! file, if any, stands.
+
+use super::parquet::StoreError;
+use std::fs::File;
+use std::path::{Path, PathBuf};
+
+/// The temporary name of `path` (`<path>.tmp`); `clean_temporaries` removes leftovers.
+pub fn temporary(path: &Path) -> PathBuf {
+    let mut name = path.as_os_str().to_owned();
+    name.push(".tmp");
+    PathBuf::from(name)
+}
+
+pub fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> StoreError + '_ {
+    move |cause| StoreError::Io {
+        path: path.display().to_string(),
+        cause,
+    }
+}
+
+/// Write `path` atomically; `fill` writes the content into the temporary file (its errors
+/// name the temporary, which is the file that failed).
+pub fn write(path: &Path, fill: impl FnOnce(&mut File, &Path) -> Result<(), StoreError>) -> Result<(), StoreError> {
+    let tmp = temporary(path);
+    let written = File::create(&tmp).map_err(io_error(&tmp)).and_then(|mut f| {
+        fill(&mut f, &tmp)?;
+        f.sync_all().map_err(io_error(&tmp))
+    });
+    if let Err(e) = written {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e);
+    }
+    std::fs::rename(&tmp, path).map_err(io_error(path))
+}
+
+/// Write `bytes` to `path` atomically.
+pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<(), StoreError> {
+    write(path, |f, tmp| {
+        std::io::Write::write_all(f, bytes).map_err(io_error(tmp))
+    })
+}
