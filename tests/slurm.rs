@@ -369,6 +369,22 @@ fn wait_for(what: &str, limit: Duration, mut ready: impl FnMut() -> bool) {
     }
 }
 
+/// Make a requeued job eligible now. Slurm holds it about two minutes (the credential
+/// lifetime): a relaunch within the second of its requeue is refused ("Job credential
+/// revoked", seen in slurmctld.log) and the job fails, so wait until it is pending and the
+/// revocation a few seconds old.
+fn release_requeued(task: &str) {
+    wait_for("the requeued job to be pending", Duration::from_secs(60), || {
+        job_state(task) == "PENDING"
+    });
+    std::thread::sleep(Duration::from_secs(3));
+    let ok = Command::new("scontrol")
+        .args(["update", &format!("JobId={task}"), "StartTime=now"])
+        .status()
+        .is_ok_and(|s| s.success());
+    assert!(ok, "scontrol update StartTime=now");
+}
+
 fn job_field(id: &str, key: &str) -> String {
     let o = Command::new("timeout")
         .args(["10", "scontrol", "show", "job", id])
@@ -419,10 +435,7 @@ fn real_slurm_task_warned_of_its_time_limit_checkpoints_requeues_and_resumes() {
     wait_for("the requeue", Duration::from_secs(60), || {
         job_field(&task, "Restarts") == "1"
     });
-    // a requeued job waits about two minutes before it is eligible again: not in a test
-    let _ = Command::new("scontrol")
-        .args(["update", &format!("JobId={task}"), "StartTime=now"])
-        .status();
+    release_requeued(&task);
     wait_for("the merge job", Duration::from_secs(300), || {
         !["PENDING", "RUNNING", "CONFIGURING", "COMPLETING"].contains(&job_state(&merge_id).as_str())
     });
@@ -482,10 +495,7 @@ fn real_slurm_time_limit_warns_checkpoints_requeues_and_resumes_further() {
         );
         let t = checkpoint_t().expect("a checkpoint written on the warning");
         t_stars.push(t);
-        // a requeued job waits about two minutes before it is eligible again: not in a test
-        let _ = Command::new("scontrol")
-            .args(["update", &format!("JobId={task}"), "StartTime=now"])
-            .status();
+        release_requeued(&task);
     }
     let _ = Command::new("scancel").args([&array_id, &merge_id]).status();
     let log = std::fs::read_to_string(out.join("slurm").join(format!("{task}.out"))).unwrap_or_default();
