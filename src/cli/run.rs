@@ -5,7 +5,7 @@ use clap::Args;
 use std::path::PathBuf;
 use std::time::Instant;
 use wetfoam::engine::observe::Schedule;
-use wetfoam::engine::params::{MeanField, ModelParams, Relax, RemovalBy};
+use wetfoam::engine::params::{DynamicsMode, MeanField, ModelParams, Relax, RemovalBy};
 use wetfoam::engine::run::End;
 use wetfoam::store::{self, tables};
 use wetfoam::sweep::checkpointed::{Checkpointing, Ended, run_checkpointed};
@@ -75,6 +75,13 @@ pub struct RunArgs {
     /// Wall-time budget in seconds (0 = none).
     #[arg(long, default_value_t = 0.0)]
     pub wall_time_limit: f64,
+    /// overdamped: positions and volumes integrated together at the rate ratio ε_K;
+    /// quasistatic: the ε_K → 0 limit, positions kept at force balance (ε_K is ignored).
+    #[arg(long, value_enum, default_value_t = DynamicsArg::Overdamped)]
+    pub dynamics: DynamicsArg,
+    /// Quasistatic mode: force balance means max |F_i| ≤ this × the mean contact force.
+    #[arg(long, default_value_t = wetfoam::engine::params::DEFAULT_FORCE_TOL)]
+    pub force_tol: f64,
     /// Seconds between checkpoints (OUT/checkpoint.ckpt; 0: only on SIGTERM/SIGINT, which
     /// stop the run with exit code 75). Running the same command again resumes, bit-identically.
     #[arg(long, default_value_t = 300.0, value_name = "SECONDS")]
@@ -94,6 +101,11 @@ pub enum MeanFieldArg {
 pub enum RemovalArg {
     Volume,
     Radius,
+}
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+pub enum DynamicsArg {
+    Overdamped,
+    Quasistatic,
 }
 #[derive(clap::ValueEnum, Clone, Copy, Debug)]
 pub enum RelaxArg {
@@ -132,6 +144,11 @@ impl RunArgs {
                 RelaxArg::Fire => Relax::Fire,
             },
             wall_time_limit: self.wall_time_limit,
+            dynamics: match self.dynamics {
+                DynamicsArg::Overdamped => DynamicsMode::Overdamped,
+                DynamicsArg::Quasistatic => DynamicsMode::Quasistatic,
+            },
+            force_tol: self.force_tol,
             ..ModelParams::default()
         }
     }
@@ -148,10 +165,10 @@ impl RunArgs {
     }
 }
 
-/// Identity of a single replica: a hash of its canonical parameters.
+/// Identity of a single replica: a hash of its canonical parameters and its seed.
 pub fn run_id(p: &ModelParams) -> String {
-    let canon = toml::to_string(p).expect("parameters serialise");
-    let h = blake3::hash(format!("wetfoam-run-v1\n{canon}").as_bytes());
+    let canon = p.identity_toml();
+    let h = blake3::hash(format!("wetfoam-run-v1\n{canon}seed={}\n", p.seed).as_bytes());
     h.to_hex()[..16].to_string()
 }
 
@@ -277,9 +294,26 @@ pub fn main(a: RunArgs) -> Result<i32> {
     println!(
         "  steps          {} accepted, {} rejected, mean dt {:.4}",
         out.steps.accepted,
-        out.steps.rejected_error + out.steps.rejected_volume,
+        out.steps.rejected(),
         out.steps.mean_dt()
     );
+    let st = &out.steps;
+    if p.dynamics == DynamicsMode::Quasistatic {
+        println!(
+            "  quasistatic    rejected: {} error, {} volume, {} rearrangement, {} relaxation; {} rearrangements crossed; {} relaxation iterations ({:.0} per accepted step); largest residual {:.2e}",
+            st.rejected_error,
+            st.rejected_volume,
+            st.rejected_rearrangement,
+            st.rejected_relax,
+            st.rearrangements,
+            st.relax_iterations,
+            st.relax_iterations as f64 / st.accepted.max(1) as f64,
+            st.residual_max
+        );
+        if let Some(t) = out.t_star_arrest {
+            println!("  arrest         at t* = {t:.4}");
+        }
+    }
     println!("  output         {}", a.out.display());
     if let End::Failed(e) = &out.end {
         eprintln!("error: the run failed: {e}");

@@ -21,6 +21,16 @@ pub struct StepStats {
     pub dt_min: f64,
     pub dt_max: f64,
     pub dt_sum: f64,
+    /// Quasistatic mode: rejected because the relaxation crossed a rearrangement.
+    pub rejected_rearrangement: u64,
+    /// Quasistatic mode: rejected because the relaxation did not converge.
+    pub rejected_relax: u64,
+    /// Quasistatic mode: relaxation (FIRE) iterations.
+    pub relax_iterations: u64,
+    /// Quasistatic mode: accepted steps across which the packing rearranged.
+    pub rearrangements: u64,
+    /// Quasistatic mode: largest residual max|F|/mean contact force after a relaxation.
+    pub residual_max: f64,
 }
 
 impl Default for StepStats {
@@ -32,6 +42,11 @@ impl Default for StepStats {
             dt_min: f64::INFINITY,
             dt_max: 0.0,
             dt_sum: 0.0,
+            rejected_rearrangement: 0,
+            rejected_relax: 0,
+            relax_iterations: 0,
+            rearrangements: 0,
+            residual_max: 0.0,
         }
     }
 }
@@ -45,6 +60,16 @@ impl StepStats {
         self.dt_sum += s.dt_sum;
         self.dt_min = self.dt_min.min(s.dt_min);
         self.dt_max = self.dt_max.max(s.dt_max);
+        self.rejected_rearrangement += s.rejected_rearrangement;
+        self.rejected_relax += s.rejected_relax;
+        self.relax_iterations += s.relax_iterations;
+        self.rearrangements += s.rearrangements;
+        self.residual_max = self.residual_max.max(s.residual_max);
+    }
+
+    /// Every rejected step, whatever the reason.
+    pub fn rejected(&self) -> u64 {
+        self.rejected_error + self.rejected_volume + self.rejected_rearrangement + self.rejected_relax
     }
 
     pub fn mean_dt(&self) -> f64 {

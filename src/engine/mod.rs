@@ -13,6 +13,7 @@
 //! | equations of motion §2–3        | `dynamics`                     |
 //! | vanishing bubbles §4            | `removal`                      |
 //! | Heun integrator §5              | `integrate`                    |
+//! | quasistatic limit, arrest §5a   | `quasistatic`                  |
 //! | preparation §6, FIRE            | `prepare`, `minimize`          |
 //! | contacts, rattler rule, z §7    | `structure`                    |
 //! | observables §8                  | `observe`                      |
@@ -29,6 +30,7 @@ pub mod observe;
 pub mod params;
 pub mod partition;
 pub mod prepare;
+pub mod quasistatic;
 pub mod removal;
 pub mod run;
 pub mod space;

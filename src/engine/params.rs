@@ -47,6 +47,27 @@ pub enum Relax {
     Fire,
 }
 
+/// How positions follow the gas (MODEL.md §5, §5a).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum DynamicsMode {
+    /// Positions and volumes integrated together, coupled by the rate ratio ε_K.
+    #[default]
+    Overdamped,
+    /// The ε_K → 0 limit: only volumes are integrated, positions are relaxed to force
+    /// balance after every volume update; ε_K plays no role.
+    Quasistatic,
+}
+
+impl DynamicsMode {
+    pub fn name(self) -> &'static str {
+        match self {
+            DynamicsMode::Overdamped => "overdamped",
+            DynamicsMode::Quasistatic => "quasistatic",
+        }
+    }
+}
+
 /// Everything the engine needs to prepare and coarsen one replica.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -97,6 +118,11 @@ pub struct ModelParams {
     pub skin: f64,
     /// Wall-time budget of the whole replica in seconds (0 = none).
     pub wall_time_limit: f64,
+    /// Overdamped coupled integration, or the quasistatic limit.
+    pub dynamics: DynamicsMode,
+    /// Quasistatic mode: positions count as at force balance when max_i |F_i| is at most
+    /// this fraction of the mean contact force (docs/quasistatic.md).
+    pub force_tol: f64,
 }
 
 impl Default for ModelParams {
@@ -125,12 +151,18 @@ impl Default for ModelParams {
             relax_max_iter: 2_000_000,
             skin: 0.3,
             wall_time_limit: 0.0,
+            dynamics: DynamicsMode::Overdamped,
+            force_tol: DEFAULT_FORCE_TOL,
         }
     }
 }
 
 /// Default ε_K, chosen by the convergence study in docs/eps_k-convergence.md.
 pub const DEFAULT_EPS_K: f64 = 1.25e-4;
+
+/// Default force-balance tolerance of the quasistatic mode, chosen by the study in
+/// docs/quasistatic.md.
+pub const DEFAULT_FORCE_TOL: f64 = 1e-4;
 
 /// The literature's bubble count: 3000 for κ = 0, 10000 otherwise (MODEL.md §6).
 pub fn protocol_n(kappa: f64) -> usize {
@@ -236,7 +268,36 @@ impl ModelParams {
             self.wall_time_limit,
             "seconds >= 0 (0 = no limit)",
         )?;
+        check(
+            fin(self.force_tol) && self.force_tol > 0.0 && self.force_tol < 1.0,
+            "force_tol",
+            self.force_tol,
+            "a number in (0, 1) (max residual force / mean contact force)",
+        )?;
         Ok(())
+    }
+
+    /// The parameters that decide a replica's results, as TOML, for identities (run ids):
+    /// the seed is zeroed; ε_K plays no role in the quasistatic mode, so it is set to its
+    /// default there; the quasistatic-only keys are left out for the overdamped mode, whose
+    /// ids are therefore those of builds that had no quasistatic mode.
+    pub fn identity_toml(&self) -> String {
+        let mut canon = ModelParams {
+            seed: 0,
+            ..self.clone()
+        };
+        if canon.dynamics == DynamicsMode::Quasistatic {
+            canon.eps_k = DEFAULT_EPS_K;
+        }
+        let text = toml::to_string(&canon).expect("parameters serialise");
+        if canon.dynamics == DynamicsMode::Quasistatic {
+            return text;
+        }
+        // a flat table: one `key = value` line per field
+        text.lines()
+            .filter(|l| !l.starts_with("dynamics =") && !l.starts_with("force_tol ="))
+            .map(|l| format!("{l}\n"))
+            .collect()
     }
 
     /// Gas exchange constant K = ε_K R̄² (MODEL.md §3, mechanical time units).

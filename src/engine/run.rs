@@ -5,6 +5,8 @@
 use super::dynamics::Dynamics;
 use super::foam::Foam;
 use super::integrate::{DT_FLOOR, Heun, StepError, StepStats};
+use super::params::DynamicsMode;
+use super::quasistatic::{ARREST_FRACTION, ARREST_SPAN, Quasistatic, gas_rates};
 use super::observe::{Distribution, Sample, Schedule, Snapshot, distribution, sample, snapshot};
 use super::params::ModelParams;
 use super::partition::{BoxTooSmall, NeighbourList};
@@ -19,6 +21,8 @@ pub enum End {
     TEnd,
     /// Fewer than n_min bubbles were left.
     NMin,
+    /// Quasistatic mode: gas exchange stopped (an unjammed packing at κ = 0, §5a).
+    Arrested,
     /// The run failed; the message says why.
     Failed(RunError),
 }
@@ -28,6 +32,7 @@ impl End {
         match self {
             End::TEnd => "t_end",
             End::NMin => "n_min",
+            End::Arrested => "arrested",
             End::Failed(_) => "error",
         }
     }
@@ -62,6 +67,35 @@ pub struct RunOutput {
     pub t_star_final: f64,
     pub steps: StepStats,
     pub removed: usize,
+    /// Quasistatic mode: t* at which the exchange fell below the arrest threshold for good
+    /// (the run then ended `ARREST_SPAN` later).
+    pub t_star_arrest: Option<f64>,
+}
+
+/// What advances a replica's state: the coupled overdamped integration (clock:
+/// mechanical time) or the quasistatic stepper (clock: t*).
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+enum Stepper {
+    Overdamped(Heun),
+    Quasistatic(Quasistatic),
+}
+
+impl Stepper {
+    fn stats(&mut self) -> &mut StepStats {
+        match self {
+            Stepper::Overdamped(h) => &mut h.stats,
+            Stepper::Quasistatic(q) => &mut q.stats,
+        }
+    }
+}
+
+/// Clock units per unit t*: 1/ε_K for the overdamped mode (mechanical time), 1 for the
+/// quasistatic mode, where ε_K plays no role.
+fn clock_per_t_star(p: &ModelParams) -> f64 {
+    match p.dynamics {
+        DynamicsMode::Overdamped => 1.0 / p.eps_k,
+        DynamicsMode::Quasistatic => 1.0,
+    }
 }
 
 /// What a caller's hook tells a run after each step.
@@ -88,9 +122,14 @@ pub enum Outcome {
 pub struct Coarsening {
     pub foam: Foam,
     list: NeighbourList,
-    heun: Heun,
-    /// Mechanical time t (t* = ε_K t).
+    stepper: Stepper,
+    /// The stepper's clock: mechanical time t (t* = ε_K t) when overdamped, t* when
+    /// quasistatic.
     t: f64,
+    /// Quasistatic mode: Σ|dV/dt*| at t* = 0, and the t* since which the exchange has
+    /// stayed below `ARREST_FRACTION` of it.
+    activity0: f64,
+    low_since: Option<f64>,
     /// Index of the next output stop.
     next: usize,
     initial_volume: f64,
@@ -112,8 +151,13 @@ impl Coarsening {
             initial_volume: foam.total_volume(),
             foam,
             list: NeighbourList::new(p.skin * p.mean_radius),
-            heun: Heun::new(p.relax_dt, p.tol),
+            stepper: match p.dynamics {
+                DynamicsMode::Overdamped => Stepper::Overdamped(Heun::new(p.relax_dt, p.tol)),
+                DynamicsMode::Quasistatic => Stepper::Quasistatic(Quasistatic::new(p)),
+            },
             t: 0.0,
+            activity0: f64::NAN,
+            low_since: None,
             next: 0,
             seconds: 0.0,
             preparation,
@@ -127,7 +171,7 @@ impl Coarsening {
 
     /// Coarsening time reached.
     pub fn t_star(&self, p: &ModelParams) -> f64 {
-        self.t / (1.0 / p.eps_k)
+        self.t / clock_per_t_star(p)
     }
 
     /// The samples recorded so far.
@@ -144,17 +188,26 @@ impl Coarsening {
         hook: &mut dyn FnMut(&Coarsening) -> Control,
     ) -> Outcome {
         let (started, seconds) = (Instant::now(), self.seconds);
-        let dy = Dynamics::from_params(p);
+        let dy = match p.dynamics {
+            DynamicsMode::Overdamped => Dynamics::from_params(p),
+            DynamicsMode::Quasistatic => gas_rates(p),
+        };
+        let f0 = p.mean_radius;
         let mut force = Vec::new();
         let stops = schedule.stops(p.t_end);
-        // mechanical time t, coarsening time t* = ε_K t
-        let to_mech = 1.0 / p.eps_k;
+        let to_clock = clock_per_t_star(p);
         let mut new_index = Vec::new();
         let end = 'run: loop {
+            // the quasistatic state is observed at force balance
+            if let Stepper::Quasistatic(q) = &mut self.stepper {
+                if let Err(e) = q.balance(f0, &mut self.foam, &mut self.list) {
+                    break End::Failed(e.into());
+                }
+            }
             // record every stop we are at
-            while self.next < stops.len() && self.t >= stops[self.next].t_star * to_mech {
+            while self.next < stops.len() && self.t >= stops[self.next].t_star * to_clock {
                 let st = stops[self.next];
-                match self.observe(st.t_star, dy.f0, p, &mut force) {
+                match self.observe(st.t_star, f0, p, &mut force) {
                     Ok(s) => {
                         progress(&s);
                         self.samples.push(s);
@@ -168,8 +221,9 @@ impl Coarsening {
                     self.snapshots.push(snapshot(st.t_star, &self.foam));
                 }
                 // the integrator's statistics are those since the last sample
-                self.steps.absorb(&self.heun.stats);
-                self.heun.stats = StepStats::default();
+                let stats = self.stepper.stats();
+                self.steps.absorb(stats);
+                *stats = StepStats::default();
                 self.next += 1;
             }
             if self.next >= stops.len() {
@@ -178,8 +232,27 @@ impl Coarsening {
             if self.foam.len() < p.n_min {
                 break End::NMin;
             }
-            let t_next = stops[self.next].t_star * to_mech;
-            let h = match self.heun.step(&dy, &mut self.foam, &mut self.list, t_next - self.t) {
+            if self.low_since.is_some_and(|t0| self.t - t0 >= ARREST_SPAN) {
+                break End::Arrested;
+            }
+            let t_next = stops[self.next].t_star * to_clock;
+            let stepped = match &mut self.stepper {
+                Stepper::Overdamped(heun) => heun.step(&dy, &mut self.foam, &mut self.list, t_next - self.t),
+                Stepper::Quasistatic(q) => {
+                    let h = q.step(&dy, f0, &mut self.foam, &mut self.list, t_next - self.t);
+                    // arrest: the exchange at the step's start, against the one at t* = 0
+                    if self.activity0.is_nan() {
+                        self.activity0 = q.activity;
+                    }
+                    if q.activity <= ARREST_FRACTION * self.activity0 {
+                        self.low_since.get_or_insert(self.t);
+                    } else {
+                        self.low_since = None;
+                    }
+                    h
+                }
+            };
+            let h = match stepped {
                 Ok(h) => h,
                 Err(e) => break End::Failed(e.into()),
             };
@@ -197,20 +270,23 @@ impl Coarsening {
             if gone > 0 {
                 self.removed += gone;
                 self.list.follow_removal(&new_index);
+                if let Stepper::Quasistatic(q) = &mut self.stepper {
+                    q.radii_changed();
+                }
             }
             // a clock read costs nothing beside a step over every pair
             self.seconds = seconds + started.elapsed().as_secs_f64();
             if p.wall_time_limit > 0.0 && self.seconds > p.wall_time_limit {
                 break End::Failed(RunError::WallTime {
                     limit: p.wall_time_limit,
-                    t_star: self.t / to_mech,
+                    t_star: self.t / to_clock,
                 });
             }
             if hook(&self) == Control::Suspend {
                 return Outcome::Suspended(Box::new(self));
             }
         };
-        Outcome::Finished(Box::new(self.finish(end, p, schedule, dy.f0, &mut force)))
+        Outcome::Finished(Box::new(self.finish(end, p, schedule, f0, &mut force)))
     }
 
     fn observe(
@@ -228,7 +304,7 @@ impl Coarsening {
             &mut self.list,
             self.initial_volume,
             self.removed,
-            self.heun.stats,
+            *self.stepper.stats(),
             force,
         )
     }
@@ -243,11 +319,13 @@ impl Coarsening {
         force: &mut Vec<[f64; 2]>,
     ) -> RunOutput {
         let t_star_final = self.t_star(p);
+        let arrest = if end == End::Arrested { self.low_since } else { None };
         if self.samples.last().is_none_or(|s| s.t_star < t_star_final) {
             if let Ok(s) = self.observe(t_star_final, f0, p, force) {
                 self.samples.push(s);
             }
-            self.steps.absorb(&self.heun.stats);
+            let stats = *self.stepper.stats();
+            self.steps.absorb(&stats);
         }
         if schedule.final_state {
             if self.distributions.last().is_none_or(|d| d.t_star < t_star_final) {
@@ -266,6 +344,7 @@ impl Coarsening {
             t_star_final,
             steps: self.steps,
             removed: self.removed,
+            t_star_arrest: arrest,
         }
     }
 }
@@ -280,6 +359,7 @@ fn failed(e: RunError) -> RunOutput {
         t_star_final: 0.0,
         steps: StepStats::default(),
         removed: 0,
+        t_star_arrest: None,
     }
 }
 

@@ -111,6 +111,17 @@ impl Table {
         self.push(name, unit, doc, false, Arc::new(a))
     }
 
+    pub fn opt_f64(
+        self,
+        name: &'static str,
+        unit: &'static str,
+        doc: &'static str,
+        v: impl IntoIterator<Item = Option<f64>>,
+    ) -> Self {
+        let a: Float64Array = v.into_iter().collect();
+        self.push(name, unit, doc, true, Arc::new(a))
+    }
+
     pub fn opt_str(
         self,
         name: &'static str,

@@ -135,26 +135,44 @@ pub fn timeseries(id: &str, o: &RunOutput) -> Table {
         .u64(
             "steps_rejected",
             "",
-            "rejected steps (error or volume) since the previous row",
-            s.iter().map(|x| x.steps.rejected_error + x.steps.rejected_volume),
+            "rejected steps (error, volume, rearrangement or relaxation) since the previous row",
+            s.iter().map(|x| x.steps.rejected()),
         )
         .f64(
             "dt_mean",
-            "mechanical time",
-            "mean accepted step since the previous row (NaN if none)",
+            "mechanical time or t*",
+            "mean accepted step since the previous row (NaN if none); mechanical time when overdamped, t* when quasistatic",
             s.iter().map(|x| x.steps.mean_dt()),
         )
         .f64(
             "dt_min",
-            "mechanical time",
+            "mechanical time or t*",
             "smallest accepted step since the previous row (inf if none)",
             s.iter().map(|x| x.steps.dt_min),
         )
         .f64(
             "dt_max",
-            "mechanical time",
+            "mechanical time or t*",
             "largest accepted step since the previous row",
             s.iter().map(|x| x.steps.dt_max),
+        )
+        .u64(
+            "relax_iterations",
+            "",
+            "quasistatic: force-balance (FIRE) iterations since the previous row (0 when overdamped)",
+            s.iter().map(|x| x.steps.relax_iterations),
+        )
+        .u64(
+            "rearrangements",
+            "",
+            "quasistatic: accepted steps across which the balanced packing jumped (a rearrangement), since the previous row",
+            s.iter().map(|x| x.steps.rearrangements),
+        )
+        .f64(
+            "residual_step_max",
+            "",
+            "quasistatic: largest max|F|/mean contact force after any relaxation since the previous row (0 when overdamped)",
+            s.iter().map(|x| x.steps.residual_max),
         )
         .u64(
             "neighbour_builds",
@@ -435,6 +453,30 @@ pub fn runs(rows: &[(RunInfo<'_>, &RunOutput)]) -> Table {
     )
     .f64("skin", "R̄", "Verlet skin", p(|m| m.skin))
     .str(
+        "dynamics",
+        "",
+        "overdamped (positions and volumes coupled by eps_k) | quasistatic (positions at force balance, eps_k plays no role)",
+        rows.iter().map(|(i, _)| i.params.dynamics.name()),
+    )
+    .f64(
+        "force_tol",
+        "",
+        "quasistatic: force balance when max|F| <= force_tol × mean contact force",
+        p(|m| m.force_tol),
+    )
+    .f64(
+        "wall_time_limit",
+        "s",
+        "wall-time budget of the replica (0 = none)",
+        p(|m| m.wall_time_limit),
+    )
+    .u64(
+        "relax_max_iter",
+        "",
+        "cap on the preparation's relaxation iterations",
+        rows.iter().map(|(i, _)| i.params.relax_max_iter as u64),
+    )
+    .str(
         "status",
         "",
         "done | failed",
@@ -444,8 +486,14 @@ pub fn runs(rows: &[(RunInfo<'_>, &RunOutput)]) -> Table {
     .str(
         "end_reason",
         "",
-        "t_end | n_min | error",
+        "t_end | n_min | arrested | error",
         rows.iter().map(|(_, o)| o.end.reason()),
+    )
+    .opt_f64(
+        "t_star_arrest",
+        "t*",
+        "quasistatic: when the gas exchange fell for good below its arrest threshold (end_reason arrested); null otherwise",
+        rows.iter().map(|(_, o)| o.t_star_arrest),
     )
     .opt_str(
         "error",
@@ -520,7 +568,19 @@ pub fn runs(rows: &[(RunInfo<'_>, &RunOutput)]) -> Table {
         "",
         "rejected coarsening steps",
         rows.iter()
-            .map(|(_, o)| o.steps.rejected_error + o.steps.rejected_volume),
+            .map(|(_, o)| o.steps.rejected()),
+    )
+    .u64(
+        "relax_iterations_coarsening",
+        "",
+        "quasistatic: force-balance iterations of the whole coarsening (0 when overdamped)",
+        rows.iter().map(|(_, o)| o.steps.relax_iterations),
+    )
+    .u64(
+        "rearrangements",
+        "",
+        "quasistatic: accepted steps across which the packing rearranged",
+        rows.iter().map(|(_, o)| o.steps.rearrangements),
     )
     .f64(
         "wall_seconds",
@@ -566,6 +626,7 @@ pub fn schema_pages() -> Vec<(&'static str, String)> {
         t_star_final: 0.0,
         steps: Default::default(),
         removed: 0,
+        t_star_arrest: None,
     };
     let tables = [
         timeseries("", &empty),

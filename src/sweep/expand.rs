@@ -40,11 +40,7 @@ impl Replica {
 }
 
 pub fn run_id(params: &ModelParams, replica: usize) -> String {
-    let canon = toml::to_string(&ModelParams {
-        seed: 0,
-        ..params.clone()
-    })
-    .expect("parameters serialise");
+    let canon = params.identity_toml();
     blake3::hash(format!("wetfoam-replica-v1\n{canon}\nreplica={replica}").as_bytes()).to_hex()[..16].to_string()
 }
 

@@ -1,0 +1,292 @@
+//! Simulate, quasistatic limit (MODEL.md §5a): the state is the set of volumes; positions
+//! are a function of the radii, the force-balanced packing x*(R) reached from the previous
+//! one at fixed radii. Volumes advance in t* with the same adaptive Heun pair as the
+//! overdamped mode (§5), with rates G(x*(R), R) in units where K/R̄² = 1, so ε_K drops out.
+//!
+//! One step of size h (t*), from a balanced state (x0, V0) with rates G0:
+//! 1. predictor V1 = V0 + h G0; positions predicted along the previous step's path
+//!    (secant: x0 + (h/h_prev)(x0 − x_prev)), then relaxed to force balance at R1 (FIRE 2.0,
+//!    warm-started) — giving x1 = x*(R1);
+//! 2. a relaxation that moved any bubble by more than `REARRANGEMENT_DISPLACEMENT` R̄ beyond
+//!    the prediction crossed a rearrangement (x* jumped): the step is rejected and cut by 4
+//!    until it is below `EVENT_STEP`, where the jump is accepted as the packing's own
+//!    discontinuity (counted in `rearrangements`) instead of being averaged across;
+//! 3. corrector V2 = V0 + h/2 (G0 + G1) with G1 = G(x1, R1); error max_i |R2_i − R1_i|,
+//!    accepted when ≤ tol (absolute, length units); next step h · clamp(0.9 sqrt(tol/err),
+//!    0.2, 5); a volume ≤ 0 rejects and halves the step;
+//! 4. on acceptance, positions are relaxed once more at R2 (from x1: a perturbation of the
+//!    size of the error), so that the state is balanced again.
+//!
+//! Force balance: max_i |F_i| ≤ `force_tol` × the mean contact force, or no overlap left.
+//! Volumes are integrated, so Σ V is conserved to round-off as in the overdamped mode.
+
+use super::dynamics::{Dynamics, RatesScratch};
+use super::foam::{Foam, radius_of};
+use super::integrate::{StepError, StepStats};
+use super::minimize::Fire;
+use super::params::ModelParams;
+use super::partition::NeighbourList;
+
+/// A relaxation that moves a bubble farther than this (× R̄) beyond the predicted
+/// positions crossed a rearrangement.
+pub const REARRANGEMENT_DISPLACEMENT: f64 = 0.02;
+/// Steps (t*) at or below which a rearrangement is accepted as crossed. Across a jump of
+/// the rates the error estimate h/2 |G1 − G0| bounds the true error (the jump may fall
+/// anywhere in the step), so the error control still holds the crossing step to `tol`;
+/// bracketing further (1e-5 was tried) cost 2× more at φ = 0.90 without changing ⟨R⟩(t*)
+/// beyond replica noise (docs/quasistatic.md).
+pub const EVENT_STEP: f64 = 1e-3;
+/// First gas step (t*); the error control adapts it at once.
+pub const INITIAL_STEP: f64 = 1e-3;
+/// Smallest gas step (t*) before the run is declared stuck.
+pub const STEP_FLOOR: f64 = 1e-12;
+/// Iteration cap of one relaxation; a relaxation that does not converge rejects the step.
+pub const RELAX_MAX_ITER: usize = 200_000;
+
+/// Arrest (κ = 0, unjammed): the total exchange Σ_i |dV_i/dt*| has stayed below this
+/// fraction of its value at t* = 0 ...
+pub const ARREST_FRACTION: f64 = 1e-3;
+/// ... for this long (t*).
+pub const ARREST_SPAN: f64 = 5.0;
+
+/// The quasistatic stepper with its workspace; serialized without the workspace.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct Quasistatic {
+    /// Proposed next step (t*).
+    pub h: f64,
+    pub tol: f64,
+    pub force_tol: f64,
+    pub stats: StepStats,
+    /// Whether the foam's positions are at force balance for its radii.
+    balanced: bool,
+    /// The previous balanced positions and the step from them (secant predictor); none
+    /// at the start, after a removal and after a rearrangement.
+    prev: Option<(Vec<[f64; 2]>, f64)>,
+    /// Σ_i |dV_i/dt*| at the start of the last step.
+    pub activity: f64,
+    #[serde(skip)]
+    dvol0: Vec<f64>,
+    #[serde(skip)]
+    dvol1: Vec<f64>,
+    #[serde(skip)]
+    vel: Vec<[f64; 2]>,
+    #[serde(skip)]
+    predicted: Vec<[f64; 2]>,
+    #[serde(skip)]
+    trial: Option<Foam>,
+    #[serde(skip)]
+    rad2: Vec<f64>,
+    #[serde(skip)]
+    scratch: RatesScratch,
+}
+
+/// The gas rates per unit t* (K/R̄² = 1, positions not moved by them).
+pub fn gas_rates(p: &ModelParams) -> Dynamics {
+    let mut d = Dynamics::from_params(&ModelParams {
+        eps_k: 1.0,
+        frozen_positions: true,
+        ..p.clone()
+    });
+    d.mobile = false;
+    d
+}
+
+impl Quasistatic {
+    pub fn new(p: &ModelParams) -> Self {
+        Quasistatic {
+            h: INITIAL_STEP,
+            tol: p.tol,
+            force_tol: p.force_tol,
+            stats: StepStats::default(),
+            balanced: false,
+            prev: None,
+            activity: f64::NAN,
+            dvol0: vec![],
+            dvol1: vec![],
+            vel: vec![],
+            predicted: vec![],
+            trial: None,
+            rad2: vec![],
+            scratch: RatesScratch::default(),
+        }
+    }
+
+    fn fire(&self) -> Fire {
+        // FIRE's defaults: larger first steps (0.1, 0.2) made warm starts slower here
+        Fire {
+            ftol: self.force_tol,
+            max_iter: RELAX_MAX_ITER,
+            ..Fire::default()
+        }
+    }
+
+    /// The positions no longer match the radii (a removal changed them): relax before the
+    /// next step and restart the predictor.
+    pub fn radii_changed(&mut self) {
+        self.balanced = false;
+        self.prev = None;
+    }
+
+    /// Bring the foam to force balance if it is not; counted in the statistics.
+    pub fn balance(&mut self, f0: f64, foam: &mut Foam, list: &mut NeighbourList) -> Result<(), StepError> {
+        if self.balanced {
+            return Ok(());
+        }
+        let r = self.fire().minimize(f0, foam, list)?;
+        self.stats.relax_iterations += r.iterations as u64;
+        self.stats.residual_max = self.stats.residual_max.max(finite_or_zero(r.residual));
+        self.balanced = true;
+        Ok(())
+    }
+
+    /// Take one accepted step of at most `h_cap` (t*); returns the step taken.
+    pub fn step(
+        &mut self,
+        gas: &Dynamics,
+        f0: f64,
+        foam: &mut Foam,
+        list: &mut NeighbourList,
+        h_cap: f64,
+    ) -> Result<f64, StepError> {
+        self.balance(f0, foam, list)?;
+        let n = foam.len();
+        for v in [&mut self.dvol0, &mut self.dvol1, &mut self.rad2] {
+            v.resize(n, 0.0);
+        }
+        self.vel.resize(n, [0.0; 2]);
+        self.predicted.resize(n, [0.0; 2]);
+        list.ensure(&foam.pos, &foam.radius, &foam.bx)?;
+        gas.rates(
+            &foam.pos,
+            &foam.radius,
+            &foam.bx,
+            &list.pairs,
+            &mut self.vel,
+            &mut self.dvol0,
+            &mut self.scratch,
+        );
+        self.activity = self.dvol0.iter().map(|g| g.abs()).sum();
+        let fire = self.fire();
+        let mut trial = self.trial.take().unwrap_or_else(|| foam.clone());
+        let result = loop {
+            let capped = self.h >= h_cap;
+            let h = if capped { h_cap } else { self.h };
+            if h.is_nan() || h < STEP_FLOOR {
+                break Err(StepError::Underflow(h, STEP_FLOOR));
+            }
+            // 1. predictor: volumes, then positions along the previous path
+            trial.bx = foam.bx;
+            trial.vol.clear();
+            trial.vol.extend(foam.vol.iter().zip(&self.dvol0).map(|(v, g)| v + h * g));
+            if trial.vol.iter().any(|&v| v <= 0.0) {
+                self.stats.rejected_volume += 1;
+                self.h = h * 0.5;
+                continue;
+            }
+            trial.radius.clear();
+            trial.radius.extend(trial.vol.iter().map(|&v| radius_of(v)));
+            match &self.prev {
+                Some((x_prev, h_prev)) if x_prev.len() == n => {
+                    let s = h / h_prev;
+                    for ((q, x), xp) in self.predicted.iter_mut().zip(&foam.pos).zip(x_prev) {
+                        *q = [x[0] + s * (x[0] - xp[0]), x[1] + s * (x[1] - xp[1])];
+                    }
+                }
+                _ => self.predicted.copy_from_slice(&foam.pos),
+            }
+            trial.pos.clear();
+            trial.pos.extend_from_slice(&self.predicted);
+            let r = fire.minimize(f0, &mut trial, list)?;
+            self.stats.relax_iterations += r.iterations as u64;
+            if !r.converged {
+                self.stats.rejected_relax += 1;
+                self.h = h * 0.5;
+                continue;
+            }
+            // 2. a jump of x*(R): bracket it down to EVENT_STEP
+            let moved = self
+                .predicted
+                .iter()
+                .zip(&trial.pos)
+                .map(|(a, b)| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt())
+                .fold(0.0, f64::max);
+            let jumped = moved > REARRANGEMENT_DISPLACEMENT * f0;
+            if jumped && h > EVENT_STEP {
+                self.stats.rejected_rearrangement += 1;
+                self.h = (h * 0.25).max(EVENT_STEP);
+                continue;
+            }
+            // 3. corrector and error estimate
+            list.ensure(&trial.pos, &trial.radius, &trial.bx)?;
+            gas.rates(
+                &trial.pos,
+                &trial.radius,
+                &trial.bx,
+                &list.pairs,
+                &mut self.vel,
+                &mut self.dvol1,
+                &mut self.scratch,
+            );
+            let half = 0.5 * h;
+            let (mut err, mut positive) = (0.0f64, true);
+            for k in 0..n {
+                let v2 = foam.vol[k] + half * (self.dvol0[k] + self.dvol1[k]);
+                positive &= v2 > 0.0;
+                let r2 = radius_of(v2.max(0.0));
+                self.rad2[k] = r2;
+                let e = (r2 - trial.radius[k]).abs();
+                // NaN-propagating maximum
+                err = if e > err || e.is_nan() { e } else { err };
+            }
+            if !err.is_finite() {
+                break Err(StepError::NonFinite(err));
+            }
+            if !positive {
+                self.stats.rejected_volume += 1;
+                self.h = h * 0.5;
+                continue;
+            }
+            let factor = if err == 0.0 {
+                5.0
+            } else {
+                (0.9 * (self.tol / err).sqrt()).clamp(0.2, 5.0)
+            };
+            if err > self.tol {
+                self.stats.rejected_error += 1;
+                self.h = h * factor.min(1.0);
+                continue;
+            }
+            // 4. accept: volumes V2, positions from x1, balanced again at R2
+            let x0 = std::mem::take(&mut foam.pos);
+            foam.pos = std::mem::take(&mut trial.pos);
+            for k in 0..n {
+                foam.vol[k] += half * (self.dvol0[k] + self.dvol1[k]);
+            }
+            foam.radius.copy_from_slice(&self.rad2);
+            self.prev = if jumped { None } else { Some((x0, h)) };
+            if jumped {
+                self.stats.rearrangements += 1;
+            }
+            let r = fire.minimize(f0, foam, list)?;
+            let s = &mut self.stats;
+            s.relax_iterations += r.iterations as u64;
+            s.residual_max = s.residual_max.max(finite_or_zero(r.residual));
+            let next = h * factor;
+            self.h = if capped { self.h.max(next) } else { next };
+            s.accepted += 1;
+            s.dt_sum += h;
+            s.dt_min = s.dt_min.min(h);
+            s.dt_max = s.dt_max.max(h);
+            break Ok(h);
+        };
+        // keep the trial foam's allocations for the next step
+        trial.pos.clear();
+        self.trial = Some(trial);
+        result
+    }
+}
+
+/// A residual is NaN when no contact is left (nothing to balance).
+fn finite_or_zero(x: f64) -> f64 {
+    if x.is_finite() { x } else { 0.0 }
+}
