@@ -177,7 +177,9 @@ impl Quasistatic {
             // 1. predictor: volumes, then positions along the previous path
             trial.bx = foam.bx;
             trial.vol.clear();
-            trial.vol.extend(foam.vol.iter().zip(&self.dvol0).map(|(v, g)| v + h * g));
+            trial
+                .vol
+                .extend(foam.vol.iter().zip(&self.dvol0).map(|(v, g)| v + h * g));
             if trial.vol.iter().any(|&v| v <= 0.0) {
                 self.stats.rejected_volume += 1;
                 self.h = h * 0.5;

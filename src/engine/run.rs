@@ -5,12 +5,12 @@
 use super::dynamics::Dynamics;
 use super::foam::Foam;
 use super::integrate::{DT_FLOOR, Heun, StepError, StepStats};
-use super::params::DynamicsMode;
-use super::quasistatic::{ARREST_FRACTION, ARREST_SPAN, Quasistatic, gas_rates};
 use super::observe::{Distribution, Sample, Schedule, Snapshot, distribution, sample, snapshot};
+use super::params::DynamicsMode;
 use super::params::ModelParams;
 use super::partition::{BoxTooSmall, NeighbourList};
 use super::prepare::{Preparation, prepare};
+use super::quasistatic::{ARREST_FRACTION, ARREST_SPAN, Quasistatic, gas_rates};
 use super::removal::remove_vanishing;
 use std::time::Instant;
 

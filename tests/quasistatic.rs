@@ -1,0 +1,266 @@
+//! The quasistatic mode (MODEL.md §5a) against its contracts and independent limits:
+//! ε_K plays no role, gas is conserved, every state is at force balance, the gas step is
+//! second order on a smooth path, an unjammed κ = 0 packing arrests, resumption is
+//! bit-identical, and at φ = 0.90, κ = 0.1 the overdamped mode at small ε_K agrees with it.
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use wetfoam::engine::foam::Foam;
+use wetfoam::engine::minimize::Fire;
+use wetfoam::engine::observe::Schedule;
+use wetfoam::engine::params::{DynamicsMode, ModelParams};
+use wetfoam::engine::partition::NeighbourList;
+use wetfoam::engine::prepare::{prepare, triangular_lattice};
+use wetfoam::engine::quasistatic::{Quasistatic, gas_rates};
+use wetfoam::engine::run::{Coarsening, Control, End, Outcome, RunOutput, coarsen, run, run_resumable};
+use wetfoam::store::checkpoint::{self, Header};
+
+fn params(phi: f64, kappa: f64) -> ModelParams {
+    ModelParams {
+        n: 200,
+        phi,
+        kappa,
+        t_end: 3.0,
+        n_min: 30,
+        compress_time: 20.0,
+        seed: 5,
+        dynamics: DynamicsMode::Quasistatic,
+        ..ModelParams::default()
+    }
+}
+
+fn schedule() -> Schedule {
+    Schedule {
+        n_log: 12,
+        distribution_times: vec![0.0, 1.0],
+        snapshot_times: vec![0.5],
+        ..Schedule::default()
+    }
+}
+
+fn bits(o: &RunOutput) -> String {
+    format!("{o:?}")
+}
+
+#[test]
+fn eps_k_plays_no_role() {
+    let a = run(&params(0.9, 0.1), &schedule(), &mut |_| {});
+    let b = run(
+        &ModelParams {
+            eps_k: 3e-2,
+            ..params(0.9, 0.1)
+        },
+        &schedule(),
+        &mut |_| {},
+    );
+    assert!(a.end.error().is_none(), "{:?}", a.end);
+    assert!(a.steps.accepted > 20, "too short to test: {} steps", a.steps.accepted);
+    assert!(bits(&a) == bits(&b), "two ε_K gave different quasistatic outputs");
+    // and the identity ignores it too, so sweeps give both the same seeds
+    assert_eq!(
+        params(0.9, 0.1).identity_toml(),
+        ModelParams {
+            eps_k: 3e-2,
+            ..params(0.9, 0.1)
+        }
+        .identity_toml()
+    );
+}
+
+#[test]
+fn gas_is_conserved_and_every_state_is_balanced() {
+    let p = ModelParams {
+        t_end: 4.0,
+        ..params(0.9, 0.1)
+    };
+    let out = run(&p, &schedule(), &mut |_| {});
+    assert_eq!(out.end, End::TEnd);
+    assert!(out.removed > 0, "the run must exercise removals");
+    for s in &out.samples {
+        assert!(
+            s.volume_drift.abs() < 1e-12,
+            "gas drift {} at t* = {}",
+            s.volume_drift,
+            s.t_star
+        );
+        // at every output time, and after every relaxation since the previous one
+        assert!(
+            s.residual_rel <= p.force_tol,
+            "residual {} at t* = {}",
+            s.residual_rel,
+            s.t_star
+        );
+        assert!(
+            s.steps.residual_max <= p.force_tol,
+            "step residual {}",
+            s.steps.residual_max
+        );
+    }
+    assert!(out.steps.relax_iterations > 0);
+}
+
+/// A smooth path: a compressed triangular crystal with slightly polydisperse radii has no
+/// rearrangement over a short interval, so one step of size h has a local error O(h³).
+#[test]
+fn the_gas_step_is_second_order_on_a_smooth_path() {
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let r0 = 0.006;
+    let mut foam = triangular_lattice(6, 6, 1.8 * r0, r0);
+    let radius: Vec<f64> = foam.radius.iter().map(|&r| r * rng.random_range(0.93..1.07)).collect();
+    foam = Foam::new(foam.bx, foam.pos.clone(), radius);
+    let p = ModelParams {
+        kappa: 0.1,
+        tol: 1.0, // every step accepted: h is set by the test
+        force_tol: 1e-11,
+        dynamics: DynamicsMode::Quasistatic,
+        ..ModelParams::default()
+    };
+    let gas = gas_rates(&p);
+    let mut list = NeighbourList::new(p.skin * p.mean_radius);
+    let fire = Fire {
+        ftol: p.force_tol,
+        ..Fire::default()
+    };
+    fire.minimize(r0, &mut foam, &mut list).unwrap();
+    // the state after one step of h, or after 64 steps of h/64 (the reference)
+    let advance = |h: f64, steps: usize| {
+        let (mut f, mut l) = (foam.clone(), NeighbourList::new(p.skin * p.mean_radius));
+        let mut q = Quasistatic::new(&p);
+        for _ in 0..steps {
+            q.h = h;
+            let taken = q.step(&gas, r0, &mut f, &mut l, h).unwrap();
+            assert_eq!(taken, h);
+        }
+        assert_eq!(q.stats.rearrangements, 0);
+        f.radius
+    };
+    let err = |h: f64| {
+        let (one, fine) = (advance(h, 1), advance(h / 64.0, 64));
+        one.iter().zip(&fine).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max)
+    };
+    let (e1, e2) = (err(0.4), err(0.2));
+    let order = (e1 / e2).log2();
+    eprintln!("one-step errors {e1:.3e} (h = 0.4), {e2:.3e} (h = 0.2): order 2^{order:.3}");
+    assert!(e1 > 1e-12, "the test must see an error ({e1})");
+    assert!(
+        (2.6..3.4).contains(&order),
+        "local error ratio 2^{order:.2} (errors {e1:.3e}, {e2:.3e}): expected h³"
+    );
+}
+
+#[test]
+fn an_unjammed_packing_without_continuous_phase_arrests() {
+    let p = ModelParams {
+        t_end: 200.0,
+        ..params(0.80, 0.0)
+    };
+    let out = run(&p, &schedule(), &mut |_| {});
+    assert_eq!(out.end, End::Arrested, "{:?}", out.end);
+    let t = out.t_star_arrest.expect("arrest time recorded");
+    assert!(
+        t >= 0.0 && t < out.t_star_final,
+        "arrest at {t}, end at {}",
+        out.t_star_final
+    );
+    // the overdamped mode records no arrest
+    let od = run(
+        &ModelParams {
+            dynamics: DynamicsMode::Overdamped,
+            t_end: 2.0,
+            ..p.clone()
+        },
+        &schedule(),
+        &mut |_| {},
+    );
+    assert!(od.t_star_arrest.is_none() && od.end != End::Arrested);
+}
+
+#[test]
+fn resumed_quasistatic_runs_are_bit_identical() {
+    let p = params(0.9, 0.1);
+    let reference = run(&p, &schedule(), &mut |_| {});
+    let dir = std::env::temp_dir().join(format!("wetfoam-qs-ckpt-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("state.ckpt");
+    let header = Header {
+        run_id: "qs".into(),
+        program: "test".into(),
+        spec_hash: "h".into(),
+        t_star: 0.0,
+        bubbles: 0,
+        written_unix: 0,
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let mut resume: Option<Coarsening> = None;
+    let mut suspensions = 0;
+    let out = loop {
+        let gap = rng.random_range(1..=6u32);
+        let mut calls = 0;
+        let mut hook = |_: &Coarsening| {
+            calls += 1;
+            if calls >= gap {
+                Control::Suspend
+            } else {
+                Control::Continue
+            }
+        };
+        match run_resumable(&p, &schedule(), resume.take(), &mut |_| {}, &mut hook) {
+            Outcome::Finished(out) => break *out,
+            Outcome::Suspended(state) => {
+                suspensions += 1;
+                checkpoint::write(&path, &header, &*state).unwrap();
+                resume = Some(checkpoint::read::<Coarsening>(&path).unwrap().1);
+            }
+        }
+    };
+    assert!(suspensions > 10, "{suspensions} suspensions");
+    assert!(bits(&out) == bits(&reference), "resumed quasistatic run differs");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// At φ = 0.90, κ = 0.1 the overdamped mode converges in ε_K (docs/eps_k-convergence.md):
+/// from the same prepared packing it must follow the quasistatic curve, closer than the
+/// spread between replicas.
+#[test]
+fn overdamped_at_small_eps_k_follows_the_quasistatic_limit() {
+    let base = ModelParams {
+        n: 300,
+        t_end: 4.0,
+        ..params(0.9, 0.1)
+    };
+    let sched = Schedule {
+        n_log: 8,
+        ..Schedule::default()
+    };
+    let growth = |o: &RunOutput| o.samples.last().unwrap().mean_r / o.samples[0].mean_r;
+    let mut diffs = vec![];
+    let mut replicas = vec![];
+    for seed in [1, 2, 3] {
+        let p = ModelParams { seed, ..base.clone() };
+        let (foam, _) = prepare(&p).unwrap();
+        let qs = coarsen(&p, foam.clone(), &sched, &mut |_| {});
+        let od = coarsen(
+            &ModelParams {
+                dynamics: DynamicsMode::Overdamped,
+                eps_k: 6.25e-5,
+                ..p.clone()
+            },
+            foam,
+            &sched,
+            &mut |_| {},
+        );
+        assert_eq!(qs.end, End::TEnd);
+        assert_eq!(od.end, End::TEnd);
+        diffs.push((growth(&qs) - growth(&od)).abs());
+        replicas.push(growth(&qs));
+    }
+    let mean = replicas.iter().sum::<f64>() / 3.0;
+    let sd = (replicas.iter().map(|g| (g - mean).powi(2)).sum::<f64>() / 2.0).sqrt();
+    let worst = diffs.iter().cloned().fold(0.0, f64::max);
+    eprintln!("⟨R⟩ growth, quasistatic: {replicas:?}; |quasistatic − overdamped| per packing: {diffs:?}");
+    assert!(sd > 0.0);
+    assert!(
+        worst < sd,
+        "⟨R⟩ growth differs by {worst:.4} between modes on one packing; replicas spread by {sd:.4}"
+    );
+}
