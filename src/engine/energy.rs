@@ -20,6 +20,20 @@ pub fn pair_energy(f0: f64, d: f64, ri: f64, rj: f64) -> f64 {
     0.5 * f0 * (ri + rj) * e * e
 }
 
+/// The 2×2 stiffness block ∂²U/∂r_i∂r_i of one overlapping pair at separation r_ij =
+/// r_i − r_j: k n nᵀ − (f/r) t tᵀ with k = F0/(R_i + R_j), f = k (R_i + R_j − r) the
+/// repulsive force and t ⊥ n (MECHANICS.md §2). The off-diagonal blocks are its negative.
+#[inline]
+pub fn pair_stiffness(f0: f64, rij: [f64; 2], sum_r: f64) -> [[f64; 2]; 2] {
+    let r = (rij[0] * rij[0] + rij[1] * rij[1]).sqrt();
+    let n = [rij[0] / r, rij[1] / r];
+    let t = [-n[1], n[0]];
+    let k = f0 / sum_r;
+    let f_over_r = k * (sum_r - r) / r;
+    let m = |a: usize, b: usize| k * (n[a] * n[b]) - f_over_r * (t[a] * t[b]);
+    [[m(0, 0), m(0, 1)], [m(1, 0), m(1, 1)]]
+}
+
 /// Sums over contacts that come with a force evaluation.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ContactSums {

@@ -112,7 +112,9 @@ impl Quasistatic {
     }
 
     fn fire(&self) -> Fire {
-        // FIRE's defaults: larger first steps (0.1, 0.2) made warm starts slower here
+        // FIRE's defaults, measured against others at N = 500, φ = 0.90, κ = 0.1 for
+        // t* ≤ 5 (docs/quasistatic.md): dt0 0.1 or 0.2, Δt_max 1.0, 1.5 or 0.15, or a
+        // delay of 5 were all slower
         Fire {
             ftol: self.force_tol,
             max_iter: RELAX_MAX_ITER,

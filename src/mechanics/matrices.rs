@@ -65,20 +65,12 @@ fn outer(a: [f64; 2], b: [f64; 2]) -> [[f64; 2]; 2] {
     [[a[0] * b[0], a[0] * b[1]], [a[1] * b[0], a[1] * b[1]]]
 }
 
-/// Stiffness: per contact M = k n nᵀ − (f/r) t tᵀ, k = F0/(R_i+R_j), f = k (R_i + R_j − r).
+/// Stiffness: per contact M = k n nᵀ − (f/r) t tᵀ, k = F0/(R_i+R_j), f = k (R_i + R_j − r)
+/// (`energy::pair_stiffness`).
 pub fn stiffness(bb: &Backbone) -> Blocks {
     let mut k = Blocks::new(2 * bb.len());
     for c in &bb.contacts {
-        let r = (c.rij[0] * c.rij[0] + c.rij[1] * c.rij[1]).sqrt();
-        let n = [c.rij[0] / r, c.rij[1] / r];
-        let t = [-n[1], n[0]];
-        let kk = bb.f0 / c.sum_r;
-        let f = kk * (c.sum_r - r);
-        let (nn, tt) = (outer(n, n), outer(t, t));
-        let m = [
-            [kk * nn[0][0] - f / r * tt[0][0], kk * nn[0][1] - f / r * tt[0][1]],
-            [kk * nn[1][0] - f / r * tt[1][0], kk * nn[1][1] - f / r * tt[1][1]],
-        ];
+        let m = crate::engine::energy::pair_stiffness(bb.f0, c.rij, c.sum_r);
         k.add_pair(c.i, c.j, m, c.rij[1]);
     }
     k
