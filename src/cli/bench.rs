@@ -34,11 +34,22 @@ pub struct BenchArgs {
     /// Measure only the coarsening step (for profilers).
     #[arg(long)]
     pub only_coarsening: bool,
+    /// Instead: the cost of one unit of coarsening time t* in both dynamics modes
+    /// (overdamped at the default ε_K, quasistatic) at φ = 0.90, κ = 0.1 and φ = 0.875,
+    /// κ = 0, for these bubble counts, timed over `--span` after a warm-up of t* = 0.05.
+    #[arg(long, value_delimiter = ',', value_name = "SIZES")]
+    pub per_t_star: Option<Vec<usize>>,
+    /// Coarsening time timed per mode and state with `--per-t-star`.
+    #[arg(long, default_value_t = 0.2)]
+    pub span: f64,
 }
 
 pub fn main(a: BenchArgs) -> Result<i32> {
     if let Some(sizes) = &a.mechanics {
         return mechanics(sizes);
+    }
+    if let Some(sizes) = &a.per_t_star {
+        return per_t_star(sizes, a.span);
     }
     println!("wetfoam bench (one core; φ = 0.90)");
     for &n in &a.sizes {
@@ -153,6 +164,96 @@ fn coarsening(n: usize, steps: usize, time_preparation: bool) -> Result<()> {
         (heun.stats.dt_sum - a0.dt_sum) / steps as f64
     );
     Ok(())
+}
+
+/// Seconds, accepted steps and relaxation iterations per unit t* in both dynamics modes,
+/// from one FIRE-prepared packing per state, after the same warm-up.
+fn per_t_star(sizes: &[usize], span: f64) -> Result<i32> {
+    use wetfoam::engine::observe::Schedule;
+    use wetfoam::engine::params::DynamicsMode;
+    use wetfoam::engine::run::{Coarsening, Control, Outcome};
+    const WARM_UP: f64 = 0.05;
+    println!(
+        "wetfoam bench --per-t-star (one core; FIRE-prepared packings; warm-up t* = {WARM_UP}, timed over t* = {span})"
+    );
+    println!("state               N  mode                      s per t*  steps per t*  relax it. per step  ratio");
+    // stops at 0, at the warm-up's end and at the end: the last sample's step statistics
+    // are those of the timed stretch
+    let schedule = Schedule {
+        n_log: 1,
+        t_first: WARM_UP,
+        distribution_times: vec![],
+        snapshot_times: vec![],
+        final_state: false,
+        ..Schedule::default()
+    };
+    for &n in sizes {
+        for (phi, kappa) in [(0.90, 0.1), (0.875, 0.0)] {
+            let base = ModelParams {
+                n,
+                phi,
+                kappa,
+                seed: 5,
+                n_min: 2,
+                t_end: WARM_UP + span,
+                relax: wetfoam::engine::params::Relax::Fire,
+                ..ModelParams::default()
+            };
+            let (foam, _) = prepare(&base)?;
+            let mut first = f64::NAN;
+            for mode in [DynamicsMode::Overdamped, DynamicsMode::Quasistatic] {
+                let p = ModelParams {
+                    dynamics: mode,
+                    ..base.clone()
+                };
+                let mut warm = |c: &Coarsening| {
+                    if c.t_star(&p) >= WARM_UP {
+                        Control::Suspend
+                    } else {
+                        Control::Continue
+                    }
+                };
+                let c = match Coarsening::new(&p, foam.clone(), None).advance(&p, &schedule, &mut |_| {}, &mut warm) {
+                    Outcome::Suspended(c) => *c,
+                    Outcome::Finished(out) => anyhow::bail!("the warm-up ended the run: {:?}", out.end),
+                };
+                let t0 = c.t_star(&p);
+                let started = Instant::now();
+                let out = match c.advance(&p, &schedule, &mut |_| {}, &mut |_| Control::Continue) {
+                    Outcome::Finished(out) => out,
+                    Outcome::Suspended(_) => unreachable!("a hook that never suspends"),
+                };
+                let secs = started.elapsed().as_secs_f64();
+                let dt = out.t_star_final - t0;
+                // the statistics of the whole run less those of the warm-up
+                let (steps, relax) = warm_up_excluded(&out.samples, t0);
+                let per = secs / dt;
+                if first.is_nan() {
+                    first = per;
+                }
+                println!(
+                    "φ = {phi:<5} κ = {kappa:<4} {n:>6}  {:<24} {per:>9.2}  {:>12.0}  {:>18.0}  {:>5.2}",
+                    match mode {
+                        DynamicsMode::Overdamped => format!("overdamped ε_K = {:.3e}", p.eps_k),
+                        DynamicsMode::Quasistatic => format!("quasistatic tol {:.0e}", p.force_tol),
+                    },
+                    steps as f64 / dt,
+                    relax as f64 / (steps.max(1)) as f64,
+                    per / first
+                );
+            }
+        }
+    }
+    Ok(0)
+}
+
+/// Accepted steps and relaxation iterations recorded after t* = `t0` (each sample carries
+/// the statistics since the previous one).
+fn warm_up_excluded(samples: &[wetfoam::engine::observe::Sample], t0: f64) -> (u64, u64) {
+    samples
+        .iter()
+        .filter(|s| s.t_star > t0)
+        .fold((0, 0), |(a, r), s| (a + s.steps.accepted, r + s.steps.relax_iterations))
 }
 
 /// G*(ω) at 64 frequencies (contact damping, sparse Schur complement) on FIRE-prepared

@@ -199,10 +199,10 @@ impl Coarsening {
         let mut new_index = Vec::new();
         let end = 'run: loop {
             // the quasistatic state is observed at force balance
-            if let Stepper::Quasistatic(q) = &mut self.stepper {
-                if let Err(e) = q.balance(f0, &mut self.foam, &mut self.list) {
-                    break End::Failed(e.into());
-                }
+            if let Stepper::Quasistatic(q) = &mut self.stepper
+                && let Err(e) = q.balance(f0, &mut self.foam, &mut self.list)
+            {
+                break End::Failed(e.into());
             }
             // record every stop we are at
             while self.next < stops.len() && self.t >= stops[self.next].t_star * to_clock {

@@ -13,6 +13,7 @@
 //! | `phi_c`, `beta` (`_nr`) | κ = 0   | τ_c = A(φ−φ_c)^(−β), profile + seeded bootstrap over replicas |
 //! | `beta_collapse`     | sweep      | β collapsing τ_r(t*) curves of the mechanics tables (`collapse`) |
 
+pub mod censoring;
 pub mod coarsening;
 pub mod collapse;
 pub mod jamming;
