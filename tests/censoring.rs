@@ -39,6 +39,9 @@ fn scan(rng: &mut ChaCha8Rng, t_end: f64) -> Vec<(f64, Vec<Obs>)> {
         .collect()
 }
 
+/// (φ_c interval, β interval, φ_c, β) of one fit.
+type Fitted = ((f64, f64), (f64, f64), f64, f64);
+
 struct Tally {
     trials: usize,
     covered_phi_c: usize,
@@ -59,7 +62,7 @@ impl Tally {
             failed: 0,
         }
     }
-    fn add(&mut self, fit: Option<((f64, f64), (f64, f64), f64, f64)>) {
+    fn add(&mut self, fit: Option<Fitted>) {
         self.trials += 1;
         let Some((ci_p, ci_b, p, b)) = fit else {
             self.failed += 1;

@@ -154,3 +154,50 @@ fn check_passes_unchanged_and_fails_edited_reference() {
     assert_eq!(o.status.code(), Some(4));
     assert!(String::from_utf8_lossy(&o.stdout).contains("MOVED"));
 }
+
+#[test]
+fn replicas_that_end_before_tau_c_are_bounds_and_empty_references_are_refused() {
+    let bin = env!("CARGO_BIN_EXE_wetfoam");
+    let d = std::env::temp_dir().join(format!("wetfoam-censor-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    let m = d.join("m.toml");
+    // t_end far below τ_c: every replica ends (by t_end) before <R> reaches 1.5 <R>(0)
+    std::fs::write(
+        &m,
+        "schema_version = 1\n[sweep]\nname = \"c\"\nseed = 4\n[model]\nn = 150\nt_end = 1.5\nn_min = 30\neps_k = 4e-3\ncompress_time = 20.0\nkappa = 0.3\n[grid]\nphi = [0.9]\nreplicas = 3\n",
+    )
+    .unwrap();
+    let out = d.join("out");
+    common::sweep_ok(&m, &out, &[]);
+    let o = Command::new(bin).args(["fit", "--quiet"]).arg(&out).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let fits = wetfoam::store::dataset::read_all(&out.join("fits.parquet")).unwrap();
+    let col = |c: &str| wetfoam::store::dataset::column_str(&fits, c).unwrap();
+    let (q, id, est, by) = (col("quantity"), col("run_id"), col("estimate"), col("censored_by"));
+    let value = wetfoam::store::dataset::column_f64(&fits, "value").unwrap();
+    let tau: Vec<usize> = (0..q.len()).filter(|&k| q[k] == "tau_c").collect();
+    assert_eq!(tau.len(), 4, "three replicas and the grid point");
+    for &k in &tau {
+        assert_eq!(est[k], "lower_bound", "row {k}");
+        // bounded by the replicas' last t*, the t_end they ended at
+        assert!((value[k] - 1.5).abs() < 1e-9, "bound {}", value[k]);
+        if id[k].is_empty() {
+            assert_eq!(by[k], "3 of 3 replicas bounded");
+        } else {
+            assert_eq!(by[k], "t_end");
+        }
+    }
+    // a reference without quantities checks nothing: refused
+    let empty = d.join("empty.toml");
+    std::fs::write(&empty, "description = \"nothing\"\nquantity = []\n").unwrap();
+    let o = Command::new(bin)
+        .arg("check")
+        .arg(&out)
+        .arg("--against")
+        .arg(&empty)
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("holds no quantity"));
+}

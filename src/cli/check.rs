@@ -18,13 +18,19 @@ pub struct CheckArgs {
     pub bootstrap: usize,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// The censoring rule the reference was made with.
+    #[arg(long, value_enum, default_value_t = super::fit::CensoringArg::Bounds)]
+    pub censoring: super::fit::CensoringArg,
 }
 
 pub fn main(a: CheckArgs) -> Result<i32> {
     let text = std::fs::read_to_string(&a.against).with_context(|| format!("cannot read {}", a.against.display()))?;
     let r: reference::Reference =
         toml::from_str(&text).with_context(|| format!("{} is not a reference file", a.against.display()))?;
-    let (rows, _) = fit_directory(&a.dir, a.bootstrap, a.seed, None).map_err(anyhow::Error::msg)?;
+    if r.quantity.is_empty() {
+        anyhow::bail!("{} holds no quantity: nothing to check against", a.against.display());
+    }
+    let (rows, _) = fit_directory(&a.dir, a.bootstrap, a.seed, None, a.censoring.rule()).map_err(anyhow::Error::msg)?;
     let diffs = reference::check(&r, &rows);
     print!("{}", reference::render(&diffs));
     let moved = diffs.iter().filter(|d| !d.ok).count();

@@ -3,12 +3,13 @@
 use anyhow::{Context, Result};
 use clap::Args;
 use std::path::PathBuf;
-use wetfoam::fit::{fit_directory, reference, report::fits_table};
+use wetfoam::fit::report::{Censoring, fits_table};
+use wetfoam::fit::{fit_directory, reference};
 use wetfoam::store::{self, tables::SCHEMA_VERSION};
 
 #[derive(Args, Debug)]
 #[command(
-    after_help = "EXAMPLES:\n  wetfoam fit results/smoke\n  wetfoam fit results/smoke --save-reference analysis/reference/smoke.toml"
+    after_help = "EXAMPLES:\n  wetfoam fit results/smoke\n  wetfoam fit results/smoke --save-reference analysis/reference/smoke.toml\n  wetfoam fit results/jamming --censoring ignore   # today's rule, for comparison"
 )]
 pub struct FitArgs {
     /// A results directory (of `wetfoam sweep` or `wetfoam run`).
@@ -25,15 +26,35 @@ pub struct FitArgs {
     /// φ_c for the collapse of τ_r(t*) [default: the κ = 0 divergence fit's].
     #[arg(long)]
     pub phi_c: Option<f64>,
+    /// How replicas that ended before τ_c or a z crossing enter: as lower bounds
+    /// (Kaplan–Meier medians, the censored divergence fit), or ignored (dropped, the rule
+    /// before bounds were handled; for comparison only: its intervals are too narrow).
+    #[arg(long, value_enum, default_value_t = CensoringArg::Bounds)]
+    pub censoring: CensoringArg,
     /// Print nothing but errors.
     #[arg(long)]
     pub quiet: bool,
 }
 
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+pub enum CensoringArg {
+    Bounds,
+    Ignore,
+}
+
+impl CensoringArg {
+    pub fn rule(self) -> Censoring {
+        match self {
+            CensoringArg::Bounds => Censoring::Bounds,
+            CensoringArg::Ignore => Censoring::Ignore,
+        }
+    }
+}
+
 pub fn print_rows(rows: &[wetfoam::fit::FitRow]) {
     println!(
-        "{:<22} {:>7} {:>6} {:>6} {:>12} {:>10} {:>25} {:>4}  note",
-        "quantity", "phi", "kappa", "n", "value", "stderr", "95% interval", "reps"
+        "{:<22} {:>7} {:>6} {:>6} {:>13} {:>10} {:>25} {:>4} {:>9} {:>9}  note",
+        "quantity", "phi", "kappa", "n", "value", "stderr", "95% interval", "reps", "bounded", "loo"
     );
     for r in rows.iter().filter(|r| r.run_id.is_empty()) {
         let ci = if r.ci_low.is_finite() {
@@ -42,29 +63,52 @@ pub fn print_rows(rows: &[wetfoam::fit::FitRow]) {
             "–".into()
         };
         let f = |x: f64| if x.is_nan() { "–".to_string() } else { format!("{x}") };
+        // a bound is printed as ">= value"
+        let value = if r.estimate == "lower_bound" {
+            format!(">={:.5}", r.value)
+        } else {
+            format!("{:.5}", r.value)
+        };
+        let bounded = r
+            .censored_by
+            .split(' ')
+            .next()
+            .filter(|c| c.parse::<u64>().is_ok())
+            .unwrap_or("–");
+        let loo = if r.loo_shift.is_nan() {
+            "–".to_string()
+        } else {
+            format!("{:.2e}", r.loo_shift)
+        };
         println!(
-            "{:<22} {:>7} {:>6} {:>6} {:>12.5} {:>10.2e} {:>25} {:>4}  {}",
+            "{:<22} {:>7} {:>6} {:>6} {:>13} {:>10.2e} {:>25} {:>4} {:>9} {:>9}  {}",
             r.quantity,
             f(r.phi),
             f(r.kappa),
             f(r.n),
-            r.value,
+            value,
             r.stderr,
             ci,
             r.n_replicas,
+            bounded,
+            loo,
             r.note
         );
     }
 }
 
 pub fn main(a: FitArgs) -> Result<i32> {
-    let (rows, slopes) = fit_directory(&a.dir, a.bootstrap, a.seed, a.phi_c)
+    let (rows, slopes) = fit_directory(&a.dir, a.bootstrap, a.seed, a.phi_c, a.censoring.rule())
         .map_err(anyhow::Error::msg)
         .with_context(|| format!("cannot fit {}", a.dir.display()))?;
     let md = vec![
         ("wetfoam.version".to_string(), env!("CARGO_PKG_VERSION").to_string()),
         ("wetfoam.schema_version".to_string(), SCHEMA_VERSION.to_string()),
         ("wetfoam.bootstrap_seed".to_string(), a.seed.to_string()),
+        (
+            "wetfoam.censoring".to_string(),
+            format!("{:?}", a.censoring).to_lowercase(),
+        ),
     ];
     store::write_table(&fits_table(&rows), &a.dir.join("fits.parquet"), &md)?;
     store::write_table(&slopes, &a.dir.join("local_slopes.parquet"), &md)?;

@@ -25,6 +25,13 @@ pub struct RefEntry {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stderr: Option<f64>,
     pub tol: f64,
+    /// `lower_bound` when the value only bounds the quantity (absent for a value); a change
+    /// of kind counts as a move.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub estimate: Option<String>,
+    /// Leave-one-φ-out shift of φ_c and β when the fit reported one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub loo_shift: Option<f64>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -59,6 +66,8 @@ pub fn from_rows(rows: &[FitRow], description: &str) -> Reference {
             value: r.value,
             stderr: opt(r.stderr),
             tol: 1e-9 * r.value.abs() + 1e-12,
+            estimate: (r.estimate != "value").then(|| r.estimate.to_string()),
+            loo_shift: opt(r.loo_shift),
         })
         .collect();
     Reference {
@@ -81,8 +90,9 @@ pub fn check(reference: &Reference, rows: &[FitRow]) -> Vec<Diff> {
         .quantity
         .iter()
         .map(|e| {
-            let new = now.quantity.iter().find(|n| key(n) == key(e)).map(|n| n.value);
-            let ok = new.is_some_and(|v| (v - e.value).abs() <= e.tol);
+            let found = now.quantity.iter().find(|n| key(n) == key(e));
+            let new = found.map(|n| n.value);
+            let ok = found.is_some_and(|n| (n.value - e.value).abs() <= e.tol && n.estimate == e.estimate);
             Diff {
                 entry: e.clone(),
                 new,
@@ -104,6 +114,7 @@ pub fn render(diffs: &[Diff]) -> String {
             .iter()
             .filter_map(|(k, v)| v.map(|v| format!("{k}={v}")))
             .collect();
+        let bound = if e.estimate.is_some() { ">=" } else { "" };
         let (now, diff, rel) = match d.new {
             Some(v) => (
                 format!("{v:.6e}"),
@@ -113,10 +124,10 @@ pub fn render(diffs: &[Diff]) -> String {
             None => ("missing".into(), "–".into(), "–".into()),
         };
         s += &format!(
-            "{:<22} {:<34} {:>14.6e} {:>14} {:>11} {:>9}  {}\n",
+            "{:<22} {:<34} {:>14} {:>14} {:>11} {:>9}  {}\n",
             e.quantity,
             g.join(" "),
-            e.value,
+            format!("{bound}{:.6e}", e.value),
             now,
             diff,
             rel,

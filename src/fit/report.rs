@@ -1,10 +1,12 @@
 //! From a results directory to fit rows (and back to tables).
 
+use super::censoring::{Median, Obs, km_median};
 use super::coarsening::{TAU_C_FACTOR, coarsening_time, exponents, late_window, local_slope, z_crossing};
-use super::jamming::divergence;
+use super::jamming::{censored_divergence, divergence};
 use super::lsq::t95;
 use crate::store::dataset::{column_f64, column_str, read_all};
 use crate::store::table::Table;
+use rand::{RngExt, SeedableRng};
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -28,6 +30,25 @@ pub struct FitRow {
     /// R² of a line fit, or the bootstrap size, as the method says (NaN when none).
     pub gof: f64,
     pub note: String,
+    /// `value`, or `lower_bound` when the event (τ_c, a z crossing) was not seen: for a
+    /// replica the t* it ended at, for a grid point the bound on the median.
+    pub estimate: &'static str,
+    /// Why a replica's event time is only a bound (its end_reason), or for a grid point the
+    /// number of its replicas that are bounds ("" when none).
+    pub censored_by: String,
+    /// Largest change of the value when one gas fraction is left out of the fit (NaN when
+    /// not computed).
+    pub loo_shift: f64,
+}
+
+/// How fits treat replicas that ended before an event (τ_c, a z crossing).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Censoring {
+    /// As lower bounds: Kaplan–Meier medians per grid point, the censored divergence fit.
+    #[default]
+    Bounds,
+    /// Dropped (the rule before censoring was handled), for comparison.
+    Ignore,
 }
 
 struct Series {
@@ -35,6 +56,9 @@ struct Series {
     key: [f64; 4],
     t_end: f64,
     n_min: f64,
+    /// The replica's last t* and why it ended.
+    t_final: f64,
+    end_reason: String,
     t: Vec<f64>,
     r: Vec<f64>,
     r_nr: Vec<f64>,
@@ -47,9 +71,10 @@ fn load(dir: &Path) -> Result<Vec<Series>, String> {
     let runs = read_all(&dir.join("runs.parquet")).map_err(|e| e.to_string())?;
     let ids = column_str(&runs, "run_id")?;
     let status = column_str(&runs, "status")?;
-    let cols = ["phi", "kappa", "n", "eps_k", "t_end", "n_min"].map(|c| column_f64(&runs, c));
-    let [phi, kappa, n, eps, t_end, n_min] = cols;
-    let (phi, kappa, n, eps, t_end, n_min) = (phi?, kappa?, n?, eps?, t_end?, n_min?);
+    let cols = ["phi", "kappa", "n", "eps_k", "t_end", "n_min", "t_star_final"].map(|c| column_f64(&runs, c));
+    let [phi, kappa, n, eps, t_end, n_min, t_final] = cols;
+    let (phi, kappa, n, eps, t_end, n_min, t_final) = (phi?, kappa?, n?, eps?, t_end?, n_min?, t_final?);
+    let end_reason = column_str(&runs, "end_reason")?;
     let parts = dir.join("timeseries");
     let mut out = vec![];
     for (k, id) in ids.iter().enumerate() {
@@ -73,6 +98,8 @@ fn load(dir: &Path) -> Result<Vec<Series>, String> {
             key: [phi[k], kappa[k], n[k], eps[k]],
             t_end: t_end[k],
             n_min: n_min[k],
+            t_final: t_final[k],
+            end_reason: end_reason[k].clone(),
             t: pick("t_star")?,
             r: pick("mean_r")?,
             r_nr: pick("mean_r_nr")?,
@@ -104,7 +131,65 @@ fn row(q: &str, s_key: [f64; 4], run_id: &str, value: f64, method: &str) -> FitR
         window_hi: f64::NAN,
         gof: f64::NAN,
         note: String::new(),
+        estimate: "value",
+        censored_by: String::new(),
+        loo_shift: f64::NAN,
     }
+}
+
+/// Bootstrap resamples of a grid point's Kaplan–Meier median.
+const KM_BOOTSTRAP: usize = 200;
+
+/// The Kaplan–Meier median of a grid point's replica event times, with a 95% bootstrap
+/// percentile interval (open above when more than 2.5% of the resampled medians are only
+/// bounds); a lower bound when fewer than half of the replicas saw the event.
+fn km_summary(q: &str, key: [f64; 4], obs: &[Obs], event: &str, seed: u64) -> FitRow {
+    let method = format!(
+        "Kaplan–Meier median over replicas ({event}; a replica that ended first is a bound at its last t*), 95% bootstrap percentile interval"
+    );
+    let mut r = row(q, key, "", f64::NAN, &method);
+    r.n_replicas = obs.len() as u64;
+    let bounded = obs.iter().filter(|o| !o.observed).count();
+    if bounded > 0 {
+        r.censored_by = format!("{bounded} of {} replicas bounded", obs.len());
+    }
+    match km_median(obs) {
+        None => r.note = "no replica".into(),
+        Some(Median::Value(v)) => r.value = v,
+        Some(Median::AtLeast(v)) => {
+            r.value = v;
+            r.estimate = "lower_bound";
+            r.note = format!("{event} seen in fewer than half of the replicas: the median exceeds {v:.4}");
+        }
+    }
+    if obs.len() >= 2 && r.value.is_finite() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let mut vals = Vec::with_capacity(KM_BOOTSTRAP);
+        let mut open = 0usize;
+        let mut resample = Vec::with_capacity(obs.len());
+        for _ in 0..KM_BOOTSTRAP {
+            resample.clear();
+            resample.extend((0..obs.len()).map(|_| obs[rng.random_range(0..obs.len())]));
+            match km_median(&resample) {
+                Some(Median::Value(v)) => vals.push(v),
+                Some(Median::AtLeast(v)) => {
+                    open += 1;
+                    vals.push(v)
+                }
+                None => {}
+            }
+        }
+        use statrs::statistics::{Data, OrderStatistics};
+        let mut d = Data::new(vals);
+        r.ci_low = d.quantile(0.025);
+        r.ci_high = if open as f64 > 0.025 * KM_BOOTSTRAP as f64 {
+            f64::INFINITY
+        } else {
+            d.quantile(0.975)
+        };
+        r.gof = KM_BOOTSTRAP as f64;
+    }
+    r
 }
 
 /// Mean, standard error and 95% t interval of replica values.
@@ -137,9 +222,20 @@ fn summarise(q: &str, key: [f64; 4], vals: &[f64], total: usize, method: &str) -
     r
 }
 
-/// Replicas of one grid point (keyed by the bits of φ, κ, n, ε_K): their count and the
-/// replica values of each quantity.
-type Group = (usize, BTreeMap<&'static str, Vec<f64>>);
+/// Replicas of one grid point (keyed by the bits of φ, κ, n, ε_K): their count, the replica
+/// values of each quantity, and the event times with their censoring.
+type Group = (
+    usize,
+    BTreeMap<&'static str, Vec<f64>>,
+    BTreeMap<&'static str, Vec<Obs>>,
+);
+
+/// The event quantities, whose replica values may be bounds.
+const EVENTS: [(&str, &str); 3] = [
+    ("tau_c", "<R> reaching 1.5 <R>(0)"),
+    ("tau_c_nr", "<R>_nr reaching 1.5 <R>_nr(0)"),
+    ("z_cross", "z dropping below 4"),
+];
 
 /// Fit everything in a results directory; also returns the local-slope series.
 /// `phi_c` fixes φ_c for the β collapse; otherwise the divergence fit's φ_c is used.
@@ -148,6 +244,7 @@ pub fn fit_directory(
     bootstrap: usize,
     seed: u64,
     phi_c: Option<f64>,
+    censoring: Censoring,
 ) -> Result<(Vec<FitRow>, Table), String> {
     let series = load(dir)?;
     let mut rows = vec![];
@@ -162,12 +259,11 @@ pub fn fit_directory(
         let tc_nr = coarsening_time(&s.t, &s.r_nr);
         let m_tc = format!("first t* with <R> >= {TAU_C_FACTOR} <R>(0), interpolated in ln t*");
         for (q, v) in [("tau_c", tc), ("tau_c_nr", tc_nr)] {
-            let mut r = row(q, s.key, &s.run_id, v.unwrap_or(f64::NAN), &m_tc);
+            let r = event_row(q, s, v, &m_tc);
             if let Some(v) = v {
                 g.1.entry(q).or_default().push(v);
-            } else {
-                r.note = "never reached".into();
             }
+            g.2.entry(q).or_default().push(obs_of(v, s));
             rows.push(r);
         }
         let lo = late_window(tc, s.t_end);
@@ -206,17 +302,8 @@ pub fn fit_directory(
             }
         }
         let (zc, below) = z_crossing(&s.t, &s.z);
-        let mut r = row(
-            "z_cross",
-            s.key,
-            &s.run_id,
-            zc.unwrap_or(f64::NAN),
-            "first t* with z < 4, linear in t*",
-        );
-        if zc.is_none() {
-            r.note = "z never below 4".into();
-        }
-        rows.push(r);
+        rows.push(event_row("z_cross", s, zc, "first t* with z < 4, linear in t*"));
+        g.2.entry("z_cross").or_default().push(obs_of(zc, s));
         rows.push(row(
             "z_below_fraction",
             s.key,
@@ -237,8 +324,8 @@ pub fn fit_directory(
     }
     // grid-point summaries
     let mut jam_by_kappa: BTreeMap<u64, Vec<(f64, &'static str)>> = BTreeMap::new();
-    let mut tau_by_phi: BTreeMap<u64, (f64, Vec<f64>, Vec<f64>)> = BTreeMap::new();
-    for (gk, (total, vals)) in &groups {
+    let mut tau_by_phi: BTreeMap<u64, (f64, Vec<Obs>, Vec<Obs>)> = BTreeMap::new();
+    for (gi, (gk, (total, vals, events))) in groups.iter().enumerate() {
         let key = gk.map(f64::from_bits);
         for q in [
             "tau_c",
@@ -249,6 +336,13 @@ pub fn fit_directory(
             "z_cross",
             "z_below_fraction",
         ] {
+            if censoring == Censoring::Bounds
+                && let Some((_, event)) = EVENTS.iter().find(|e| e.0 == q)
+            {
+                let obs = events.get(q).cloned().unwrap_or_default();
+                rows.push(km_summary(q, key, &obs, event, seed.wrapping_add(gi as u64)));
+                continue;
+            }
             let v = vals.get(q).cloned().unwrap_or_default();
             rows.push(summarise(q, key, &v, *total, "mean over replicas, 95% t interval"));
         }
@@ -274,8 +368,8 @@ pub fn fit_directory(
         jam_by_kappa.entry(key[1].to_bits()).or_default().push((key[0], class));
         if key[1] == 0.0 {
             let e = tau_by_phi.entry(key[0].to_bits()).or_insert((key[0], vec![], vec![]));
-            e.1.extend(vals.get("tau_c").cloned().unwrap_or_default());
-            e.2.extend(vals.get("tau_c_nr").cloned().unwrap_or_default());
+            e.1.extend(events.get("tau_c").cloned().unwrap_or_default());
+            e.2.extend(events.get("tau_c_nr").cloned().unwrap_or_default());
         }
     }
     for (kb, list) in &jam_by_kappa {
@@ -304,41 +398,11 @@ pub fn fit_directory(
     }
     if tau_by_phi.len() >= 4 {
         for (suffix, pick) in [("", 1usize), ("_nr", 2usize)] {
-            let samples: Vec<(f64, Vec<f64>)> = tau_by_phi
+            let samples: Vec<(f64, Vec<Obs>)> = tau_by_phi
                 .values()
                 .map(|(p, a, b)| (*p, if pick == 1 { a.clone() } else { b.clone() }))
                 .collect();
-            let method = "tau_c = A (phi - phi_c)^-beta: profile over phi_c, OLS in log space; bootstrap over replicas";
-            match divergence(&samples, bootstrap, seed) {
-                Ok(d) => {
-                    for (q, v, se, ci) in [
-                        ("phi_c", d.phi_c, d.se_phi_c, d.ci_phi_c),
-                        ("beta", d.beta, d.se_beta, d.ci_beta),
-                    ] {
-                        let mut r = row(
-                            &format!("{q}{suffix}"),
-                            [f64::NAN, 0.0, f64::NAN, f64::NAN],
-                            "",
-                            v,
-                            method,
-                        );
-                        (r.stderr, r.ci_low, r.ci_high, r.gof) = (se, ci.0, ci.1, d.bootstrap as f64);
-                        r.n_replicas = samples.iter().map(|s| s.1.len() as u64).sum();
-                        rows.push(r);
-                    }
-                }
-                Err(e) => {
-                    let mut r = row(
-                        &format!("phi_c{suffix}"),
-                        [f64::NAN, 0.0, f64::NAN, f64::NAN],
-                        "",
-                        f64::NAN,
-                        method,
-                    );
-                    r.note = e;
-                    rows.push(r);
-                }
-            }
+            rows.extend(divergence_rows(&samples, suffix, bootstrap, seed, censoring));
         }
     }
     let mech = dir.join("mechanics");
@@ -350,6 +414,95 @@ pub fn fit_directory(
         rows.push(beta_collapse(dir, &mech, phi_c.or(fitted), &series)?);
     }
     Ok((rows, slopes_table(&slopes)))
+}
+
+/// A replica's event time as an observation: seen, or bounded by the t* the replica ended at.
+fn obs_of(v: Option<f64>, s: &Series) -> Obs {
+    v.map_or(Obs::bound(s.t_final), Obs::observed)
+}
+
+/// The per-replica row of an event time: its value, or the bound and why.
+fn event_row(q: &str, s: &Series, v: Option<f64>, method: &str) -> FitRow {
+    let mut r = row(q, s.key, &s.run_id, v.unwrap_or(s.t_final), method);
+    if v.is_none() {
+        r.estimate = "lower_bound";
+        r.censored_by = s.end_reason.clone();
+        r.note = format!("not reached by t* = {:.4} (ended by {})", s.t_final, s.end_reason);
+        if s.end_reason == "arrested" {
+            r.note += ": coarsening arrested, the event will not come";
+        }
+    }
+    r
+}
+
+/// φ_c and β of the κ = 0 divergence (suffix "" for τ_c, "_nr" for τ_c^nr).
+fn divergence_rows(
+    samples: &[(f64, Vec<Obs>)],
+    suffix: &str,
+    bootstrap: usize,
+    seed: u64,
+    censoring: Censoring,
+) -> Vec<FitRow> {
+    let nan_key = [f64::NAN, 0.0, f64::NAN, f64::NAN];
+    let total: u64 = samples.iter().map(|s| s.1.len() as u64).sum();
+    let failed = |method: &str, e: String| {
+        let mut r = row(&format!("phi_c{suffix}"), nan_key, "", f64::NAN, method);
+        r.note = e;
+        vec![r]
+    };
+    if censoring == Censoring::Ignore {
+        let method = "tau_c = A (phi - phi_c)^-beta: profile over phi_c, OLS of ln(mean tau_c); replicas without tau_c dropped; bootstrap over replicas";
+        let kept: Vec<(f64, Vec<f64>)> = samples
+            .iter()
+            .map(|(p, o)| (*p, o.iter().filter(|x| x.observed).map(|x| x.t).collect()))
+            .collect();
+        return match divergence(&kept, bootstrap, seed) {
+            Ok(d) => [
+                ("phi_c", d.phi_c, d.se_phi_c, d.ci_phi_c),
+                ("beta", d.beta, d.se_beta, d.ci_beta),
+            ]
+            .into_iter()
+            .map(|(q, v, se, ci)| {
+                let mut r = row(&format!("{q}{suffix}"), nan_key, "", v, method);
+                (r.stderr, r.ci_low, r.ci_high, r.gof) = (se, ci.0, ci.1, d.bootstrap as f64);
+                r.n_replicas = kept.iter().map(|s| s.1.len() as u64).sum();
+                r.note = "--censoring ignore: intervals ignore the replicas that ended before tau_c".into();
+                r
+            })
+            .collect(),
+            Err(e) => failed(method, e),
+        };
+    }
+    let method = "tau_c = A (phi - phi_c)^-beta: censored maximum likelihood of ln tau_c (replicas that ended first are bounds), profiled over phi_c; 95% profile-likelihood interval, bootstrap standard error";
+    match censored_divergence(samples, bootstrap, seed) {
+        Ok(d) => [
+            ("phi_c", d.phi_c, d.se_phi_c, d.ci_phi_c, d.loo_phi_c),
+            ("beta", d.beta, d.se_beta, d.ci_beta, d.loo_beta),
+        ]
+        .into_iter()
+        .map(|(q, v, se, ci, loo)| {
+            let mut r = row(&format!("{q}{suffix}"), nan_key, "", v, method);
+            (r.stderr, r.ci_low, r.ci_high, r.gof, r.loo_shift) = (se, ci.0, ci.1, d.bootstrap as f64, loo);
+            r.n_replicas = total;
+            if d.bounded > 0 {
+                r.censored_by = format!("{} of {total} replicas bounded", d.bounded);
+            }
+            let mut notes = vec![format!("scatter of ln tau_c {:.3}", d.sigma)];
+            if d.open_high && q == "phi_c" {
+                notes.push("interval reaches the smallest phi: phi_c just below it is not excluded".into());
+            }
+            if d.loo_outside {
+                notes.push(format!(
+                    "WARNING: leaving one phi out moves phi_c by up to {:.2e} and beta by up to {:.3}, outside the interval",
+                    d.loo_phi_c, d.loo_beta
+                ));
+            }
+            r.note = notes.join("; ");
+            r
+        })
+        .collect(),
+        Err(e) => failed(method, e),
+    }
 }
 
 /// The collapse exponent β of τ_r(t*) curves, one per φ (means over replicas).
@@ -524,5 +677,23 @@ pub fn fits_table(rows: &[FitRow]) -> Table {
         "",
         "caveats: never reached, no window, classification",
         rows.iter().map(|r| r.note.as_str()),
+    )
+    .str(
+        "estimate",
+        "",
+        "value, or lower_bound: the event (tau_c, tau_c_nr, z_cross) was not seen; a replica's value is then the t* it ended at, a grid point's the bound on its median",
+        rows.iter().map(|r| r.estimate),
+    )
+    .str(
+        "censored_by",
+        "",
+        "a replica's bound: why it ended first (t_end | n_min | arrested); a grid point or fit: how many of its replicas are bounds; empty when none",
+        rows.iter().map(|r| r.censored_by.as_str()),
+    )
+    .f64(
+        "loo_shift",
+        "quantity's",
+        "phi_c and beta: the largest change when one gas fraction is left out (NaN otherwise)",
+        rows.iter().map(|r| r.loo_shift),
     )
 }
