@@ -7,7 +7,11 @@
 //!   "\n" + run_id), for the replica's ChaCha8 stream.
 
 use super::manifest::{AxisValue, Manifest, ManifestError, canonical_f64};
-use crate::engine::params::ModelParams;
+use crate::engine::params::{DEFAULT_EPS_K, DynamicsMode, ModelParams};
+
+/// Cost of a unit of t* in the quasistatic mode over the overdamped mode at the default
+/// ε_K, as `wetfoam bench --per-t-star` measured it (5–7× at N = 500–2000).
+const QUASISTATIC_COST_RATIO: f64 = 6.0;
 use serde::Deserialize;
 use toml::Value;
 
@@ -33,9 +37,15 @@ impl Replica {
         }
     }
 
-    /// Relative cost: bubble-steps ∝ n · t_end / ε_K.
+    /// Relative cost: bubble-steps ∝ n · t_end / ε_K in the overdamped mode; in the
+    /// quasistatic mode, where ε_K plays no role, the overdamped cost at the default ε_K
+    /// times the ratio `wetfoam bench --per-t-star` measures (docs/quasistatic.md).
     pub fn cost(&self) -> f64 {
-        self.params.n as f64 * self.params.t_end / self.params.eps_k
+        let p = &self.params;
+        match p.dynamics {
+            DynamicsMode::Overdamped => p.n as f64 * p.t_end / p.eps_k,
+            DynamicsMode::Quasistatic => QUASISTATIC_COST_RATIO * p.n as f64 * p.t_end / DEFAULT_EPS_K,
+        }
     }
 }
 
