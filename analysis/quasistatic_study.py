@@ -19,7 +19,8 @@ import numpy as np
 import pandas as pd
 
 root = Path(sys.argv[1] if len(sys.argv) > 1 else "results/quasistatic")
-DEFAULT_TOL = "qs-ftol1e-4"
+# the overdamped mode is compared with the tightest tolerance that agrees with its neighbours
+REFERENCE_TOL = "qs-ftol1e-4"
 
 
 def load(variant_dir: Path) -> pd.DataFrame:
@@ -69,11 +70,11 @@ for case_dir in sorted(p for p in root.iterdir() if p.is_dir()):
         c = compare(da, variants[b])
         ok = c["r_rel"] < 2 and c["z"] < 2
         print(f"| {tol} | {da.seed.nunique()} | {c['t'][0]:.2g}–{c['t'][1]:.3g} ({c['t'][2]}) | {end.r_rel.mean():.4f} | {end.z.mean():.4f} | {da.groupby('seed').seconds.first().mean():.0f} | {c['r_rel']:.2f} | {c['z']:.2f} | {'yes' if ok else 'no'} |")
-    if DEFAULT_TOL not in variants:
+    if REFERENCE_TOL not in variants:
         continue
-    q = variants[DEFAULT_TOL]
+    q = variants[REFERENCE_TOL]
     ods = sorted((k for k in variants if k.startswith("od-")), key=lambda k: -float(k.split("eps")[1]))
-    print(f"\nOverdamped against quasistatic ({DEFAULT_TOL.split('ftol')[1]}), same packings:\n")
+    print(f"\nOverdamped against quasistatic ({REFERENCE_TOL.split('ftol')[1]}), same packings:\n")
     print("| ε_K | replicas | t* compared | max dev ⟨R⟩ | max dev z | mean abs Δ⟨R⟩/⟨R⟩0 | mean abs Δz | wall s per replica | agrees |")
     print("|---|---|---|---|---|---|---|---|---|")
     for k in ods:

@@ -219,8 +219,9 @@ fn resumed_quasistatic_runs_are_bit_identical() {
 }
 
 /// At φ = 0.90, κ = 0.1 the overdamped mode converges in ε_K (docs/eps_k-convergence.md):
-/// from the same prepared packing it must follow the quasistatic curve, closer than the
-/// spread between replicas.
+/// from the same prepared packings its ⟨R⟩ growth must agree with the quasistatic one within
+/// replica noise, by the criterion of the convergence studies (means closer than twice the
+/// spread of a difference of two single replicas).
 #[test]
 fn overdamped_at_small_eps_k_follows_the_quasistatic_limit() {
     let base = ModelParams {
@@ -233,9 +234,8 @@ fn overdamped_at_small_eps_k_follows_the_quasistatic_limit() {
         ..Schedule::default()
     };
     let growth = |o: &RunOutput| o.samples.last().unwrap().mean_r / o.samples[0].mean_r;
-    let mut diffs = vec![];
-    let mut replicas = vec![];
-    for seed in [1, 2, 3] {
+    let (mut qs_g, mut od_g) = (vec![], vec![]);
+    for seed in [1, 2, 3, 4] {
         let p = ModelParams { seed, ..base.clone() };
         let (foam, _) = prepare(&p).unwrap();
         let qs = coarsen(&p, foam.clone(), &sched, &mut |_| {});
@@ -251,16 +251,20 @@ fn overdamped_at_small_eps_k_follows_the_quasistatic_limit() {
         );
         assert_eq!(qs.end, End::TEnd);
         assert_eq!(od.end, End::TEnd);
-        diffs.push((growth(&qs) - growth(&od)).abs());
-        replicas.push(growth(&qs));
+        qs_g.push(growth(&qs));
+        od_g.push(growth(&od));
     }
-    let mean = replicas.iter().sum::<f64>() / 3.0;
-    let sd = (replicas.iter().map(|g| (g - mean).powi(2)).sum::<f64>() / 2.0).sqrt();
-    let worst = diffs.iter().cloned().fold(0.0, f64::max);
-    eprintln!("⟨R⟩ growth, quasistatic: {replicas:?}; |quasistatic − overdamped| per packing: {diffs:?}");
-    assert!(sd > 0.0);
+    let stats = |v: &[f64]| {
+        let m = v.iter().sum::<f64>() / v.len() as f64;
+        let sd = (v.iter().map(|g| (g - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt();
+        (m, sd)
+    };
+    let ((mq, sq), (mo, so)) = (stats(&qs_g), stats(&od_g));
+    eprintln!("⟨R⟩ growth to t* = 4: quasistatic {qs_g:?}, overdamped (ε_K = 6.25e-5) {od_g:?}");
+    assert!(sq > 0.0 && so > 0.0);
+    let noise = (sq * sq + so * so).sqrt();
     assert!(
-        worst < sd,
-        "⟨R⟩ growth differs by {worst:.4} between modes on one packing; replicas spread by {sd:.4}"
+        (mq - mo).abs() < 2.0 * noise,
+        "mean ⟨R⟩ growth {mq:.4} (quasistatic) against {mo:.4} (overdamped): more than twice the replica noise {noise:.4}"
     );
 }

@@ -162,7 +162,7 @@ pub const DEFAULT_EPS_K: f64 = 1.25e-4;
 
 /// Default force-balance tolerance of the quasistatic mode, chosen by the study in
 /// docs/quasistatic.md.
-pub const DEFAULT_FORCE_TOL: f64 = 1e-4;
+pub const DEFAULT_FORCE_TOL: f64 = 1e-3;
 
 /// The literature's bubble count: 3000 for κ = 0, 10000 otherwise (MODEL.md §6).
 pub fn protocol_n(kappa: f64) -> usize {

@@ -146,7 +146,8 @@ impl Table {
                 c.data.data_type(),
                 if c.unit.is_empty() { "–" } else { c.unit },
                 if c.nullable { "yes" } else { "no" },
-                c.doc
+                // a bare | would end the cell
+                c.doc.replace('|', "\\|")
             );
         }
         s
