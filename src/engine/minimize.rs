@@ -134,9 +134,24 @@ impl Default for Fire {
     }
 }
 
+/// How often (iterations) `Fire::minimize_until` asks whether to give up.
+const STOP_CHECK_EVERY: usize = 16;
+
 impl Fire {
     /// Minimise with unit masses, semi-implicit Euler, initial delay and half step back.
     pub fn minimize(&self, f0: f64, foam: &mut Foam, list: &mut NeighbourList) -> Result<RelaxReport, BoxTooSmall> {
+        self.minimize_until(f0, foam, list, &mut |_| false)
+    }
+
+    /// `minimize`, giving up (not converged) as soon as `give_up(positions)` says so; it is
+    /// asked every `STOP_CHECK_EVERY` iterations.
+    pub fn minimize_until(
+        &self,
+        f0: f64,
+        foam: &mut Foam,
+        list: &mut NeighbourList,
+        give_up: &mut dyn FnMut(&[[f64; 2]]) -> bool,
+    ) -> Result<RelaxReport, BoxTooSmall> {
         let n = foam.len();
         let mut v = vec![[0.0f64; 2]; n];
         let mut f = vec![[0.0f64; 2]; n];
@@ -202,6 +217,9 @@ impl Fire {
             list.ensure(&foam.pos, &foam.radius, &foam.bx)?;
             s = forces::<true>(&foam.pos, &foam.radius, &foam.bx, &list.pairs, f0, &mut f);
             converged = converged_now(&f, &s);
+            if !converged && it % STOP_CHECK_EVERY == 0 && give_up(&foam.pos) {
+                break;
+            }
         }
         Ok(RelaxReport {
             iterations: it,

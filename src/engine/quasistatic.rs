@@ -200,24 +200,27 @@ impl Quasistatic {
             }
             trial.pos.clear();
             trial.pos.extend_from_slice(&self.predicted);
-            let r = fire.minimize(f0, &mut trial, list)?;
+            // 2. a jump of x*(R): bracket it down to EVENT_STEP. Above EVENT_STEP the
+            // relaxation gives up as soon as a bubble has moved that far (the step will be
+            // cut anyway), which spares the long relaxations that follow a jump.
+            let limit = REARRANGEMENT_DISPLACEMENT * f0;
+            let predicted = &self.predicted;
+            let far = |x: &[[f64; 2]]| moved_beyond(predicted, x) > limit;
+            let r = if h > EVENT_STEP {
+                fire.minimize_until(f0, &mut trial, list, &mut |x| far(x))?
+            } else {
+                fire.minimize(f0, &mut trial, list)?
+            };
             self.stats.relax_iterations += r.iterations as u64;
-            if !r.converged {
-                self.stats.rejected_relax += 1;
-                self.h = h * 0.5;
-                continue;
-            }
-            // 2. a jump of x*(R): bracket it down to EVENT_STEP
-            let moved = self
-                .predicted
-                .iter()
-                .zip(&trial.pos)
-                .map(|(a, b)| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt())
-                .fold(0.0, f64::max);
-            let jumped = moved > REARRANGEMENT_DISPLACEMENT * f0;
+            let jumped = far(&trial.pos);
             if jumped && h > EVENT_STEP {
                 self.stats.rejected_rearrangement += 1;
                 self.h = (h * 0.25).max(EVENT_STEP);
+                continue;
+            }
+            if !r.converged {
+                self.stats.rejected_relax += 1;
+                self.h = h * 0.5;
                 continue;
             }
             // 3. corrector and error estimate
@@ -288,6 +291,14 @@ impl Quasistatic {
         self.trial = Some(trial);
         result
     }
+}
+
+/// The largest displacement of a bubble from `a` to `b`.
+fn moved_beyond(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(a, b)| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt())
+        .fold(0.0, f64::max)
 }
 
 /// A residual is NaN when no contact is left (nothing to balance).
