@@ -30,6 +30,7 @@ def load(variant_dir: Path) -> pd.DataFrame:
         runs = pd.read_parquet(ts.parent / "runs.parquet")
         df["seed"] = int(ts.parent.name[4:])
         df["r_rel"] = df["mean_r"] / df["mean_r"].iloc[0]
+        df["n_rel"] = df["n"] / df["n"].iloc[0]
         df["seconds"] = runs["wall_seconds"].iloc[0]
         frames.append(df)
     return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
@@ -39,7 +40,7 @@ def compare(a: pd.DataFrame, b: pd.DataFrame):
     """Largest deviations (replica-sd units) of r_rel and z, mean |Δ|, the t* range."""
     ka, kb = a.seed.nunique(), b.seed.nunique()
     out = {}
-    for col in ["r_rel", "z"]:
+    for col in ["r_rel", "z", "n_rel"]:
         ga = a.groupby("t_star")[col].agg(["mean", "std", "count"])
         gb = b.groupby("t_star")[col].agg(["mean", "std", "count"])
         m = ga.add_suffix("_a").join(gb.add_suffix("_b"), how="inner")
@@ -75,9 +76,9 @@ for case_dir in sorted(p for p in root.iterdir() if p.is_dir()):
     q = variants[REFERENCE_TOL]
     ods = sorted((k for k in variants if k.startswith("od-")), key=lambda k: -float(k.split("eps")[1]))
     print(f"\nOverdamped against quasistatic ({REFERENCE_TOL.split('ftol')[1]}), same packings:\n")
-    print("| ε_K | replicas | t* compared | max dev ⟨R⟩ | max dev z | mean abs Δ⟨R⟩/⟨R⟩0 | mean abs Δz | wall s per replica | agrees |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("| ε_K | replicas | t* compared | max dev ⟨R⟩ | max dev z | max dev N | mean abs Δ⟨R⟩/⟨R⟩0 | mean abs Δz | wall s per replica | agrees (⟨R⟩, z, N) |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for k in ods:
         c = compare(variants[k], q)
-        ok = c["r_rel"] < 2 and c["z"] < 2
-        print(f"| {k.split('eps')[1]} | {variants[k].seed.nunique()} | {c['t'][0]:.2g}–{c['t'][1]:.3g} ({c['t'][2]}) | {c['r_rel']:.2f} | {c['z']:.2f} | {c['r_rel_abs']:.4f} | {c['z_abs']:.4f} | {variants[k].groupby('seed').seconds.first().mean():.0f} | {'yes' if ok else 'no'} |")
+        yn = lambda x: "yes" if x < 2 else "no"
+        print(f"| {k.split('eps')[1]} | {variants[k].seed.nunique()} | {c['t'][0]:.2g}–{c['t'][1]:.3g} ({c['t'][2]}) | {c['r_rel']:.2f} | {c['z']:.2f} | {c['n_rel']:.2f} | {c['r_rel_abs']:.4f} | {c['z_abs']:.4f} | {variants[k].groupby('seed').seconds.first().mean():.0f} | {yn(c['r_rel'])}, {yn(c['z'])}, {yn(c['n_rel'])} |")

@@ -3,14 +3,18 @@
 //!
 //! | quantity            | level      | method |
 //! |---------------------|------------|--------|
-//! | `tau_c`, `tau_c_nr` | replica    | first t* with ⟨R⟩ ≥ 1.5 ⟨R⟩(0), interpolated in ln t* |
+//! | `tau_c`, `tau_c_nr` | replica    | first t* with ⟨R⟩ ≥ 1.5 ⟨R⟩(0), interpolated in ln t*; a lower bound (the last t*) when the replica ended first |
 //! | `alpha`, `nu`       | replica    | OLS of ln⟨R⟩ (ln N) on ln t* over t* ≥ max(3τ_c, t_end/10), N ≥ n_min |
 //! | `alpha_plus_nu_over_d` | replica | α + ν/D: 0 in a scaling state (N ∝ t*^(−Dα)) |
-//! | `z_cross`, `z_below_fraction` | replica | first t* with z < 4; t* fraction with z < 4 |
-//! | all of the above    | grid point | mean over replicas, standard error, 95% t interval |
+//! | `z_cross`, `z_below_fraction` | replica | first t* with z < 4 (a bound when never); t* fraction with z < 4 |
+//! | `tau_c`, `tau_c_nr`, `z_cross` | grid point | Kaplan–Meier median (`censoring`), bootstrap interval; a bound when fewer than half saw the event |
+//! | the others          | grid point | mean over replicas, standard error, 95% t interval |
 //! | `jamming`           | grid point | stays_jammed / unjams / fluctuates (z crossings) |
 //! | `phi_c_bracket_low/high` | per κ | highest φ that unjams, lowest that stays jammed |
-//! | `phi_c`, `beta` (`_nr`) | κ = 0   | τ_c = A(φ−φ_c)^(−β), profile + seeded bootstrap over replicas |
+//! | `phi_c`, `beta` (`_nr`) | κ = 0   | τ_c = A(φ−φ_c)^(−β), censored maximum likelihood profiled over φ_c, profile-likelihood intervals, seeded bootstrap, leave-one-φ-out (`jamming`) |
+//!
+//! `Censoring::Ignore` (`wetfoam fit --censoring ignore`) restores the earlier rules for the
+//! event times (replicas without the event dropped, means, least squares) for comparison.
 //! | `beta_collapse`     | sweep      | β collapsing τ_r(t*) curves of the mechanics tables (`collapse`) |
 
 pub mod censoring;
