@@ -6,7 +6,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::path::PathBuf;
 use wetfoam::engine::observe::Schedule;
-use wetfoam::engine::params::{MeanField, ModelParams};
+use wetfoam::engine::params::{DynamicsMode, MeanField, ModelParams};
 use wetfoam::engine::run::{Coarsening, Control, Outcome, RunOutput, run, run_resumable};
 use wetfoam::store::checkpoint::{self, CheckpointError, Header};
 
@@ -95,6 +95,14 @@ fn resumed_runs_are_bit_identical_to_uninterrupted_ones() {
         ("harmonic", params(0.1, MeanField::Harmonic, true)),
         ("free perimeter", params(0.1, MeanField::FreePerimeter, true)),
         ("continuous only", params(0.3, MeanField::Harmonic, false)),
+        (
+            "quasistatic",
+            ModelParams {
+                dynamics: DynamicsMode::Quasistatic,
+                t_end: 3.0,
+                ..params(0.1, MeanField::Harmonic, true)
+            },
+        ),
     ];
     for (name, p) in cases {
         let reference = run(&p, &schedule(), &mut |_| {});

@@ -1,7 +1,7 @@
 //! The quasistatic mode (MODEL.md §5a) against its contracts and independent limits:
 //! ε_K plays no role, gas is conserved, every state is at force balance, the gas step is
-//! second order on a smooth path, an unjammed κ = 0 packing arrests, resumption is
-//! bit-identical, and at φ = 0.90, κ = 0.1 the overdamped mode at small ε_K agrees with it.
+//! second order on a smooth path, an unjammed κ = 0 packing arrests (bit-identical resumption
+//! is tested with the overdamped mode's in tests/checkpoint.rs), and at φ = 0.90, κ = 0.1 the overdamped mode at small ε_K agrees with it.
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -12,8 +12,7 @@ use wetfoam::engine::params::{DynamicsMode, ModelParams};
 use wetfoam::engine::partition::NeighbourList;
 use wetfoam::engine::prepare::{prepare, triangular_lattice};
 use wetfoam::engine::quasistatic::{Quasistatic, gas_rates};
-use wetfoam::engine::run::{Coarsening, Control, End, Outcome, RunOutput, coarsen, run, run_resumable};
-use wetfoam::store::checkpoint::{self, Header};
+use wetfoam::engine::run::{End, RunOutput, coarsen, run};
 
 fn params(phi: f64, kappa: f64) -> ModelParams {
     ModelParams {
@@ -173,49 +172,6 @@ fn an_unjammed_packing_without_continuous_phase_arrests() {
         &mut |_| {},
     );
     assert!(od.t_star_arrest.is_none() && od.end != End::Arrested);
-}
-
-#[test]
-fn resumed_quasistatic_runs_are_bit_identical() {
-    let p = params(0.9, 0.1);
-    let reference = run(&p, &schedule(), &mut |_| {});
-    let dir = std::env::temp_dir().join(format!("wetfoam-qs-ckpt-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join("state.ckpt");
-    let header = Header {
-        run_id: "qs".into(),
-        program: "test".into(),
-        spec_hash: "h".into(),
-        t_star: 0.0,
-        bubbles: 0,
-        written_unix: 0,
-    };
-    let mut rng = ChaCha8Rng::seed_from_u64(9);
-    let mut resume: Option<Coarsening> = None;
-    let mut suspensions = 0;
-    let out = loop {
-        let gap = rng.random_range(1..=6u32);
-        let mut calls = 0;
-        let mut hook = |_: &Coarsening| {
-            calls += 1;
-            if calls >= gap {
-                Control::Suspend
-            } else {
-                Control::Continue
-            }
-        };
-        match run_resumable(&p, &schedule(), resume.take(), &mut |_| {}, &mut hook) {
-            Outcome::Finished(out) => break *out,
-            Outcome::Suspended(state) => {
-                suspensions += 1;
-                checkpoint::write(&path, &header, &*state).unwrap();
-                resume = Some(checkpoint::read::<Coarsening>(&path).unwrap().1);
-            }
-        }
-    };
-    assert!(suspensions > 10, "{suspensions} suspensions");
-    assert!(bits(&out) == bits(&reference), "resumed quasistatic run differs");
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 /// At φ = 0.90, κ = 0.1 the overdamped mode converges in ε_K (docs/eps_k-convergence.md):

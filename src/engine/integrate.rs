@@ -67,6 +67,14 @@ impl StepStats {
         self.residual_max = self.residual_max.max(s.residual_max);
     }
 
+    /// Count an accepted step of size h.
+    pub fn accept(&mut self, h: f64) {
+        self.accepted += 1;
+        self.dt_sum += h;
+        self.dt_min = self.dt_min.min(h);
+        self.dt_max = self.dt_max.max(h);
+    }
+
     /// Every rejected step, whatever the reason.
     pub fn rejected(&self) -> u64 {
         self.rejected_error + self.rejected_volume + self.rejected_rearrangement + self.rejected_relax
@@ -89,6 +97,16 @@ pub enum StepError {
     Underflow(f64, f64),
     #[error(transparent)]
     BoxTooSmall(#[from] BoxTooSmall),
+}
+
+/// The step-size controller of MODEL.md §5: the next step is h · this, from the error
+/// estimate `err` of a step against the tolerance.
+pub fn step_factor(tol: f64, err: f64) -> f64 {
+    if err == 0.0 {
+        5.0
+    } else {
+        (0.9 * (tol / err).sqrt()).clamp(0.2, 5.0)
+    }
 }
 
 /// Smallest step (mechanical time) before the run is declared stuck.
@@ -240,11 +258,7 @@ impl Heun {
                 self.dt = h * 0.5;
                 continue;
             }
-            let factor = if err == 0.0 {
-                5.0
-            } else {
-                (0.9 * (self.tol / err).sqrt()).clamp(0.2, 5.0)
-            };
+            let factor = step_factor(self.tol, err);
             if err > self.tol {
                 self.stats.rejected_error += 1;
                 self.dt = h * factor.min(1.0);
@@ -263,11 +277,7 @@ impl Heun {
             }
             let next = h * factor;
             self.dt = if capped { self.dt.max(next) } else { next };
-            let s = &mut self.stats;
-            s.accepted += 1;
-            s.dt_sum += h;
-            s.dt_min = s.dt_min.min(h);
-            s.dt_max = s.dt_max.max(h);
+            self.stats.accept(h);
             return Ok(h);
         }
     }

@@ -22,7 +22,7 @@
 
 use super::dynamics::{Dynamics, RatesScratch};
 use super::foam::{Foam, radius_of};
-use super::integrate::{StepError, StepStats};
+use super::integrate::{StepError, StepStats, step_factor};
 use super::minimize::Fire;
 use super::params::ModelParams;
 use super::partition::NeighbourList;
@@ -253,11 +253,7 @@ impl Quasistatic {
                 self.h = h * 0.5;
                 continue;
             }
-            let factor = if err == 0.0 {
-                5.0
-            } else {
-                (0.9 * (self.tol / err).sqrt()).clamp(0.2, 5.0)
-            };
+            let factor = step_factor(self.tol, err);
             if err > self.tol {
                 self.stats.rejected_error += 1;
                 self.h = h * factor.min(1.0);
@@ -280,10 +276,7 @@ impl Quasistatic {
             s.residual_max = s.residual_max.max(finite_or_zero(r.residual));
             let next = h * factor;
             self.h = if capped { self.h.max(next) } else { next };
-            s.accepted += 1;
-            s.dt_sum += h;
-            s.dt_min = s.dt_min.min(h);
-            s.dt_max = s.dt_max.max(h);
+            s.accept(h);
             break Ok(h);
         };
         // keep the trial foam's allocations for the next step
