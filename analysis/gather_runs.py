@@ -20,5 +20,5 @@ for r in sorted(root.rglob("runs.parquet")):
     runs.append(t)
 if not runs:
     sys.exit(f"{root}: no runs.parquet below it")
-pq.write_table(pa.concat_tables(runs), out / "runs.parquet")
+pq.write_table(pa.concat_tables(runs), out / "runs.parquet", compression="zstd")
 print(f"{len(runs)} runs gathered into {out}")

@@ -123,7 +123,18 @@ fn bad_parameters_are_clear_errors_and_write_nothing() {
         (vec!["--t-end", "0"], "`t_end`"),
         (vec!["--tol", "0"], "`tol`"),
         (vec!["--eps-k", "nan"], "`eps_k`"),
-        (vec!["--snapshot-times", "-1"], "output times"),
+        (
+            vec!["--snapshot-times", "-1"],
+            "`--snapshot-times`: times must be finite and >= 0",
+        ),
+        (vec!["--phi", "1.2"], "`phi` = 1.2: expected a number in (0, 1)"),
+        (vec!["--n", "200", "--n-min", "300"], "expected at least n_min"),
+        (
+            vec!["--t-end", "50", "--distribution-times", "0,80"],
+            "80 is beyond t-end = 50",
+        ),
+        (vec!["--force-tol", "2"], "`force_tol`"),
+        (vec!["--n-log", "100000000"], "`--n-log` = 100000000: expected at most"),
     ] {
         let d = tmpdir("bad").join("out");
         let o = Command::new(BIN)

@@ -179,13 +179,9 @@ pub fn main(a: RunArgs) -> Result<i32> {
     let p = a.params();
     p.validate().context("invalid parameters")?;
     let sched = a.schedule();
-    if let Some(t) = sched
-        .distribution_times
-        .iter()
-        .chain(&sched.snapshot_times)
-        .find(|t| !(t.is_finite() && **t >= 0.0))
-    {
-        bail!("output times must be finite and >= 0, got {t}");
+    if let Err(e) = sched.check(p.t_end) {
+        // the key names are those of the flags
+        bail!("{}", e.replace('_', "-").replacen('`', "`--", 1));
     }
     std::fs::create_dir_all(&a.out).with_context(|| format!("cannot create output directory {}", a.out.display()))?;
     let id = run_id(&p);

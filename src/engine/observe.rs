@@ -181,7 +181,45 @@ pub struct Stop {
     pub snapshot: bool,
 }
 
+/// The largest number of log-spaced or linear output times a schedule may ask for.
+pub const MAX_OUTPUT_TIMES: usize = 1_000_000;
+
 impl Schedule {
+    /// Check the schedule against a run's end: every requested time within [0, t_end] and
+    /// at most `MAX_OUTPUT_TIMES` stops. The error names the key.
+    pub fn check(&self, t_end: f64) -> Result<(), String> {
+        if self.n_log > MAX_OUTPUT_TIMES {
+            return Err(format!("`n_log` = {}: expected at most {MAX_OUTPUT_TIMES}", self.n_log));
+        }
+        if self.dt_linear > 0.0 && t_end / self.dt_linear > MAX_OUTPUT_TIMES as f64 {
+            return Err(format!(
+                "`dt_linear` = {}: t_end / dt_linear = {:.3e} output times, expected at most {MAX_OUTPUT_TIMES}",
+                self.dt_linear,
+                t_end / self.dt_linear
+            ));
+        }
+        for (name, times) in [
+            ("distribution_times", &self.distribution_times),
+            ("snapshot_times", &self.snapshot_times),
+        ] {
+            if times.len() > MAX_OUTPUT_TIMES {
+                return Err(format!(
+                    "`{name}`: {} times, expected at most {MAX_OUTPUT_TIMES}",
+                    times.len()
+                ));
+            }
+            if let Some(t) = times.iter().find(|&&t| !(t.is_finite() && t >= 0.0)) {
+                return Err(format!("`{name}`: times must be finite and >= 0, found {t}"));
+            }
+            if let Some(t) = times.iter().find(|&&t| t > t_end) {
+                return Err(format!(
+                    "`{name}`: {t} is beyond t_end = {t_end} (it would never be recorded)"
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// The sorted stops in [0, t_end] (t = 0 and t_end always included); times closer
     /// than 1e-12 t_end are merged.
     pub fn stops(&self, t_end: f64) -> Vec<Stop> {

@@ -164,6 +164,9 @@ pub const DEFAULT_EPS_K: f64 = 1.25e-4;
 /// docs/quasistatic.md.
 pub const DEFAULT_FORCE_TOL: f64 = 1e-3;
 
+/// The largest bubble count accepted (a replica's state is then about 1 GB).
+pub const MAX_BUBBLES: usize = 10_000_000;
+
 /// The literature's bubble count: 3000 for κ = 0, 10000 otherwise (MODEL.md §6).
 pub fn protocol_n(kappa: f64) -> usize {
     if kappa == 0.0 { 3000 } else { 10_000 }
@@ -193,7 +196,13 @@ impl ModelParams {
             }
         }
         let fin = |x: f64| x.is_finite();
-        check(fin(self.phi) && self.phi > 0.0, "phi", self.phi, "a finite number > 0")?;
+        // φ ≥ 1 is no foam, and the continuous-phase term (∝ 1 − φ) would change sign
+        check(
+            fin(self.phi) && self.phi > 0.0 && self.phi < 1.0,
+            "phi",
+            self.phi,
+            "a number in (0, 1)",
+        )?;
         check(
             fin(self.kappa) && self.kappa >= 0.0,
             "kappa",
@@ -201,6 +210,18 @@ impl ModelParams {
             "a finite number >= 0",
         )?;
         check(self.n >= 2, "n", self.n as f64, "an integer >= 2")?;
+        check(
+            self.n <= MAX_BUBBLES,
+            "n",
+            self.n as f64,
+            "at most 10000000 bubbles (MAX_BUBBLES)",
+        )?;
+        check(
+            self.n >= self.n_min,
+            "n",
+            self.n as f64,
+            "at least n_min (a run ends as soon as fewer than n_min bubbles are left)",
+        )?;
         check(
             fin(self.mean_radius) && self.mean_radius > 0.0,
             "mean_radius",

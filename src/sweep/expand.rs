@@ -76,9 +76,31 @@ pub fn points(m: &Manifest) -> usize {
 }
 
 /// Every replica of the manifest, grid points in axis order, replicas within a point.
+/// The most replicas a manifest may expand into.
+pub const MAX_REPLICAS: usize = 1_000_000;
+
 pub fn expand(m: &Manifest) -> Result<Vec<Replica>, ManifestError> {
+    let at = |key: &str, message: String| ManifestError {
+        file: m.file.clone(),
+        line: m.lines.get(key).copied().unwrap_or(0),
+        message,
+    };
+    // counted without overflow before anything is allocated
+    let total = m
+        .axes
+        .iter()
+        .try_fold(m.replicas, |acc, (_, v)| acc.checked_mul(v.len()))
+        .filter(|&t| t <= MAX_REPLICAS);
+    let Some(total) = total else {
+        let count: f64 = m.axes.iter().map(|(_, v)| v.len() as f64).product::<f64>() * m.replicas as f64;
+        return Err(at(
+            "[grid]",
+            format!("the grid expands into {count:.3e} replicas; at most {MAX_REPLICAS} are accepted"),
+        ));
+    };
     let n_points = points(m);
-    let mut out = Vec::with_capacity(n_points * m.replicas);
+    let mut out = Vec::with_capacity(total);
+    let mut override_hits = vec![0usize; m.overrides.len()];
     let mut idx = vec![0usize; m.axes.len()];
     for _ in 0..n_points {
         let point: Vec<(String, AxisValue)> = m
@@ -92,12 +114,13 @@ pub fn expand(m: &Manifest) -> Result<Vec<Replica>, ManifestError> {
             t.insert(k.clone(), v.to_toml());
         }
         let mut hits = vec![];
-        for o in &m.overrides {
+        for (oi, o) in m.overrides.iter().enumerate() {
             if o.when.iter().all(|(k, w)| matches(t.get(k), w)) {
                 for (k, v) in &o.set {
                     t.insert(k.clone(), v.clone());
                 }
                 hits.push(o.line);
+                override_hits[oi] += 1;
             }
         }
         let err = |key: &str, message: String| {
@@ -123,6 +146,7 @@ pub fn expand(m: &Manifest) -> Result<Vec<Replica>, ManifestError> {
                 message: format!("at {}: {e}", label(&point)),
             }
         })?;
+        check_schedule(&base, m).map_err(|(key, e)| at(key, format!("at {}: {e}", label(&point))))?;
         for r in 0..m.replicas {
             let id = run_id(&base, r);
             let seed = replica_seed(m.seed, &id);
@@ -143,7 +167,37 @@ pub fn expand(m: &Manifest) -> Result<Vec<Replica>, ManifestError> {
             idx[a] = 0;
         }
     }
+    if let Some((o, _)) = m.overrides.iter().zip(&override_hits).find(|(_, h)| **h == 0) {
+        return Err(ManifestError {
+            file: m.file.clone(),
+            line: o.line,
+            message: "[[override]] matches no grid point: its `where` names values the grid does not have".into(),
+        });
+    }
     Ok(out)
+}
+
+/// The output schedule and the mechanics ages against one replica's t_end; the error comes
+/// with the manifest key whose line it names.
+fn check_schedule(p: &ModelParams, m: &Manifest) -> Result<(), (&'static str, String)> {
+    if let Some(mech) = &m.mechanics
+        && let Some(a) = mech.ages.iter().find(|&&a| a > p.t_end)
+    {
+        return Err((
+            "ages",
+            format!(
+                "mechanics age {a} is beyond t_end = {} (it would never be reached)",
+                p.t_end
+            ),
+        ));
+    }
+    m.schedule.check(p.t_end).map_err(|e| {
+        let key = ["distribution_times", "snapshot_times", "n_log", "dt_linear"]
+            .into_iter()
+            .find(|k| e.contains(&format!("`{k}`")))
+            .unwrap_or("[output]");
+        (if m.lines.contains_key(key) { key } else { "[output]" }, e)
+    })
 }
 
 fn label(point: &[(String, AxisValue)]) -> String {

@@ -371,6 +371,7 @@ pub fn parse(file: &str, src: &str) -> Result<Manifest, ManifestError> {
         axes.push((key.clone(), vals));
     }
     let replicas = replicas.ok_or_else(|| cx.err_at(raw.grid.span().start, "[grid] needs `replicas = <count>`"))?;
+    lines.insert("[grid]".into(), cx.line(raw.grid.span().start));
     let mut overrides = vec![];
     for o in &raw.overrides {
         let line = cx.line(o.span().start);
@@ -390,6 +391,15 @@ pub fn parse(file: &str, src: &str) -> Result<Manifest, ManifestError> {
         }
         let mut set = toml::Table::new();
         for (k, v) in &r.set {
+            if axes.iter().any(|(a, _)| a == k.get_ref()) {
+                return Err(cx.err_at(
+                    k.span().start,
+                    format!(
+                        "[[override]] `set` changes the grid axis `{}`: two grid points would become one replica set; change the axis values instead",
+                        k.get_ref()
+                    ),
+                ));
+            }
             cx.check_param(k, v.get_ref(), &defaults)?;
             set.insert(k.get_ref().clone(), v.get_ref().clone());
         }
@@ -397,6 +407,7 @@ pub fn parse(file: &str, src: &str) -> Result<Manifest, ManifestError> {
     }
     let mut schedule = Schedule::default();
     if let Some(o) = &raw.output {
+        lines.insert("[output]".into(), cx.line(o.span().start));
         let o = o.get_ref();
         if let Some(n) = &o.n_log {
             if *n.get_ref() < 0 {
@@ -432,6 +443,7 @@ pub fn parse(file: &str, src: &str) -> Result<Manifest, ManifestError> {
             ("snapshot_times", &o.snapshot_times, &mut schedule.snapshot_times),
         ] {
             if let Some(ts) = v {
+                lines.insert(name.into(), cx.line(ts.span().start));
                 if let Some(t) = ts.get_ref().iter().find(|t| !(t.is_finite() && **t >= 0.0)) {
                     return Err(cx.err_at(
                         ts.span().start,
@@ -445,6 +457,7 @@ pub fn parse(file: &str, src: &str) -> Result<Manifest, ManifestError> {
     let mut mechanics = None;
     if let Some(mspec) = &raw.mechanics {
         let r = mspec.get_ref();
+        lines.insert("ages".into(), cx.line(r.ages.span().start));
         if r.ages.get_ref().is_empty() {
             return Err(cx.err_at(r.ages.span().start, "`ages`: expected at least one age"));
         }
