@@ -5,7 +5,9 @@ use wetfoam::sweep::expand::{expand, points};
 use wetfoam::sweep::manifest::{AxisValue, parse};
 
 fn manifest(grid: &str, extra: &str) -> String {
-    format!("schema_version = 1\n[sweep]\nname = \"t\"\nseed = 7\n[model]\nn = 100\nn_min = 50\n[grid]\n{grid}\n{extra}")
+    format!(
+        "schema_version = 1\n[sweep]\nname = \"t\"\nseed = 7\n[model]\nn = 100\nn_min = 50\n[grid]\n{grid}\n{extra}"
+    )
 }
 
 #[test]

@@ -9,7 +9,7 @@
 //! | `z_cross`, `z_below_fraction` | replica | first t* with z < 4 (a bound when never); t* fraction with z < 4 |
 //! | `tau_c`, `tau_c_nr`, `z_cross` | grid point | Kaplan–Meier median (`censoring`), bootstrap interval; a bound when fewer than half saw the event |
 //! | the others          | grid point | mean over replicas, standard error, 95% t interval |
-//! | `jamming`           | grid point | stays_jammed / unjams / fluctuates (z crossings) |
+//! | `jamming`           | grid point | stays_jammed / unjams / fluctuates (z crossings; an arrested replica has unjammed for good) |
 //! | `phi_c_bracket_low/high` | per κ | highest φ that unjams, lowest that stays jammed |
 //! | `phi_c`, `beta` (`_nr`) | κ = 0   | τ_c = A(φ−φ_c)^(−β), censored maximum likelihood profiled over φ_c, profile-likelihood intervals, seeded bootstrap, leave-one-φ-out (`jamming`) |
 //!

@@ -315,6 +315,12 @@ pub fn fit_directory(
         g.1.entry("crossed")
             .or_default()
             .push(if zc.is_some() { 1.0 } else { 0.0 });
+        // an arrested replica (quasistatic, κ = 0) has unjammed for good, however little of
+        // its run was left after the crossing
+        let arrested = s.end_reason == "arrested";
+        g.1.entry("arrested")
+            .or_default()
+            .push(if arrested { 1.0 } else { 0.0 });
         if let Some(v) = zc {
             g.1.entry("z_cross").or_default().push(v);
         }
@@ -348,9 +354,10 @@ pub fn fit_directory(
         }
         let crossed = vals.get("crossed").cloned().unwrap_or_default();
         let frac = vals.get("z_below_fraction").cloned().unwrap_or_default();
+        let arrested = vals.get("arrested").cloned().unwrap_or_default();
         let class = if crossed.iter().all(|&c| c == 0.0) {
             "stays_jammed"
-        } else if crossed.iter().all(|&c| c == 1.0) && frac.iter().all(|&f| f > 0.5) {
+        } else if crossed.iter().all(|&c| c == 1.0) && frac.iter().zip(&arrested).all(|(&f, &a)| f > 0.5 || a == 1.0) {
             "unjams"
         } else {
             "fluctuates"
