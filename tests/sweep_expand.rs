@@ -110,3 +110,18 @@ fn ten_thousand_replicas_expand() {
     let plan = expand(&m).unwrap();
     assert_eq!(plan.len(), 131 * 3 * 25);
 }
+
+/// Replica identities are part of the data contract: a results directory is resumed by
+/// them. The smoke sweep's ids and seeds, pinned (they are those of the builds before the
+/// quasistatic mode existed: its stored reference fits reproduced to 1e-9 after it came).
+#[test]
+fn overdamped_ids_and_seeds_are_pinned() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/smoke.toml");
+    let (m, _) = wetfoam::sweep::manifest::load(&path).unwrap();
+    let plan = expand(&m).unwrap();
+    assert_eq!(plan[0].run_id, PINNED_ID);
+    assert_eq!(plan[0].seed, PINNED_SEED);
+}
+
+const PINNED_ID: &str = "f2dc30f0cf6570f9";
+const PINNED_SEED: u64 = 18308344645071318741;
