@@ -159,12 +159,18 @@ fn shard_partitions_are_exact_for_any_count() {
 }
 
 #[test]
-fn a_held_lock_stops_a_second_orchestrator_and_a_stale_one_is_taken_over() {
+fn a_held_lock_stops_a_second_orchestrator_and_merge_and_a_dead_holders_file_is_no_lock() {
     let (m, out) = setup("lock");
     std::fs::create_dir_all(&out).unwrap();
     let host = wetfoam::store::lock::hostname();
     // held by a live process (this test)
-    std::fs::write(out.join(".wetfoam.lock"), format!("{} {host}\n", std::process::id())).unwrap();
+    let held = wetfoam::store::lock::DirLock::acquire(&out).unwrap();
+    // a second taker in the same process fails too: the lock is per open file, atomic
+    let again = wetfoam::store::lock::DirLock::acquire(&out);
+    assert!(
+        matches!(again, Err(wetfoam::store::lock::LockError::Held { .. })),
+        "two holders"
+    );
     let o = common::sweep_output(&m, &out, &[]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{err}");
@@ -173,7 +179,20 @@ fn a_held_lock_stops_a_second_orchestrator_and_a_stale_one_is_taken_over() {
         "{err}"
     );
     assert!(!out.join("runs.parquet").exists());
-    // left by a process that is gone
+    // merge takes it too
+    let o = Command::new(BIN)
+        .arg("merge")
+        .arg(&m)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("locked by pid"),
+        "merge ignored the lock"
+    );
+    drop(held);
+    // a lock file left by a process that is gone (its lock went with it)
     std::fs::write(out.join(".wetfoam.lock"), format!("4194303999 {host}\n")).unwrap();
     sweep(&m, &out, "2");
     assert!(!out.join(".wetfoam.lock").exists(), "the lock is released at the end");

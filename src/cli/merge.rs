@@ -20,6 +20,12 @@ pub fn main(a: MergeArgs) -> Result<i32> {
     let (m, src) = manifest::load(&a.manifest)?;
     let plan = expand::expand(&m)?;
     let out = a.out.unwrap_or_else(|| PathBuf::from("results").join(&m.name));
+    // not while a local sweep (or another merge) works in the directory
+    let _lock = if out.is_dir() {
+        Some(wetfoam::store::lock::DirLock::acquire(&out)?)
+    } else {
+        None
+    };
     let rows = exec::merge(&m, &src, &plan, &out)?;
     let ds = Dataset::open(&out);
     let done = plan.iter().filter(|r| ds.state(&r.run_id) == PartState::Done).count();

@@ -1,6 +1,8 @@
-//! An exclusive lock on a results directory for local orchestrators: a lock file created
-//! with `create_new` that holds the owner's pid and host. A lock left by a dead process on
-//! this host is taken over; any other held lock is an error naming its holder.
+//! An exclusive lock on a results directory for local orchestrators (`sweep`, `merge`): an
+//! advisory file lock on `.wetfoam.lock`, which names the holder's pid and host. The kernel
+//! releases it when its process ends, so a crashed sweep leaves nothing to take over, and
+//! taking it is atomic: of two processes at once, one gets it and the other an error naming
+//! the holder.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -22,6 +24,10 @@ pub enum LockError {
 
 pub struct DirLock {
     path: PathBuf,
+    /// Holds the advisory lock (`File::try_lock`) for as long as it is open: the kernel
+    /// releases it when the process ends, however it ends, so a lock is never stale and two
+    /// processes can never both hold it.
+    _file: std::fs::File,
 }
 
 pub fn hostname() -> String {
@@ -30,33 +36,30 @@ pub fn hostname() -> String {
         .unwrap_or_else(|_| "unknown".into())
 }
 
-fn alive(pid: u32) -> bool {
-    Path::new(&format!("/proc/{pid}")).exists()
-}
-
 impl DirLock {
+    /// Take the directory's lock, or say who holds it.
     pub fn acquire(dir: &Path) -> Result<DirLock, LockError> {
+        use std::os::unix::fs::MetadataExt;
         let path = dir.join(".wetfoam.lock");
         let io = |cause| LockError::Io {
             path: path.display().to_string(),
             cause,
         };
-        for _ in 0..2 {
-            match std::fs::OpenOptions::new().write(true).create_new(true).open(&path) {
-                Ok(mut f) => {
-                    writeln!(f, "{} {}", std::process::id(), hostname()).map_err(io)?;
-                    return Ok(DirLock { path });
-                }
-                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+        for _ in 0..100 {
+            let mut f = std::fs::OpenOptions::new()
+                .read(true)
+                .write(true)
+                .create(true)
+                .truncate(false)
+                .open(&path)
+                .map_err(io)?;
+            match f.try_lock() {
+                Ok(()) => {}
+                Err(std::fs::TryLockError::WouldBlock) => {
                     let text = std::fs::read_to_string(&path).unwrap_or_default();
                     let mut it = text.split_whitespace();
                     let pid: u32 = it.next().and_then(|p| p.parse().ok()).unwrap_or(0);
                     let host = it.next().unwrap_or("unknown").to_string();
-                    if host == hostname() && !alive(pid) {
-                        // stale: its owner is gone
-                        std::fs::remove_file(&path).map_err(io)?;
-                        continue;
-                    }
                     return Err(LockError::Held {
                         dir: dir.display().to_string(),
                         pid,
@@ -64,18 +67,32 @@ impl DirLock {
                         file: path.display().to_string(),
                     });
                 }
-                Err(e) => return Err(io(e)),
+                Err(std::fs::TryLockError::Error(e)) => return Err(io(e)),
             }
+            // the holder that released it may have removed the file meanwhile: a lock on a
+            // removed file locks nothing, so take the one now at the path
+            let same = std::fs::metadata(&path)
+                .ok()
+                .zip(f.metadata().ok())
+                .is_some_and(|(a, b)| a.ino() == b.ino() && a.dev() == b.dev());
+            if !same {
+                continue;
+            }
+            f.set_len(0).map_err(io)?;
+            writeln!(f, "{} {}", std::process::id(), hostname()).map_err(io)?;
+            return Ok(DirLock { path, _file: f });
         }
         Err(LockError::Io {
             path: path.display().to_string(),
-            cause: std::io::Error::other("could not take over a stale lock"),
+            cause: std::io::Error::other("the lock file kept being replaced"),
         })
     }
 }
 
 impl Drop for DirLock {
     fn drop(&mut self) {
+        // removed while still held (the file closes after this), so that no one can lock
+        // the removed file and believe they hold the directory
         let _ = std::fs::remove_file(&self.path);
     }
 }
