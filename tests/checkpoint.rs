@@ -155,5 +155,5 @@ fn damaged_checkpoints_are_refused() {
     b[12] = 99;
     assert!(matches!(damaged(&b), CheckpointError::Format { found: 99, .. }));
     // no temporary file is left behind by a successful write
-    assert!(!path.with_extension("ckpt.tmp").exists());
+    assert!(!path.with_extension("ckpt.wetfoam.tmp").exists());
 }

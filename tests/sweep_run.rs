@@ -218,3 +218,65 @@ fn a_truncated_part_file_is_detected_and_rerun() {
     sweep(&m, &out, "2");
     assert!(files(&out) == before, "the rerun restores the same tables");
 }
+
+#[test]
+fn a_directory_of_another_sweep_or_with_foreign_files_is_refused_and_never_cleaned() {
+    let (m, out) = setup("owner");
+    // another sweep's results
+    std::fs::create_dir_all(&out).unwrap();
+    let theirs = "schema_version = 1\n[sweep]\nname = \"someone-else\"\nseed = 1\n[grid]\nreplicas = 1\n";
+    std::fs::write(out.join("manifest.toml"), theirs).unwrap();
+    let o = common::sweep_output(&m, &out, &[]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("holds the results of sweep `someone-else`"), "{err}");
+    assert_eq!(std::fs::read_to_string(out.join("manifest.toml")).unwrap(), theirs);
+    assert!(!out.join("runs").exists(), "nothing may be written");
+    // files wetfoam does not write, a foreign temporary among them
+    std::fs::remove_file(out.join("manifest.toml")).unwrap();
+    std::fs::write(out.join("notes.tmp"), "mine").unwrap();
+    let o = common::sweep_output(&m, &out, &[]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("holds files wetfoam does not write (notes.tmp)"), "{err}");
+    // told explicitly: it works there, and leaves the foreign files alone
+    std::fs::create_dir_all(out.join("timeseries")).unwrap();
+    std::fs::write(out.join("timeseries").join("draft.tmp"), "mine too").unwrap();
+    common::sweep_ok(&m, &out, &["--claim"]);
+    assert_eq!(std::fs::read_to_string(out.join("notes.tmp")).unwrap(), "mine");
+    assert_eq!(
+        std::fs::read_to_string(out.join("timeseries").join("draft.tmp")).unwrap(),
+        "mine too"
+    );
+    // its own directory is its own: a rerun needs no flag, and leaves them alone too
+    std::fs::remove_file(out.join("notes.tmp")).unwrap();
+    sweep(&m, &out, "2");
+    assert!(out.join("timeseries").join("draft.tmp").exists());
+}
+
+#[test]
+fn run_refuses_a_finished_run_without_force_and_a_sweep_always() {
+    let (m, out) = setup("runout");
+    let run = |dir: &Path, extra: &[&str]| {
+        Command::new(BIN)
+            .args(["run", "--phi", "0.9", "--n", "120", "--n-min", "30", "--t-end", "0.5"])
+            .args(["--eps-k", "4e-3", "--quiet", "--out"])
+            .arg(dir)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let one = out.with_file_name("one");
+    assert!(run(&one, &[]).status.success());
+    let before = std::fs::read(one.join("runs.parquet")).unwrap();
+    let o = run(&one, &[]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("pass --force to replace them"));
+    assert_eq!(std::fs::read(one.join("runs.parquet")).unwrap(), before);
+    assert!(run(&one, &["--force"]).status.success());
+    // a sweep's directory, even with --force
+    sweep(&m, &out, "2");
+    let o = run(&out, &["--force"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("holds a sweep's results"));
+}

@@ -21,6 +21,9 @@ pub fn main(a: MergeArgs) -> Result<i32> {
     let plan = expand::expand(&m)?;
     let out = a.out.unwrap_or_else(|| PathBuf::from("results").join(&m.name));
     // not while a local sweep (or another merge) works in the directory
+    wetfoam::store::dataset::Dataset::open(&out)
+        .ownership(&m.name)
+        .map_err(|e| anyhow::anyhow!("{e}: merge refuses it"))?;
     let _lock = if out.is_dir() {
         Some(wetfoam::store::lock::DirLock::acquire(&out)?)
     } else {

@@ -86,9 +86,49 @@ pub struct RunArgs {
     /// stop the run with exit code 75). Running the same command again resumes, bit-identically.
     #[arg(long, default_value_t = 300.0, value_name = "SECONDS")]
     pub checkpoint_every: f64,
+    /// Replace the results of an earlier run in OUT (refused otherwise).
+    #[arg(long)]
+    pub force: bool,
     /// No progress lines.
     #[arg(long)]
     pub quiet: bool,
+}
+
+/// What `wetfoam run` writes into its directory.
+const RUN_FILES: [&str; 6] = [
+    "timeseries.parquet",
+    "distributions.parquet",
+    "snapshots.parquet",
+    "runs.parquet",
+    "params.toml",
+    "checkpoint.ckpt",
+];
+
+/// Why OUT must not take this run's results: it holds a finished run (unless `force`), a
+/// sweep, or files wetfoam does not write.
+fn refuse_out(out: &std::path::Path, force: bool) -> Option<String> {
+    let rd = std::fs::read_dir(out).ok()?;
+    let names: Vec<String> = rd
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    if names.iter().any(|n| n == "manifest.toml" || n == "runs") {
+        return Some(format!("{} holds a sweep's results", out.display()));
+    }
+    let foreign: Vec<&String> = names
+        .iter()
+        .filter(|n| !RUN_FILES.contains(&n.as_str()) && !n.ends_with(wetfoam::store::atomic::TEMPORARY_SUFFIX))
+        .collect();
+    if let Some(f) = foreign.first() {
+        return Some(format!("{} holds files wetfoam does not write ({f}…)", out.display()));
+    }
+    if !force && names.iter().any(|n| n == "runs.parquet") {
+        return Some(format!(
+            "{} holds the results of an earlier run; pass --force to replace them",
+            out.display()
+        ));
+    }
+    None
 }
 
 #[derive(clap::ValueEnum, Clone, Copy, Debug)]
@@ -182,6 +222,9 @@ pub fn main(a: RunArgs) -> Result<i32> {
     if let Err(e) = sched.check(p.t_end) {
         // the key names are those of the flags
         bail!("{}", e.replace('_', "-").replacen('`', "`--", 1));
+    }
+    if let Some(why) = refuse_out(&a.out, a.force) {
+        bail!("{why}; choose another --out");
     }
     std::fs::create_dir_all(&a.out).with_context(|| format!("cannot create output directory {}", a.out.display()))?;
     let id = run_id(&p);

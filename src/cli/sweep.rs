@@ -21,6 +21,11 @@ pub struct SweepArgs {
     /// Rerun replicas that are already complete.
     #[arg(long)]
     pub force: bool,
+    /// Work in a directory that holds another sweep's results or files wetfoam does not
+    /// write (refused otherwise); nothing of them is removed, but this sweep's manifest and
+    /// runs table replace any of the same name.
+    #[arg(long)]
+    pub claim: bool,
     /// Run only a deterministic, cost-balanced share: `I/N` (0-based) or `auto` (from
     /// SLURM_ARRAY_TASK_ID and SLURM_ARRAY_TASK_COUNT). Shards write only their own
     /// replicas' files; `wetfoam merge` assembles the runs table.
@@ -64,6 +69,7 @@ pub fn main(a: SweepArgs) -> Result<i32> {
         shard,
         jobs,
         force: a.force,
+        claim: a.claim,
         quiet: a.quiet,
         checkpoint_every,
         stop: Some(stop),

@@ -1,4 +1,4 @@
-//! Atomic file writes: the content goes to `<path>.tmp`, is synced, and is renamed over
+//! Atomic file writes: the content goes to `<path>.wetfoam.tmp`, is synced, and is renamed over
 //! `path`, so that a reader (or a process killed at any moment) never sees a partial file.
 //! A failed write removes its temporary: a full disk leaves nothing behind and the previous
 //! file, if any, stands.
@@ -7,10 +7,14 @@ use super::parquet::StoreError;
 use std::fs::File;
 use std::path::{Path, PathBuf};
 
-/// The temporary name of `path` (`<path>.tmp`); `clean_temporaries` removes leftovers.
+/// What ends the name of every temporary file wetfoam writes: the only files it ever
+/// deletes without being asked (`Dataset::clean_temporaries`).
+pub const TEMPORARY_SUFFIX: &str = ".wetfoam.tmp";
+
+/// The temporary name of `path` (`<path>.wetfoam.tmp`).
 pub fn temporary(path: &Path) -> PathBuf {
     let mut name = path.as_os_str().to_owned();
-    name.push(".tmp");
+    name.push(TEMPORARY_SUFFIX);
     PathBuf::from(name)
 }
 

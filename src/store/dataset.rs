@@ -10,7 +10,7 @@
 //! <dir>/checkpoints/<run_id>.ckpt         a replica in progress; removed once it is complete
 //! ```
 
-use super::atomic::{io_error as io, temporary};
+use super::atomic::{TEMPORARY_SUFFIX, io_error as io, temporary};
 use super::parquet::{StoreError, write_table};
 use super::table::Table;
 use arrow_array::{Array, RecordBatch, StringArray};
@@ -27,6 +27,17 @@ const PART_DIRS: [&str; 6] = [
     "snapshots",
     "moduli",
     "mechanics",
+];
+
+/// Files and folders a sweep directory holds besides the part folders and checkpoints.
+const KNOWN_FILES: [&str; 7] = [
+    "manifest.toml",
+    "runs.parquet",
+    "fits.parquet",
+    "local_slopes.parquet",
+    ".wetfoam.lock",
+    "slurm",
+    "report",
 ];
 
 /// Checkpoints of replicas in progress (not results: never read by the fit layer).
@@ -74,19 +85,65 @@ impl Dataset {
         super::checkpoint::remove(&self.checkpoint(run_id))
     }
 
+    /// Whether this directory may take results of the sweep `name`: it must be absent or
+    /// empty, or hold that sweep's results (its manifest.toml names it) and nothing wetfoam
+    /// does not write. Returns why not.
+    pub fn ownership(&self, name: &str) -> Result<(), String> {
+        let Ok(rd) = std::fs::read_dir(&self.dir) else {
+            return Ok(());
+        };
+        let manifest = self.dir.join("manifest.toml");
+        if let Ok(text) = std::fs::read_to_string(&manifest) {
+            let owner = text
+                .parse::<toml::Table>()
+                .ok()
+                .and_then(|t| t.get("sweep")?.get("name")?.as_str().map(String::from));
+            match owner {
+                Some(o) if o == name => {}
+                Some(o) => {
+                    return Err(format!(
+                        "{} holds the results of sweep `{o}` (its manifest.toml), not `{name}`",
+                        self.dir.display()
+                    ));
+                }
+                None => return Err(format!("{} is not a wetfoam manifest", manifest.display())),
+            }
+        }
+        let known = |f: &str| {
+            KNOWN_FILES.contains(&f) || PART_DIRS.contains(&f) || f == CHECKPOINTS || f.ends_with(TEMPORARY_SUFFIX)
+        };
+        let mut foreign: Vec<String> = rd
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .filter(|f| !known(f))
+            .collect();
+        if !foreign.is_empty() {
+            foreign.sort();
+            foreign.truncate(5);
+            return Err(format!(
+                "{} holds files wetfoam does not write ({}{})",
+                self.dir.display(),
+                foreign.join(", "),
+                if foreign.len() == 5 { ", …" } else { "" }
+            ));
+        }
+        Ok(())
+    }
+
     /// Write the sweep's manifest beside its results (atomically).
     pub fn write_manifest(&self, src: &str) -> Result<(), StoreError> {
         super::atomic::write_bytes(&self.dir.join("manifest.toml"), src.as_bytes())
     }
 
-    /// Remove temporary files left by an interrupted writer.
+    /// Remove temporary files left by an interrupted writer: only wetfoam's own (their names
+    /// end with `TEMPORARY_SUFFIX`), only in this directory and its table folders.
     pub fn clean_temporaries(&self) -> Result<usize, StoreError> {
         let mut n = 0;
         for sub in std::iter::once("").chain(PART_DIRS).chain([CHECKPOINTS]) {
             let d = self.dir.join(sub);
             let Ok(rd) = std::fs::read_dir(&d) else { continue };
             for e in rd.flatten() {
-                if e.file_name().to_string_lossy().ends_with(".tmp") {
+                if e.file_name().to_string_lossy().ends_with(TEMPORARY_SUFFIX) && e.path().is_file() {
                     std::fs::remove_file(e.path()).map_err(io(&e.path()))?;
                     n += 1;
                 }

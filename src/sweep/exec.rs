@@ -28,6 +28,9 @@ pub struct Options {
     pub shard: Option<(usize, usize)>,
     pub jobs: usize,
     pub force: bool,
+    /// Work in a directory that holds another sweep's results or files wetfoam does not
+    /// write (they are left as they are).
+    pub claim: bool,
     pub quiet: bool,
     /// Write a running replica's checkpoint this often (None: only when stopped).
     pub checkpoint_every: Option<Duration>,
@@ -60,6 +63,8 @@ pub enum SweepError {
     Lock(#[from] crate::store::lock::LockError),
     #[error("cannot build a thread pool: {0}")]
     Pool(#[from] rayon::ThreadPoolBuildError),
+    #[error("{0}; choose another --out, or pass --claim to work there anyway (nothing of it is removed)")]
+    NotOurs(String),
 }
 
 fn metadata(m: &Manifest, r: &Replica) -> Vec<(String, String)> {
@@ -192,6 +197,9 @@ fn runs_metadata(m: &Manifest) -> Vec<(String, String)> {
 /// manifest and assembles `runs.parquet`; a shard writes only its own replicas' files.
 pub fn run_sweep(m: &Manifest, src: &str, plan: &[Replica], o: &Options) -> Result<Report, SweepError> {
     let started = Instant::now();
+    if !o.claim {
+        Dataset::open(&o.out).ownership(&m.name).map_err(SweepError::NotOurs)?;
+    }
     let ds = Dataset::create(&o.out)?;
     let full_plan = plan;
     let shard_plan;
