@@ -26,6 +26,16 @@ fn sweep(m: &Path, out: &Path, jobs: &str) {
     common::sweep_ok(m, out, &["--jobs", jobs]);
 }
 
+fn merge(m: &Path, out: &Path) -> std::process::Output {
+    Command::new(BIN)
+        .arg("merge")
+        .arg(m)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap()
+}
+
 fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
     common::part_files(dir)
 }
@@ -118,13 +128,7 @@ fn shards_cover_every_replica_once_and_merge_to_the_same_tables() {
         // shards write no shared file
         assert!(!out.join("runs.parquet").exists() && !out.join("manifest.toml").exists());
     }
-    let o = Command::new(BIN)
-        .arg("merge")
-        .arg(&m)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
+    let o = merge(&m, &out);
     assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stdout));
     assert!(files(&out) == files(&reference));
     assert_eq!(common::runs_rows(&out), common::runs_rows(&reference));
@@ -180,13 +184,7 @@ fn a_held_lock_stops_a_second_orchestrator_and_merge_and_a_dead_holders_file_is_
     );
     assert!(!out.join("runs.parquet").exists());
     // merge takes it too
-    let o = Command::new(BIN)
-        .arg("merge")
-        .arg(&m)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
+    let o = merge(&m, &out);
     assert!(
         String::from_utf8_lossy(&o.stderr).contains("locked by pid"),
         "merge ignored the lock"
