@@ -1,4 +1,4 @@
-//! The engine: Durian's bubble model with gas-diffusion coarsening (../shared/MODEL.md).
+//! The engine: Durian's bubble model with gas-diffusion coarsening (sections cited as MODEL.md §N).
 //!
 //! A library of small pieces named after the model's notions; it opens no file and knows
 //! nothing of manifests. Data flows `prepare` → `run::coarsen` → `RunOutput`.
