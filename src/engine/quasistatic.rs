@@ -82,13 +82,11 @@ pub struct Quasistatic {
 
 /// The gas rates per unit t* (K/R̄² = 1, positions not moved by them).
 pub fn gas_rates(p: &ModelParams) -> Dynamics {
-    let mut d = Dynamics::from_params(&ModelParams {
+    Dynamics::from_params(&ModelParams {
         eps_k: 1.0,
         frozen_positions: true,
         ..p.clone()
-    });
-    d.mobile = false;
-    d
+    })
 }
 
 impl Quasistatic {
