@@ -50,8 +50,8 @@ fn same_seed_gives_bit_identical_tables_with_1_and_2_threads() {
     }
 }
 
-fn mechanics_sweep() -> std::path::PathBuf {
-    let d = tmpdir("mech");
+fn mechanics_sweep(name: &str) -> std::path::PathBuf {
+    let d = tmpdir(name);
     let m = d.join("m.toml");
     std::fs::write(
         &m,
@@ -76,7 +76,7 @@ fn written_tables_conform_to_the_published_schema() {
         }
         let file = if ["moduli", "mechanics"].contains(name) {
             // written by sweeps with a [mechanics] section
-            let dir = mechanics_sweep().join(name);
+            let dir = mechanics_sweep("mech-schema").join(name);
             std::fs::read_dir(&dir)
                 .unwrap()
                 .next()
@@ -149,4 +149,34 @@ fn bad_parameters_are_clear_errors_and_write_nothing() {
         assert!(err.contains(expect), "{args:?}: `{err}` should name {expect}");
         assert!(!d.exists(), "{args:?}: nothing may be written");
     }
+}
+
+#[test]
+fn damaged_or_missing_mechanics_parts_make_a_replica_incomplete_and_are_rerun() {
+    let out = mechanics_sweep("mech-damaged");
+    let m = out.parent().unwrap().join("m.toml");
+    let part = std::fs::read_dir(out.join("mechanics"))
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap()
+        .path();
+    let good = std::fs::read(&part).unwrap();
+    let status = || Command::new(BIN).arg("status").arg(&out).output().unwrap();
+    assert_eq!(status().status.code(), Some(0));
+    // truncated: corrupt, and the next sweep computes it again
+    std::fs::write(&part, &good[..good.len() / 2]).unwrap();
+    let o = status();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(3), "{text}");
+    assert!(text.contains("corrupt") && text.contains("mechanics"), "{text}");
+    common::sweep_ok(&m, &out, &[]);
+    assert_eq!(std::fs::read(&part).unwrap(), good, "the rerun restores the same part");
+    // missing: not complete either
+    let moduli = out.join("moduli").join(part.file_name().unwrap());
+    std::fs::remove_file(&moduli).unwrap();
+    assert_eq!(status().status.code(), Some(3));
+    common::sweep_ok(&m, &out, &[]);
+    assert!(moduli.exists());
+    assert_eq!(status().status.code(), Some(0));
 }

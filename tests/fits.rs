@@ -200,4 +200,20 @@ fn replicas_that_end_before_tau_c_are_bounds_and_empty_references_are_refused() 
         .unwrap();
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("holds no quantity"));
+    // a tolerance that is not a number accepts anything: refused
+    let nan_tol = d.join("nan.toml");
+    std::fs::write(
+        &nan_tol,
+        "description = \"x\"\n[[quantity]]\nquantity = \"alpha\"\nvalue = 0.3\ntol = nan\n",
+    )
+    .unwrap();
+    let o = Command::new(bin)
+        .arg("check")
+        .arg(&out)
+        .arg("--against")
+        .arg(&nan_tol)
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("expected finite numbers"));
 }

@@ -30,6 +30,19 @@ pub fn main(a: CheckArgs) -> Result<i32> {
     if r.quantity.is_empty() {
         anyhow::bail!("{} holds no quantity: nothing to check against", a.against.display());
     }
+    if let Some(e) = r
+        .quantity
+        .iter()
+        .find(|e| !(e.tol.is_finite() && e.tol >= 0.0 && e.value.is_finite()))
+    {
+        anyhow::bail!(
+            "{}: quantity `{}` has value {} and tolerance {}: expected finite numbers, tolerance >= 0",
+            a.against.display(),
+            e.quantity,
+            e.value,
+            e.tol
+        );
+    }
     let (rows, _) = fit_directory(&a.dir, a.bootstrap, a.seed, None, a.censoring.rule()).map_err(anyhow::Error::msg)?;
     let diffs = reference::check(&r, &rows);
     print!("{}", reference::render(&diffs));

@@ -31,7 +31,10 @@ pub fn main(a: MergeArgs) -> Result<i32> {
     };
     let rows = exec::merge(&m, &src, &plan, &out)?;
     let ds = Dataset::open(&out);
-    let done = plan.iter().filter(|r| ds.state(&r.run_id) == PartState::Done).count();
+    let done = plan
+        .iter()
+        .filter(|r| ds.state_expecting(&r.run_id, exec::expected_tables(&m)) == PartState::Done)
+        .count();
     println!(
         "merged {}: runs.parquet has {rows} of {} replicas ({done} done) -> {}",
         m.name,

@@ -26,7 +26,7 @@ pub fn main(a: StatusArgs) -> Result<i32> {
     let mut problems = vec![];
     for r in &plan {
         let e = per_point.entry(r.point_label()).or_default();
-        match ds.state(&r.run_id) {
+        match ds.state_expecting(&r.run_id, wetfoam::sweep::exec::expected_tables(&m)) {
             PartState::Done => e[0] += 1,
             PartState::Failed(err) => {
                 e[1] += 1;

@@ -19,6 +19,9 @@ use std::path::{Path, PathBuf};
 
 pub const PART_TABLES: [&str; 3] = ["timeseries", "distributions", "snapshots"];
 
+/// The part tables of a sweep with a `[mechanics]` section.
+pub const MECHANICS_TABLES: [&str; 2] = ["moduli", "mechanics"];
+
 /// Every directory of part files (the completion records in runs/ included).
 const PART_DIRS: [&str; 6] = [
     "runs",
@@ -181,8 +184,15 @@ impl Dataset {
         write_table(run_row, &self.part("runs", run_id), md)
     }
 
-    /// Read a replica's completion record.
+    /// Read a replica's completion record (and check its long tables).
     pub fn state(&self, run_id: &str) -> PartState {
+        self.state_expecting(run_id, &[])
+    }
+
+    /// Read a replica's completion record; complete means its long tables, and every table
+    /// of `extra` (the mechanics tables of a sweep that plans them), are readable. A part
+    /// of any other table that exists must be readable too.
+    pub fn state_expecting(&self, run_id: &str, extra: &[&str]) -> PartState {
         let path = self.part("runs", run_id);
         if !path.exists() {
             return PartState::Missing;
@@ -209,8 +219,16 @@ impl Dataset {
         match read() {
             Ok(None) => {
                 // the long tables must be readable too
-                for t in PART_TABLES {
+                for t in PART_TABLES.iter().chain(extra) {
                     if let Err(e) = read_all(&self.part(t, run_id)) {
+                        return PartState::Corrupt(format!("{t}: {e}"));
+                    }
+                }
+                for t in MECHANICS_TABLES.iter().filter(|t| !extra.contains(t)) {
+                    let p = self.part(t, run_id);
+                    if p.exists()
+                        && let Err(e) = read_all(&p)
+                    {
                         return PartState::Corrupt(format!("{t}: {e}"));
                     }
                 }

@@ -67,6 +67,15 @@ pub enum SweepError {
     NotOurs(String),
 }
 
+/// The part tables a replica of this manifest has besides the long ones.
+pub fn expected_tables(m: &Manifest) -> &'static [&'static str] {
+    if m.mechanics.is_some() {
+        &crate::store::dataset::MECHANICS_TABLES
+    } else {
+        &[]
+    }
+}
+
 fn metadata(m: &Manifest, r: &Replica) -> Vec<(String, String)> {
     vec![
         ("wetfoam.version".into(), env!("CARGO_PKG_VERSION").into()),
@@ -220,7 +229,7 @@ pub fn run_sweep(m: &Manifest, src: &str, plan: &[Replica], o: &Options) -> Resu
 
     let mut todo: Vec<&Replica> = plan
         .iter()
-        .filter(|r| o.force || ds.state(&r.run_id) != PartState::Done)
+        .filter(|r| o.force || ds.state_expecting(&r.run_id, expected_tables(m)) != PartState::Done)
         .collect();
     let mut report = Report {
         planned: plan.len(),
