@@ -217,3 +217,37 @@ fn replicas_that_end_before_tau_c_are_bounds_and_empty_references_are_refused() 
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("expected finite numbers"));
 }
+
+#[test]
+fn fit_skips_a_replica_whose_completion_record_was_removed() {
+    let bin = env!("CARGO_BIN_EXE_wetfoam");
+    let d = std::env::temp_dir().join(format!("wetfoam-stale-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    let m = d.join("m.toml");
+    std::fs::write(
+        &m,
+        "schema_version = 1\n[sweep]\nname = \"s\"\nseed = 4\n[model]\nn = 150\nt_end = 1.5\nn_min = 30\neps_k = 4e-3\ncompress_time = 20.0\nkappa = 0.3\n[grid]\nphi = [0.9]\nreplicas = 2\n",
+    )
+    .unwrap();
+    let out = d.join("out");
+    common::sweep_ok(&m, &out, &[]);
+    let replicas = |out: &std::path::Path| {
+        let o = Command::new(bin).args(["fit", "--quiet"]).arg(out).output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let fits = wetfoam::store::dataset::read_all(&out.join("fits.parquet")).unwrap();
+        let q = wetfoam::store::dataset::column_str(&fits, "quantity").unwrap();
+        let id = wetfoam::store::dataset::column_str(&fits, "run_id").unwrap();
+        (0..q.len()).filter(|&k| q[k] == "tau_c" && !id[k].is_empty()).count()
+    };
+    assert_eq!(replicas(&out), 2);
+    // a record removed to rerun its replica: runs.parquet is stale until the next sweep
+    let record = std::fs::read_dir(out.join("runs"))
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap()
+        .path();
+    std::fs::remove_file(record).unwrap();
+    assert_eq!(replicas(&out), 1, "the stale row was fitted");
+}

@@ -77,8 +77,11 @@ fn load(dir: &Path) -> Result<Vec<Series>, String> {
     let end_reason = column_str(&runs, "end_reason")?;
     let parts = dir.join("timeseries");
     let mut out = vec![];
+    // in a sweep directory a replica is complete while its completion record exists: a row
+    // of runs.parquet whose record has been removed since (to rerun it) is stale
+    let records = dir.join("runs");
     for (k, id) in ids.iter().enumerate() {
-        if status[k] != "done" {
+        if status[k] != "done" || (records.is_dir() && !records.join(format!("{id}.parquet")).exists()) {
             continue;
         }
         let path = if parts.is_dir() {
