@@ -10,8 +10,11 @@ use super::manifest::{AxisValue, Manifest, ManifestError, canonical_f64};
 use crate::engine::params::{DEFAULT_EPS_K, DynamicsMode, ModelParams};
 
 /// Cost of a unit of t* in the quasistatic mode over the overdamped mode at the default
-/// ε_K, as `wetfoam bench --per-t-star` measured it (5–7× at N = 500–2000).
-const QUASISTATIC_COST_RATIO: f64 = 6.0;
+/// ε_K, growing with the bubble count: `wetfoam bench --per-t-star` measured 2.1, 4.2 and
+/// 12.4 at N = 500, 2000 and 10 000 (docs/quasistatic.md), which 2.1 (N/500)^0.6 follows.
+fn quasistatic_cost_ratio(n: usize) -> f64 {
+    2.1 * (n as f64 / 500.0).powf(0.6)
+}
 use serde::Deserialize;
 use toml::Value;
 
@@ -44,7 +47,7 @@ impl Replica {
         let p = &self.params;
         match p.dynamics {
             DynamicsMode::Overdamped => p.n as f64 * p.t_end / p.eps_k,
-            DynamicsMode::Quasistatic => QUASISTATIC_COST_RATIO * p.n as f64 * p.t_end / DEFAULT_EPS_K,
+            DynamicsMode::Quasistatic => quasistatic_cost_ratio(p.n) * p.n as f64 * p.t_end / DEFAULT_EPS_K,
         }
     }
 }
