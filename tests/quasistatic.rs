@@ -127,7 +127,7 @@ fn the_gas_step_is_second_order_on_a_smooth_path() {
         let mut q = Quasistatic::new(&p);
         for _ in 0..steps {
             q.h = h;
-            let taken = q.step(&gas, r0, &mut f, &mut l, h).unwrap();
+            let taken = q.step(&gas, r0, &mut f, &mut l, 0.0, h).unwrap();
             assert_eq!(taken, h);
         }
         assert_eq!(q.stats.rearrangements, 0);
@@ -161,6 +161,24 @@ fn an_unjammed_packing_without_continuous_phase_arrests() {
         "arrest at {t}, end at {}",
         out.t_star_final
     );
+    // one that is unjammed from the start arrests too (the threshold is absolute: a
+    // threshold relative to the exchange at t* = 0 never fired for it)
+    let born_unjammed = run(
+        &ModelParams {
+            n: 300,
+            n_min: 50,
+            phi: 0.80,
+            kappa: 0.0,
+            seed: 3,
+            t_end: 60.0,
+            dynamics: DynamicsMode::Quasistatic,
+            ..ModelParams::default()
+        },
+        &schedule(),
+        &mut |_| {},
+    );
+    assert_eq!(born_unjammed.end, End::Arrested, "{:?}", born_unjammed.end);
+    assert!(born_unjammed.t_star_arrest.is_some_and(|t| t < 1.0));
     // the overdamped mode records no arrest
     let od = run(
         &ModelParams {

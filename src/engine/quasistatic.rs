@@ -43,9 +43,11 @@ pub const STEP_FLOOR: f64 = 1e-12;
 /// Iteration cap of one relaxation; a relaxation that does not converge rejects the step.
 pub const RELAX_MAX_ITER: usize = 200_000;
 
-/// Arrest (κ = 0, unjammed): the total exchange Σ_i |dV_i/dt*| has stayed below this
-/// fraction of its value at t* = 0 ...
-pub const ARREST_FRACTION: f64 = 1e-3;
+/// Arrest (κ = 0, unjammed): the mean exchange per bubble, Σ_i |dV_i/dt*| / N, has stayed
+/// below this many R̄² per unit t* ... Measured at N = 300: jammed packings exchange
+/// 0.1–0.6 R̄² (φ = 0.85–0.90), arrested ones about 1e-5 R̄² (docs/quasistatic.md). An
+/// absolute scale, so that a packing that starts unjammed arrests too.
+pub const ARREST_EXCHANGE: f64 = 1e-3;
 /// ... for this long (t*).
 pub const ARREST_SPAN: f64 = 5.0;
 
@@ -62,8 +64,8 @@ pub struct Quasistatic {
     /// The previous balanced positions and the step from them (secant predictor); none
     /// at the start, after a removal and after a rearrangement.
     prev: Option<(Vec<[f64; 2]>, f64)>,
-    /// Σ_i |dV_i/dt*| at the start of the last step.
-    pub activity: f64,
+    /// The t* since which the exchange has stayed below the arrest threshold.
+    low_since: Option<f64>,
     #[serde(skip)]
     dvol0: Vec<f64>,
     #[serde(skip)]
@@ -98,7 +100,7 @@ impl Quasistatic {
             stats: StepStats::default(),
             balanced: false,
             prev: None,
-            activity: f64::NAN,
+            low_since: None,
             dvol0: vec![],
             dvol1: vec![],
             vel: vec![],
@@ -139,13 +141,21 @@ impl Quasistatic {
         Ok(())
     }
 
-    /// Take one accepted step of at most `h_cap` (t*); returns the step taken.
+    /// When the exchange fell below the arrest threshold for good, once it has stayed there
+    /// for `ARREST_SPAN` up to `t_star`.
+    pub fn arrested(&self, t_star: f64) -> Option<f64> {
+        self.low_since.filter(|&t0| t_star - t0 >= ARREST_SPAN)
+    }
+
+    /// Take one accepted step of at most `h_cap` from `t_star`; returns the step taken.
+    #[allow(clippy::too_many_arguments)]
     pub fn step(
         &mut self,
         gas: &Dynamics,
         f0: f64,
         foam: &mut Foam,
         list: &mut NeighbourList,
+        t_star: f64,
         h_cap: f64,
     ) -> Result<f64, StepError> {
         self.balance(f0, foam, list)?;
@@ -165,7 +175,12 @@ impl Quasistatic {
             &mut self.dvol0,
             &mut self.scratch,
         );
-        self.activity = self.dvol0.iter().map(|g| g.abs()).sum();
+        let exchange = self.dvol0.iter().map(|g| g.abs()).sum::<f64>() / (n as f64 * f0 * f0);
+        if exchange < ARREST_EXCHANGE {
+            self.low_since.get_or_insert(t_star);
+        } else {
+            self.low_since = None;
+        }
         let fire = self.fire();
         let mut trial = self.trial.take().unwrap_or_else(|| foam.clone());
         let result = loop {

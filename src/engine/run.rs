@@ -10,7 +10,7 @@ use super::params::DynamicsMode;
 use super::params::ModelParams;
 use super::partition::{BoxTooSmall, NeighbourList};
 use super::prepare::{Preparation, prepare};
-use super::quasistatic::{ARREST_FRACTION, ARREST_SPAN, Quasistatic, gas_rates};
+use super::quasistatic::{Quasistatic, gas_rates};
 use super::removal::remove_vanishing;
 use std::time::Instant;
 
@@ -87,6 +87,14 @@ impl Stepper {
             Stepper::Quasistatic(q) => &mut q.stats,
         }
     }
+
+    /// When coarsening arrested (the quasistatic mode only can tell), as of clock `t`.
+    fn arrested(&self, t: f64) -> Option<f64> {
+        match self {
+            Stepper::Overdamped(_) => None,
+            Stepper::Quasistatic(q) => q.arrested(t),
+        }
+    }
 }
 
 /// Clock units per unit t*: 1/ε_K for the overdamped mode (mechanical time), 1 for the
@@ -126,10 +134,6 @@ pub struct Coarsening {
     /// The stepper's clock: mechanical time t (t* = ε_K t) when overdamped, t* when
     /// quasistatic.
     t: f64,
-    /// Quasistatic mode: Σ|dV/dt*| at t* = 0, and the t* since which the exchange has
-    /// stayed below `ARREST_FRACTION` of it.
-    activity0: f64,
-    low_since: Option<f64>,
     /// Index of the next output stop.
     next: usize,
     initial_volume: f64,
@@ -156,8 +160,6 @@ impl Coarsening {
                 DynamicsMode::Quasistatic => Stepper::Quasistatic(Quasistatic::new(p)),
             },
             t: 0.0,
-            activity0: f64::NAN,
-            low_since: None,
             next: 0,
             seconds: 0.0,
             preparation,
@@ -232,25 +234,14 @@ impl Coarsening {
             if self.foam.len() < p.n_min {
                 break End::NMin;
             }
-            if self.low_since.is_some_and(|t0| self.t - t0 >= ARREST_SPAN) {
+            if self.stepper.arrested(self.t).is_some() {
                 break End::Arrested;
             }
             let t_next = stops[self.next].t_star * to_clock;
             let stepped = match &mut self.stepper {
                 Stepper::Overdamped(heun) => heun.step(&dy, &mut self.foam, &mut self.list, t_next - self.t),
-                Stepper::Quasistatic(q) => {
-                    let h = q.step(&dy, f0, &mut self.foam, &mut self.list, t_next - self.t);
-                    // arrest: the exchange at the step's start, against the one at t* = 0
-                    if self.activity0.is_nan() {
-                        self.activity0 = q.activity;
-                    }
-                    if q.activity <= ARREST_FRACTION * self.activity0 {
-                        self.low_since.get_or_insert(self.t);
-                    } else {
-                        self.low_since = None;
-                    }
-                    h
-                }
+                // the quasistatic clock is t*
+                Stepper::Quasistatic(q) => q.step(&dy, f0, &mut self.foam, &mut self.list, self.t, t_next - self.t),
             };
             let h = match stepped {
                 Ok(h) => h,
@@ -319,7 +310,7 @@ impl Coarsening {
         force: &mut Vec<[f64; 2]>,
     ) -> RunOutput {
         let t_star_final = self.t_star(p);
-        let arrest = if end == End::Arrested { self.low_since } else { None };
+        let arrest = if end == End::Arrested { self.stepper.arrested(self.t) } else { None };
         if self.samples.last().is_none_or(|s| s.t_star < t_star_final) {
             if let Ok(s) = self.observe(t_star_final, f0, p, force) {
                 self.samples.push(s);
