@@ -310,7 +310,11 @@ impl Coarsening {
         force: &mut Vec<[f64; 2]>,
     ) -> RunOutput {
         let t_star_final = self.t_star(p);
-        let arrest = if end == End::Arrested { self.stepper.arrested(self.t) } else { None };
+        let arrest = if end == End::Arrested {
+            self.stepper.arrested(self.t)
+        } else {
+            None
+        };
         if self.samples.last().is_none_or(|s| s.t_star < t_star_final) {
             if let Ok(s) = self.observe(t_star_final, f0, p, force) {
                 self.samples.push(s);

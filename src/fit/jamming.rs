@@ -45,37 +45,14 @@ pub fn profile_fit(phi: &[f64], tau: &[f64]) -> Result<(f64, f64, f64, f64), Str
     if tau.iter().any(|t| !(t.is_finite() && *t > 0.0)) {
         return Err("coarsening times must be finite and > 0".into());
     }
-    let pmin = phi.iter().cloned().fold(f64::INFINITY, f64::min);
-    let pmax = phi.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
     let lt: Vec<f64> = tau.iter().map(|t| t.ln()).collect();
+    let (pmin, grid) = delta_grid(phi, 120);
     let ssr_at = |delta: f64| -> Option<(f64, f64, f64)> {
         let x: Vec<f64> = phi.iter().map(|p| (p - (pmin - delta)).ln()).collect();
         line(&x, &lt).ok().map(|f| (f.ssr, -f.slope, f.intercept.exp()))
     };
-    // φ_c = φ_min − δ, δ log-spaced from 1e-6 to the span plus 0.2
-    let (lo, hi) = (1e-6f64.ln(), (pmax - pmin + 0.2).ln());
-    let grid: Vec<f64> = (0..120).map(|k| (lo + (hi - lo) * k as f64 / 119.0).exp()).collect();
-    let mut best = (f64::INFINITY, 0usize);
-    for (k, &d) in grid.iter().enumerate() {
-        if let Some((s, _, _)) = ssr_at(d)
-            && s < best.0
-        {
-            best = (s, k);
-        }
-    }
-    if !best.0.is_finite() {
-        return Err("no φ_c gives a finite fit".into());
-    }
-    // golden-section refinement in ln δ around the best grid point
-    let k = best.1;
-    let (mut a, mut b) = (grid[k.saturating_sub(1)].ln(), grid[(k + 1).min(grid.len() - 1)].ln());
-    let g = 0.5 * (5f64.sqrt() - 1.0);
-    let f = |u: f64| ssr_at(u.exp()).map_or(f64::INFINITY, |r| r.0);
-    for _ in 0..40 {
-        let (c, d) = (b - g * (b - a), a + g * (b - a));
-        if f(c) < f(d) { b = d } else { a = c }
-    }
-    let delta = (0.5 * (a + b)).exp();
+    let (delta, _) = maximise_over_delta(&grid, |d| ssr_at(d).map_or(f64::NEG_INFINITY, |r| -r.0))
+        .ok_or("no φ_c gives a finite fit")?;
     let (ssr, beta, amp) = ssr_at(delta).ok_or("fit failed at the optimum")?;
     Ok((pmin - delta, beta, amp, ssr))
 }
@@ -156,6 +133,10 @@ pub struct CensoredDivergence {
 
 type Pts = Vec<(f64, f64, bool)>;
 
+fn phis(samples: &[(f64, Vec<Obs>)]) -> Vec<f64> {
+    samples.iter().map(|s| s.0).collect()
+}
+
 /// (ln(φ − φ_c), ln τ, observed) of every replica for φ_c = φ_min − δ.
 fn points_at(samples: &[(f64, Vec<Obs>)], phi_min: f64, delta: f64, out: &mut Pts) {
     out.clear();
@@ -165,10 +146,11 @@ fn points_at(samples: &[(f64, Vec<Obs>)], phi_min: f64, delta: f64, out: &mut Pt
     }
 }
 
-/// The δ = φ_min − φ_c grid of the profiles: log-spaced from 1e-6 to the φ span plus 0.2.
-fn delta_grid(samples: &[(f64, Vec<Obs>)], n: usize) -> (f64, Vec<f64>) {
-    let pmin = samples.iter().map(|s| s.0).fold(f64::INFINITY, f64::min);
-    let pmax = samples.iter().map(|s| s.0).fold(f64::NEG_INFINITY, f64::max);
+/// The δ = φ_min − φ_c grid of the profiles (φ_c = φ_min − δ): log-spaced from 1e-6 to the
+/// φ span plus 0.2. Returns φ_min too.
+fn delta_grid(phi: &[f64], n: usize) -> (f64, Vec<f64>) {
+    let pmin = phi.iter().copied().fold(f64::INFINITY, f64::min);
+    let pmax = phi.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let (lo, hi) = (1e-6f64.ln(), (pmax - pmin + 0.2).ln());
     (
         pmin,
@@ -178,7 +160,8 @@ fn delta_grid(samples: &[(f64, Vec<Obs>)], n: usize) -> (f64, Vec<f64>) {
     )
 }
 
-/// Maximise `f` over ln δ on the grid, then by golden section around the best grid point.
+/// Maximise `f` over ln δ on the grid, then by golden-section refinement in ln δ around the
+/// best grid point.
 fn maximise_over_delta(grid: &[f64], mut f: impl FnMut(f64) -> f64) -> Option<(f64, f64)> {
     let (mut best, mut k) = (f64::NEG_INFINITY, 0usize);
     for (i, &d) in grid.iter().enumerate() {
@@ -215,7 +198,7 @@ fn censored_point_fit(samples: &[(f64, Vec<Obs>)]) -> Result<(f64, f64, TobitFit
             "τ_c observed at {observed_at} gas fractions; the fit needs at least 3"
         ));
     }
-    let (pmin, grid) = delta_grid(samples, 120);
+    let (pmin, grid) = delta_grid(&phis(samples), 120);
     let mut pts = Pts::new();
     let mut ll = |d: f64| {
         points_at(samples, pmin, d, &mut pts);
@@ -286,14 +269,14 @@ pub fn censored_divergence(
     let observed: usize = samples.iter().map(|s| s.1.iter().filter(|o| o.observed).count()).sum();
     let drop = 0.5 * lr_threshold(n);
     // φ_c: profile over δ
-    let (_, grid) = delta_grid(&samples, 120);
+    let (_, grid) = delta_grid(&phis(&samples), 120);
     let mut pts = Pts::new();
     let ((d_lo, d_hi), (at_small, _)) = profile_interval(&grid, delta, fit.log_lik, drop, |d| {
         points_at(&samples, pmin, d, &mut pts);
         tobit_line(&pts, None).map_or(f64::NEG_INFINITY, |f| f.log_lik)
     });
     // β: profile over β, maximising over δ at each fixed slope
-    let coarse: Vec<f64> = delta_grid(&samples, 40).1;
+    let coarse: Vec<f64> = delta_grid(&phis(&samples), 40).1;
     let beta_hat = -fit.b;
     let beta_grid: Vec<f64> = (0..61)
         .map(|k| beta_hat + (k as f64 - 30.0) / 30.0 * (3.0 * beta_hat.abs() + 1.0))
