@@ -131,10 +131,13 @@ fn bad_parameters_are_clear_errors_and_write_nothing() {
         (vec!["--n", "200", "--n-min", "300"], "expected at least n_min"),
         (
             vec!["--t-end", "50", "--distribution-times", "0,80"],
-            "80 is beyond t-end = 50",
+            "`--distribution-times`: 80 is beyond t_end = 50",
         ),
         (vec!["--force-tol", "2"], "`force_tol`"),
-        (vec!["--n-log", "100000000"], "`--n-log` = 100000000: expected at most"),
+        (
+            vec!["--n-log", "100000000"],
+            "`--n-log`: 100000000 output times, expected at most",
+        ),
     ] {
         let d = tmpdir("bad").join("out");
         let o = Command::new(BIN)

@@ -220,8 +220,7 @@ pub fn main(a: RunArgs) -> Result<i32> {
     p.validate().context("invalid parameters")?;
     let sched = a.schedule();
     if let Err(e) = sched.check(p.t_end) {
-        // the key names are those of the flags
-        bail!("{}", e.replace('_', "-").replacen('`', "`--", 1));
+        bail!("`--{}`: {}", e.key.replace('_', "-"), e.message);
     }
     if let Some(why) = refuse_out(&a.out, a.force) {
         bail!("{why}; choose another --out");

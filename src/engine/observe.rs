@@ -181,40 +181,55 @@ pub struct Stop {
     pub snapshot: bool,
 }
 
+/// What is wrong with a schedule, and which of its keys.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ScheduleError {
+    pub key: &'static str,
+    pub message: String,
+}
+
 /// The largest number of log-spaced or linear output times a schedule may ask for.
 pub const MAX_OUTPUT_TIMES: usize = 1_000_000;
 
 impl Schedule {
     /// Check the schedule against a run's end: every requested time within [0, t_end] and
-    /// at most `MAX_OUTPUT_TIMES` stops. The error names the key.
-    pub fn check(&self, t_end: f64) -> Result<(), String> {
+    /// at most `MAX_OUTPUT_TIMES` stops. The error names the key at fault.
+    pub fn check(&self, t_end: f64) -> Result<(), ScheduleError> {
+        let err = |key: &'static str, message: String| Err(ScheduleError { key, message });
         if self.n_log > MAX_OUTPUT_TIMES {
-            return Err(format!("`n_log` = {}: expected at most {MAX_OUTPUT_TIMES}", self.n_log));
+            return err(
+                "n_log",
+                format!("{} output times, expected at most {MAX_OUTPUT_TIMES}", self.n_log),
+            );
         }
         if self.dt_linear > 0.0 && t_end / self.dt_linear > MAX_OUTPUT_TIMES as f64 {
-            return Err(format!(
-                "`dt_linear` = {}: t_end / dt_linear = {:.3e} output times, expected at most {MAX_OUTPUT_TIMES}",
-                self.dt_linear,
-                t_end / self.dt_linear
-            ));
+            return err(
+                "dt_linear",
+                format!(
+                    "{}: t_end / dt_linear = {:.3e} output times, expected at most {MAX_OUTPUT_TIMES}",
+                    self.dt_linear,
+                    t_end / self.dt_linear
+                ),
+            );
         }
-        for (name, times) in [
+        for (key, times) in [
             ("distribution_times", &self.distribution_times),
             ("snapshot_times", &self.snapshot_times),
         ] {
             if times.len() > MAX_OUTPUT_TIMES {
-                return Err(format!(
-                    "`{name}`: {} times, expected at most {MAX_OUTPUT_TIMES}",
-                    times.len()
-                ));
+                return err(
+                    key,
+                    format!("{} times, expected at most {MAX_OUTPUT_TIMES}", times.len()),
+                );
             }
             if let Some(t) = times.iter().find(|&&t| !(t.is_finite() && t >= 0.0)) {
-                return Err(format!("`{name}`: times must be finite and >= 0, found {t}"));
+                return err(key, format!("times must be finite and >= 0, found {t}"));
             }
             if let Some(t) = times.iter().find(|&&t| t > t_end) {
-                return Err(format!(
-                    "`{name}`: {t} is beyond t_end = {t_end} (it would never be recorded)"
-                ));
+                return err(
+                    key,
+                    format!("{t} is beyond t_end = {t_end} (it would never be recorded)"),
+                );
             }
         }
         Ok(())

@@ -195,11 +195,8 @@ fn check_schedule(p: &ModelParams, m: &Manifest) -> Result<(), (&'static str, St
         ));
     }
     m.schedule.check(p.t_end).map_err(|e| {
-        let key = ["distribution_times", "snapshot_times", "n_log", "dt_linear"]
-            .into_iter()
-            .find(|k| e.contains(&format!("`{k}`")))
-            .unwrap_or("[output]");
-        (if m.lines.contains_key(key) { key } else { "[output]" }, e)
+        let key = if m.lines.contains_key(e.key) { e.key } else { "[output]" };
+        (key, format!("`{}`: {}", e.key, e.message))
     })
 }
 
