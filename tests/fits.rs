@@ -107,17 +107,8 @@ fn degenerate_input_gives_messages_not_numbers() {
 #[test]
 fn check_passes_unchanged_and_fails_edited_reference() {
     let bin = env!("CARGO_BIN_EXE_wetfoam");
-    let d = std::env::temp_dir().join(format!("wetfoam-fits-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    let m = d.join("m.toml");
-    std::fs::write(
-        &m,
-        "schema_version = 1\n[sweep]\nname = \"f\"\nseed = 3\n[model]\nn = 150\nt_end = 8.0\nn_min = 30\neps_k = 4e-3\ncompress_time = 20.0\nkappa = 0.3\n[grid]\nphi = [0.9]\nreplicas = 2\n",
-    )
-    .unwrap();
-    let out = d.join("out");
-    common::sweep_ok(&m, &out, &[]);
+    let out = tiny_sweep("f", 8.0, 2);
+    let d = out.parent().unwrap();
     let reference = d.join("ref.toml");
     let o = Command::new(bin)
         .args(["fit", "--quiet"])
@@ -127,16 +118,7 @@ fn check_passes_unchanged_and_fails_edited_reference() {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let check = |r: &std::path::Path| {
-        Command::new(bin)
-            .arg("check")
-            .arg(&out)
-            .arg("--against")
-            .arg(r)
-            .output()
-            .unwrap()
-    };
-    let o = check(&reference);
+    let o = check(&out, &reference);
     assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stdout));
     // edit one stored value beyond its tolerance
     let text = std::fs::read_to_string(&reference).unwrap();
@@ -150,28 +132,17 @@ fn check_passes_unchanged_and_fails_edited_reference() {
     q.value += 10.0 * q.tol + 1e-6;
     let edited = d.join("edited.toml");
     std::fs::write(&edited, toml::to_string(&r).unwrap()).unwrap();
-    let o = check(&edited);
+    let o = check(&out, &edited);
     assert_eq!(o.status.code(), Some(4));
     assert!(String::from_utf8_lossy(&o.stdout).contains("MOVED"));
 }
 
 #[test]
 fn replicas_that_end_before_tau_c_are_bounds_and_empty_references_are_refused() {
-    let bin = env!("CARGO_BIN_EXE_wetfoam");
-    let d = std::env::temp_dir().join(format!("wetfoam-censor-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    let m = d.join("m.toml");
     // t_end far below τ_c: every replica ends (by t_end) before <R> reaches 1.5 <R>(0)
-    std::fs::write(
-        &m,
-        "schema_version = 1\n[sweep]\nname = \"c\"\nseed = 4\n[model]\nn = 150\nt_end = 1.5\nn_min = 30\neps_k = 4e-3\ncompress_time = 20.0\nkappa = 0.3\n[grid]\nphi = [0.9]\nreplicas = 3\n",
-    )
-    .unwrap();
-    let out = d.join("out");
-    common::sweep_ok(&m, &out, &[]);
-    let o = Command::new(bin).args(["fit", "--quiet"]).arg(&out).output().unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = tiny_sweep("c", 1.5, 3);
+    let d = out.parent().unwrap();
+    fit_ok(&out);
     let fits = wetfoam::store::dataset::read_all(&out.join("fits.parquet")).unwrap();
     let col = |c: &str| wetfoam::store::dataset::column_str(&fits, c).unwrap();
     let (q, id, est, by) = (col("quantity"), col("run_id"), col("estimate"), col("censored_by"));
@@ -191,13 +162,7 @@ fn replicas_that_end_before_tau_c_are_bounds_and_empty_references_are_refused() 
     // a reference without quantities checks nothing: refused
     let empty = d.join("empty.toml");
     std::fs::write(&empty, "description = \"nothing\"\nquantity = []\n").unwrap();
-    let o = Command::new(bin)
-        .arg("check")
-        .arg(&out)
-        .arg("--against")
-        .arg(&empty)
-        .output()
-        .unwrap();
+    let o = check(&out, &empty);
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("holds no quantity"));
     // a tolerance that is not a number accepts anything: refused
@@ -207,34 +172,16 @@ fn replicas_that_end_before_tau_c_are_bounds_and_empty_references_are_refused() 
         "description = \"x\"\n[[quantity]]\nquantity = \"alpha\"\nvalue = 0.3\ntol = nan\n",
     )
     .unwrap();
-    let o = Command::new(bin)
-        .arg("check")
-        .arg(&out)
-        .arg("--against")
-        .arg(&nan_tol)
-        .output()
-        .unwrap();
+    let o = check(&out, &nan_tol);
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("expected finite numbers"));
 }
 
 #[test]
 fn fit_skips_a_replica_whose_completion_record_was_removed() {
-    let bin = env!("CARGO_BIN_EXE_wetfoam");
-    let d = std::env::temp_dir().join(format!("wetfoam-stale-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    let m = d.join("m.toml");
-    std::fs::write(
-        &m,
-        "schema_version = 1\n[sweep]\nname = \"s\"\nseed = 4\n[model]\nn = 150\nt_end = 1.5\nn_min = 30\neps_k = 4e-3\ncompress_time = 20.0\nkappa = 0.3\n[grid]\nphi = [0.9]\nreplicas = 2\n",
-    )
-    .unwrap();
-    let out = d.join("out");
-    common::sweep_ok(&m, &out, &[]);
+    let out = tiny_sweep("s", 1.5, 2);
     let replicas = |out: &std::path::Path| {
-        let o = Command::new(bin).args(["fit", "--quiet"]).arg(out).output().unwrap();
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        fit_ok(out);
         let fits = wetfoam::store::dataset::read_all(&out.join("fits.parquet")).unwrap();
         let q = wetfoam::store::dataset::column_str(&fits, "quantity").unwrap();
         let id = wetfoam::store::dataset::column_str(&fits, "run_id").unwrap();
@@ -250,4 +197,44 @@ fn fit_skips_a_replica_whose_completion_record_was_removed() {
         .path();
     std::fs::remove_file(record).unwrap();
     assert_eq!(replicas(&out), 1, "the stale row was fitted");
+}
+
+/// A one-point sweep of `replicas` small replicas at φ = 0.9, κ = 0.3 to `t_end`, run in a
+/// fresh directory named after the test; returns the results directory.
+fn tiny_sweep(name: &str, t_end: f64, replicas: usize) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("wetfoam-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    let m = d.join("m.toml");
+    std::fs::write(
+        &m,
+        format!(
+            "schema_version = 1\n[sweep]\nname = \"{name}\"\nseed = 3\n[model]\nn = 150\nt_end = {t_end:?}\nn_min = 30\neps_k = 4e-3\ncompress_time = 20.0\nkappa = 0.3\n[grid]\nphi = [0.9]\nreplicas = {replicas}\n"
+        ),
+    )
+    .unwrap();
+    let out = d.join("out");
+    common::sweep_ok(&m, &out, &[]);
+    out
+}
+
+/// `wetfoam fit --quiet DIR`, which must succeed.
+fn fit_ok(out: &std::path::Path) {
+    let o = Command::new(env!("CARGO_BIN_EXE_wetfoam"))
+        .args(["fit", "--quiet"])
+        .arg(out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+/// `wetfoam check DIR --against REFERENCE`.
+fn check(out: &std::path::Path, reference: &std::path::Path) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_wetfoam"))
+        .arg("check")
+        .arg(out)
+        .arg("--against")
+        .arg(reference)
+        .output()
+        .unwrap()
 }
