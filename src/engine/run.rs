@@ -88,6 +88,21 @@ impl Stepper {
         }
     }
 
+    /// The quasistatic state must be at force balance before it is observed or stepped.
+    fn balance(&mut self, f0: f64, foam: &mut Foam, list: &mut NeighbourList) -> Result<(), StepError> {
+        match self {
+            Stepper::Overdamped(_) => Ok(()),
+            Stepper::Quasistatic(q) => q.balance(f0, foam, list),
+        }
+    }
+
+    /// Bubbles vanished: the quasistatic packing must be relaxed again.
+    fn radii_changed(&mut self) {
+        if let Stepper::Quasistatic(q) = self {
+            q.radii_changed();
+        }
+    }
+
     /// When coarsening arrested (the quasistatic mode only can tell), as of clock `t`.
     fn arrested(&self, t: f64) -> Option<f64> {
         match self {
@@ -201,9 +216,7 @@ impl Coarsening {
         let mut new_index = Vec::new();
         let end = 'run: loop {
             // the quasistatic state is observed at force balance
-            if let Stepper::Quasistatic(q) = &mut self.stepper
-                && let Err(e) = q.balance(f0, &mut self.foam, &mut self.list)
-            {
+            if let Err(e) = self.stepper.balance(f0, &mut self.foam, &mut self.list) {
                 break End::Failed(e.into());
             }
             // record every stop we are at
@@ -261,9 +274,7 @@ impl Coarsening {
             if gone > 0 {
                 self.removed += gone;
                 self.list.follow_removal(&new_index);
-                if let Stepper::Quasistatic(q) = &mut self.stepper {
-                    q.radii_changed();
-                }
+                self.stepper.radii_changed();
             }
             // a clock read costs nothing beside a step over every pair
             self.seconds = seconds + started.elapsed().as_secs_f64();
