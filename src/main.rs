@@ -31,6 +31,8 @@ enum Command {
     Slurm(cli::slurm::SlurmArgs),
     /// Summarise a sweep's results directory: done / failed / missing per grid point.
     Status(cli::status::StatusArgs),
+    /// Remove orphaned (no longer planned) or failed replicas of a results directory.
+    Clean(cli::clean::CleanArgs),
     /// Fit α, τ_c, z crossings and the jamming divergence; write fits.parquet.
     Fit(cli::fit::FitArgs),
     /// Compare a results directory's fits with a stored reference.
@@ -54,6 +56,7 @@ fn main() {
         Command::Check(a) => cli::check::main(a),
         Command::Sweep(a) => cli::sweep::main(a),
         Command::Status(a) => cli::status::main(a),
+        Command::Clean(a) => cli::clean::main(a),
         Command::Merge(a) => cli::merge::main(a),
         Command::Slurm(a) => cli::slurm::main(a),
         Command::Schema(a) => cli::schema::main(a),

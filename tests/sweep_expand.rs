@@ -40,11 +40,81 @@ fn product_of_axes_with_replicas() {
     ids.sort();
     ids.dedup();
     assert_eq!(ids.len(), 18, "ids are unique");
+    // paired by default: κ acts after the preparation, so the 3 κ of a (φ, replica) share it
     let mut seeds: Vec<u64> = plan.iter().map(|r| r.seed).collect();
     seeds.sort();
     seeds.dedup();
-    assert_eq!(seeds.len(), 18, "seeds are distinct");
+    assert_eq!(seeds.len(), 6, "one seed per φ and replica index");
+    for r in &plan {
+        for q in plan
+            .iter()
+            .filter(|q| q.params.phi == r.params.phi && q.replica == r.replica)
+        {
+            assert_eq!(q.seed, r.seed, "{} and {}", q.point_label(), r.point_label());
+        }
+    }
     assert!(plan.iter().all(|r| r.params.seed == r.seed && r.params.n == 100));
+    // unpaired: every replica its own packing
+    let src = manifest("phi = [0.86, 0.9]\nkappa = [0, 0.1, 0.5]\nreplicas = 3", "")
+        .replace("seed = 7\n", "seed = 7\npairing = \"none\"\n");
+    let unpaired = expand(&parse("t.toml", &src).unwrap()).unwrap();
+    let mut seeds: Vec<u64> = unpaired.iter().map(|r| r.seed).collect();
+    seeds.sort();
+    seeds.dedup();
+    assert_eq!(seeds.len(), 18, "seeds are distinct");
+}
+
+/// Pairing keys the seed on what the preparation reads: axes that act later share packings,
+/// axes the preparation reads do not.
+#[test]
+fn paired_seeds_follow_the_preparation_parameters() {
+    let seeds = |axis: &str| -> Vec<u64> {
+        let m = parse("t.toml", &manifest(&format!("{axis}\nreplicas = 1"), "")).unwrap();
+        expand(&m).unwrap().iter().map(|r| r.seed).collect()
+    };
+    for later in [
+        "kappa = [0, 0.3]",
+        "eps_k = [1e-3, 1e-4]",
+        "mean_field = [\"harmonic\", \"free_perimeter\"]",
+        "dynamics = [\"overdamped\", \"quasistatic\"]",
+        "tol = [1e-4, 1e-5]",
+        "t_end = [10.0, 20.0]",
+    ] {
+        let s = seeds(later);
+        assert_eq!(s[0], s[1], "{later}: shared packing");
+    }
+    for prep in [
+        "phi = [0.86, 0.9]",
+        "n = [100, 200]",
+        "polydispersity = [0.1, 0.2]",
+        "relax = [\"paper\", \"fire\"]",
+    ] {
+        let s = seeds(prep);
+        assert_ne!(s[0], s[1], "{prep}: its own packing");
+    }
+}
+
+/// Replica identity covers everything that shapes its tables (id scheme v2): an edited
+/// output schedule or mechanics section, or a new sweep seed, makes new replicas.
+#[test]
+fn identity_covers_outputs_mechanics_and_seed() {
+    let base = manifest("phi = [0.9]\nreplicas = 1", "[output]\nsnapshot_times = [0.0, 5.0]\n")
+        .replace("n_min = 50", "n_min = 50\nt_end = 10.0");
+    let id = |src: &str| expand(&parse("t.toml", src).unwrap()).unwrap()[0].run_id.clone();
+    let a = id(&base);
+    assert_eq!(a, id(&base), "deterministic");
+    let edits = [
+        base.replace("snapshot_times = [0.0, 5.0]", "snapshot_times = [0.0, 6.0]"),
+        base.replace("[output]\n", "[output]\nn_log = 12\n"),
+        base.replace("t_end = 10.0", "t_end = 11.0"),
+        base.replace("seed = 7", "seed = 8"),
+        format!("{base}[mechanics]\nages = [5.0]\nomega = {{ from = 0.01, to = 1.0, n = 4 }}\n"),
+    ];
+    for e in &edits {
+        assert_ne!(a, id(e), "an edit that changes the tables changes the id:\n{e}");
+    }
+    let mech = |n: i64| format!("{base}[mechanics]\nages = [5.0]\nomega = {{ from = 0.01, to = 1.0, n = {n} }}\n");
+    assert_ne!(id(&mech(4)), id(&mech(5)), "the ω grid is part of the identity");
 }
 
 #[test]
@@ -76,7 +146,7 @@ fn ids_and_seeds_survive_a_growing_grid() {
         assert_eq!(same.seed, r.seed);
         assert_eq!(same.params, r.params);
     }
-    // a different sweep seed changes seeds, not identities
+    // a different sweep seed changes seeds, and so identities (the tables differ)
     let other = expand(
         &parse(
             "t.toml",
@@ -86,7 +156,7 @@ fn ids_and_seeds_survive_a_growing_grid() {
     )
     .unwrap();
     for (a, b) in small.iter().zip(&other) {
-        assert_eq!(a.run_id, b.run_id);
+        assert_ne!(a.run_id, b.run_id);
         assert_ne!(a.seed, b.seed);
     }
 }
@@ -112,8 +182,8 @@ fn ten_thousand_replicas_expand() {
 }
 
 /// Replica identities are part of the data contract: a results directory is resumed by
-/// them. The smoke sweep's ids and seeds, pinned (they are those of the builds before the
-/// quasistatic mode existed: its stored reference fits reproduced to 1e-9 after it came).
+/// them. The smoke sweep's ids and seeds under id scheme v2, pinned: a change here means
+/// every existing results directory reruns, and it must be a deliberate, versioned one.
 #[test]
 fn overdamped_ids_and_seeds_are_pinned() {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/smoke.toml");
@@ -123,5 +193,5 @@ fn overdamped_ids_and_seeds_are_pinned() {
     assert_eq!(plan[0].seed, PINNED_SEED);
 }
 
-const PINNED_ID: &str = "f2dc30f0cf6570f9";
-const PINNED_SEED: u64 = 18308344645071318741;
+const PINNED_ID: &str = "fd7a3eed5f7f2c04";
+const PINNED_SEED: u64 = 10195416500054957005;

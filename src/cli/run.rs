@@ -205,13 +205,6 @@ impl RunArgs {
     }
 }
 
-/// Identity of a single replica: a hash of its canonical parameters and its seed.
-pub fn run_id(p: &ModelParams) -> String {
-    let canon = p.identity_toml();
-    let h = blake3::hash(format!("wetfoam-run-v1\n{canon}seed={}\n", p.seed).as_bytes());
-    h.to_hex()[..16].to_string()
-}
-
 pub fn main(a: RunArgs) -> Result<i32> {
     // first, so that a signal arriving at once is already a checkpointed stop
     let stop = super::stop_flag()?;
@@ -226,7 +219,8 @@ pub fn main(a: RunArgs) -> Result<i32> {
         bail!("{why}; choose another --out");
     }
     std::fs::create_dir_all(&a.out).with_context(|| format!("cannot create output directory {}", a.out.display()))?;
-    let id = run_id(&p);
+    // a single run is replica 0 of its own one-point sweep: the sweep's id scheme
+    let id = wetfoam::sweep::expand::run_id(&p, &sched, None, 0);
     eprintln!(
         "wetfoam run {id}: N = {}, φ = {}, κ = {}, ε_K = {}, t_end = {}",
         p.n, p.phi, p.kappa, p.eps_k, p.t_end
@@ -259,7 +253,7 @@ pub fn main(a: RunArgs) -> Result<i32> {
         stop: Some(&stop),
     };
     let log = |line: String| eprintln!("{line}");
-    let ended = run_checkpointed(&p, &sched, &c, &mut progress, &log, &mut |why| {
+    let ended = run_checkpointed(&p, &sched, &c, &mut || Ok(None), &mut progress, &log, &mut |why| {
         eprintln!("  checkpoint {} discarded, the run starts again: {why}", ckpt.display())
     })?;
     let (out, wall) = match ended {

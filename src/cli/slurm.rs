@@ -5,6 +5,8 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use std::path::PathBuf;
 use std::process::Command;
+use wetfoam::store::dataset::Dataset;
+use wetfoam::store::lock::DirLock;
 use wetfoam::sweep::slurm::{SlurmSpec, scripts};
 use wetfoam::sweep::{expand, manifest};
 
@@ -49,14 +51,19 @@ pub struct SlurmArgs {
 }
 
 pub fn main(a: SlurmArgs) -> Result<i32> {
-    let (m, _) = manifest::load(&a.manifest)?;
+    let (m, src) = manifest::load(&a.manifest)?;
     let plan = expand::expand(&m)?;
     let out = a.out.unwrap_or_else(|| PathBuf::from("results").join(&m.name));
     let dir = out.join("slurm");
+    Dataset::open(&out)
+        .ownership(&m.name)
+        .map_err(|e| anyhow::anyhow!("{e}; choose another --out"))?;
     let spec = SlurmSpec {
         sweep: m.name.clone(),
         wetfoam: std::env::current_exe().context("cannot locate the wetfoam binary")?,
-        manifest: std::fs::canonicalize(&a.manifest)?,
+        // the shards read the copy kept in the results directory: editing the manifest after
+        // submission cannot change what they run, and `status` knows the plan before `merge`
+        manifest: std::path::absolute(Dataset::open(&out).kept_manifest(&m.hash))?,
         out: std::path::absolute(&out)?,
         tasks: a.tasks.unwrap_or(plan.len().min(100)),
         cpus_per_task: a.cpus_per_task,
@@ -68,6 +75,11 @@ pub fn main(a: SlurmArgs) -> Result<i32> {
         max_requeues: a.max_requeues,
     };
     let (array, merge) = scripts(&spec)?;
+    {
+        let ds = Dataset::create(&out)?;
+        let _lock = DirLock::acquire(&out)?;
+        ds.write_manifest(&src, &m.hash)?;
+    }
     std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let (pa, pm) = (dir.join("array.sbatch"), dir.join("merge.sbatch"));
     std::fs::write(&pa, array)?;

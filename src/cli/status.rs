@@ -1,8 +1,11 @@
-//! `wetfoam status`: done / failed / missing replicas per grid point of a results directory,
-//! and the checkpoints of replicas in progress.
+//! `wetfoam status`: done / failed / missing / corrupt replicas per grid point of a results
+//! directory, the checkpoints of replicas in progress, and the orphans an earlier manifest
+//! left; `--json` gives the same as one JSON object. It works on a Slurm sweep from
+//! submission on (`wetfoam slurm` writes the manifest), before `merge`.
 
 use anyhow::{Context, Result};
 use clap::Args;
+use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use wetfoam::store::checkpoint;
@@ -10,66 +13,152 @@ use wetfoam::store::dataset::{Dataset, PartState};
 use wetfoam::sweep::{expand, manifest};
 
 #[derive(Args, Debug)]
-#[command(after_help = "EXAMPLES:\n  wetfoam status results/smoke")]
+#[command(
+    after_help = "EXAMPLES:\n  wetfoam status results/smoke\n  wetfoam status results/smoke --json | jq .totals\n\nExit code 0 when every planned replica is done, 3 otherwise."
+)]
 pub struct StatusArgs {
-    /// A results directory written by `wetfoam sweep`.
+    /// A results directory written by `wetfoam sweep` (or prepared by `wetfoam slurm`).
     pub dir: PathBuf,
+    /// Print one JSON object (totals, per point, per replica that is not done, orphans).
+    #[arg(long)]
+    pub json: bool,
 }
 
-pub fn main(a: StatusArgs) -> Result<i32> {
+#[derive(Serialize, Default, Clone, Copy)]
+struct Counts {
+    done: usize,
+    failed: usize,
+    missing: usize,
+    corrupt: usize,
+}
+
+#[derive(Serialize)]
+struct Problem {
+    run_id: String,
+    point: String,
+    /// failed, corrupt, checkpoint (in progress) or unusable_checkpoint
+    state: &'static str,
+    detail: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    t_star: Option<f64>,
+}
+
+#[derive(Serialize)]
+struct Status {
+    sweep: String,
+    dir: String,
+    manifest_hash: String,
+    planned: usize,
+    totals: Counts,
+    points: BTreeMap<String, Counts>,
+    problems: Vec<Problem>,
+    /// Replicas with files here that the current manifest does not plan.
+    orphans: Vec<String>,
+}
+
+fn collect(a: &StatusArgs) -> Result<Status> {
     let mpath = a.dir.join("manifest.toml");
     let (m, _) =
         manifest::load(&mpath).with_context(|| format!("{} is not a sweep results directory", a.dir.display()))?;
     let plan = expand::expand(&m)?;
     let ds = Dataset::open(&a.dir);
-    let mut per_point: BTreeMap<String, [usize; 4]> = BTreeMap::new();
+    let mut points: BTreeMap<String, Counts> = BTreeMap::new();
     let mut problems = vec![];
+    let mut totals = Counts::default();
     for r in &plan {
-        let e = per_point.entry(r.point_label()).or_default();
+        let e = points.entry(r.point_label()).or_default();
+        let problem = |state, detail: String, t_star| Problem {
+            run_id: r.run_id.clone(),
+            point: r.point_label(),
+            state,
+            detail,
+            t_star,
+        };
         match ds.state_expecting(&r.run_id, wetfoam::sweep::exec::expected_tables(&m)) {
-            PartState::Done => e[0] += 1,
+            PartState::Done => e.done += 1,
             PartState::Failed(err) => {
-                e[1] += 1;
-                problems.push(format!("failed  {} ({}): {err}", r.run_id, r.point_label()));
+                e.failed += 1;
+                problems.push(problem("failed", err, None));
             }
             PartState::Missing => {
-                e[2] += 1;
+                e.missing += 1;
                 let ck = ds.checkpoint(&r.run_id);
                 if ck.exists() {
                     problems.push(match checkpoint::read_header(&ck) {
-                        Ok(h) => {
-                            let now = checkpoint::unix_now();
+                        Ok(h) => problem(
+                            "checkpoint",
                             format!(
-                                "checkpoint {} ({}): t* = {:.6}, {} bubbles, written {} s ago; the next sweep resumes it",
-                                r.run_id,
-                                r.point_label(),
+                                "t* = {:.6}, {} bubbles, written {} s ago; the next sweep resumes it",
                                 h.t_star,
                                 h.bubbles,
-                                now.saturating_sub(h.written_unix)
-                            )
-                        }
-                        Err(e) => format!("checkpoint {} unusable, the replica will restart: {e}", r.run_id),
+                                checkpoint::unix_now().saturating_sub(h.written_unix)
+                            ),
+                            Some(h.t_star),
+                        ),
+                        Err(e) => problem("unusable_checkpoint", format!("the replica will restart: {e}"), None),
                     });
                 }
             }
             PartState::Corrupt(err) => {
-                e[3] += 1;
-                problems.push(format!("corrupt {} ({}): {err}", r.run_id, r.point_label()));
+                e.corrupt += 1;
+                problems.push(problem("corrupt", err, None));
             }
         }
     }
-    println!("sweep {} in {}: {} replicas", m.name, a.dir.display(), plan.len());
+    for c in points.values() {
+        totals.done += c.done;
+        totals.failed += c.failed;
+        totals.missing += c.missing;
+        totals.corrupt += c.corrupt;
+    }
+    let ids: Vec<String> = plan.iter().map(|r| r.run_id.clone()).collect();
+    Ok(Status {
+        sweep: m.name.clone(),
+        dir: a.dir.display().to_string(),
+        manifest_hash: m.hash.clone(),
+        planned: plan.len(),
+        totals,
+        points,
+        problems,
+        orphans: ds.orphans(&ids),
+    })
+}
+
+pub fn main(a: StatusArgs) -> Result<i32> {
+    let s = collect(&a)?;
+    let code = if s.totals.done == s.planned { 0 } else { 3 };
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&s)?);
+        return Ok(code);
+    }
+    println!("sweep {} in {}: {} replicas", s.sweep, s.dir, s.planned);
     println!("{:>6} {:>6} {:>7} {:>7}  point", "done", "failed", "missing", "corrupt");
-    let mut tot = [0usize; 4];
-    for (p, c) in &per_point {
-        println!("{:>6} {:>6} {:>7} {:>7}  {p}", c[0], c[1], c[2], c[3]);
-        for k in 0..4 {
-            tot[k] += c[k];
-        }
+    let row = |c: &Counts, label: &str| {
+        println!(
+            "{:>6} {:>6} {:>7} {:>7}  {label}",
+            c.done, c.failed, c.missing, c.corrupt
+        )
+    };
+    for (p, c) in &s.points {
+        row(c, p);
     }
-    println!("{:>6} {:>6} {:>7} {:>7}  total", tot[0], tot[1], tot[2], tot[3]);
-    for p in &problems {
-        println!("  {p}");
+    row(&s.totals, "total");
+    for p in &s.problems {
+        let state = match p.state {
+            "unusable_checkpoint" => "checkpoint",
+            st => st,
+        };
+        println!("  {state:<10} {} ({}): {}", p.run_id, p.point, p.detail);
     }
-    Ok(if tot[0] == plan.len() { 0 } else { 3 })
+    if !s.orphans.is_empty() {
+        let shown: Vec<&str> = s.orphans.iter().take(5).map(|s| s.as_str()).collect();
+        println!(
+            "  {} orphans (replicas of an earlier manifest, left out of runs.parquet and the fits): {}{}; `wetfoam clean {} --orphans` lists and removes them",
+            s.orphans.len(),
+            shown.join(", "),
+            if s.orphans.len() > 5 { ", …" } else { "" },
+            s.dir
+        );
+    }
+    Ok(code)
 }

@@ -90,6 +90,13 @@ pub fn main(a: SweepArgs) -> Result<i32> {
         r.wall_seconds,
         out.display()
     );
+    if r.reused_preparations > 0 {
+        println!(
+            "  {} replicas started from a packing a paired replica prepared ({}/)",
+            r.reused_preparations,
+            out.join("preparations").display()
+        );
+    }
     for (id, point, e) in &r.failed {
         println!("  failed {id} ({point}): {e}");
     }

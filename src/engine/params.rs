@@ -321,6 +321,20 @@ impl ModelParams {
             .collect()
     }
 
+    /// Canonical `key = value` lines of the parameters the preparation reads
+    /// (`prepare::PREPARATION_PARAMETERS`), seed excluded: what a paired sweep keys seeds on.
+    pub fn preparation_toml(&self) -> String {
+        let all = toml::Table::try_from(ModelParams {
+            seed: 0,
+            ..self.clone()
+        })
+        .expect("parameters serialise");
+        crate::engine::prepare::PREPARATION_PARAMETERS
+            .iter()
+            .map(|k| format!("{k} = {}\n", all[*k]))
+            .collect()
+    }
+
     /// Gas exchange constant K = ε_K R̄² (MODEL.md §3, mechanical time units).
     pub fn k_gas(&self) -> f64 {
         self.eps_k * self.mean_radius * self.mean_radius

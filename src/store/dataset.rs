@@ -3,12 +3,16 @@
 //! assembled from those rows.
 //!
 //! ```text
-//! <dir>/manifest.toml
-//! <dir>/runs.parquet                      assembled, one row per replica of the plan
+//! <dir>/manifest.toml                     the current manifest
+//! <dir>/manifests/<hash>.toml             every manifest that has run here (BLAKE3 of its text)
+//! <dir>/runs.parquet                      assembled, one row per replica of the current plan
 //! <dir>/runs/<run_id>.parquet             one row: written last, marks completion
 //! <dir>/timeseries/<run_id>.parquet       (and distributions/, snapshots/)
 //! <dir>/checkpoints/<run_id>.ckpt         a replica in progress; removed once it is complete
+//! <dir>/preparations/<key>.prep           packings shared by paired replicas
 //! ```
+//! A replica with files here that the current manifest no longer plans is an *orphan* (left
+//! by an earlier manifest): runs.parquet leaves it out, `status` lists it, `clean` removes it.
 
 use super::atomic::{TEMPORARY_SUFFIX, io_error as io, temporary};
 use super::parquet::{StoreError, write_table};
@@ -33,8 +37,9 @@ const PART_DIRS: [&str; 6] = [
 ];
 
 /// Files and folders a sweep directory holds besides the part folders and checkpoints.
-const KNOWN_FILES: [&str; 7] = [
+const KNOWN_FILES: [&str; 8] = [
     "manifest.toml",
+    MANIFESTS,
     "runs.parquet",
     "fits.parquet",
     "local_slopes.parquet",
@@ -45,6 +50,12 @@ const KNOWN_FILES: [&str; 7] = [
 
 /// Checkpoints of replicas in progress (not results: never read by the fit layer).
 const CHECKPOINTS: &str = "checkpoints";
+
+/// Every manifest that has run in the directory, by hash.
+const MANIFESTS: &str = "manifests";
+
+/// Prepared packings shared by paired replicas (`sweep::preparations`).
+pub const PREPARATIONS: &str = "preparations";
 
 pub struct Dataset {
     pub dir: PathBuf,
@@ -113,7 +124,10 @@ impl Dataset {
             }
         }
         let known = |f: &str| {
-            KNOWN_FILES.contains(&f) || PART_DIRS.contains(&f) || f == CHECKPOINTS || f.ends_with(TEMPORARY_SUFFIX)
+            KNOWN_FILES.contains(&f)
+                || PART_DIRS.contains(&f)
+                || [CHECKPOINTS, PREPARATIONS].contains(&f)
+                || f.ends_with(TEMPORARY_SUFFIX)
         };
         let mut foreign: Vec<String> = rd
             .flatten()
@@ -133,16 +147,75 @@ impl Dataset {
         Ok(())
     }
 
-    /// Write the sweep's manifest beside its results (atomically).
-    pub fn write_manifest(&self, src: &str) -> Result<(), StoreError> {
+    /// Write the sweep's manifest beside its results as the current one, and keep it in the
+    /// history `manifests/<hash>.toml` (atomically; `hash` is that of `src`).
+    pub fn write_manifest(&self, src: &str, hash: &str) -> Result<(), StoreError> {
+        let history = self.dir.join(MANIFESTS);
+        std::fs::create_dir_all(&history).map_err(io(&history))?;
+        let kept = self.kept_manifest(hash);
+        if !kept.exists() {
+            super::atomic::write_bytes(&kept, src.as_bytes())?;
+        }
         super::atomic::write_bytes(&self.dir.join("manifest.toml"), src.as_bytes())
+    }
+
+    /// Where the manifest of this hash is kept once it has run here.
+    pub fn kept_manifest(&self, hash: &str) -> PathBuf {
+        self.dir.join(MANIFESTS).join(format!("{hash}.toml"))
+    }
+
+    /// The run ids of every replica with any file here (a record, a table part or a
+    /// checkpoint), sorted.
+    pub fn stored_ids(&self) -> Vec<String> {
+        let mut ids = std::collections::BTreeSet::new();
+        for (sub, ext) in PART_DIRS
+            .map(|d| (d, ".parquet"))
+            .into_iter()
+            .chain([(CHECKPOINTS, ".ckpt")])
+        {
+            let Ok(rd) = std::fs::read_dir(self.dir.join(sub)) else {
+                continue;
+            };
+            for e in rd.flatten() {
+                if let Some(id) = e.file_name().to_string_lossy().strip_suffix(ext) {
+                    ids.insert(id.to_string());
+                }
+            }
+        }
+        ids.into_iter().collect()
+    }
+
+    /// The replicas with files here that are not in `plan` (sorted): left by an earlier
+    /// manifest.
+    pub fn orphans(&self, plan: &[String]) -> Vec<String> {
+        let planned: std::collections::HashSet<&str> = plan.iter().map(|s| s.as_str()).collect();
+        self.stored_ids()
+            .into_iter()
+            .filter(|id| !planned.contains(id.as_str()))
+            .collect()
+    }
+
+    /// Remove every file of a replica: its completion record first (so that an interrupted
+    /// removal leaves an incomplete replica, never a complete-looking one), then its tables
+    /// and checkpoint. Returns the files removed.
+    pub fn remove_replica(&self, run_id: &str) -> Result<usize, StoreError> {
+        let mut n = 0;
+        let files = PART_DIRS.map(|sub| self.part(sub, run_id));
+        for p in files.iter().chain([&self.checkpoint(run_id)]) {
+            match std::fs::remove_file(p) {
+                Ok(()) => n += 1,
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+                Err(e) => return Err(io(p)(e)),
+            }
+        }
+        Ok(n)
     }
 
     /// Remove temporary files left by an interrupted writer: only wetfoam's own (their names
     /// end with `TEMPORARY_SUFFIX`), only in this directory and its table folders.
     pub fn clean_temporaries(&self) -> Result<usize, StoreError> {
         let mut n = 0;
-        for sub in std::iter::once("").chain(PART_DIRS).chain([CHECKPOINTS]) {
+        for sub in std::iter::once("").chain(PART_DIRS).chain([CHECKPOINTS, PREPARATIONS]) {
             let d = self.dir.join(sub);
             let Ok(rd) = std::fs::read_dir(&d) else { continue };
             for e in rd.flatten() {
@@ -249,13 +322,18 @@ impl Dataset {
                 batches.push(read_all(&p)?);
             }
         }
-        let Some(first) = batches.first() else { return Ok(0) };
+        let assembled = self.dir.join("runs.parquet");
+        let Some(first) = batches.first() else {
+            // none of the plan is complete: an earlier runs.parquet would describe other replicas
+            super::checkpoint::remove(&assembled)?;
+            return Ok(0);
+        };
         let schema = first.schema();
         let all = arrow_select::concat::concat_batches(&schema, &batches).map_err(|cause| StoreError::Arrow {
             table: "runs".into(),
             cause,
         })?;
-        super::parquet::write_batch(&all, &self.dir.join("runs.parquet"), md)?;
+        super::parquet::write_batch(&all, &assembled, md)?;
         Ok(all.num_rows())
     }
 }

@@ -40,7 +40,7 @@ fn spec_hash(p: &ModelParams, schedule: &Schedule) -> String {
     h.finalize().to_hex().to_string()
 }
 
-fn program() -> String {
+pub(crate) fn program() -> String {
     format!("wetfoam {} ({})", env!("CARGO_PKG_VERSION"), tables::GIT_COMMIT)
 }
 
@@ -73,13 +73,16 @@ fn resumable(c: &Checkpointing, spec: &str, discard: &mut dyn FnMut(String)) -> 
     None
 }
 
-/// Run (or resume) one replica. On resuming, `progress` first sees the samples recorded
-/// before, so that a progress display shows the whole history. Err only when the
-/// checkpoint asked for by a stop cannot be written.
+/// Run (or resume) one replica. Without a checkpoint to resume, `fresh` may provide the
+/// start at t* = 0 (a cached preparation); when it gives None the replica prepares its
+/// packing itself. On resuming, `progress` first sees the samples recorded before, so that
+/// a progress display shows the whole history. Err only when the checkpoint asked for by a
+/// stop cannot be written, or when `fresh` fails.
 pub fn run_checkpointed(
     p: &ModelParams,
     schedule: &Schedule,
     c: &Checkpointing,
+    fresh: &mut dyn FnMut() -> Result<Option<Coarsening>, StoreError>,
     progress: &mut dyn FnMut(&Sample),
     log: &dyn Fn(String),
     discard: &mut dyn FnMut(String),
@@ -93,6 +96,10 @@ pub fn run_checkpointed(
         log(format!("  resume {} at t* = {:.6}", c.run_id, s.t_star(p)));
         s.samples().iter().for_each(&mut *progress);
     }
+    let resume = match resume {
+        Some(s) => Some(s),
+        None => fresh()?,
+    };
     let save = |s: &Coarsening| {
         let header = checkpoint::Header {
             run_id: c.run_id.to_string(),

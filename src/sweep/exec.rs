@@ -6,8 +6,10 @@
 
 use super::checkpointed::{Checkpointing, Ended, run_checkpointed};
 use super::expand::Replica;
-use super::manifest::{Manifest, MechanicsSpec};
+use super::manifest::{Manifest, MechanicsSpec, Pairing};
+use super::preparations::PreparationCache;
 use crate::engine::foam::Foam;
+use crate::engine::run::Coarsening;
 use crate::engine::run::RunOutput;
 use crate::engine::space::PeriodicBox;
 use crate::mechanics::response::{Response, ResponseSpec, respond};
@@ -50,6 +52,8 @@ pub struct Report {
     pub suspended: Vec<(String, f64)>,
     /// Replicas not started because a stop was requested.
     pub not_started: usize,
+    /// Replicas that started from a packing prepared before (by a paired replica).
+    pub reused_preparations: usize,
     /// Checkpoints that could not be resumed from (and were discarded), with why.
     pub discarded_checkpoints: Vec<(String, String)>,
     pub wall_seconds: f64,
@@ -96,17 +100,32 @@ enum Turn {
     Suspended(f64),
 }
 
+/// What every replica of one sweep run shares.
+struct Shared<'a> {
+    m: &'a Manifest,
+    ds: &'a Dataset,
+    o: &'a Options,
+    log: &'a (dyn Fn(String) + Sync),
+    stop: &'a AtomicBool,
+    discarded: &'a Mutex<Vec<(String, String)>>,
+    cache: Option<&'a PreparationCache>,
+    /// Replicas that started from a packing prepared before.
+    reused: &'a AtomicUsize,
+}
+
 /// Run one replica (from its checkpoint if it has one) and write it; Err only when the
 /// store fails.
-fn run_one(
-    m: &Manifest,
-    ds: &Dataset,
-    r: &Replica,
-    o: &Options,
-    log: &(dyn Fn(String) + Sync),
-    stop: &AtomicBool,
-    discarded: &Mutex<Vec<(String, String)>>,
-) -> Result<Turn, StoreError> {
+fn run_one(cx: &Shared, r: &Replica) -> Result<Turn, StoreError> {
+    let Shared {
+        m,
+        ds,
+        o,
+        log,
+        stop,
+        discarded,
+        cache,
+        reused,
+    } = *cx;
     if o.force {
         ds.remove_checkpoint(&r.run_id)?;
     }
@@ -117,7 +136,22 @@ fn run_one(
         every: o.checkpoint_every,
         stop: Some(stop),
     };
-    let ended = run_checkpointed(&r.params, &m.schedule, &c, &mut |_| {}, log, &mut |why| {
+    let mut fresh = || -> Result<Option<Coarsening>, StoreError> {
+        let Some(cache) = cache else { return Ok(None) };
+        let started = Instant::now();
+        let got = cache.get(&r.params, &mut |why| {
+            log(format!("  preparation of {}: {why}", r.run_id))
+        })?;
+        Ok(got.map(|g| {
+            if g.reused {
+                reused.fetch_add(1, Ordering::Relaxed);
+            }
+            let mut s = Coarsening::new(&r.params, g.foam, Some(g.preparation));
+            s.seconds = started.elapsed().as_secs_f64();
+            s
+        }))
+    };
+    let ended = run_checkpointed(&r.params, &m.schedule, &c, &mut fresh, &mut |_| {}, log, &mut |why| {
         log(format!(
             "  checkpoint of {} discarded, replica restarts: {why}",
             r.run_id
@@ -188,7 +222,12 @@ fn probe(
 /// assembled from every completion record of the plan. Returns the rows written.
 pub fn merge(m: &Manifest, src: &str, plan: &[Replica], out: &std::path::Path) -> Result<usize, StoreError> {
     let ds = Dataset::create(out)?;
-    ds.write_manifest(src)?;
+    ds.write_manifest(src, &m.hash)?;
+    assemble(m, plan, &ds)
+}
+
+/// `runs.parquet` from the completion records of the plan that exist (orphans left out).
+pub fn assemble(m: &Manifest, plan: &[Replica], ds: &Dataset) -> Result<usize, StoreError> {
     let ids: Vec<String> = plan.iter().map(|r| r.run_id.clone()).collect();
     ds.assemble_runs(&ids, &runs_metadata(m))
 }
@@ -216,7 +255,10 @@ pub fn run_sweep(m: &Manifest, src: &str, plan: &[Replica], o: &Options) -> Resu
         None => {
             let lock = DirLock::acquire(&o.out)?;
             ds.clean_temporaries()?;
-            ds.write_manifest(src)?;
+            ds.write_manifest(src, &m.hash)?;
+            // runs.parquet follows the manifest from now on: replicas of an earlier manifest
+            // (orphans) leave it at once, not only when this sweep ends
+            assemble(m, plan, &ds)?;
             (Some(lock), plan)
         }
         Some((i, n)) => {
@@ -263,6 +305,12 @@ pub fn run_sweep(m: &Manifest, src: &str, plan: &[Replica], o: &Options) -> Resu
     let suspended = Mutex::new(vec![]);
     let discarded = Mutex::new(vec![]);
     let not_started = AtomicUsize::new(0);
+    // paired replicas share their packings: each is prepared once, by whichever needs it first
+    let cache = match m.pairing {
+        Pairing::Preparation => Some(PreparationCache::new(&o.out)?),
+        Pairing::None => None,
+    };
+    let reused = AtomicUsize::new(0);
     let store_error: Mutex<Option<StoreError>> = Mutex::new(None);
     // set by a signal, or by a failed write (a full disk): the running replicas checkpoint
     // and stop rather than compute for hours what could not be stored
@@ -275,6 +323,16 @@ pub fn run_sweep(m: &Manifest, src: &str, plan: &[Replica], o: &Options) -> Resu
             eprintln!("{line}")
         }
     };
+    let shared = Shared {
+        m,
+        ds: &ds,
+        o,
+        log,
+        stop: &stop,
+        discarded: &discarded,
+        cache: cache.as_ref(),
+        reused: &reused,
+    };
     let pool = rayon::ThreadPoolBuilder::new().num_threads(o.jobs.max(1)).build()?;
     pool.install(|| {
         todo.par_iter().for_each(|r| {
@@ -285,7 +343,7 @@ pub fn run_sweep(m: &Manifest, src: &str, plan: &[Replica], o: &Options) -> Resu
             running.fetch_add(1, Ordering::Relaxed);
             msg(&pb);
             let t0 = Instant::now();
-            let res = run_one(m, &ds, r, o, log, &stop, &discarded);
+            let res = run_one(&shared, r);
             running.fetch_sub(1, Ordering::Relaxed);
             match res {
                 Ok(Turn::Done) => {
@@ -332,8 +390,7 @@ pub fn run_sweep(m: &Manifest, src: &str, plan: &[Replica], o: &Options) -> Resu
         return Err(e.into());
     }
     if o.shard.is_none() {
-        let ids: Vec<String> = full_plan.iter().map(|r| r.run_id.clone()).collect();
-        ds.assemble_runs(&ids, &runs_metadata(m))?;
+        assemble(m, full_plan, &ds)?;
     }
     let mut f = failures.into_inner().expect("lock");
     f.sort();
@@ -342,6 +399,7 @@ pub fn run_sweep(m: &Manifest, src: &str, plan: &[Replica], o: &Options) -> Resu
     sus.sort_by(|a, b| a.0.cmp(&b.0));
     report.suspended = sus;
     report.not_started = not_started.into_inner();
+    report.reused_preparations = reused.into_inner();
     report.ran = todo.len() - report.not_started - report.suspended.len();
     let mut d = discarded.into_inner().expect("lock");
     d.sort();

@@ -1,12 +1,17 @@
-//! Expansion of a manifest into replicas, with identities and seeds (id scheme v1):
+//! Expansion of a manifest into replicas, with identities and seeds (id scheme v2):
 //!
-//! - run_id = first 16 hex digits of BLAKE3("wetfoam-replica-v1\n" + TOML of the replica's
-//!   parameters with seed = 0 + "\nreplica=" + index). It depends only on that replica's
-//!   parameters and index, so adding grid points or replicas never changes an existing id.
-//! - seed = the first 8 bytes (little endian) of BLAKE3("wetfoam-seed-v1\n" + sweep seed +
-//!   "\n" + run_id), for the replica's ChaCha8 stream.
-
-use super::manifest::{AxisValue, Manifest, ManifestError, canonical_f64};
+//! - seed = the first 8 bytes (little endian) of BLAKE3("wetfoam-seed-v2\n" + pairing +
+//!   "\n" + sweep seed + "\n" + key + "\nreplica=" + index), where the key is the TOML of
+//!   the parameters the preparation reads (pairing "preparation", the default) or of every
+//!   parameter (pairing "none"), seed excluded. Paired replicas of points that differ only
+//!   after the preparation (κ, ε_K, dynamics, …) thus start from the same packing.
+//! - run_id = first 16 hex digits of BLAKE3("wetfoam-replica-v2\n" + TOML of the parameters
+//!   with seed = 0 + the output schedule + the mechanics settings + "\nseed=" + seed +
+//!   "\nreplica=" + index): it covers everything that shapes the replica's tables, so an
+//!   edited manifest makes new replicas, and adding grid points or replicas never changes
+//!   an existing id.
+use super::manifest::{AxisValue, Manifest, ManifestError, MechanicsSpec, Pairing, canonical_f64};
+use crate::engine::observe::Schedule;
 use crate::engine::params::{DEFAULT_EPS_K, DynamicsMode, ModelParams};
 
 /// Cost of a unit of t* in the quasistatic mode over the overdamped mode at the default
@@ -52,14 +57,35 @@ impl Replica {
     }
 }
 
-pub fn run_id(params: &ModelParams, replica: usize) -> String {
-    let canon = params.identity_toml();
-    blake3::hash(format!("wetfoam-replica-v1\n{canon}\nreplica={replica}").as_bytes()).to_hex()[..16].to_string()
+/// The replica's seed (id scheme v2, see the module's head).
+pub fn replica_seed(pairing: Pairing, sweep_seed: u64, params: &ModelParams, replica: usize) -> u64 {
+    let key = match pairing {
+        Pairing::Preparation => params.preparation_toml(),
+        Pairing::None => params.identity_toml(),
+    };
+    let text = format!(
+        "wetfoam-seed-v2\n{}\n{sweep_seed}\n{key}\nreplica={replica}",
+        pairing.name()
+    );
+    let h = blake3::hash(text.as_bytes());
+    u64::from_le_bytes(h.as_bytes()[..8].try_into().expect("8 bytes"))
 }
 
-pub fn replica_seed(sweep_seed: u64, run_id: &str) -> u64 {
-    let h = blake3::hash(format!("wetfoam-seed-v1\n{sweep_seed}\n{run_id}").as_bytes());
-    u64::from_le_bytes(h.as_bytes()[..8].try_into().expect("8 bytes"))
+/// The replica's identity (id scheme v2): `params` with its seed, and what it records.
+pub fn run_id(params: &ModelParams, schedule: &Schedule, mechanics: Option<&MechanicsSpec>, replica: usize) -> String {
+    let canon = params.identity_toml();
+    let outputs = toml::to_string(schedule).expect("a schedule serialises");
+    let mech = mechanics.map_or("none".to_string(), |m| {
+        format!(
+            "ages = {:?}\nomegas = {:?}\ndamping = {:?}",
+            m.ages, m.omegas, m.damping
+        )
+    });
+    let text = format!(
+        "wetfoam-replica-v2\n{canon}\n[output]\n{outputs}\n[mechanics]\n{mech}\nseed={}\nreplica={replica}",
+        params.seed
+    );
+    blake3::hash(text.as_bytes()).to_hex()[..16].to_string()
 }
 
 fn matches(v: Option<&Value>, want: &AxisValue) -> bool {
@@ -151,14 +177,14 @@ pub fn expand(m: &Manifest) -> Result<Vec<Replica>, ManifestError> {
         })?;
         check_schedule(&base, m).map_err(|(key, e)| at(key, format!("at {}: {e}", label(&point))))?;
         for r in 0..m.replicas {
-            let id = run_id(&base, r);
-            let seed = replica_seed(m.seed, &id);
+            let seed = replica_seed(m.pairing, m.seed, &base, r);
+            let params = ModelParams { seed, ..base.clone() };
             out.push(Replica {
-                run_id: id,
+                run_id: run_id(&params, &m.schedule, m.mechanics.as_ref(), r),
                 seed,
                 replica: r,
                 point: point.clone(),
-                params: ModelParams { seed, ..base.clone() },
+                params,
             });
         }
         // odometer over the axes, last axis fastest

@@ -71,6 +71,29 @@ struct RawSweep {
     seed: Spanned<i64>,
     #[serde(default)]
     description: String,
+    #[serde(default)]
+    pairing: Option<Spanned<String>>,
+}
+
+/// How replica seeds are shared between grid points ([sweep] pairing).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Pairing {
+    /// Seeds derive from what the preparation reads (n, φ, radii, protocol) and the replica
+    /// index: points that differ only in κ, ε_K, the mean-field form, tolerances, dynamics
+    /// mode, t_end or outputs start from the same packing, prepared once.
+    #[default]
+    Preparation,
+    /// Seeds derive from every parameter: each grid point prepares its own packings.
+    None,
+}
+
+impl Pairing {
+    pub fn name(self) -> &'static str {
+        match self {
+            Pairing::Preparation => "preparation",
+            Pairing::None => "none",
+        }
+    }
 }
 
 #[derive(Deserialize, Debug)]
@@ -137,6 +160,7 @@ pub struct Manifest {
     pub name: String,
     pub seed: u64,
     pub description: String,
+    pub pairing: Pairing,
     /// The engine parameters every replica starts from ([model] over the defaults).
     pub model: toml::Table,
     /// Axes in key order, each a sorted list of distinct values.
@@ -343,6 +367,19 @@ pub fn parse(file: &str, src: &str) -> Result<Manifest, ManifestError> {
     if *sweep.seed.get_ref() < 0 {
         return Err(cx.err_at(sweep.seed.span().start, "`seed`: expected an integer >= 0"));
     }
+    let pairing = match &sweep.pairing {
+        None => Pairing::default(),
+        Some(v) => match v.get_ref().as_str() {
+            "preparation" => Pairing::Preparation,
+            "none" => Pairing::None,
+            other => {
+                return Err(cx.err_at(
+                    v.span().start,
+                    format!("`pairing` = {other:?}: expected \"preparation\" (the default) or \"none\""),
+                ));
+            }
+        },
+    };
     let defaults = parameter_defaults();
     let mut lines = BTreeMap::new();
     let mut model = defaults.clone();
@@ -510,6 +547,7 @@ pub fn parse(file: &str, src: &str) -> Result<Manifest, ManifestError> {
         name,
         seed: *sweep.seed.get_ref() as u64,
         description: sweep.description.clone(),
+        pairing,
         model,
         axes,
         replicas,

@@ -6,5 +6,6 @@ pub mod checkpointed;
 pub mod exec;
 pub mod expand;
 pub mod manifest;
+pub mod preparations;
 pub mod shard;
 pub mod slurm;

@@ -140,6 +140,13 @@ pub fn scripts(s: &SlurmSpec) -> Result<(String, String), UnsafeValue> {
     // #SBATCH lines are not shell: quoting does not apply there, so the log path must be plain
     let logs = s.out.join("slurm");
     let logs_str = logs.to_str().unwrap_or("");
+    if logs_str.contains('%') {
+        return Err(UnsafeValue {
+            what: "output path",
+            value: s.out.display().to_string(),
+            expected: "a path without '%' (Slurm expands %j, %A, … in #SBATCH --output, so the logs would land elsewhere)",
+        });
+    }
     if logs_str
         .chars()
         .any(|c| c.is_whitespace() || "'\"$`\\;&|<>(){}*?#".contains(c))

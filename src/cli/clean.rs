@@ -1,0 +1,82 @@
+//! `wetfoam clean`: remove the replicas of a results directory that the current manifest
+//! no longer plans (orphans) or that failed, listing them first; nothing is removed
+//! without `--yes`.
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use std::path::PathBuf;
+use wetfoam::store::dataset::{Dataset, PartState};
+use wetfoam::store::lock::DirLock;
+use wetfoam::sweep::{exec, expand, manifest};
+
+#[derive(Args, Debug)]
+#[command(
+    after_help = "EXAMPLES:\n  wetfoam clean results/smoke --orphans          # list what would go\n  wetfoam clean results/smoke --orphans --yes    # remove it\n  wetfoam clean results/smoke --failed --yes     # rerun failed replicas on the next sweep"
+)]
+pub struct CleanArgs {
+    /// A results directory written by `wetfoam sweep`.
+    pub dir: PathBuf,
+    /// Replicas with a completion record that the current manifest.toml no longer plans
+    /// (left by an earlier manifest).
+    #[arg(long)]
+    pub orphans: bool,
+    /// Replicas of the current plan that failed or whose files are corrupt.
+    #[arg(long)]
+    pub failed: bool,
+    /// Remove them (without it, only list them).
+    #[arg(long)]
+    pub yes: bool,
+}
+
+pub fn main(a: CleanArgs) -> Result<i32> {
+    if !a.orphans && !a.failed {
+        bail!("say what to clean: --orphans, --failed or both");
+    }
+    let (m, _) = manifest::load(&a.dir.join("manifest.toml"))
+        .with_context(|| format!("{} is not a sweep results directory", a.dir.display()))?;
+    let plan = expand::expand(&m)?;
+    let _lock = DirLock::acquire(&a.dir)?;
+    let ds = Dataset::open(&a.dir);
+    let mut victims: Vec<(String, String)> = vec![];
+    if a.orphans {
+        let ids: Vec<String> = plan.iter().map(|r| r.run_id.clone()).collect();
+        victims.extend(
+            ds.orphans(&ids)
+                .into_iter()
+                .map(|id| (id, "orphan (not in the current manifest)".into())),
+        );
+    }
+    if a.failed {
+        for r in &plan {
+            match ds.state_expecting(&r.run_id, exec::expected_tables(&m)) {
+                PartState::Failed(e) => victims.push((r.run_id.clone(), format!("failed ({}): {e}", r.point_label()))),
+                PartState::Corrupt(e) => {
+                    victims.push((r.run_id.clone(), format!("corrupt ({}): {e}", r.point_label())))
+                }
+                PartState::Done | PartState::Missing => {}
+            }
+        }
+    }
+    for (id, why) in &victims {
+        println!("  {id}  {why}");
+    }
+    if !a.yes {
+        println!(
+            "{} replicas would be removed from {}; rerun with --yes to remove them",
+            victims.len(),
+            a.dir.display()
+        );
+        return Ok(0);
+    }
+    let mut files = 0;
+    for (id, _) in &victims {
+        files += ds.remove_replica(id)?;
+    }
+    exec::assemble(&m, &plan, &ds)?;
+    println!(
+        "removed {} replicas ({files} files) from {}",
+        victims.len(),
+        a.dir.display()
+    );
+    Ok(0)
+}
