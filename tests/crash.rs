@@ -186,25 +186,6 @@ fn kill_9_at_random_moments_during_one_long_replica_resumes_from_checkpoints() {
     assert_same_as(&plain, &reference, 1);
 }
 
-fn term(child: &Child) {
-    let ok = Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
-        .status()
-        .unwrap()
-        .success();
-    assert!(ok, "kill -TERM failed");
-}
-
-fn wait_output(child: Child, limit: Duration) -> Output {
-    let t0 = Instant::now();
-    let mut child = child;
-    while child.try_wait().unwrap().is_none() {
-        assert!(t0.elapsed() < limit, "no exit within {limit:?} of SIGTERM");
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    child.wait_with_output().unwrap()
-}
-
 #[test]
 fn sigterm_checkpoints_exits_75_and_resumes_bit_identically() {
     let (m, reference) = setup("term-ref", LONG);
@@ -219,8 +200,8 @@ fn sigterm_checkpoints_exits_75_and_resumes_bit_identically() {
         // no periodic checkpoints: whatever is on disk was written on SIGTERM
         let child = spawn(&m, &out, &["--checkpoint-every", "0"]);
         std::thread::sleep(Duration::from_millis(rng.random_range(300..900)));
-        term(&child);
-        let o = wait_output(child, Duration::from_secs(30));
+        common::term(&child);
+        let o = common::wait_output(child, Duration::from_secs(30));
         let stdout = String::from_utf8_lossy(&o.stdout);
         assert_eq!(
             o.status.code(),
@@ -425,8 +406,8 @@ fn wetfoam_run_checkpoints_on_sigterm_and_resumes_bit_identically() {
         .spawn()
         .unwrap();
     std::thread::sleep(Duration::from_millis(1500));
-    term(&child);
-    let o = wait_output(child, Duration::from_secs(30));
+    common::term(&child);
+    let o = common::wait_output(child, Duration::from_secs(30));
     assert_eq!(o.status.code(), Some(75), "{}", String::from_utf8_lossy(&o.stdout));
     assert!(out.join("checkpoint.ckpt").exists());
     assert!(!out.join("timeseries.parquet").exists(), "no result before the end");

@@ -77,3 +77,24 @@ pub fn sweep_ok(manifest: &Path, out: &Path, extra: &[&str]) {
     let o = sweep_output(manifest, out, extra);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
+
+/// Send SIGTERM to a child process.
+pub fn term(child: &std::process::Child) {
+    let ok = std::process::Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap()
+        .success();
+    assert!(ok, "kill -TERM failed");
+}
+
+/// Wait for a child's exit (at most `limit`) and collect its output.
+pub fn wait_output(child: std::process::Child, limit: std::time::Duration) -> std::process::Output {
+    let t0 = std::time::Instant::now();
+    let mut child = child;
+    while child.try_wait().unwrap().is_none() {
+        assert!(t0.elapsed() < limit, "no exit within {limit:?} of SIGTERM");
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    child.wait_with_output().unwrap()
+}
