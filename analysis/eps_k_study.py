@@ -1,6 +1,9 @@
 """Summarise the ε_K convergence study (docs/eps_k-convergence.md).
 
-Usage: python3 analysis/eps_k_study.py [results/eps_k]
+Usage: python3 analysis/eps_k_study.py [results/eps-k-study]
+
+Reads the results directory of `wetfoam sweep sweeps/eps-k-study.toml` (runs.parquet joined
+with timeseries/*.parquet); one table per state (φ, κ).
 
 For each case and ε_K: mean, replica standard deviation and standard error of the mean of
 ⟨R⟩/⟨R⟩(0) and z at the common output times (those every replica of both ε_K reached).
@@ -16,18 +19,18 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-root = Path(sys.argv[1] if len(sys.argv) > 1 else "results/eps_k")
+root = Path(sys.argv[1] if len(sys.argv) > 1 else "results/eps-k-study")
 
 
-def load(case_dir: Path) -> pd.DataFrame:
-    frames = []
-    for ts in sorted(case_dir.glob("eps*/seed*/timeseries.parquet")):
-        df = pd.read_parquet(ts)
-        df["eps_k"] = float(ts.parent.parent.name[3:])
-        df["seed"] = int(ts.parent.name[4:])
-        df["r_rel"] = df["mean_r"] / df["mean_r"].iloc[0]
-        frames.append(df)
-    return pd.concat(frames, ignore_index=True)
+def load(root: Path) -> pd.DataFrame:
+    runs = pd.read_parquet(root / "runs.parquet")
+    runs = runs[runs["status"] == "done"][["run_id", "phi", "kappa", "eps_k", "replica"]]
+    ts = pd.concat([pd.read_parquet(p) for p in sorted((root / "timeseries").glob("*.parquet"))], ignore_index=True)
+    # the inner join keeps the replicas of the current manifest only
+    df = ts.merge(runs, on="run_id", validate="many_to_one").sort_values(["run_id", "t_star"])
+    df["seed"] = df["replica"]
+    df["r_rel"] = df["mean_r"] / df.groupby("run_id")["mean_r"].transform("first")
+    return df
 
 
 def stats(df: pd.DataFrame, col: str) -> pd.DataFrame:
@@ -36,11 +39,11 @@ def stats(df: pd.DataFrame, col: str) -> pd.DataFrame:
     return out.reset_index()
 
 
-for case_dir in sorted(p for p in root.iterdir() if p.is_dir()):
-    df = load(case_dir)
+everything = load(root)
+for (phi, kappa), df in everything.groupby(["phi", "kappa"]):
     nrep = df.groupby("eps_k")["seed"].nunique()
     epss = sorted(df["eps_k"].unique(), reverse=True)
-    print(f"\n## {case_dir.name}\n")
+    print(f"\n## phi{phi:g}_kappa{kappa:g}\n")
     print("| ε_K | replicas | t* compared | ⟨R⟩/⟨R⟩0 at t*max | z at t*max | median mean residual / mean force | max dev ⟨R⟩ (replica sd) | max dev z (replica sd) | max dev ⟨R⟩, z (se of means) | agrees with ε_K/2 |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     sr, sz = stats(df, "r_rel"), stats(df, "z")

@@ -648,20 +648,32 @@ pub fn schema_pages() -> Vec<(&'static str, String)> {
          - Lengths are in the units of the preparation (mean initial radius R̄ = 0.006 by default);\n\
            F0 = R̄ and μ0 = 1; time is the coarsening clock t* = K t / R̄² (ε_K = K/R̄² per unit of\n\
            mechanical time, column `eps_k` of `runs`).\n\
-         - `run_id` (16 hex digits) joins every table to `runs`. In a sweep (id scheme v1) it is\n\
-           the first 64 bits of BLAKE3(\"wetfoam-replica-v1\\n\" + the replica's parameters as TOML\n\
-           with seed = 0 + \"\\nreplica=\" + its index), so adding grid points or replicas never\n\
-           changes an existing id; its seed is the first 8 bytes (little endian) of\n\
-           BLAKE3(\"wetfoam-seed-v1\\n\" + sweep seed + \"\\n\" + run_id). A single `wetfoam run`\n\
-           uses BLAKE3(\"wetfoam-run-v1\\n\" + its parameters as TOML with seed = 0 + \"seed=\" + its\n\
-           seed + \"\\n\"). \"The parameters as TOML\" are the identity form: the `dynamics` and\n\
-           `force_tol` lines are left out for the overdamped mode (so its ids are those of builds\n\
-           without a quasistatic mode), and in the quasistatic mode, where ε_K plays no role, `eps_k`\n\
-           is written at its default (replicas that differ only in ε_K share their id and seed).\n\
-         - A sweep directory holds manifest.toml, runs.parquet (assembled), and one part file per\n\
-           replica in runs/, timeseries/, distributions/, snapshots/ (<run_id>.parquet); a replica\n\
-           is complete when its runs/ part exists (written last). Scan with e.g.\n\
-           `polars.scan_parquet(\"results/smoke/timeseries/*.parquet\")`.\n\
+         - Identities and seeds (id scheme v2). A replica's `seed` is the first 8 bytes (little\n\
+           endian) of BLAKE3(\"wetfoam-seed-v2\\n\" + pairing + \"\\n\" + sweep seed + \"\\n\" + key +\n\
+           \"\\nreplica=\" + its index). With `[sweep] pairing = \"preparation\"` (the default) the key\n\
+           is the TOML of the parameters the preparation reads ({prep}), so grid points\n\
+           that differ only in what acts after it (κ, ε_K, mean-field form, tolerances, dynamics,\n\
+           t_end, outputs) start from the same packing, bit for bit, prepared once per directory\n\
+           (preparations/<key>.prep); with `pairing = \"none\"` the key is every parameter, and each\n\
+           grid point prepares its own packings.\n\
+         - `run_id` (16 hex digits) joins every table to `runs`: the first 64 bits of\n\
+           BLAKE3(\"wetfoam-replica-v2\\n\" + the parameters as TOML with seed = 0 + the output\n\
+           schedule + the mechanics settings + \"\\nseed=\" + seed + \"\\nreplica=\" + index). It covers\n\
+           everything that shapes the replica's tables, so editing a manifest (t_end, output times,\n\
+           [mechanics], the sweep seed) makes new replicas instead of reusing old ones, while adding\n\
+           grid points or replicas never changes an existing id. A single `wetfoam run` is replica 0\n\
+           of its own one-point sweep, with its seed as given. \"The parameters as TOML\" are the\n\
+           identity form: the `dynamics` and `force_tol` lines are left out for the overdamped mode,\n\
+           and in the quasistatic mode, where ε_K plays no role, `eps_k` is written at its default\n\
+           (replicas that differ only in ε_K share their id).\n\
+         - A sweep directory holds manifest.toml (the current manifest), manifests/<hash>.toml\n\
+           (every manifest that has run there), runs.parquet (assembled: one row per replica of the\n\
+           current manifest), and one part file per replica in runs/, timeseries/, distributions/,\n\
+           snapshots/ (<run_id>.parquet; moduli/ and mechanics/ with a [mechanics] section); a\n\
+           replica is complete when its runs/ part exists (written last). Replicas of an earlier\n\
+           manifest stay in the part folders as *orphans* until `wetfoam clean DIR --orphans`:\n\
+           load by joining the parts with runs.parquet, which only holds current replicas, e.g.\n\
+           `polars.scan_parquet(\"results/smoke/timeseries/*.parquet\").join(polars.scan_parquet(\"results/smoke/runs.parquet\"), on=\"run_id\")`.\n\
          - `seed` seeds the replica's ChaCha8 stream (rand_chacha), which draws the radii and\n\
            then the positions of the preparation protocol.\n\
          - Parquet key-value metadata: wetfoam.version, wetfoam.schema_version, wetfoam.run_id,\n\
@@ -671,7 +683,8 @@ pub fn schema_pages() -> Vec<(&'static str, String)> {
            the same parameters and seed, whether a replica ran at once or was stopped and resumed\n\
            from checkpoints (checkpoints/<run_id>.ckpt while it runs; they are not results).\n\nTables: timeseries, distributions, snapshots, runs (per replica, by `wetfoam run` and\n\
          `wetfoam sweep`); fits, local_slopes (by `wetfoam fit`); moduli, mechanics (by sweeps with a\n\
-         [mechanics] section, in moduli/ and mechanics/ part files).\n"
+         [mechanics] section, in moduli/ and mechanics/ part files).\n",
+            prep = crate::engine::prepare::PREPARATION_PARAMETERS.join(", ")
         ),
     ));
     out
