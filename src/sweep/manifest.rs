@@ -447,6 +447,7 @@ pub fn parse(file: &str, src: &str) -> Result<Manifest, ManifestError> {
         lines.insert("[output]".into(), cx.line(o.span().start));
         let o = o.get_ref();
         if let Some(n) = &o.n_log {
+            lines.insert("n_log".into(), cx.line(n.span().start));
             if *n.get_ref() < 0 {
                 return Err(cx.err_at(n.span().start, "`n_log`: expected an integer >= 0"));
             }
@@ -457,6 +458,7 @@ pub fn parse(file: &str, src: &str) -> Result<Manifest, ManifestError> {
             ("dt_linear", &o.dt_linear, &mut schedule.dt_linear),
         ] {
             if let Some(x) = v {
+                lines.insert(name.into(), cx.line(x.span().start));
                 let ok =
                     x.get_ref().is_finite() && (*x.get_ref() > 0.0 || (name == "dt_linear" && *x.get_ref() == 0.0));
                 if !ok {
