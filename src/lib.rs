@@ -4,5 +4,6 @@
 pub mod engine;
 pub mod fit;
 pub mod mechanics;
+pub mod report;
 pub mod store;
 pub mod sweep;

@@ -35,6 +35,8 @@ enum Command {
     Clean(cli::clean::CleanArgs),
     /// Fit α, τ_c, z crossings and the jamming divergence; write fits.parquet.
     Fit(cli::fit::FitArgs),
+    /// Draw a results directory as the paper's figures: DIR/report/index.html and summary.md.
+    Report(cli::report::ReportArgs),
     /// Compare a results directory's fits with a stored reference.
     Check(cli::check::CheckArgs),
     /// The complex shear modulus G*(ω) of one saved snapshot.
@@ -54,6 +56,7 @@ fn main() {
         Command::Fit(a) => cli::fit::main(a),
         Command::Moduli(a) => cli::moduli::main(a),
         Command::Check(a) => cli::check::main(a),
+        Command::Report(a) => cli::report::main(a),
         Command::Sweep(a) => cli::sweep::main(a),
         Command::Status(a) => cli::status::main(a),
         Command::Clean(a) => cli::clean::main(a),

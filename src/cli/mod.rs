@@ -7,6 +7,7 @@ pub mod fit;
 pub mod merge;
 pub mod moduli;
 pub mod plan;
+pub mod report;
 pub mod run;
 pub mod schema;
 pub mod slurm;

@@ -12,6 +12,7 @@
 //! | `jamming`           | grid point | stays_jammed / unjams / fluctuates (z crossings; an arrested replica has unjammed for good) |
 //! | `phi_c_bracket_low/high` | per κ | highest φ that unjams, lowest that stays jammed |
 //! | `phi_c`, `beta` (`_nr`) | κ = 0   | τ_c = A(φ−φ_c)^(−β), censored maximum likelihood profiled over φ_c, profile-likelihood intervals, seeded bootstrap, leave-one-φ-out (`jamming`) |
+//! | `tau_c_amplitude` (`_nr`) | κ = 0 | the prefactor A of that fit (for drawing the fitted curve; no interval) |
 //!
 //! `Censoring::Ignore` (`wetfoam fit --censoring ignore`) restores the earlier rules for the
 //! event times (replicas without the event dropped, means, least squares) for comparison.

@@ -470,6 +470,8 @@ fn divergence_rows(
             Ok(d) => [
                 ("phi_c", d.phi_c, d.se_phi_c, d.ci_phi_c),
                 ("beta", d.beta, d.se_beta, d.ci_beta),
+                // the prefactor A, so that the fitted curve can be drawn
+                ("tau_c_amplitude", d.amplitude, f64::NAN, (f64::NAN, f64::NAN)),
             ]
             .into_iter()
             .map(|(q, v, se, ci)| {
@@ -488,6 +490,8 @@ fn divergence_rows(
         Ok(d) => [
             ("phi_c", d.phi_c, d.se_phi_c, d.ci_phi_c, d.loo_phi_c),
             ("beta", d.beta, d.se_beta, d.ci_beta, d.loo_beta),
+            // the prefactor A, so that the fitted curve can be drawn
+            ("tau_c_amplitude", d.amplitude, f64::NAN, (f64::NAN, f64::NAN), f64::NAN),
         ]
         .into_iter()
         .map(|(q, v, se, ci, loo)| {

@@ -1,0 +1,321 @@
+//! What the report draws, read from a results directory's Parquet tables only: the runs
+//! table (current replicas), each replica's time series, size distributions, snapshots,
+//! local slopes, moduli and mechanics parts, and the fits. Works on a sweep's per-replica
+//! part folders and on the flat files of `wetfoam run`.
+
+use crate::store::dataset::{column_f64, column_str, read_all};
+use arrow_array::RecordBatch;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// A grid point: what distinguishes replicas' parameters in a sweep (φ, κ, ε_K, N, mode).
+#[derive(Clone, Debug, PartialEq, PartialOrd)]
+pub struct Point {
+    pub phi: f64,
+    pub kappa: f64,
+    pub eps_k: f64,
+    pub n: f64,
+    pub dynamics: String,
+}
+
+impl Point {
+    pub fn label(&self) -> String {
+        format!("φ = {} κ = {}", self.phi, self.kappa)
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct Replica {
+    pub run_id: String,
+    pub point: Point,
+    pub replica: usize,
+    pub status: String,
+    pub error: String,
+    pub end_reason: String,
+    pub t_final: f64,
+    pub t_end: f64,
+    pub wall_seconds: f64,
+}
+
+#[derive(Clone, Debug, Default)]
+pub struct Series {
+    pub t: Vec<f64>,
+    pub n: Vec<f64>,
+    pub r: Vec<f64>,
+    pub z: Vec<f64>,
+}
+
+#[derive(Clone, Debug)]
+pub struct Snapshot {
+    pub t: f64,
+    pub lx: f64,
+    pub ly: f64,
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    pub r: Vec<f64>,
+}
+
+/// One row of fits.parquet.
+#[derive(Clone, Debug)]
+pub struct Fit {
+    pub quantity: String,
+    pub run_id: String,
+    pub phi: f64,
+    pub kappa: f64,
+    pub value: f64,
+    pub ci_low: f64,
+    pub ci_high: f64,
+    pub window_lo: f64,
+    pub window_hi: f64,
+    pub estimate: String,
+    pub note: String,
+    pub n_replicas: f64,
+}
+
+#[derive(Clone, Debug)]
+pub struct Mechanics {
+    pub run_id: String,
+    pub t: f64,
+    pub tau_r: f64,
+    pub g_static: f64,
+}
+
+/// (ω, G', G'') at one frequency.
+pub type Modulus = (f64, f64, f64);
+
+#[derive(Default)]
+pub struct Data {
+    /// Replicas of runs.parquet whose completion record (if the directory has records) exists.
+    pub replicas: Vec<Replica>,
+    pub series: BTreeMap<String, Series>,
+    /// Per replica: (t*, R/⟨R⟩ of every bubble) at each distribution time.
+    pub distributions: BTreeMap<String, Vec<(f64, Vec<f64>)>>,
+    pub snapshots: BTreeMap<String, Vec<Snapshot>>,
+    /// Per replica: (t*, d ln⟨R⟩/d ln t*).
+    pub slopes: BTreeMap<String, Vec<(f64, f64)>>,
+    /// Per (replica, bits of t*): (ω, G', G'').
+    pub moduli: BTreeMap<(String, u64), Vec<Modulus>>,
+    pub mechanics: Vec<Mechanics>,
+    pub fits: Vec<Fit>,
+    pub has_fits: bool,
+}
+
+fn col(b: &RecordBatch, name: &str) -> Result<Vec<f64>, String> {
+    column_f64(b, name)
+}
+
+/// The rows of `table` for replica `id`: its part file in a sweep, the flat file of a run.
+fn rows(dir: &Path, table: &str, id: &str) -> Result<Option<RecordBatch>, String> {
+    let part: PathBuf = dir.join(table).join(format!("{id}.parquet"));
+    let flat = dir.join(format!("{table}.parquet"));
+    let path = if part.exists() {
+        part
+    } else if flat.exists() && !dir.join(table).is_dir() {
+        flat
+    } else {
+        return Ok(None);
+    };
+    let b = read_all(&path).map_err(|e| e.to_string())?;
+    let ids = column_str(&b, "run_id")?;
+    if ids.iter().all(|i| i == id) {
+        return Ok(Some(b));
+    }
+    let mask = arrow_array::BooleanArray::from(ids.iter().map(|i| i == id).collect::<Vec<_>>());
+    arrow_select::filter::filter_record_batch(&b, &mask)
+        .map(Some)
+        .map_err(|e| e.to_string())
+}
+
+pub fn load(dir: &Path) -> Result<Data, String> {
+    let runs_path = dir.join("runs.parquet");
+    let runs = read_all(&runs_path).map_err(|e| format!("{e} (is {} a results directory?)", dir.display()))?;
+    let ids = column_str(&runs, "run_id")?;
+    let [phi, kappa, eps, n, rep, t_final, t_end, wall] = [
+        "phi",
+        "kappa",
+        "eps_k",
+        "n",
+        "replica",
+        "t_star_final",
+        "t_end",
+        "wall_seconds",
+    ]
+    .map(|c| col(&runs, c));
+    let (phi, kappa, eps, n, rep, t_final, t_end, wall) = (phi?, kappa?, eps?, n?, rep?, t_final?, t_end?, wall?);
+    let [status, error, end, dynamics] = ["status", "error", "end_reason", "dynamics"].map(|c| column_str(&runs, c));
+    let (status, error, end, dynamics) = (status?, error?, end?, dynamics?);
+    let records = dir.join("runs");
+    let mut d = Data::default();
+    for (k, id) in ids.iter().enumerate() {
+        // a row whose completion record was removed (to rerun it) is stale
+        if records.is_dir() && !records.join(format!("{id}.parquet")).exists() {
+            continue;
+        }
+        d.replicas.push(Replica {
+            run_id: id.clone(),
+            point: Point {
+                phi: phi[k],
+                kappa: kappa[k],
+                eps_k: eps[k],
+                n: n[k],
+                dynamics: dynamics[k].clone(),
+            },
+            replica: rep[k] as usize,
+            status: status[k].clone(),
+            error: error[k].clone(),
+            end_reason: end[k].clone(),
+            t_final: t_final[k],
+            t_end: t_end[k],
+            wall_seconds: wall[k],
+        });
+    }
+    for r in d.replicas.iter().filter(|r| r.status == "done") {
+        let id = &r.run_id;
+        if let Some(b) = rows(dir, "timeseries", id)? {
+            d.series.insert(
+                id.clone(),
+                Series {
+                    t: col(&b, "t_star")?,
+                    n: col(&b, "n")?,
+                    r: col(&b, "mean_r")?,
+                    z: col(&b, "z")?,
+                },
+            );
+        }
+        if let Some(b) = rows(dir, "distributions", id)? {
+            let (t, v) = (col(&b, "t_star")?, col(&b, "r_over_mean")?);
+            let mut by: Vec<(f64, Vec<f64>)> = vec![];
+            for (ti, vi) in t.into_iter().zip(v) {
+                match by.last_mut() {
+                    Some((t0, vs)) if *t0 == ti => vs.push(vi),
+                    _ => by.push((ti, vec![vi])),
+                }
+            }
+            d.distributions.insert(id.clone(), by);
+        }
+        if let Some(b) = rows(dir, "snapshots", id)? {
+            let [t, lx, ly, x, y, rad] = ["t_star", "lx", "ly", "x", "y", "radius"].map(|c| col(&b, c));
+            let (t, lx, ly, x, y, rad) = (t?, lx?, ly?, x?, y?, rad?);
+            let mut snaps: Vec<Snapshot> = vec![];
+            for i in 0..t.len() {
+                if snaps.last().is_none_or(|s| s.t != t[i]) {
+                    snaps.push(Snapshot {
+                        t: t[i],
+                        lx: lx[i],
+                        ly: ly[i],
+                        x: vec![],
+                        y: vec![],
+                        r: vec![],
+                    });
+                }
+                let s = snaps.last_mut().expect("pushed");
+                s.x.push(x[i]);
+                s.y.push(y[i]);
+                s.r.push(rad[i]);
+            }
+            d.snapshots.insert(id.clone(), snaps);
+        }
+        if let Some(b) = rows(dir, "moduli", id)? {
+            let [t, w, g1, g2] = ["t_star", "omega", "g1", "g2"].map(|c| col(&b, c));
+            let (t, w, g1, g2) = (t?, w?, g1?, g2?);
+            for i in 0..t.len() {
+                d.moduli
+                    .entry((id.clone(), t[i].to_bits()))
+                    .or_default()
+                    .push((w[i], g1[i], g2[i]));
+            }
+        }
+        if let Some(b) = rows(dir, "mechanics", id)? {
+            let [t, tau, gs] = ["t_star", "tau_r", "g_static"].map(|c| col(&b, c));
+            let (t, tau, gs) = (t?, tau?, gs?);
+            for i in 0..t.len() {
+                d.mechanics.push(Mechanics {
+                    run_id: id.clone(),
+                    t: t[i],
+                    tau_r: tau[i],
+                    g_static: gs[i],
+                });
+            }
+        }
+    }
+    let slopes = dir.join("local_slopes.parquet");
+    if slopes.exists() {
+        let b = read_all(&slopes).map_err(|e| e.to_string())?;
+        let (id, t, s) = (column_str(&b, "run_id")?, col(&b, "t_star")?, col(&b, "slope_r")?);
+        for i in 0..id.len() {
+            d.slopes.entry(id[i].clone()).or_default().push((t[i], s[i]));
+        }
+    }
+    let fits = dir.join("fits.parquet");
+    if fits.exists() {
+        d.has_fits = true;
+        let b = read_all(&fits).map_err(|e| e.to_string())?;
+        let [q, id, est, note] = ["quantity", "run_id", "estimate", "note"].map(|c| column_str(&b, c));
+        let (q, id, est, note) = (q?, id?, est?, note?);
+        let [phi, kappa, v, lo, hi, wlo, whi, nr] = [
+            "phi",
+            "kappa",
+            "value",
+            "ci_low",
+            "ci_high",
+            "window_lo",
+            "window_hi",
+            "n_replicas",
+        ]
+        .map(|c| col(&b, c));
+        let (phi, kappa, v, lo, hi, wlo, whi, nr) = (phi?, kappa?, v?, lo?, hi?, wlo?, whi?, nr?);
+        for i in 0..q.len() {
+            d.fits.push(Fit {
+                quantity: q[i].clone(),
+                run_id: id[i].clone(),
+                phi: phi[i],
+                kappa: kappa[i],
+                value: v[i],
+                ci_low: lo[i],
+                ci_high: hi[i],
+                window_lo: wlo[i],
+                window_hi: whi[i],
+                estimate: est[i].clone(),
+                note: note[i].clone(),
+                n_replicas: nr[i],
+            });
+        }
+    }
+    Ok(d)
+}
+
+impl Data {
+    /// The grid points with their done replicas, in order.
+    pub fn points(&self) -> Vec<(Point, Vec<&Replica>)> {
+        let mut out: Vec<(Point, Vec<&Replica>)> = vec![];
+        for r in self.replicas.iter().filter(|r| r.status == "done") {
+            match out.iter_mut().find(|(p, _)| *p == r.point) {
+                Some((_, v)) => v.push(r),
+                None => out.push((r.point.clone(), vec![r])),
+            }
+        }
+        out.sort_by(|a, b| a.0.partial_cmp(&b.0).unwrap_or(std::cmp::Ordering::Equal));
+        out
+    }
+
+    /// The per-point fit of `quantity` at (φ, κ), if any.
+    pub fn point_fit(&self, quantity: &str, p: &Point) -> Option<&Fit> {
+        self.fits
+            .iter()
+            .find(|f| f.quantity == quantity && f.run_id.is_empty() && f.phi == p.phi && f.kappa == p.kappa)
+    }
+
+    /// The per-replica fits of `quantity` of these replicas.
+    pub fn replica_fits<'a>(&'a self, quantity: &'a str, ids: &'a [&Replica]) -> impl Iterator<Item = &'a Fit> + 'a {
+        self.fits
+            .iter()
+            .filter(move |f| f.quantity == quantity && ids.iter().any(|r| r.run_id == f.run_id))
+    }
+
+    /// A sweep-level fit (no φ), e.g. `phi_c` at κ.
+    pub fn sweep_fit(&self, quantity: &str, kappa: f64) -> Option<&Fit> {
+        self.fits
+            .iter()
+            .find(|f| f.quantity == quantity && f.run_id.is_empty() && f.kappa == kappa && f.value.is_finite())
+    }
+}

@@ -1,0 +1,725 @@
+//! The figures of the morning report, each drawn only when the sweep has its data: growth
+//! of ⟨R⟩ with the fitted α, N(t*) with ν, local slopes, the size distributions, α(φ),
+//! τ_c(φ), the jamming divergence, z − 4, G'(ω) and G''(ω), τ_r against age and its
+//! collapse, and configuration pictures. Replica means are over the replicas that reached
+//! each output time; bands span the replicas' minimum to maximum.
+
+use super::data::{Data, Point, Replica};
+use super::plot::{self, Axis, Chart, Kind, Series, color};
+use serde_json::json;
+use std::collections::BTreeMap;
+
+pub struct Figure {
+    pub id: String,
+    pub title: String,
+    pub caption: String,
+    pub svg: String,
+    /// What was drawn, series by series (label, kind, points in data units), for checks.
+    pub data: serde_json::Value,
+}
+
+/// A figure, or why it is left out.
+pub enum Outcome {
+    Drawn(Figure),
+    Omitted { title: String, why: String },
+}
+
+const SIZE: (u32, u32) = (620, 420);
+
+fn drawn(id: String, chart: Chart, caption: String) -> Outcome {
+    match plot::svg(&chart, SIZE) {
+        Ok(svg) => Outcome::Drawn(Figure {
+            id,
+            title: chart.title.clone(),
+            caption,
+            data: chart_data(&chart),
+            svg,
+        }),
+        Err(why) => Outcome::Omitted {
+            title: chart.title,
+            why,
+        },
+    }
+}
+
+fn chart_data(c: &Chart) -> serde_json::Value {
+    let series: Vec<_> = c
+        .series
+        .iter()
+        .map(|s| {
+            json!({
+                "label": s.label,
+                "kind": format!("{:?}", s.kind),
+                "points": s.points.iter().map(|&(x, y)| [x, y]).collect::<Vec<_>>(),
+                "spread": s.spread.iter().map(|&(a, b)| [a, b]).collect::<Vec<_>>(),
+            })
+        })
+        .collect();
+    json!({ "x_log": c.x.log, "y_log": c.y.log, "series": series })
+}
+
+/// The κ values of the sweep, in order.
+fn kappas(d: &Data) -> Vec<f64> {
+    let mut k: Vec<f64> = d.points().iter().map(|(p, _)| p.kappa).collect();
+    k.sort_by(f64::total_cmp);
+    k.dedup();
+    k
+}
+
+/// Mean and min–max over replicas of `f` at each output time, from the replicas that
+/// reached it: (t, mean, lo, hi, count).
+fn across(
+    d: &Data,
+    reps: &[&Replica],
+    f: impl Fn(&super::data::Series, usize) -> f64,
+) -> Vec<(f64, f64, f64, f64, usize)> {
+    let mut at: BTreeMap<u64, Vec<f64>> = BTreeMap::new();
+    for r in reps {
+        if let Some(s) = d.series.get(&r.run_id) {
+            for i in 0..s.t.len() {
+                let v = f(s, i);
+                if v.is_finite() {
+                    at.entry(s.t[i].to_bits()).or_default().push(v);
+                }
+            }
+        }
+    }
+    let mut out: Vec<_> = at
+        .into_iter()
+        .map(|(t, v)| {
+            let m = v.iter().sum::<f64>() / v.len() as f64;
+            let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            (f64::from_bits(t), m, lo, hi, v.len())
+        })
+        .collect();
+    out.sort_by(|a, b| a.0.total_cmp(&b.0));
+    out
+}
+
+/// Mean curve as a line plus its replica band.
+fn curve(label: String, i: usize, pts: &[(f64, f64, f64, f64, usize)]) -> Vec<Series> {
+    let mut band = Series::new(Kind::Band, None, color(i), pts.iter().map(|p| (p.0, p.1)).collect());
+    band.spread = pts.iter().map(|p| (p.2, p.3)).collect();
+    vec![
+        band,
+        Series::new(
+            Kind::Line,
+            Some(label),
+            color(i),
+            pts.iter().map(|p| (p.0, p.1)).collect(),
+        ),
+    ]
+}
+
+/// The fitted power law of exponent `slope` over [lo, hi], placed through the mean curve's
+/// centre in log–log coordinates within that window (the fit stores the exponent, not the
+/// prefactor).
+fn power_line(slope: f64, lo: f64, hi: f64, pts: &[(f64, f64)]) -> Option<Vec<(f64, f64)>> {
+    let inside: Vec<(f64, f64)> = pts
+        .iter()
+        .copied()
+        .filter(|&(t, y)| t >= lo && t <= hi && t > 0.0 && y > 0.0)
+        .collect();
+    if !(slope.is_finite() && lo > 0.0 && hi > lo) || inside.is_empty() {
+        return None;
+    }
+    let c = inside.iter().map(|&(t, y)| y.ln() - slope * t.ln()).sum::<f64>() / inside.len() as f64;
+    Some(vec![
+        (lo, (c + slope * lo.ln()).exp()),
+        (hi, (c + slope * hi.ln()).exp()),
+    ])
+}
+
+/// The window of the per-replica fits of `quantity` at a point: [min lo, max hi].
+fn window(d: &Data, quantity: &str, reps: &[&Replica]) -> Option<(f64, f64)> {
+    let w: Vec<(f64, f64)> = d
+        .replica_fits(quantity, reps)
+        .filter(|f| f.value.is_finite() && f.window_lo.is_finite() && f.window_hi.is_finite())
+        .map(|f| (f.window_lo, f.window_hi))
+        .collect();
+    if w.is_empty() {
+        return None;
+    }
+    Some((
+        w.iter().map(|x| x.0).fold(f64::INFINITY, f64::min),
+        w.iter().map(|x| x.1).fold(f64::NEG_INFINITY, f64::max),
+    ))
+}
+
+/// ⟨R⟩/⟨R⟩(0) (or N) against t* on log axes, one panel per κ, with the fitted exponent
+/// line and (for ⟨R⟩) τ_c marked where the curve reaches 1.5.
+fn growth(d: &Data, which: &str) -> Vec<Outcome> {
+    let (ylabel, quantity, value): (&str, &str, fn(&super::data::Series, usize) -> f64) = match which {
+        "r" => ("⟨R⟩/⟨R⟩(0)", "alpha", |s, i| s.r[i] / s.r[0]),
+        _ => ("bubbles N", "nu", |s, i| s.n[i]),
+    };
+    let mut out = vec![];
+    for (ki, k) in kappas(d).into_iter().enumerate() {
+        let mut series = vec![];
+        let mut notes = vec![];
+        for (i, (p, reps)) in d.points().into_iter().filter(|(p, _)| p.kappa == k).enumerate() {
+            let pts: Vec<_> = across(d, &reps, value).into_iter().filter(|p| p.0 > 0.0).collect();
+            series.extend(curve(format!("φ = {}", p.phi), i, &pts));
+            let xy: Vec<(f64, f64)> = pts.iter().map(|p| (p.0, p.1)).collect();
+            if let (Some(f), Some((lo, hi))) = (d.point_fit(quantity, &p), window(d, quantity, &reps))
+                && let Some(line) = power_line(f.value, lo, hi, &xy)
+            {
+                let sym = if quantity == "alpha" { "α" } else { "ν" };
+                series.push(Series::new(
+                    Kind::Fit,
+                    Some(format!("{sym} = {:.3} (φ = {})", f.value, p.phi)),
+                    color(i),
+                    line,
+                ));
+            }
+            if which == "r"
+                && let Some(f) = d.point_fit("tau_c", &p).filter(|f| f.value.is_finite())
+            {
+                let kind = if f.estimate == "lower_bound" {
+                    Kind::LowerBounds
+                } else {
+                    Kind::Points
+                };
+                series.push(Series::new(kind, None, color(i), vec![(f.value, 1.5)]));
+                if f.estimate == "lower_bound" {
+                    notes.push(format!("φ = {}: τ_c ≥ {:.3} (triangle)", p.phi, f.value));
+                }
+            }
+        }
+        let chart = Chart {
+            title: format!("{ylabel} against t*, κ = {k}"),
+            x: Axis::log("t* (coarsening time)"),
+            y: Axis::log(ylabel),
+            series,
+            hlines: if which == "r" { vec![1.5] } else { vec![] },
+        };
+        let caption = if which == "r" {
+            format!(
+                "Replica mean (band: replica range) of ⟨R⟩/⟨R⟩(0); dashed: the fitted growth exponent α over its window, placed through the mean curve; dots: τ_c, where ⟨R⟩ reaches 1.5 ⟨R⟩(0) (horizontal line). {}",
+                notes.join("; ")
+            )
+        } else {
+            "Replica mean (band: replica range) of the number of bubbles; dashed: the fitted exponent ν of N ∝ t*^ν over its window.".into()
+        };
+        out.push(drawn(
+            format!("{}-kappa{ki}", if which == "r" { "growth" } else { "count" }),
+            chart,
+            caption,
+        ));
+    }
+    out
+}
+
+fn local_slopes(d: &Data) -> Vec<Outcome> {
+    if d.slopes.is_empty() {
+        return vec![Outcome::Omitted {
+            title: "local slopes d ln⟨R⟩/d ln t*".into(),
+            why: "no local_slopes.parquet: run `wetfoam fit` on the directory".into(),
+        }];
+    }
+    let mut out = vec![];
+    for (ki, k) in kappas(d).into_iter().enumerate() {
+        let mut series = vec![];
+        for (i, (p, reps)) in d.points().into_iter().filter(|(p, _)| p.kappa == k).enumerate() {
+            let mut at: BTreeMap<u64, Vec<f64>> = BTreeMap::new();
+            for r in &reps {
+                for &(t, s) in d.slopes.get(&r.run_id).into_iter().flatten() {
+                    if s.is_finite() && t > 0.0 {
+                        at.entry(t.to_bits()).or_default().push(s);
+                    }
+                }
+            }
+            let pts: Vec<(f64, f64)> = at
+                .into_iter()
+                .map(|(t, v)| (f64::from_bits(t), v.iter().sum::<f64>() / v.len() as f64))
+                .collect();
+            series.push(Series::new(Kind::Line, Some(format!("φ = {}", p.phi)), color(i), pts));
+        }
+        out.push(drawn(
+            format!("slopes-kappa{ki}"),
+            Chart {
+                title: format!("local slope d ln⟨R⟩/d ln t*, κ = {k}"),
+                x: Axis::log("t*"),
+                y: Axis::lin("d ln⟨R⟩ / d ln t*"),
+                series,
+                hlines: vec![0.5],
+            },
+            "Replica mean of the local slope; a scaling state shows a plateau (the line marks 1/2, the growth law of the dry limit).".into(),
+        ));
+    }
+    out
+}
+
+/// Density of R/⟨R⟩ on 30 bins over [0, 3].
+fn density(values: &[f64]) -> Vec<(f64, f64)> {
+    const BINS: usize = 30;
+    const TOP: f64 = 3.0;
+    let w = TOP / BINS as f64;
+    let mut c = [0usize; BINS];
+    for &v in values.iter().filter(|v| v.is_finite() && **v >= 0.0 && **v < TOP) {
+        c[(v / w) as usize] += 1;
+    }
+    let total = values.len().max(1) as f64;
+    (0..BINS)
+        .map(|b| ((b as f64 + 0.5) * w, c[b] as f64 / (total * w)))
+        .collect()
+}
+
+fn pooled(d: &Data, reps: &[&Replica]) -> BTreeMap<u64, Vec<f64>> {
+    let mut at: BTreeMap<u64, Vec<f64>> = BTreeMap::new();
+    for r in reps {
+        for (t, v) in d.distributions.get(&r.run_id).into_iter().flatten() {
+            at.entry(t.to_bits()).or_default().extend(v);
+        }
+    }
+    at
+}
+
+fn distributions(d: &Data) -> Vec<Outcome> {
+    if d.distributions.values().all(|v| v.is_empty()) {
+        return vec![Outcome::Omitted {
+            title: "size distributions".into(),
+            why: "no distribution times in this sweep".into(),
+        }];
+    }
+    let mut out = vec![];
+    let points = d.points();
+    for (ki, k) in kappas(d).into_iter().enumerate() {
+        // the point of highest φ at this κ: the wettest-to-driest choice is the user's; the
+        // report shows one per κ
+        let Some((p, reps)) = points.iter().rfind(|(p, _)| p.kappa == k) else {
+            continue;
+        };
+        let series = pooled(d, reps)
+            .into_iter()
+            .enumerate()
+            .map(|(i, (t, v))| {
+                Series::new(
+                    Kind::Line,
+                    Some(format!("t* = {} ({} bubbles)", plot::short(f64::from_bits(t)), v.len())),
+                    color(i),
+                    density(&v),
+                )
+            })
+            .collect();
+        out.push(drawn(
+            format!("distribution-kappa{ki}"),
+            Chart {
+                title: format!("distribution of R/⟨R⟩, {}", p.label()),
+                x: Axis::lin("R/⟨R⟩"),
+                y: Axis::lin("probability density"),
+                series,
+                hlines: vec![],
+            },
+            "Pooled over replicas, 30 bins on [0, 3]; curves that collapse at late times mark the scaling state."
+                .into(),
+        ));
+    }
+    // the last distribution time, one curve per κ, at the highest φ every κ has
+    let ks = kappas(d);
+    if ks.len() > 1 {
+        let phis: Vec<f64> = points.iter().map(|(p, _)| p.phi).collect();
+        if let Some(phi) = phis
+            .iter()
+            .copied()
+            .filter(|phi| {
+                ks.iter()
+                    .all(|k| points.iter().any(|(p, _)| p.phi == *phi && p.kappa == *k))
+            })
+            .fold(None, |m: Option<f64>, x| Some(m.map_or(x, |m| m.max(x))))
+        {
+            let series = points
+                .iter()
+                .filter(|(p, _)| p.phi == phi)
+                .enumerate()
+                .filter_map(|(i, (p, reps))| {
+                    let (t, v) = pooled(d, reps).into_iter().next_back()?;
+                    Some(Series::new(
+                        Kind::Line,
+                        Some(format!("κ = {} (t* = {})", p.kappa, plot::short(f64::from_bits(t)))),
+                        color(i),
+                        density(&v),
+                    ))
+                })
+                .collect();
+            out.push(drawn(
+                "distribution-last".into(),
+                Chart {
+                    title: format!("R/⟨R⟩ at the last distribution time, φ = {phi}"),
+                    x: Axis::lin("R/⟨R⟩"),
+                    y: Axis::lin("probability density"),
+                    series,
+                    hlines: vec![],
+                },
+                "One curve per κ at the last distribution time, pooled over replicas.".into(),
+            ));
+        }
+    }
+    out
+}
+
+/// A per-point fit against φ, one series per κ: values with their 95% interval, lower
+/// bounds as triangles.
+fn against_phi(d: &Data, quantity: &str, title: &str, ylabel: &str, log_y: bool) -> Outcome {
+    let mut series = vec![];
+    for (i, k) in kappas(d).into_iter().enumerate() {
+        let rows: Vec<_> = d
+            .fits
+            .iter()
+            .filter(|f| f.quantity == quantity && f.run_id.is_empty() && f.kappa == k && f.phi.is_finite())
+            .filter(|f| f.value.is_finite())
+            .collect();
+        let (vals, bounds): (Vec<_>, Vec<_>) = rows.into_iter().partition(|f| f.estimate != "lower_bound");
+        let mut s = Series::new(
+            Kind::ErrorBars,
+            Some(format!("κ = {k}")),
+            color(i),
+            vals.iter().map(|f| (f.phi, f.value)).collect(),
+        );
+        s.spread = vals
+            .iter()
+            .map(|f| {
+                let lo = if f.ci_low.is_finite() { f.ci_low } else { f.value };
+                let hi = if f.ci_high.is_finite() { f.ci_high } else { f.value };
+                (lo, hi)
+            })
+            .collect();
+        series.push(s);
+        if !bounds.is_empty() {
+            series.push(Series::new(
+                Kind::LowerBounds,
+                None,
+                color(i),
+                bounds.iter().map(|f| (f.phi, f.value)).collect(),
+            ));
+        }
+    }
+    drawn(
+        format!("{quantity}-phi"),
+        Chart {
+            title: title.into(),
+            x: Axis::lin("gas fraction φ"),
+            y: if log_y { Axis::log(ylabel) } else { Axis::lin(ylabel) },
+            series,
+            hlines: vec![],
+        },
+        "Per grid point, from fits.parquet: dots with their 95% interval; triangles are lower bounds (replicas ended before the event).".into(),
+    )
+}
+
+fn divergence(d: &Data) -> Vec<Outcome> {
+    let mut out = vec![];
+    for (ki, k) in kappas(d).into_iter().enumerate() {
+        let (Some(pc), Some(beta), Some(amp)) = (
+            d.sweep_fit("phi_c", k),
+            d.sweep_fit("beta", k),
+            d.sweep_fit("tau_c_amplitude", k),
+        ) else {
+            out.push(Outcome::Omitted {
+                title: format!("τ_c against φ − φ_c, κ = {k}"),
+                why: "no divergence fit in fits.parquet (it needs several φ above the jamming bracket at κ = 0)".into(),
+            });
+            continue;
+        };
+        let mut series = vec![];
+        let mut xs = vec![];
+        for (i, q) in ["tau_c", "tau_c_nr"].into_iter().enumerate() {
+            let rows: Vec<_> = d
+                .fits
+                .iter()
+                .filter(|f| f.quantity == q && f.run_id.is_empty() && f.kappa == k && f.phi > pc.value)
+                .filter(|f| f.value.is_finite())
+                .collect();
+            let (vals, bounds): (Vec<_>, Vec<_>) = rows.into_iter().partition(|f| f.estimate != "lower_bound");
+            xs.extend(vals.iter().chain(&bounds).map(|f| f.phi - pc.value));
+            let name = if q == "tau_c" { "τ_c" } else { "τ_c^nr" };
+            series.push(Series::new(
+                Kind::Points,
+                Some(name.into()),
+                color(i),
+                vals.iter().map(|f| (f.phi - pc.value, f.value)).collect(),
+            ));
+            series.push(Series::new(
+                Kind::LowerBounds,
+                None,
+                color(i),
+                bounds.iter().map(|f| (f.phi - pc.value, f.value)).collect(),
+            ));
+        }
+        let lo = xs.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = xs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        if lo.is_finite() && hi > lo {
+            series.push(Series::new(
+                Kind::Fit,
+                Some(format!("fit: φ_c = {:.4}, β = {:.2}", pc.value, beta.value)),
+                BLACK_RGB,
+                vec![
+                    (lo, amp.value * lo.powf(-beta.value)),
+                    (hi, amp.value * hi.powf(-beta.value)),
+                ],
+            ));
+        }
+        out.push(drawn(
+            format!("divergence-kappa{ki}"),
+            Chart {
+                title: format!("τ_c against φ − φ_c, κ = {k}"),
+                x: Axis::log("φ − φ_c"),
+                y: Axis::log("τ_c (t*)"),
+                series,
+                hlines: vec![],
+            },
+            format!(
+                "Per-point τ_c (and τ_c from ⟨R⟩ without rattlers), triangles lower bounds; dashed: τ_c = A (φ − φ_c)^(−β) with the fitted A, φ_c [{:.4}, {:.4}] and β [{:.2}, {:.2}] (95%).",
+                pc.ci_low, pc.ci_high, beta.ci_low, beta.ci_high
+            ),
+        ));
+    }
+    out
+}
+
+const BLACK_RGB: plotters::style::RGBColor = plotters::style::RGBColor(0, 0, 0);
+
+fn coordination(d: &Data) -> Vec<Outcome> {
+    let mut out = vec![];
+    for (ki, k) in kappas(d).into_iter().enumerate() {
+        let mut series = vec![];
+        for (i, (p, reps)) in d.points().into_iter().filter(|(p, _)| p.kappa == k).enumerate() {
+            let pts: Vec<_> = across(d, &reps, |s, i| s.z[i] - 4.0)
+                .into_iter()
+                .filter(|p| p.0 > 0.0)
+                .collect();
+            series.extend(curve(format!("φ = {}", p.phi), i, &pts));
+        }
+        out.push(drawn(
+            format!("z-kappa{ki}"),
+            Chart {
+                title: format!("z − 4 against t*, κ = {k}"),
+                x: Axis::log("t*"),
+                y: Axis::lin("z − 4 (mean contacts of non-rattlers − 4)"),
+                series,
+                hlines: vec![0.0],
+            },
+            "Replica mean (band: replica range); the packing unjams where the curve crosses zero.".into(),
+        ));
+    }
+    out
+}
+
+fn moduli(d: &Data) -> Vec<Outcome> {
+    if d.moduli.is_empty() {
+        return vec![Outcome::Omitted {
+            title: "G'(ω) and G''(ω)".into(),
+            why: "no moduli in this sweep (it has no [mechanics] section)".into(),
+        }];
+    }
+    let mut out = vec![];
+    for (pi, (p, reps)) in d.points().into_iter().enumerate() {
+        // mean over replicas per (age, ω)
+        let mut at: BTreeMap<u64, BTreeMap<u64, Vec<(f64, f64)>>> = BTreeMap::new();
+        for ((id, t), rows) in &d.moduli {
+            if reps.iter().any(|r| &r.run_id == id) {
+                for &(w, g1, g2) in rows {
+                    at.entry(*t).or_default().entry(w.to_bits()).or_default().push((g1, g2));
+                }
+            }
+        }
+        if at.is_empty() {
+            continue;
+        }
+        let mut series = vec![];
+        for (i, (t, by_w)) in at.into_iter().enumerate() {
+            let mean = |f: fn(&(f64, f64)) -> f64| -> Vec<(f64, f64)> {
+                by_w.iter()
+                    .map(|(w, v)| (f64::from_bits(*w), v.iter().map(f).sum::<f64>() / v.len() as f64))
+                    .collect()
+            };
+            let age = plot::short(f64::from_bits(t));
+            series.push(Series::new(
+                Kind::Line,
+                Some(format!("G' at t* = {age}")),
+                color(i),
+                mean(|g| g.0),
+            ));
+            series.push(Series::new(
+                Kind::Points,
+                Some(format!("G'' at t* = {age}")),
+                color(i),
+                mean(|g| g.1),
+            ));
+        }
+        out.push(drawn(
+            format!("moduli-{pi}"),
+            Chart {
+                title: format!("G'(ω) and G''(ω), {}", p.label()),
+                x: Axis::log("ω (1 / mechanical time)"),
+                y: Axis::log("G', G'' (F0 / length)"),
+                series,
+                hlines: vec![],
+            },
+            "Storage (lines) and loss (dots) moduli of the frozen states, mean over replicas, one colour per age."
+                .into(),
+        ));
+    }
+    out
+}
+
+fn relaxation(d: &Data) -> Vec<Outcome> {
+    if d.mechanics.is_empty() {
+        return vec![Outcome::Omitted {
+            title: "τ_r against age".into(),
+            why: "no mechanics table in this sweep".into(),
+        }];
+    }
+    let unstable: Vec<&super::data::Mechanics> = d.mechanics.iter().filter(|m| m.g_static < 0.0).collect();
+    let mut out = vec![];
+    let mut collapse = vec![];
+    let beta = d
+        .fits
+        .iter()
+        .find(|f| f.quantity == "beta_collapse" && f.value.is_finite());
+    let phi_c = d.fits.iter().find(|f| f.quantity == "phi_c" && f.value.is_finite());
+    let mut series = vec![];
+    for (i, (p, reps)) in d.points().into_iter().enumerate() {
+        let mut at: BTreeMap<u64, Vec<f64>> = BTreeMap::new();
+        for m in &d.mechanics {
+            // a state with G_static < 0 is not a stable minimum: left out of means and collapse
+            if reps.iter().any(|r| r.run_id == m.run_id) && m.tau_r.is_finite() && m.g_static >= 0.0 {
+                at.entry(m.t.to_bits()).or_default().push(m.tau_r);
+            }
+        }
+        let pts: Vec<(f64, f64)> = at
+            .into_iter()
+            .map(|(t, v)| (f64::from_bits(t), v.iter().sum::<f64>() / v.len() as f64))
+            .collect();
+        if let (Some(b), Some(pc)) = (beta, phi_c)
+            && p.phi > pc.value
+        {
+            let s = (p.phi - pc.value).powf(b.value);
+            collapse.push(Series::new(
+                Kind::Points,
+                Some(p.label()),
+                color(i),
+                pts.iter().map(|&(t, tau)| (t * s, tau * s)).collect(),
+            ));
+        }
+        series.push(Series::new(Kind::Line, Some(p.label()), color(i), pts));
+    }
+    let note = if unstable.is_empty() {
+        String::new()
+    } else {
+        format!(
+            " {} frozen states with G_static < 0 (not stable minima) are left out.",
+            unstable.len()
+        )
+    };
+    out.push(drawn(
+        "tau-r".into(),
+        Chart {
+            title: "relaxation time τ_r against age".into(),
+            x: Axis::log("age t*"),
+            y: Axis::log("τ_r (mechanical time)"),
+            series,
+            hlines: vec![],
+        },
+        format!("Mean over replicas per grid point.{note}"),
+    ));
+    if collapse.is_empty() {
+        out.push(Outcome::Omitted {
+            title: "collapse of τ_r".into(),
+            why: "no collapse exponent β (or no φ_c) in fits.parquet".into(),
+        });
+    } else {
+        let b = beta.expect("collapse needs β").value;
+        out.push(drawn(
+            "tau-r-collapse".into(),
+            Chart {
+                title: format!("collapse of τ_r with β = {b:.2}"),
+                x: Axis::log("t* (φ − φ_c)^β"),
+                y: Axis::log("τ_r (φ − φ_c)^β"),
+                series: collapse,
+                hlines: vec![],
+            },
+            format!("The curves of τ_r(t*) rescaled by (φ − φ_c)^β with the fitted β.{note}"),
+        ));
+    }
+    out
+}
+
+fn pictures(d: &Data) -> Vec<Outcome> {
+    let mut out = vec![];
+    for (pi, (p, reps)) in d.points().into_iter().enumerate().take(8) {
+        let Some(snaps) = reps.iter().find_map(|r| d.snapshots.get(&r.run_id)) else {
+            continue;
+        };
+        let (Some(first), Some(last)) = (snaps.first(), snaps.last()) else {
+            continue;
+        };
+        let mut frames: Vec<&super::data::Snapshot> = vec![first];
+        if last.t != first.t {
+            frames.push(last);
+        }
+        for (fi, s) in frames.into_iter().enumerate() {
+            let mean = s.r.iter().sum::<f64>() / s.r.len().max(1) as f64;
+            let circles: Vec<_> = (0..s.r.len())
+                .map(|i| (s.x[i], s.y[i], s.r[i], (s.r[i] / mean - 0.3) / 1.7, false))
+                .collect();
+            let title = format!("{}, t* = {}, N = {}", p.label(), plot::short(s.t), s.r.len());
+            match plot::bubbles(&title, (s.lx, s.ly), &circles, 300) {
+                Ok(svg) => out.push(Outcome::Drawn(Figure {
+                    id: format!("snapshot-{pi}-{fi}"),
+                    title: title.clone(),
+                    caption: "Bubbles in the periodic box, coloured by R/⟨R⟩ (blue small, red large).".into(),
+                    svg,
+                    data: json!({ "bubbles": s.r.len() }),
+                })),
+                Err(why) => out.push(Outcome::Omitted { title, why }),
+            }
+        }
+    }
+    if out.is_empty() {
+        out.push(Outcome::Omitted {
+            title: "configuration pictures".into(),
+            why: "no snapshots in this sweep".into(),
+        });
+    }
+    out
+}
+
+/// Every figure of the report, in the order of the page.
+pub fn all(d: &Data) -> Vec<Outcome> {
+    let mut out = vec![];
+    out.extend(growth(d, "r"));
+    out.extend(growth(d, "n"));
+    out.extend(local_slopes(d));
+    out.extend(distributions(d));
+    if d.has_fits {
+        out.push(against_phi(d, "alpha", "growth exponent α against φ", "α", false));
+        out.push(against_phi(
+            d,
+            "tau_c",
+            "coarsening time τ_c against φ",
+            "τ_c (t*)",
+            true,
+        ));
+        out.extend(divergence(d));
+    } else {
+        out.push(Outcome::Omitted {
+            title: "fits against φ".into(),
+            why: "no fits.parquet: run `wetfoam fit` on the directory".into(),
+        });
+    }
+    out.extend(coordination(d));
+    out.extend(moduli(d));
+    out.extend(relaxation(d));
+    out.extend(pictures(d));
+    out
+}
+
+/// Points whose replicas' parameters the page should state once.
+pub fn describe(p: &Point) -> String {
+    format!(
+        "φ = {}, κ = {}, N = {}, ε_K = {}, {}",
+        p.phi, p.kappa, p.n, p.eps_k, p.dynamics
+    )
+}

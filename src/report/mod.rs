@@ -1,0 +1,329 @@
+//! The morning report of a results directory: `index.html` (inline SVG figures, no network,
+//! no script needed to see them) and `summary.md`, from the Parquet tables only. The figures
+//! are in `figures`, the charts they are made of in `plot`, the table reading in `data`.
+//!
+//! Data flows store → fit → report: the report reads fits.parquet, it never fits.
+
+pub mod data;
+pub mod figures;
+pub mod plot;
+
+use figures::Outcome;
+use std::fmt::Write;
+use std::path::Path;
+
+/// What the sweep layer knows of the plan (the report itself reads tables only).
+#[derive(Clone, Debug, Default)]
+pub struct PlanStatus {
+    pub sweep: String,
+    pub planned: usize,
+    pub missing: usize,
+    pub orphans: usize,
+}
+
+pub struct Written {
+    pub figures: usize,
+    pub omitted: usize,
+    pub warnings: Vec<String>,
+}
+
+fn escape(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+/// Warnings a careful reader needs before trusting the figures.
+fn warnings(d: &data::Data) -> Vec<String> {
+    let mut w = vec![];
+    let few: Vec<String> = d
+        .points()
+        .iter()
+        .filter(|(_, reps)| reps.len() < 3)
+        .map(|(p, reps)| format!("{} ({})", p.label(), reps.len()))
+        .collect();
+    if !few.is_empty() {
+        w.push(format!(
+            "fewer than 3 replicas at {} of {} grid points: spreads and intervals are rough ({})",
+            few.len(),
+            d.points().len(),
+            few.join(", ")
+        ));
+    }
+    for (p, reps) in d.points() {
+        let early: Vec<&&data::Replica> = reps.iter().filter(|r| r.end_reason == "n_min").collect();
+        if !early.is_empty() {
+            let first = early.iter().map(|r| r.t_final).fold(f64::INFINITY, f64::min);
+            w.push(format!(
+                "{}: {} of {} replicas ended at n_min (first at t* = {}): later means are over survivors only",
+                p.label(),
+                early.len(),
+                reps.len(),
+                plot::short(first)
+            ));
+        }
+        // the local slope over the last third of the run, if it still drifts
+        let mut last: Vec<(f64, f64)> = vec![];
+        for r in &reps {
+            last.extend(d.slopes.get(&r.run_id).into_iter().flatten().copied());
+        }
+        let tmax = last.iter().map(|x| x.0).fold(0.0, f64::max);
+        let tail: Vec<f64> = last
+            .iter()
+            .filter(|x| x.0 >= tmax / 3.0 && x.1.is_finite())
+            .map(|x| x.1)
+            .collect();
+        if tail.len() >= 4 {
+            let (lo, hi) = tail
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+            if hi - lo > 0.2 {
+                w.push(format!(
+                    "{}: the local slope d ln⟨R⟩/d ln t* still spans {:.2}–{:.2} over t* ≥ t*_max/3: not yet a scaling state",
+                    p.label(),
+                    lo,
+                    hi
+                ));
+            }
+        }
+    }
+    let modes: std::collections::BTreeSet<String> = d
+        .points()
+        .iter()
+        .map(|(p, _)| {
+            if p.dynamics == "quasistatic" {
+                "quasistatic (ε_K plays no role)".to_string()
+            } else {
+                format!("overdamped at ε_K = {}", p.eps_k)
+            }
+        })
+        .collect();
+    w.push(format!(
+        "dynamics of the data: {}",
+        modes.into_iter().collect::<Vec<_>>().join("; ")
+    ));
+    let unstable = d.mechanics.iter().filter(|m| m.g_static < 0.0).count();
+    if unstable > 0 {
+        w.push(format!(
+            "{unstable} frozen states have G_static < 0 (not stable minima): marked and left out of τ_r"
+        ));
+    }
+    w
+}
+
+fn fits_rows(d: &data::Data) -> Vec<[String; 6]> {
+    d.fits
+        .iter()
+        .filter(|f| f.run_id.is_empty())
+        .map(|f| {
+            let v = if !f.value.is_finite() {
+                "–".to_string()
+            } else if f.estimate == "lower_bound" {
+                format!("≥ {}", plot::short(f.value))
+            } else {
+                format!("{:.4}", f.value)
+            };
+            let ci = if f.ci_low.is_finite() || f.ci_high.is_finite() {
+                format!("[{}, {}]", plot::short(f.ci_low), plot::short(f.ci_high))
+            } else {
+                "–".into()
+            };
+            let at = |x: f64| if x.is_finite() { x.to_string() } else { "–".into() };
+            [f.quantity.clone(), at(f.phi), at(f.kappa), v, ci, f.note.clone()]
+        })
+        .collect()
+}
+
+/// Write `index.html` and `summary.md` of the results directory `dir` into `out`.
+pub fn write(dir: &Path, out: &Path, plan: &PlanStatus) -> Result<Written, String> {
+    let d = data::load(dir)?;
+    let outcomes = figures::all(&d);
+    let warn = warnings(&d);
+    let done = d.replicas.iter().filter(|r| r.status == "done").count();
+    let failed: Vec<&data::Replica> = d.replicas.iter().filter(|r| r.status != "done").collect();
+    let wall: f64 = d
+        .replicas
+        .iter()
+        .map(|r| r.wall_seconds)
+        .filter(|w| w.is_finite())
+        .sum();
+    let points = d.points();
+
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "# wetfoam report: {}\n",
+        if plan.sweep.is_empty() {
+            dir.display().to_string()
+        } else {
+            plan.sweep.clone()
+        }
+    );
+    let _ = writeln!(
+        md,
+        "- grid points: {}\n- replicas: {} planned, {done} done, {} failed, {} missing{}\n- engine time used: {:.1} h ({:.0} s)",
+        points.len(),
+        plan.planned.max(d.replicas.len()),
+        failed.len(),
+        plan.missing,
+        if plan.orphans > 0 {
+            format!(" ({} orphans of earlier manifests left out)", plan.orphans)
+        } else {
+            String::new()
+        },
+        wall / 3600.0,
+        wall
+    );
+    for (p, reps) in &points {
+        let _ = writeln!(md, "- {}: {} replicas", figures::describe(p), reps.len());
+    }
+    if !failed.is_empty() {
+        let _ = writeln!(md, "\n## Failed replicas\n");
+        for r in &failed {
+            let _ = writeln!(
+                md,
+                "- {} ({}, replica {}): {}",
+                r.run_id,
+                r.point.label(),
+                r.replica,
+                r.error
+            );
+        }
+    }
+    let _ = writeln!(md, "\n## Warnings\n");
+    for w in &warn {
+        let _ = writeln!(md, "- {w}");
+    }
+    let rows = fits_rows(&d);
+    let _ = writeln!(md, "\n## Fits\n");
+    if rows.is_empty() {
+        let _ = writeln!(md, "No fits.parquet: run `wetfoam fit {}` first.", dir.display());
+    } else {
+        let _ = writeln!(
+            md,
+            "| quantity | φ | κ | value | 95% interval | note |\n|---|---|---|---|---|---|"
+        );
+        for r in &rows {
+            let _ = writeln!(
+                md,
+                "| {} |",
+                r.iter().map(|c| c.replace('|', "/")).collect::<Vec<_>>().join(" | ")
+            );
+        }
+    }
+    let _ = writeln!(md, "\n## Figures\n");
+    for o in &outcomes {
+        match o {
+            Outcome::Drawn(f) => {
+                let _ = writeln!(md, "- {} (index.html#{})", f.title, f.id);
+            }
+            Outcome::Omitted { title, why } => {
+                let _ = writeln!(md, "- {title}: not drawn, {why}");
+            }
+        }
+    }
+
+    let mut html = String::new();
+    let _ = write!(
+        html,
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>wetfoam report: {}</title>\n<style>\nbody{{font-family:sans-serif;margin:1.5em;max-width:1400px;color:#222}}\nfigure{{display:inline-block;vertical-align:top;margin:0 1em 1.5em 0;width:620px}}\nfigure.pic{{width:300px}}\nfigcaption{{font-size:0.85em;color:#444}}\ntable{{border-collapse:collapse;font-size:0.85em}}td,th{{border:1px solid #ccc;padding:2px 6px;text-align:left}}\n.warn{{color:#8a4b00}}\n</style></head><body>\n",
+        escape(&plan.sweep)
+    );
+    let _ = writeln!(
+        html,
+        "<h1>wetfoam report: {}</h1>",
+        escape(if plan.sweep.is_empty() { "results" } else { &plan.sweep })
+    );
+    let _ = writeln!(
+        html,
+        "<p>{} grid points · {} replicas planned · {done} done · {} failed · {} missing{} · engine time {:.1} h</p>",
+        points.len(),
+        plan.planned.max(d.replicas.len()),
+        failed.len(),
+        plan.missing,
+        if plan.orphans > 0 {
+            format!(" · {} orphans left out", plan.orphans)
+        } else {
+            String::new()
+        },
+        wall / 3600.0
+    );
+    if !failed.is_empty() {
+        let _ = writeln!(html, "<h2>Failed replicas</h2><ul>");
+        for r in &failed {
+            let _ = writeln!(
+                html,
+                "<li>{} ({}, replica {}): {}</li>",
+                r.run_id,
+                escape(&r.point.label()),
+                r.replica,
+                escape(&r.error)
+            );
+        }
+        let _ = writeln!(html, "</ul>");
+    }
+    let _ = writeln!(html, "<h2>Warnings</h2><ul>");
+    for w in &warn {
+        let _ = writeln!(html, "<li class=\"warn\">{}</li>", escape(w));
+    }
+    let _ = writeln!(html, "</ul><h2>Figures</h2>");
+    let (mut n_fig, mut n_omit) = (0, 0);
+    for o in &outcomes {
+        match o {
+            Outcome::Drawn(f) => {
+                n_fig += 1;
+                let class = if f.id.starts_with("snapshot") {
+                    " class=\"pic\""
+                } else {
+                    ""
+                };
+                let _ = writeln!(
+                    html,
+                    "<figure id=\"{}\"{class}>{}<figcaption>{}</figcaption><script type=\"application/json\" class=\"figure-data\">{}</script></figure>",
+                    f.id,
+                    f.svg,
+                    escape(&f.caption),
+                    f.data.to_string().replace("</", "<\\/")
+                );
+            }
+            Outcome::Omitted { title, why } => {
+                n_omit += 1;
+                let _ = writeln!(
+                    html,
+                    "<p class=\"omitted\">Not drawn: {}: {}.</p>",
+                    escape(title),
+                    escape(why)
+                );
+            }
+        }
+    }
+    let _ = writeln!(html, "<h2>Fits</h2>");
+    if rows.is_empty() {
+        let _ = writeln!(html, "<p>No fits.parquet: run <code>wetfoam fit</code> first.</p>");
+    } else {
+        let _ = writeln!(
+            html,
+            "<table><tr><th>quantity</th><th>φ</th><th>κ</th><th>value</th><th>95% interval</th><th>note</th></tr>"
+        );
+        for r in &rows {
+            let _ = writeln!(
+                html,
+                "<tr>{}</tr>",
+                r.iter().map(|c| format!("<td>{}</td>", escape(c))).collect::<String>()
+            );
+        }
+        let _ = writeln!(html, "</table>");
+    }
+    let _ = writeln!(html, "</body></html>");
+
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    for (name, text) in [("index.html", &html), ("summary.md", &md)] {
+        crate::store::atomic::write_bytes(&out.join(name), text.as_bytes()).map_err(|e| e.to_string())?;
+    }
+    Ok(Written {
+        figures: n_fig,
+        omitted: n_omit,
+        warnings: warn,
+    })
+}

@@ -1,0 +1,280 @@
+//! `wetfoam report` checked as a person would see it, and against the tables it draws:
+//! every figure holds as many marks as the data it draws, the fitted lines are the fits of
+//! fits.parquet, figures without data are left out with a note, and headless Chromium
+//! renders the page (not blank, no console errors).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use wetfoam::store::dataset::{column_f64, column_str, read_all};
+
+mod common;
+
+const BIN: &str = env!("CARGO_BIN_EXE_wetfoam");
+
+fn sweep_fit_report(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("wetfoam-report-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    let m = d.join("tiny.toml");
+    std::fs::write(&m, common::TINY_SWEEP).unwrap();
+    let out = d.join("out");
+    common::sweep_ok(&m, &out, &[]);
+    for args in [vec!["fit", "--quiet"], vec!["report"]] {
+        let o = Command::new(BIN).args(&args).arg(&out).output().unwrap();
+        assert!(o.status.success(), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
+    }
+    out
+}
+
+struct Fig {
+    svg: String,
+    data: serde_json::Value,
+}
+
+/// The figures of index.html by id: their SVG and the data they say they drew.
+fn figures(html: &str) -> BTreeMap<String, Fig> {
+    let mut out = BTreeMap::new();
+    for chunk in html.split("<figure id=\"").skip(1) {
+        let id = chunk[..chunk.find('"').unwrap()].to_string();
+        let svg = &chunk[chunk.find("<svg").unwrap()..chunk.find("</svg>").unwrap() + 6];
+        let json_start = chunk.find("class=\"figure-data\">").unwrap() + "class=\"figure-data\">".len();
+        let json = &chunk[json_start..json_start + chunk[json_start..].find("</script>").unwrap()];
+        let data = serde_json::from_str(&json.replace("<\\/", "</")).unwrap();
+        out.insert(
+            id,
+            Fig {
+                svg: svg.to_string(),
+                data,
+            },
+        );
+    }
+    out
+}
+
+fn count(svg: &str, tag: &str) -> usize {
+    svg.matches(&format!("<{tag} ")).count() + svg.matches(&format!("<{tag}\n")).count()
+}
+
+/// Vertex counts of every polyline in an SVG.
+fn polylines(svg: &str) -> Vec<usize> {
+    svg.split("<polyline")
+        .skip(1)
+        .map(|p| {
+            let a = p.find("points=\"").unwrap() + 8;
+            p[a..a + p[a..].find('"').unwrap()].split_whitespace().count()
+        })
+        .collect()
+}
+
+fn series<'a>(f: &'a Fig, kind: &str) -> Vec<&'a serde_json::Value> {
+    f.data["series"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|s| s["kind"] == kind)
+        .collect()
+}
+
+fn points(s: &serde_json::Value) -> Vec<(f64, f64)> {
+    s["points"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| (p[0].as_f64().unwrap(), p[1].as_f64().unwrap()))
+        .collect()
+}
+
+/// (quantity, φ, κ) → value of the per-point rows of fits.parquet.
+fn point_fits(out: &Path) -> BTreeMap<(String, u64, u64), f64> {
+    let b = read_all(&out.join("fits.parquet")).unwrap();
+    let (q, id) = (column_str(&b, "quantity").unwrap(), column_str(&b, "run_id").unwrap());
+    let (phi, kappa, v) = (
+        column_f64(&b, "phi").unwrap(),
+        column_f64(&b, "kappa").unwrap(),
+        column_f64(&b, "value").unwrap(),
+    );
+    (0..q.len())
+        .filter(|&i| id[i].is_empty() && phi[i].is_finite())
+        .map(|i| ((q[i].clone(), phi[i].to_bits(), kappa[i].to_bits()), v[i]))
+        .collect()
+}
+
+#[test]
+fn every_figure_draws_its_data_and_the_fitted_lines_are_the_stored_fits() {
+    let out = sweep_fit_report("figures");
+    let html = std::fs::read_to_string(out.join("report/index.html")).unwrap();
+    let md = std::fs::read_to_string(out.join("report/summary.md")).unwrap();
+    for fetch in ["src=\"http", "href=\"http", "<link", "url(http", "<script src"] {
+        assert!(!html.contains(fetch), "the page must need no network: {fetch}");
+    }
+    let figs = figures(&html);
+    for id in [
+        "growth-kappa0",
+        "growth-kappa1",
+        "count-kappa0",
+        "slopes-kappa0",
+        "distribution-kappa0",
+        "distribution-last",
+        "alpha-phi",
+        "tau_c-phi",
+        "z-kappa0",
+        "z-kappa1",
+        "snapshot-0-0",
+    ] {
+        assert!(figs.contains_key(id), "figure {id} missing; have {:?}", figs.keys());
+    }
+    // what the sweep lacks is said, not drawn empty
+    for absent in ["G'(ω) and G''(ω)", "τ_r against age", "τ_c against φ − φ_c"] {
+        assert!(html.contains(&format!("Not drawn: {absent}")), "{absent}");
+        assert!(md.contains(absent), "{absent} in summary.md");
+    }
+    assert!(!figs.keys().any(|k| k.starts_with("moduli")));
+    assert!(md.contains("8 planned, 8 done, 0 failed, 0 missing"), "{md}");
+
+    // α against φ: one dot per grid point whose fitted α is finite, as in fits.parquet
+    let fits = point_fits(&out);
+    let alpha = &figs["alpha-phi"];
+    let finite_alpha = fits
+        .iter()
+        .filter(|((q, _, _), v)| q == "alpha" && v.is_finite())
+        .count();
+    let drawn: usize = series(alpha, "ErrorBars").iter().map(|s| points(s).len()).sum();
+    assert_eq!(drawn, finite_alpha);
+    assert_eq!(
+        count(&alpha.svg, "circle"),
+        finite_alpha,
+        "one dot per value in the SVG"
+    );
+    for s in series(alpha, "ErrorBars") {
+        let k: f64 = s["label"].as_str().unwrap().trim_start_matches("κ = ").parse().unwrap();
+        for (phi, v) in points(s) {
+            assert_eq!(fits[&("alpha".to_string(), phi.to_bits(), k.to_bits())], v);
+        }
+    }
+
+    // growth: each mean curve is a polyline of as many vertices as output times, and the
+    // dashed lines have the slope α of fits.parquet
+    let mut fit_lines = 0;
+    for (ki, k) in [0.0f64, 0.2].into_iter().enumerate() {
+        let g = &figs[&format!("growth-kappa{ki}")];
+        let lines = polylines(&g.svg);
+        for s in series(g, "Line") {
+            let n = points(s).len();
+            assert!(
+                n > 5 && lines.contains(&n),
+                "a curve of {n} points is not in the SVG ({lines:?})"
+            );
+        }
+        for s in series(g, "Fit") {
+            let label = s["label"].as_str().unwrap();
+            let phi: f64 = label[label.find("φ = ").unwrap() + "φ = ".len()..label.len() - 1]
+                .parse()
+                .unwrap();
+            let p = points(s);
+            let slope = (p[1].1 / p[0].1).ln() / (p[1].0 / p[0].0).ln();
+            let alpha = fits[&("alpha".to_string(), phi.to_bits(), k.to_bits())];
+            assert!(
+                (slope - alpha).abs() < 1e-9,
+                "{label}: drawn slope {slope}, fitted {alpha}"
+            );
+            fit_lines += 1;
+        }
+    }
+    assert!(fit_lines >= 1, "no fitted α line was drawn");
+
+    // a configuration picture: one circle per bubble of that snapshot
+    let snap = &figs["snapshot-0-0"];
+    let bubbles = snap.data["bubbles"].as_u64().unwrap() as usize;
+    assert_eq!(count(&snap.svg, "circle"), bubbles);
+    let runs = read_all(&out.join("runs.parquet")).unwrap();
+    let ids = column_str(&runs, "run_id").unwrap();
+    let sizes: Vec<usize> = ids
+        .iter()
+        .map(|id| {
+            let s = read_all(&out.join(format!("snapshots/{id}.parquet"))).unwrap();
+            let t = column_f64(&s, "t_star").unwrap();
+            t.iter().filter(|&&x| x == t[0]).count()
+        })
+        .collect();
+    assert!(
+        sizes.contains(&bubbles),
+        "{bubbles} bubbles drawn; first snapshots hold {sizes:?}"
+    );
+}
+
+fn chromium() -> Option<PathBuf> {
+    ["chromium", "chromium-browser"].into_iter().find_map(|c| {
+        let o = Command::new("which").arg(c).output().ok()?;
+        o.status
+            .success()
+            .then(|| PathBuf::from(String::from_utf8_lossy(&o.stdout).trim()))
+    })
+}
+
+/// A screenshot of `page` by headless Chromium; returns the PNG's size and Chromium's log.
+fn screenshot(browser: &Path, page: &Path, png: &Path) -> (u64, String) {
+    let o = Command::new(browser)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--hide-scrollbars",
+            "--enable-logging=stderr",
+            "--window-size=1300,1800",
+        ])
+        .arg(format!("--screenshot={}", png.display()))
+        .arg(format!("file://{}", page.display()))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    (
+        std::fs::metadata(png).unwrap().len(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn headless_chromium_renders_the_page_without_errors() {
+    let Some(browser) = chromium() else {
+        assert!(
+            std::env::var("WETFOAM_CHROMIUM_REQUIRED").is_err(),
+            "CI installed Chromium but it is not found"
+        );
+        eprintln!("SKIPPED: no chromium on this machine");
+        return;
+    };
+    let out = sweep_fit_report("chromium");
+    let page = std::fs::canonicalize(out.join("report/index.html")).unwrap();
+    let (size, log) = screenshot(&browser, &page, &out.join("page.png"));
+    // the control: an empty page of the same size
+    let blank = out.join("blank.html");
+    std::fs::write(&blank, "<!DOCTYPE html><html><body></body></html>").unwrap();
+    let (blank_size, _) = screenshot(
+        &browser,
+        &std::fs::canonicalize(&blank).unwrap(),
+        &out.join("blank.png"),
+    );
+    assert!(
+        size > 8 * blank_size,
+        "the screenshot ({size} bytes) is hardly more than a blank page's ({blank_size} bytes)"
+    );
+    for line in log.lines() {
+        assert!(
+            !line.contains("CONSOLE") && !line.contains("Uncaught"),
+            "page error: {line}"
+        );
+    }
+    let dom = Command::new(&browser)
+        .args(["--headless", "--no-sandbox", "--disable-gpu", "--dump-dom"])
+        .arg(format!("file://{}", page.display()))
+        .output()
+        .unwrap();
+    let dom = String::from_utf8_lossy(&dom.stdout);
+    let html = std::fs::read_to_string(&page).unwrap();
+    assert_eq!(
+        dom.matches("<svg").count(),
+        html.matches("<svg").count(),
+        "every figure reaches the rendered page"
+    );
+}
