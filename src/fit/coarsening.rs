@@ -38,6 +38,18 @@ pub fn coarsening_time(t: &[f64], r: &[f64]) -> Option<f64> {
     None
 }
 
+/// τ_c from the bubble count, the definition compatible with τ_c in two dimensions: with
+/// the gas area conserved N ⟨R²⟩ stays constant, so ⟨R⟩ reaching 1.5 ⟨R⟩(0) at a fixed
+/// distribution shape is N falling to N(0)/1.5^D. The first t* with N ≤ N(0)/1.5², found
+/// as the crossing of the equivalent radius N^(−1/2), interpolated like τ_c.
+pub fn coarsening_time_from_count(t: &[f64], n: &[f64]) -> Option<f64> {
+    let r_equiv: Vec<f64> = n
+        .iter()
+        .map(|&x| if x > 0.0 { x.powf(-0.5) } else { f64::NAN })
+        .collect();
+    coarsening_time(t, &r_equiv)
+}
+
 /// The late-time window rule for α: t* ≥ max(3 τ_c, t_end/10) and N ≥ n_min
 /// (t* ≥ t_end/10 when τ_c was not reached).
 pub fn late_window(tau_c: Option<f64>, t_end: f64) -> f64 {
@@ -123,6 +135,25 @@ pub fn z_crossing(t: &[f64], z: &[f64]) -> (Option<f64>, f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// In a self-similar state with the gas area conserved (N ⟨R⟩² fixed) both definitions
+    /// give the same τ_c; a count that falls faster gives an earlier one.
+    #[test]
+    fn tau_c_from_the_count_agrees_with_tau_c_when_area_is_conserved() {
+        let t: Vec<f64> = (0..60)
+            .map(|k| if k == 0 { 0.0 } else { 0.01 * 1.15f64.powi(k) })
+            .collect();
+        let r: Vec<f64> = t.iter().map(|x| 1.0 + 0.3 * x.powf(0.5)).collect();
+        let n: Vec<f64> = r.iter().map(|x| 5000.0 / (x * x)).collect();
+        let (a, b) = (
+            coarsening_time(&t, &r).unwrap(),
+            coarsening_time_from_count(&t, &n).unwrap(),
+        );
+        assert!((a - b).abs() < 1e-9 * a, "{a} vs {b}");
+        let faster: Vec<f64> = r.iter().map(|x| 5000.0 / x.powi(3)).collect();
+        assert!(coarsening_time_from_count(&t, &faster).unwrap() < a);
+        assert_eq!(coarsening_time_from_count(&t, &vec![5000.0; t.len()]), None);
+    }
 
     #[test]
     fn tau_c_interpolates_in_log_time() {

@@ -7,7 +7,7 @@
 //! | `alpha`, `nu`       | replica    | OLS of ln⟨R⟩ (ln N) on ln t* over t* ≥ max(3τ_c, t_end/10), N ≥ n_min |
 //! | `alpha_plus_nu_over_d` | replica | α + ν/D: 0 in a scaling state (N ∝ t*^(−Dα)) |
 //! | `z_cross`, `z_below_fraction` | replica | first t* with z < 4 (a bound when never); t* fraction with z < 4 |
-//! | `tau_c`, `tau_c_nr`, `z_cross` | grid point | Kaplan–Meier median (`censoring`), bootstrap interval; a bound when fewer than half saw the event |
+//! | `tau_c`, `tau_c_nr`, `tau_c_n` (from N), `z_cross` | grid point | Kaplan–Meier median (`censoring`), bootstrap interval; a bound when fewer than half saw the event |
 //! | the others          | grid point | mean over replicas, standard error, 95% t interval |
 //! | `jamming`           | grid point | stays_jammed / unjams / fluctuates (z crossings; an arrested replica has unjammed for good) |
 //! | `phi_c_bracket_low/high` | per κ | highest φ that unjams, lowest that stays jammed |

@@ -1,7 +1,9 @@
 //! From a results directory to fit rows (and back to tables).
 
 use super::censoring::{Median, Obs, km_median};
-use super::coarsening::{TAU_C_FACTOR, coarsening_time, exponents, late_window, local_slope, z_crossing};
+use super::coarsening::{
+    TAU_C_FACTOR, coarsening_time, coarsening_time_from_count, exponents, late_window, local_slope, z_crossing,
+};
 use super::jamming::{censored_divergence, divergence};
 use super::lsq::t95;
 use crate::store::dataset::{column_f64, column_str, read_all};
@@ -234,9 +236,10 @@ type Group = (
 );
 
 /// The event quantities, whose replica values may be bounds.
-const EVENTS: [(&str, &str); 3] = [
+const EVENTS: [(&str, &str); 4] = [
     ("tau_c", "<R> reaching 1.5 <R>(0)"),
     ("tau_c_nr", "<R>_nr reaching 1.5 <R>_nr(0)"),
+    ("tau_c_n", "N falling to N(0)/1.5^2"),
     ("z_cross", "z dropping below 4"),
 ];
 
@@ -260,9 +263,11 @@ pub fn fit_directory(
         g.0 += 1;
         let tc = coarsening_time(&s.t, &s.r);
         let tc_nr = coarsening_time(&s.t, &s.r_nr);
+        let tc_n = coarsening_time_from_count(&s.t, &s.n);
         let m_tc = format!("first t* with <R> >= {TAU_C_FACTOR} <R>(0), interpolated in ln t*");
-        for (q, v) in [("tau_c", tc), ("tau_c_nr", tc_nr)] {
-            let r = event_row(q, s, v, &m_tc);
+        let m_tc_n = format!("first t* with N <= N(0)/{TAU_C_FACTOR}^2, interpolated in ln t* (tau_c from the count)");
+        for (q, v) in [("tau_c", tc), ("tau_c_nr", tc_nr), ("tau_c_n", tc_n)] {
+            let r = event_row(q, s, v, if q == "tau_c_n" { &m_tc_n } else { &m_tc });
             if let Some(v) = v {
                 g.1.entry(q).or_default().push(v);
             }
@@ -339,6 +344,7 @@ pub fn fit_directory(
         for q in [
             "tau_c",
             "tau_c_nr",
+            "tau_c_n",
             "alpha",
             "nu",
             "alpha_plus_nu_over_d",
@@ -695,7 +701,7 @@ pub fn fits_table(rows: &[FitRow]) -> Table {
     .str(
         "estimate",
         "",
-        "value, or lower_bound: the event (tau_c, tau_c_nr, z_cross) was not seen; a replica's value is then the t* it ended at, a grid point's the bound on its median",
+        "value, or lower_bound: the event (tau_c, tau_c_nr, tau_c_n, z_cross) was not seen; a replica's value is then the t* it ended at, a grid point's the bound on its median",
         rows.iter().map(|r| r.estimate),
     )
     .str(

@@ -359,44 +359,47 @@ fn distributions(d: &Data) -> Vec<Outcome> {
     out
 }
 
-/// A per-point fit against φ, one series per κ: values with their 95% interval, lower
-/// bounds as triangles.
-fn against_phi(d: &Data, quantity: &str, title: &str, ylabel: &str, log_y: bool) -> Outcome {
+/// Per-point fits against φ, one series per κ and quantity (`quantities`: name and legend
+/// suffix): values with their 95% interval, lower bounds as triangles.
+fn against_phi(d: &Data, quantities: &[(&str, &str)], title: &str, ylabel: &str, log_y: bool) -> Outcome {
     let mut series = vec![];
     for (i, k) in kappas(d).into_iter().enumerate() {
-        let rows: Vec<_> = d
-            .fits
-            .iter()
-            .filter(|f| f.quantity == quantity && f.run_id.is_empty() && f.kappa == k && f.phi.is_finite())
-            .filter(|f| f.value.is_finite())
-            .collect();
-        let (vals, bounds): (Vec<_>, Vec<_>) = rows.into_iter().partition(|f| f.estimate != "lower_bound");
-        let mut s = Series::new(
-            Kind::ErrorBars,
-            Some(format!("κ = {k}")),
-            color(i),
-            vals.iter().map(|f| (f.phi, f.value)).collect(),
-        );
-        s.spread = vals
-            .iter()
-            .map(|f| {
-                let lo = if f.ci_low.is_finite() { f.ci_low } else { f.value };
-                let hi = if f.ci_high.is_finite() { f.ci_high } else { f.value };
-                (lo, hi)
-            })
-            .collect();
-        series.push(s);
-        if !bounds.is_empty() {
-            series.push(Series::new(
-                Kind::LowerBounds,
-                None,
-                color(i),
-                bounds.iter().map(|f| (f.phi, f.value)).collect(),
-            ));
+        for (qi, (quantity, suffix)) in quantities.iter().enumerate() {
+            let rows: Vec<_> = d
+                .fits
+                .iter()
+                .filter(|f| f.quantity == *quantity && f.run_id.is_empty() && f.kappa == k && f.phi.is_finite())
+                .filter(|f| f.value.is_finite())
+                .collect();
+            let (vals, bounds): (Vec<_>, Vec<_>) = rows.into_iter().partition(|f| f.estimate != "lower_bound");
+            let c = color(i + qi * kappas(d).len());
+            let mut s = Series::new(
+                Kind::ErrorBars,
+                Some(format!("κ = {k}{suffix}")),
+                c,
+                vals.iter().map(|f| (f.phi, f.value)).collect(),
+            );
+            s.spread = vals
+                .iter()
+                .map(|f| {
+                    let lo = if f.ci_low.is_finite() { f.ci_low } else { f.value };
+                    let hi = if f.ci_high.is_finite() { f.ci_high } else { f.value };
+                    (lo, hi)
+                })
+                .collect();
+            series.push(s);
+            if !bounds.is_empty() {
+                series.push(Series::new(
+                    Kind::LowerBounds,
+                    None,
+                    c,
+                    bounds.iter().map(|f| (f.phi, f.value)).collect(),
+                ));
+            }
         }
     }
     drawn(
-        format!("{quantity}-phi"),
+        format!("{}-phi", quantities[0].0),
         Chart {
             title: title.into(),
             x: Axis::lin("gas fraction φ"),
@@ -694,11 +697,17 @@ pub fn all(d: &Data) -> Vec<Outcome> {
     out.extend(local_slopes(d));
     out.extend(distributions(d));
     if d.has_fits {
-        out.push(against_phi(d, "alpha", "growth exponent α against φ", "α", false));
         out.push(against_phi(
             d,
-            "tau_c",
-            "coarsening time τ_c against φ",
+            &[("alpha", "")],
+            "growth exponent α against φ",
+            "α",
+            false,
+        ));
+        out.push(against_phi(
+            d,
+            &[("tau_c", ""), ("tau_c_n", ", from N")],
+            "coarsening time τ_c against φ (from ⟨R⟩ and from N)",
             "τ_c (t*)",
             true,
         ));
