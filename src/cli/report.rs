@@ -3,6 +3,7 @@
 
 use anyhow::{Result, bail};
 use clap::Args;
+use std::io::Write;
 use std::path::PathBuf;
 use wetfoam::report::{PlanStatus, write};
 use wetfoam::store::dataset::{Dataset, PartState};
@@ -44,15 +45,18 @@ pub fn main(a: ReportArgs) -> Result<i32> {
     }
     let out = a.out.unwrap_or_else(|| a.dir.join("report"));
     let w = write(&a.dir, &out, &plan).map_err(anyhow::Error::msg)?;
-    println!(
+    // written, not printed: a closed pipe (`… | head`) is an error main passes over
+    let mut so = std::io::stdout().lock();
+    writeln!(
+        so,
         "report of {}: {} figures ({} not drawn, for want of data) -> {}",
         a.dir.display(),
         w.figures,
         w.omitted,
         out.join("index.html").display()
-    );
+    )?;
     for line in &w.warnings {
-        println!("  {line}");
+        writeln!(so, "  {line}")?;
     }
     Ok(0)
 }

@@ -13,6 +13,7 @@
 //! | `phi_c_bracket_low/high` | per κ | highest φ that unjams, lowest that stays jammed |
 //! | `phi_c`, `beta` (`_nr`) | κ = 0   | τ_c = A(φ−φ_c)^(−β), censored maximum likelihood profiled over φ_c, profile-likelihood intervals, seeded bootstrap, leave-one-φ-out (`jamming`) |
 //! | `tau_c_amplitude` (`_nr`) | κ = 0 | the prefactor A of that fit (for drawing the fitted curve; no interval) |
+//! | `ks_successive`     | grid point, pair of distribution times | Kolmogorov–Smirnov distance of the pooled R/⟨R⟩ at two successive times (`window_lo`, `window_hi`), asymptotic p-value in `gof` (`scaling`) |
 //!
 //! `Censoring::Ignore` (`wetfoam fit --censoring ignore`) restores the earlier rules for the
 //! event times (replicas without the event dropped, means, least squares) for comparison.
@@ -25,5 +26,6 @@ pub mod jamming;
 pub mod lsq;
 pub mod reference;
 pub mod report;
+pub mod scaling;
 
 pub use report::{FitRow, fit_directory};

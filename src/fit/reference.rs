@@ -21,6 +21,9 @@ pub struct RefEntry {
     pub n: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub eps_k: Option<f64>,
+    /// The later time of a quantity of two times (`ks_successive`): part of its key.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub t_star: Option<f64>,
     pub value: f64,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stderr: Option<f64>,
@@ -45,10 +48,10 @@ fn opt(x: f64) -> Option<f64> {
     if x.is_nan() { None } else { Some(x) }
 }
 
-fn key(e: &RefEntry) -> (String, [Option<u64>; 4]) {
+fn key(e: &RefEntry) -> (String, [Option<u64>; 5]) {
     (
         e.quantity.clone(),
-        [e.phi, e.kappa, e.n, e.eps_k].map(|x| x.map(f64::to_bits)),
+        [e.phi, e.kappa, e.n, e.eps_k, e.t_star].map(|x| x.map(f64::to_bits)),
     )
 }
 
@@ -63,6 +66,8 @@ pub fn from_rows(rows: &[FitRow], description: &str) -> Reference {
             kappa: opt(r.kappa),
             n: opt(r.n),
             eps_k: opt(r.eps_k),
+            // group-level rows carry a window only when they belong to a pair of times
+            t_star: opt(r.window_hi),
             value: r.value,
             stderr: opt(r.stderr),
             tol: 1e-9 * r.value.abs() + 1e-12,
@@ -110,10 +115,16 @@ pub fn render(diffs: &[Diff]) -> String {
     );
     for d in diffs {
         let e = &d.entry;
-        let g: Vec<String> = [("phi", e.phi), ("kappa", e.kappa), ("n", e.n), ("eps_k", e.eps_k)]
-            .iter()
-            .filter_map(|(k, v)| v.map(|v| format!("{k}={v}")))
-            .collect();
+        let g: Vec<String> = [
+            ("phi", e.phi),
+            ("kappa", e.kappa),
+            ("n", e.n),
+            ("eps_k", e.eps_k),
+            ("t*", e.t_star),
+        ]
+        .iter()
+        .filter_map(|(k, v)| v.map(|v| format!("{k}={v}")))
+        .collect();
         let bound = if e.estimate.is_some() { ">=" } else { "" };
         let (now, diff, rel) = match d.new {
             Some(v) => (

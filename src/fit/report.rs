@@ -6,6 +6,7 @@ use super::coarsening::{
 };
 use super::jamming::{censored_divergence, divergence};
 use super::lsq::t95;
+use super::scaling::{ks_distance, ks_p_value};
 use crate::store::dataset::{column_f64, column_str, read_all};
 use crate::store::table::Table;
 use rand::{RngExt, SeedableRng};
@@ -388,6 +389,7 @@ pub fn fit_directory(
             e.2.extend(events.get("tau_c_nr").cloned().unwrap_or_default());
         }
     }
+    rows.extend(scaling_rows(dir, &series)?);
     for (kb, list) in &jam_by_kappa {
         let kappa = f64::from_bits(*kb);
         let low = list
@@ -523,6 +525,53 @@ fn divergence_rows(
         .collect(),
         Err(e) => failed(method, e),
     }
+}
+
+/// The scaling-state test per grid point: the distance between the pooled distributions of
+/// R/⟨R⟩ at successive distribution times.
+fn scaling_rows(dir: &Path, series: &[Series]) -> Result<Vec<FitRow>, String> {
+    let mut by_point: BTreeMap<[u64; 4], Vec<&Series>> = BTreeMap::new();
+    for s in series {
+        by_point.entry(s.key.map(f64::to_bits)).or_default().push(s);
+    }
+    let method = "Kolmogorov-Smirnov distance of R/<R> pooled over replicas between successive distribution times (window_lo, window_hi); gof: asymptotic p-value assuming independent samples";
+    let mut rows = vec![];
+    for (gk, reps) in by_point {
+        let mut at: BTreeMap<u64, Vec<f64>> = BTreeMap::new();
+        for s in &reps {
+            let part = dir.join("distributions").join(format!("{}.parquet", s.run_id));
+            let path = if part.exists() {
+                part
+            } else {
+                dir.join("distributions.parquet")
+            };
+            let Ok(b) = read_all(&path) else { continue };
+            let (ids, t, v) = (
+                column_str(&b, "run_id")?,
+                column_f64(&b, "t_star")?,
+                column_f64(&b, "r_over_mean")?,
+            );
+            for i in (0..t.len()).filter(|&i| ids[i] == s.run_id) {
+                at.entry(t[i].to_bits()).or_default().push(v[i]);
+            }
+        }
+        let times: Vec<(f64, Vec<f64>)> = at.into_iter().map(|(t, v)| (f64::from_bits(t), v)).collect();
+        for w in times.windows(2) {
+            let ((t1, a), (t2, b)) = (&w[0], &w[1]);
+            let d = ks_distance(a, b);
+            let mut r = row("ks_successive", gk.map(f64::from_bits), "", d, method);
+            (r.window_lo, r.window_hi, r.gof) = (*t1, *t2, ks_p_value(d, a.len(), b.len()));
+            r.n_replicas = reps.len() as u64;
+            r.note = format!(
+                "t* {t1} -> {t2}: {} and {} bubbles, p = {:.2e}",
+                a.len(),
+                b.len(),
+                r.gof
+            );
+            rows.push(r);
+        }
+    }
+    Ok(rows)
 }
 
 /// The collapse exponent β of τ_r(t*) curves, one per φ (means over replicas).

@@ -312,8 +312,20 @@ fn distributions(d: &Data) -> Vec<Outcome> {
                 series,
                 hlines: vec![],
             },
-            "Pooled over replicas, 30 bins on [0, 3]; curves that collapse at late times mark the scaling state."
-                .into(),
+            {
+                let ks: Vec<String> = d
+                    .fits
+                    .iter()
+                    .filter(|f| f.quantity == "ks_successive" && f.run_id.is_empty() && f.phi == p.phi && f.kappa == p.kappa)
+                    .map(|f| format!("{:.3} (t* {} → {})", f.value, plot::short(f.window_lo), plot::short(f.window_hi)))
+                    .collect();
+                let ks = if ks.is_empty() {
+                    String::new()
+                } else {
+                    format!(" Kolmogorov–Smirnov distance between successive times: {}.", ks.join(", "))
+                };
+                format!("Pooled over replicas, 30 bins on [0, 3]; curves that collapse at late times mark the scaling state.{ks}")
+            },
         ));
     }
     // the last distribution time, one curve per κ, at the highest φ every κ has
