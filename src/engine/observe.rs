@@ -1,8 +1,10 @@
 //! Observables (MODEL.md §8): one `Sample` per output time, the size distribution and
 //! configuration snapshots at selected times, and the output schedule.
 
+use super::chord::chord_with_inverse;
 use super::energy::{forces, max_force};
 use super::foam::Foam;
+use super::gas::{ContinuousPhase, film_flux, free_perimeter};
 use super::integrate::StepStats;
 use super::partition::NeighbourList;
 use super::structure::{Backbone, Z_C, contacts, edges};
@@ -41,6 +43,83 @@ pub struct Sample {
     /// Step statistics since the previous sample.
     pub steps: StepStats,
     pub neighbour_builds: u64,
+    /// The two gas-exchange channels and the film geometry at this time (`exchange`).
+    pub exchange: Exchange,
+}
+
+/// How much gas moves through each channel, and the geometry of the films, at one time:
+/// the paper's arguments for two timescales (film against continuous-phase exchange) and
+/// for A ∝ Δφ^½ (film chords against overlaps).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Exchange {
+    /// Σ over films of |dV/dt*| through the film (length² per unit t*).
+    pub film: f64,
+    /// Σ over bubbles of |dV/dt*| of the continuous-phase term (length² per unit t*).
+    pub continuous: f64,
+    /// Mean overlap R_i + R_j − d of overlapping pairs (length; NaN without any).
+    pub mean_overlap: f64,
+    /// Mean film chord A_ij of overlapping pairs (length; NaN without any).
+    pub mean_chord: f64,
+    /// Films whose chord is at its cap 2 min(R_i, R_j) (MODEL.md §3 choice in `chord`).
+    pub capped_chords: usize,
+}
+
+/// The exchange of a configuration, in units of t* (K = 1, times R̄²: dV/dt* = R̄² dV/dt / K),
+/// with the same chord and terms as the dynamics; `films` off counts no film flux.
+pub fn exchange(foam: &Foam, pairs: &[super::partition::Pair], cp: &ContinuousPhase, films: bool) -> Exchange {
+    let n = foam.len();
+    let inv_r: Vec<f64> = foam.radius.iter().map(|r| 1.0 / r).collect();
+    let mut covered = vec![0.0; n];
+    let (mut film, mut overlap, mut chord_sum, mut count, mut capped) = (0.0, 0.0, 0.0, 0usize, 0usize);
+    for p in pairs {
+        let (i, j) = (p.i as usize, p.j as usize);
+        let [dx, dy] = p.separation(&foam.pos, &foam.bx);
+        let (ri, rj) = (foam.radius[i], foam.radius[j]);
+        let d2 = dx * dx + dy * dy;
+        if d2 >= (ri + rj) * (ri + rj) {
+            continue;
+        }
+        let d = d2.sqrt();
+        let a = chord_with_inverse(d2, 1.0 / d, ri, rj);
+        if d2 <= (ri * ri - rj * rj).abs() {
+            capped += 1;
+        }
+        if films {
+            film += film_flux(1.0, a, inv_r[i], inv_r[j]).abs();
+        }
+        overlap += ri + rj - d;
+        chord_sum += a;
+        count += 1;
+        covered[i] += a;
+        covered[j] += a;
+    }
+    let free: Vec<f64> = if cp.form == super::params::MeanField::FreePerimeter {
+        foam.radius
+            .iter()
+            .zip(&covered)
+            .map(|(&r, &c)| free_perimeter(r, c))
+            .collect()
+    } else {
+        vec![]
+    };
+    let mut dvol = vec![0.0; n];
+    let unit = ContinuousPhase { k: 1.0, ..*cp };
+    unit.add(
+        &foam.radius,
+        &inv_r,
+        Foam::phi_of(&foam.radius, &foam.bx),
+        &free,
+        &mut dvol,
+    );
+    let r2 = cp.mean_radius * cp.mean_radius;
+    let per_pair = |x: f64| if count > 0 { x / count as f64 } else { f64::NAN };
+    Exchange {
+        film: film * r2,
+        continuous: dvol.iter().map(|v| v.abs()).sum::<f64>() * r2,
+        mean_overlap: per_pair(overlap),
+        mean_chord: per_pair(chord_sum),
+        capped_chords: capped,
+    }
 }
 
 /// R/⟨R⟩ of every bubble at one time.
@@ -124,6 +203,7 @@ pub fn sample(
         removed,
         steps,
         neighbour_builds: list.builds,
+        exchange: Exchange::default(),
     })
 }
 

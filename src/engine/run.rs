@@ -5,7 +5,7 @@
 use super::dynamics::Dynamics;
 use super::foam::Foam;
 use super::integrate::{DT_FLOOR, Heun, StepError, StepStats};
-use super::observe::{Distribution, Sample, Schedule, Snapshot, distribution, sample, snapshot};
+use super::observe::{Distribution, Sample, Schedule, Snapshot, distribution, exchange, sample, snapshot};
 use super::params::DynamicsMode;
 use super::params::ModelParams;
 use super::partition::{BoxTooSmall, NeighbourList};
@@ -298,7 +298,7 @@ impl Coarsening {
         p: &ModelParams,
         force: &mut Vec<[f64; 2]>,
     ) -> Result<Sample, BoxTooSmall> {
-        sample(
+        let mut s = sample(
             t_star,
             f0,
             p.contact_tol,
@@ -308,7 +308,15 @@ impl Coarsening {
             self.removed,
             *self.stepper.stats(),
             force,
-        )
+        )?;
+        let cp = crate::engine::gas::ContinuousPhase {
+            form: p.mean_field,
+            k: p.k_gas(),
+            kappa: p.kappa,
+            mean_radius: p.mean_radius,
+        };
+        s.exchange = exchange(&self.foam, &self.list.pairs, &cp, p.films);
+        Ok(s)
     }
 
     /// The final state is always observed once.

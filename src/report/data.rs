@@ -43,6 +43,12 @@ pub struct Series {
     pub n: Vec<f64>,
     pub r: Vec<f64>,
     pub z: Vec<f64>,
+    /// Exchange through films and the continuous phase, mean overlap and chord (NaN in
+    /// tables written before these columns existed).
+    pub film: Vec<f64>,
+    pub continuous: Vec<f64>,
+    pub overlap: Vec<f64>,
+    pub chord: Vec<f64>,
 }
 
 #[derive(Clone, Debug)]
@@ -172,13 +178,19 @@ pub fn load(dir: &Path) -> Result<Data, String> {
     for r in d.replicas.iter().filter(|r| r.status == "done") {
         let id = &r.run_id;
         if let Some(b) = rows(dir, "timeseries", id)? {
+            let t = col(&b, "t_star")?;
+            let optional = |name: &str| col(&b, name).unwrap_or_else(|_| vec![f64::NAN; t.len()]);
             d.series.insert(
                 id.clone(),
                 Series {
-                    t: col(&b, "t_star")?,
                     n: col(&b, "n")?,
                     r: col(&b, "mean_r")?,
                     z: col(&b, "z")?,
+                    film: optional("film_exchange"),
+                    continuous: optional("continuous_exchange"),
+                    overlap: optional("mean_overlap"),
+                    chord: optional("mean_chord"),
+                    t,
                 },
             );
         }

@@ -521,6 +521,67 @@ fn coordination(d: &Data) -> Vec<Outcome> {
     out
 }
 
+/// The two exchange channels: continuous-phase over film exchange against t*, per κ > 0.
+fn channels(d: &Data) -> Vec<Outcome> {
+    let mut out = vec![];
+    for (ki, k) in kappas(d).into_iter().enumerate().filter(|(_, k)| *k > 0.0) {
+        let mut series = vec![];
+        for (i, (p, reps)) in d.points().into_iter().filter(|(p, _)| p.kappa == k).enumerate() {
+            let pts: Vec<_> = across(d, &reps, |s, i| s.continuous[i] / s.film[i])
+                .into_iter()
+                .filter(|p| p.0 > 0.0)
+                .collect();
+            series.extend(curve(format!("φ = {}", p.phi), i, &pts));
+        }
+        out.push(drawn(
+            format!("channels-kappa{ki}"),
+            Chart {
+                title: format!("continuous-phase / film exchange, κ = {k}"),
+                x: Axis::log("t*"),
+                y: Axis::log("Σ|dV/dt*| continuous / Σ|dV/dt*| films"),
+                series,
+                hlines: vec![1.0],
+            },
+            "Ratio of the gas moved through the continuous phase to that moved through films (replica mean, band: range); above 1 the continuous phase dominates.".into(),
+        ));
+    }
+    if out.is_empty() {
+        out.push(Outcome::Omitted {
+            title: "continuous-phase / film exchange".into(),
+            why: "every grid point has κ = 0 (no continuous-phase exchange)".into(),
+        });
+    }
+    out
+}
+
+/// Film chord against overlap at t* = 0, one dot per replica: small overlaps ε give
+/// A ≈ 2 (R ε)^½, the paper's A ∝ Δφ^½.
+fn films(d: &Data) -> Outcome {
+    let mut series = vec![];
+    for (i, k) in kappas(d).into_iter().enumerate() {
+        let pts: Vec<(f64, f64)> = d
+            .points()
+            .into_iter()
+            .filter(|(p, _)| p.kappa == k)
+            .flat_map(|(_, reps)| reps.into_iter().filter_map(|r| d.series.get(&r.run_id)))
+            .filter(|s| !s.t.is_empty() && s.t[0] == 0.0)
+            .map(|s| (s.overlap[0], s.chord[0]))
+            .collect();
+        series.push(Series::new(Kind::Points, Some(format!("κ = {k}")), color(i), pts));
+    }
+    drawn(
+        "films".into(),
+        Chart {
+            title: "mean film chord against mean overlap at t* = 0".into(),
+            x: Axis::log("mean overlap R_i + R_j − d (length)"),
+            y: Axis::log("mean chord A_ij (length)"),
+            series,
+            hlines: vec![],
+        },
+        "One dot per replica (its prepared packing); wetter packings overlap less. A slope of 1/2 on these axes is A ∝ ε^½.".into(),
+    )
+}
+
 fn moduli(d: &Data) -> Vec<Outcome> {
     if d.moduli.is_empty() {
         return vec![Outcome::Omitted {
@@ -731,6 +792,8 @@ pub fn all(d: &Data) -> Vec<Outcome> {
         });
     }
     out.extend(coordination(d));
+    out.extend(channels(d));
+    out.push(films(d));
     out.extend(moduli(d));
     out.extend(relaxation(d));
     out.extend(pictures(d));

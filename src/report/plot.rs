@@ -106,7 +106,7 @@ pub fn short(v: f64) -> String {
     }
     let a = v.abs();
     if !(1e-3..1e5).contains(&a) {
-        return format!("{v:.0e}");
+        return format!("{v:.1e}").replace(".0e", "e");
     }
     let digits = (2 - a.log10().floor() as i32).max(0) as usize;
     let s = format!("{v:.digits$}");

@@ -14,7 +14,7 @@ use std::path::Path;
 
 const MAGIC: &[u8; 12] = b"WETFOAM-CKPT";
 /// Bumped whenever the layout or the serialized state changes shape.
-pub const FORMAT: u32 = 1;
+pub const FORMAT: u32 = 2;
 const PREFIX: usize = MAGIC.len() + 4 + 8;
 
 /// What a checkpoint says about itself, readable without trusting the state.

@@ -180,6 +180,36 @@ pub fn timeseries(id: &str, o: &RunOutput) -> Table {
             "neighbour-list builds so far",
             s.iter().map(|x| x.neighbour_builds),
         )
+        .f64(
+            "film_exchange",
+            "length² / t*",
+            "Σ over films of |dV/dt*| through the film (0 with films off)",
+            s.iter().map(|x| x.exchange.film),
+        )
+        .f64(
+            "continuous_exchange",
+            "length² / t*",
+            "Σ over bubbles of |dV/dt*| of the continuous-phase term (0 at κ = 0); its ratio to film_exchange weighs the two channels",
+            s.iter().map(|x| x.exchange.continuous),
+        )
+        .f64(
+            "mean_overlap",
+            "length",
+            "mean overlap R_i + R_j − d of overlapping pairs (NaN without any)",
+            s.iter().map(|x| x.exchange.mean_overlap),
+        )
+        .f64(
+            "mean_chord",
+            "length",
+            "mean film chord A_ij of overlapping pairs (NaN without any)",
+            s.iter().map(|x| x.exchange.mean_chord),
+        )
+        .u64(
+            "capped_chords",
+            "",
+            "films whose chord is held at its cap 2 min(R_i, R_j) (one disk's centre near or inside the other)",
+            s.iter().map(|x| x.exchange.capped_chords as u64),
+        )
 }
 
 pub fn distributions(id: &str, o: &RunOutput) -> Table {
