@@ -201,6 +201,28 @@ fn every_figure_draws_its_data_and_the_fitted_lines_are_the_stored_fits() {
         sizes.contains(&bubbles),
         "{bubbles} bubbles drawn; first snapshots hold {sizes:?}"
     );
+    // rattlers are the hollow circles, as many as the snapshot table marks
+    let hollow = snap
+        .svg
+        .split("<circle")
+        .skip(1)
+        .filter(|c| c[..c.find("/>").unwrap()].contains("fill=\"none\""))
+        .count();
+    let marked: Vec<usize> = ids
+        .iter()
+        .map(|id| {
+            let s = read_all(&out.join(format!("snapshots/{id}.parquet"))).unwrap();
+            let t = column_f64(&s, "t_star").unwrap();
+            let r = s.column_by_name("rattler").unwrap();
+            let r = r.as_any().downcast_ref::<arrow_array::BooleanArray>().unwrap();
+            (0..t.len()).filter(|&i| t[i] == t[0] && r.value(i)).count()
+        })
+        .collect();
+    assert_eq!(snap.data["rattlers"].as_u64().unwrap() as usize, hollow);
+    assert!(
+        marked.contains(&hollow),
+        "{hollow} hollow circles; first snapshots mark {marked:?}"
+    );
 }
 
 fn chromium() -> Option<PathBuf> {

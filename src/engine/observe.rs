@@ -138,6 +138,8 @@ pub struct Snapshot {
     pub id: Vec<u32>,
     pub pos: Vec<[f64; 2]>,
     pub radius: Vec<f64>,
+    /// Rattlers by the rule of MODEL.md §7 (contacts with overlap above `contact_tol`).
+    pub rattler: Vec<bool>,
 }
 
 /// Everything observed at one time; `force` is scratch.
@@ -215,8 +217,11 @@ pub fn distribution(t_star: f64, foam: &Foam) -> Distribution {
     }
 }
 
-pub fn snapshot(t_star: f64, foam: &Foam) -> Snapshot {
+/// The configuration at one time; `pairs` must be a current neighbour list of `foam`.
+pub fn snapshot(t_star: f64, foam: &Foam, pairs: &[super::partition::Pair], contact_tol: f64) -> Snapshot {
+    let c = contacts(&foam.pos, &foam.radius, &foam.bx, pairs, contact_tol);
     Snapshot {
+        rattler: Backbone::find(foam.len(), &edges(&c)).rattler,
         t_star,
         lx: foam.bx.lx,
         ly: foam.bx.ly,

@@ -233,7 +233,8 @@ impl Coarsening {
                     self.distributions.push(distribution(st.t_star, &self.foam));
                 }
                 if st.snapshot {
-                    self.snapshots.push(snapshot(st.t_star, &self.foam));
+                    self.snapshots
+                        .push(snapshot(st.t_star, &self.foam, &self.list.pairs, p.contact_tol));
                 }
                 // the integrator's statistics are those since the last sample
                 let stats = self.stepper.stats();
@@ -346,7 +347,8 @@ impl Coarsening {
                 self.distributions.push(distribution(t_star_final, &self.foam));
             }
             if self.snapshots.last().is_none_or(|d| d.t_star < t_star_final) {
-                self.snapshots.push(snapshot(t_star_final, &self.foam));
+                self.snapshots
+                    .push(snapshot(t_star_final, &self.foam, &self.list.pairs, p.contact_tol));
             }
         }
         RunOutput {

@@ -59,6 +59,8 @@ pub struct Snapshot {
     pub x: Vec<f64>,
     pub y: Vec<f64>,
     pub r: Vec<f64>,
+    /// Rattlers (all false in tables written before the column existed).
+    pub rattler: Vec<bool>,
 }
 
 /// One row of fits.parquet.
@@ -208,6 +210,10 @@ pub fn load(dir: &Path) -> Result<Data, String> {
         if let Some(b) = rows(dir, "snapshots", id)? {
             let [t, lx, ly, x, y, rad] = ["t_star", "lx", "ly", "x", "y", "radius"].map(|c| col(&b, c));
             let (t, lx, ly, x, y, rad) = (t?, lx?, ly?, x?, y?, rad?);
+            let rattler: Vec<bool> = b
+                .column_by_name("rattler")
+                .and_then(|c| c.as_any().downcast_ref::<arrow_array::BooleanArray>())
+                .map_or(vec![false; t.len()], |a| (0..a.len()).map(|i| a.value(i)).collect());
             let mut snaps: Vec<Snapshot> = vec![];
             for i in 0..t.len() {
                 if snaps.last().is_none_or(|s| s.t != t[i]) {
@@ -218,12 +224,14 @@ pub fn load(dir: &Path) -> Result<Data, String> {
                         x: vec![],
                         y: vec![],
                         r: vec![],
+                        rattler: vec![],
                     });
                 }
                 let s = snaps.last_mut().expect("pushed");
                 s.x.push(x[i]);
                 s.y.push(y[i]);
                 s.r.push(rad[i]);
+                s.rattler.push(rattler[i]);
             }
             d.snapshots.insert(id.clone(), snaps);
         }

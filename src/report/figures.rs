@@ -738,16 +738,24 @@ fn pictures(d: &Data) -> Vec<Outcome> {
         for (fi, s) in frames.into_iter().enumerate() {
             let mean = s.r.iter().sum::<f64>() / s.r.len().max(1) as f64;
             let circles: Vec<_> = (0..s.r.len())
-                .map(|i| (s.x[i], s.y[i], s.r[i], (s.r[i] / mean - 0.3) / 1.7, false))
+                .map(|i| (s.x[i], s.y[i], s.r[i], (s.r[i] / mean - 0.3) / 1.7, s.rattler[i]))
                 .collect();
-            let title = format!("{}, t* = {}, N = {}", p.label(), plot::short(s.t), s.r.len());
+            let rattlers = s.rattler.iter().filter(|r| **r).count();
+            let title = format!(
+                "{}, t* = {}, N = {}, {rattlers} rattlers",
+                p.label(),
+                plot::short(s.t),
+                s.r.len()
+            );
             match plot::bubbles(&title, (s.lx, s.ly), &circles, 300) {
                 Ok(svg) => out.push(Outcome::Drawn(Figure {
                     id: format!("snapshot-{pi}-{fi}"),
                     title: title.clone(),
-                    caption: "Bubbles in the periodic box, coloured by R/⟨R⟩ (blue small, red large).".into(),
+                    caption:
+                        "Bubbles in the periodic box, coloured by R/⟨R⟩ (blue small, red large); rattlers drawn hollow."
+                            .into(),
                     svg,
-                    data: json!({ "bubbles": s.r.len() }),
+                    data: json!({ "bubbles": s.r.len(), "rattlers": s.rattler.iter().filter(|r| **r).count() }),
                 })),
                 Err(why) => out.push(Outcome::Omitted { title, why }),
             }

@@ -266,6 +266,12 @@ pub fn snapshots(id: &str, o: &RunOutput) -> Table {
         "radius",
         sn.iter().flat_map(|s| s.radius.iter().copied()),
     )
+    .bool(
+        "rattler",
+        "",
+        "a rattler at this time (fewer than 3 contacts among non-rattlers, the z rule)",
+        sn.iter().flat_map(|s| s.rattler.iter().copied()),
+    )
 }
 
 /// G*(ω) of the states sampled at mechanics ages (MODEL.md §9).
