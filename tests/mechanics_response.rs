@@ -246,3 +246,53 @@ fn triangular_crystal_deforms_affinely() {
         );
     }
 }
+
+/// The smallest eigenvalue of the pinned particle block of K, from the dense matrix.
+fn smallest_eigenvalue(k: &Blocks) -> f64 {
+    let full = k.dense();
+    let n = k.n;
+    let keep: Vec<usize> = (2..n).collect();
+    let m = nalgebra::DMatrix::from_fn(keep.len(), keep.len(), |a, b| full[(keep[a], keep[b])]);
+    m.symmetric_eigen()
+        .eigenvalues
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The stability flag (a sparse Cholesky) against the dense spectrum: a compressed
+/// triangular crystal and relaxed random packings are stable minima; a compressed square
+/// lattice is a force-balanced saddle (its bonds' transverse stiffness −f/d is negative and
+/// nothing else holds a row sideways).
+#[test]
+fn the_stability_flag_agrees_with_the_dense_spectrum() {
+    use wetfoam::mechanics::modulus::is_stable_minimum;
+    let tri = wetfoam::engine::prepare::triangular_lattice(6, 6, 2.0 * R * 0.98, R);
+    let (n, a) = (6usize, 2.0 * R * 0.98);
+    let pos: Vec<[f64; 2]> = (0..n * n).map(|k| [(k % n) as f64 * a, (k / n) as f64 * a]).collect();
+    let bx = wetfoam::engine::space::PeriodicBox::square(n as f64 * a);
+    let square = wetfoam::engine::foam::Foam::new(bx, pos, vec![R; n * n]);
+    let mut cases = vec![];
+    for (name, foam) in [("triangular", tri), ("square", square)] {
+        let (bb, _) = Backbone::of(&foam, R, 0.3 * R, 1e-9, 1e-12).unwrap();
+        cases.push((name, bb));
+    }
+    cases.push(("random 0.90", packing(60, 0.90, 3)));
+    cases.push(("random 0.86", packing(60, 0.86, 5)));
+    for (name, bb) in &cases {
+        let k = stiffness(bb);
+        let lambda = smallest_eigenvalue(&k);
+        let scale = k.pp.iter().map(|t| t.2.abs()).fold(0.0, f64::max);
+        let stable = is_stable_minimum(&k).unwrap();
+        assert_eq!(
+            stable,
+            lambda > 1e-9 * scale,
+            "{name}: λ_min = {lambda:e} (scale {scale:e})"
+        );
+        match *name {
+            "triangular" => assert!(stable),
+            "square" => assert!(!stable && lambda < -1e-6 * scale, "{name}: λ_min = {lambda:e}"),
+            _ => {}
+        }
+    }
+}

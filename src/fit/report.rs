@@ -604,10 +604,15 @@ fn beta_collapse(dir: &Path, mech: &Path, phi_c: Option<f64>, series: &[Series])
             column_f64(&b, "t_star")?,
             column_f64(&b, "tau_r")?,
         );
+        // saddles (not stable minima) have no solid's relaxation time: left out
+        let stable = b
+            .column_by_name("stable")
+            .and_then(|c| c.as_any().downcast_ref::<arrow_array::BooleanArray>().cloned());
         for k in 0..ids.len() {
             if let Some(&phi) = phi_of.get(ids[k].as_str())
                 && tau[k].is_finite()
                 && t[k] > 0.0
+                && stable.as_ref().is_none_or(|s| s.value(k))
             {
                 per.entry((phi.to_bits(), t[k].to_bits())).or_default().push(tau[k]);
             }

@@ -70,6 +70,22 @@ fn solve_real(a: &Blocks, rhs: &[f64], pin: bool) -> Result<Vec<f64>, ModulusErr
     Ok(out)
 }
 
+/// Whether the frozen state is a stable minimum: the particle block of the stiffness with
+/// the global translations pinned is positive definite, i.e. its sparse Cholesky
+/// factorisation exists (no negative or zero non-trivial eigenvalue). A saddle, which a
+/// force balance can also reach, fails it.
+pub fn is_stable_minimum(k: &Blocks) -> Result<bool, ModulusError> {
+    let (map, m) = kept(k.n, true);
+    let trip: Vec<Triplet<usize, usize, f64>> =
+        k.pp.iter()
+            .filter(|(r, c, _)| map[*r] != usize::MAX && map[*c] != usize::MAX)
+            .map(|&(r, c, v)| Triplet::new(map[r], map[c], v))
+            .collect();
+    let mat = SparseColMat::<usize, f64>::try_new_from_triplets(m, m, &trip)
+        .map_err(|e| ModulusError::Assembly(format!("{e:?}")))?;
+    Ok(mat.sp_cholesky(faer::Side::Lower).is_ok())
+}
+
 /// y = A_pp x from the triplets.
 pub fn mat_vec(a: &Blocks, x: &[f64]) -> Vec<f64> {
     let mut y = vec![0.0; a.n];

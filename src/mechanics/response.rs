@@ -4,7 +4,8 @@
 use super::backbone::{Backbone, BackboneError};
 use super::matrices::{Damping, damping, stiffness};
 use super::modulus::{
-    ModulusError, affine_modulus, complex_modulus, contact_high_frequency, relaxation_time, static_modulus,
+    ModulusError, affine_modulus, complex_modulus, contact_high_frequency, is_stable_minimum, relaxation_time,
+    static_modulus,
 };
 use crate::engine::foam::Foam;
 use faer::c64;
@@ -36,6 +37,9 @@ pub struct Response {
     pub pressure: f64,
     /// max|F| / mean contact force reached by the force balance.
     pub residual: f64,
+    /// A stable minimum (positive definite stiffness with translations pinned); a saddle's
+    /// moduli are not those of a solid.
+    pub stable: bool,
 }
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -67,5 +71,6 @@ pub fn respond(foam: &Foam, f0: f64, spec: &ResponseSpec) -> Result<Response, Re
         z: bb.z(),
         pressure: bb.pressure(),
         residual: bb.relax.residual,
+        stable: is_stable_minimum(&k)?,
     })
 }

@@ -86,6 +86,8 @@ pub struct Mechanics {
     pub t: f64,
     pub tau_r: f64,
     pub g_static: f64,
+    /// A stable minimum (tables written before the `stable` column: G_static ≥ 0).
+    pub stable: bool,
 }
 
 /// (ω, G', G'') at one frequency.
@@ -248,12 +250,16 @@ pub fn load(dir: &Path) -> Result<Data, String> {
         if let Some(b) = rows(dir, "mechanics", id)? {
             let [t, tau, gs] = ["t_star", "tau_r", "g_static"].map(|c| col(&b, c));
             let (t, tau, gs) = (t?, tau?, gs?);
+            let stable = b
+                .column_by_name("stable")
+                .and_then(|c| c.as_any().downcast_ref::<arrow_array::BooleanArray>());
             for i in 0..t.len() {
                 d.mechanics.push(Mechanics {
                     run_id: id.clone(),
                     t: t[i],
                     tau_r: tau[i],
                     g_static: gs[i],
+                    stable: stable.map_or(gs[i] >= 0.0, |a| a.value(i)),
                 });
             }
         }

@@ -647,7 +647,11 @@ fn relaxation(d: &Data) -> Vec<Outcome> {
             why: "no mechanics table in this sweep".into(),
         }];
     }
-    let unstable: Vec<&super::data::Mechanics> = d.mechanics.iter().filter(|m| m.g_static < 0.0).collect();
+    let unstable: Vec<&super::data::Mechanics> = d
+        .mechanics
+        .iter()
+        .filter(|m| !m.stable && m.tau_r.is_finite())
+        .collect();
     let mut out = vec![];
     let mut collapse = vec![];
     let beta = d
@@ -659,8 +663,8 @@ fn relaxation(d: &Data) -> Vec<Outcome> {
     for (i, (p, reps)) in d.points().into_iter().enumerate() {
         let mut at: BTreeMap<u64, Vec<f64>> = BTreeMap::new();
         for m in &d.mechanics {
-            // a state with G_static < 0 is not a stable minimum: left out of means and collapse
-            if reps.iter().any(|r| r.run_id == m.run_id) && m.tau_r.is_finite() && m.g_static >= 0.0 {
+            // a state that is not a stable minimum (a saddle) is left out of means and collapse
+            if reps.iter().any(|r| r.run_id == m.run_id) && m.tau_r.is_finite() && m.stable {
                 at.entry(m.t.to_bits()).or_default().push(m.tau_r);
             }
         }
@@ -685,7 +689,7 @@ fn relaxation(d: &Data) -> Vec<Outcome> {
         String::new()
     } else {
         format!(
-            " {} frozen states with G_static < 0 (not stable minima) are left out.",
+            " {} frozen states that are not stable minima (saddles: the stiffness has a negative mode) are left out.",
             unstable.len()
         )
     };

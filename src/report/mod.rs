@@ -103,10 +103,24 @@ fn warnings(d: &data::Data) -> Vec<String> {
         "dynamics of the data: {}",
         modes.into_iter().collect::<Vec<_>>().join("; ")
     ));
-    let unstable = d.mechanics.iter().filter(|m| m.g_static < 0.0).count();
-    if unstable > 0 {
+    let unstable: Vec<String> = d
+        .mechanics
+        .iter()
+        .filter(|m| !m.stable && m.tau_r.is_finite())
+        .map(|m| {
+            format!(
+                "{} at t* = {} (G_static = {:.3e})",
+                m.run_id,
+                plot::short(m.t),
+                m.g_static
+            )
+        })
+        .collect();
+    if !unstable.is_empty() {
         w.push(format!(
-            "{unstable} frozen states have G_static < 0 (not stable minima): marked and left out of τ_r"
+            "{} frozen states are not stable minima (saddles) and are left out of τ_r: {}",
+            unstable.len(),
+            unstable.join(", ")
         ));
     }
     w

@@ -369,6 +369,12 @@ pub fn mechanics(id: &str, damping: &str, states: &[(f64, Result<Response, Strin
         "max|F| / mean contact force after the force balance",
         get(|r| r.residual),
     )
+    .bool(
+        "stable",
+        "",
+        "a stable minimum: the stiffness with translations pinned is positive definite (false: a saddle, or no response)",
+        states.iter().map(|(_, r)| r.as_ref().is_ok_and(|r| r.stable)),
+    )
     .opt_str(
         "error",
         "",
