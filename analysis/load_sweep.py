@@ -43,7 +43,7 @@ last_pd = (
 assert len(last_pd) == last_pl.height > 0
 assert (abs(last_pd["mean_r"].to_numpy() - last_pl["mean_r_last"].to_numpy()) < 1e-15).all(), "polars and pandas disagree"
 
-for name in ["distributions", "snapshots"]:
+for name in ["distributions", "histograms", "snapshots"]:
     n = pl.scan_parquet(str(d / name / "*.parquet")).select(pl.len()).collect().item()
     assert n > 0, f"{name} is empty"
 if (d / "fits.parquet").exists():

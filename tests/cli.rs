@@ -42,7 +42,7 @@ fn same_seed_gives_bit_identical_tables_with_1_and_2_threads() {
     let (a, b) = (tmpdir("det1"), tmpdir("det2"));
     small_run(&a, "1");
     small_run(&b, "2");
-    for t in ["timeseries", "distributions", "snapshots"] {
+    for t in ["timeseries", "distributions", "histograms", "snapshots"] {
         let x = std::fs::read(a.join(format!("{t}.parquet"))).unwrap();
         let y = std::fs::read(b.join(format!("{t}.parquet"))).unwrap();
         assert!(x.len() > 100);

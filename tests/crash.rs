@@ -414,7 +414,7 @@ fn wetfoam_run_checkpoints_on_sigterm_and_resumes_bit_identically() {
     let o = Command::new(BIN).args(args(&out)).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stderr).contains("resume"), "it resumed");
-    for t in ["timeseries", "distributions", "snapshots"] {
+    for t in ["timeseries", "distributions", "histograms", "snapshots"] {
         let f = format!("{t}.parquet");
         assert!(
             std::fs::read(out.join(&f)).unwrap() == std::fs::read(reference.join(&f)).unwrap(),

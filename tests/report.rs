@@ -201,6 +201,24 @@ fn every_figure_draws_its_data_and_the_fitted_lines_are_the_stored_fits() {
         sizes.contains(&bubbles),
         "{bubbles} bubbles drawn; first snapshots hold {sizes:?}"
     );
+    // the histograms table bins the distributions table's values, and the figure draws it
+    let id = &ids[0];
+    let raw = read_all(&out.join(format!("distributions/{id}.parquet"))).unwrap();
+    let hist = read_all(&out.join(format!("histograms/{id}.parquet"))).unwrap();
+    let (rt, rv) = (
+        column_f64(&raw, "t_star").unwrap(),
+        column_f64(&raw, "r_over_mean").unwrap(),
+    );
+    let [ht, lo, hi, c] = ["t_star", "bin_lo", "bin_hi", "count"].map(|k| column_f64(&hist, k).unwrap());
+    for i in 0..ht.len() {
+        let inside = (0..rt.len())
+            .filter(|&k| rt[k] == ht[i] && rv[k] >= lo[i] - 1e-12 && rv[k] < hi[i] - 1e-12)
+            .count();
+        assert_eq!(inside as f64, c[i], "bin [{}, {}) at t* = {}", lo[i], hi[i], ht[i]);
+    }
+    let dist = &figs["distribution-kappa0"];
+    assert!(series(dist, "Line").iter().all(|s| points(s).len() == 30));
+
     // rattlers are the hollow circles, as many as the snapshot table marks
     let hollow = snap
         .svg

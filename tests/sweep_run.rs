@@ -47,7 +47,7 @@ fn jobs_1_and_2_give_identical_tables() {
     sweep(&m, &a, "1");
     sweep(&m, &b, "2");
     let (fa, fb) = (files(&a), files(&b));
-    assert_eq!(fa.len(), 24);
+    assert_eq!(fa.len(), 32);
     assert!(fa == fb, "part files differ between --jobs 1 and --jobs 2");
     assert_eq!(common::runs_rows(&a), common::runs_rows(&b));
     assert_eq!(common::runs_rows(&a).len(), 8);

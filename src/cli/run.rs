@@ -95,9 +95,10 @@ pub struct RunArgs {
 }
 
 /// What `wetfoam run` writes into its directory.
-const RUN_FILES: [&str; 6] = [
+const RUN_FILES: [&str; 7] = [
     "timeseries.parquet",
     "distributions.parquet",
+    "histograms.parquet",
     "snapshots.parquet",
     "runs.parquet",
     "params.toml",
@@ -283,6 +284,7 @@ pub fn main(a: RunArgs) -> Result<i32> {
     for t in [
         tables::timeseries(&id, &out),
         tables::distributions(&id, &out),
+        tables::histograms(&id, &out),
         tables::snapshots(&id, &out),
         tables::runs(&[(info, &out)]),
     ] {

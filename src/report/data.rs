@@ -90,6 +90,9 @@ pub struct Mechanics {
     pub stable: bool,
 }
 
+/// (bin_lo, bin_hi, count) of one histogram bin.
+pub type Bin = (f64, f64, f64);
+
 /// (ω, G', G'') at one frequency.
 pub type Modulus = (f64, f64, f64);
 
@@ -98,8 +101,9 @@ pub struct Data {
     /// Replicas of runs.parquet whose completion record (if the directory has records) exists.
     pub replicas: Vec<Replica>,
     pub series: BTreeMap<String, Series>,
-    /// Per replica: (t*, R/⟨R⟩ of every bubble) at each distribution time.
-    pub distributions: BTreeMap<String, Vec<(f64, Vec<f64>)>>,
+    /// Per replica and bits of t*: the counts of R/⟨R⟩ on the histograms table's bins,
+    /// as (bin_lo, bin_hi, count).
+    pub histograms: BTreeMap<String, BTreeMap<u64, Vec<Bin>>>,
     pub snapshots: BTreeMap<String, Vec<Snapshot>>,
     /// Per replica: (t*, d ln⟨R⟩/d ln t*).
     pub slopes: BTreeMap<String, Vec<(f64, f64)>>,
@@ -198,16 +202,13 @@ pub fn load(dir: &Path) -> Result<Data, String> {
                 },
             );
         }
-        if let Some(b) = rows(dir, "distributions", id)? {
-            let (t, v) = (col(&b, "t_star")?, col(&b, "r_over_mean")?);
-            let mut by: Vec<(f64, Vec<f64>)> = vec![];
-            for (ti, vi) in t.into_iter().zip(v) {
-                match by.last_mut() {
-                    Some((t0, vs)) if *t0 == ti => vs.push(vi),
-                    _ => by.push((ti, vec![vi])),
-                }
+        if let Some(b) = rows(dir, "histograms", id)? {
+            let [t, lo, hi, c] = ["t_star", "bin_lo", "bin_hi", "count"].map(|c| col(&b, c));
+            let (t, lo, hi, c) = (t?, lo?, hi?, c?);
+            let h = d.histograms.entry(id.clone()).or_default();
+            for i in 0..t.len() {
+                h.entry(t[i].to_bits()).or_default().push((lo[i], hi[i], c[i]));
             }
-            d.distributions.insert(id.clone(), by);
         }
         if let Some(b) = rows(dir, "snapshots", id)? {
             let [t, lx, ly, x, y, rad] = ["t_star", "lx", "ly", "x", "y", "radius"].map(|c| col(&b, c));

@@ -251,36 +251,40 @@ fn local_slopes(d: &Data) -> Vec<Outcome> {
     out
 }
 
-/// Density of R/⟨R⟩ on 30 bins over [0, 3].
-fn density(values: &[f64]) -> Vec<(f64, f64)> {
-    const BINS: usize = 30;
-    const TOP: f64 = 3.0;
-    let w = TOP / BINS as f64;
-    let mut c = [0usize; BINS];
-    for &v in values.iter().filter(|v| v.is_finite() && **v >= 0.0 && **v < TOP) {
-        c[(v / w) as usize] += 1;
-    }
-    let total = values.len().max(1) as f64;
-    (0..BINS)
-        .map(|b| ((b as f64 + 0.5) * w, c[b] as f64 / (total * w)))
-        .collect()
-}
-
-fn pooled(d: &Data, reps: &[&Replica]) -> BTreeMap<u64, Vec<f64>> {
-    let mut at: BTreeMap<u64, Vec<f64>> = BTreeMap::new();
+/// Pooled counts of the replicas per distribution time: t bits → (bin_lo, bin_hi, count).
+fn pooled(d: &Data, reps: &[&Replica]) -> BTreeMap<u64, Vec<(f64, f64, f64)>> {
+    let mut at: BTreeMap<u64, Vec<(f64, f64, f64)>> = BTreeMap::new();
     for r in reps {
-        for (t, v) in d.distributions.get(&r.run_id).into_iter().flatten() {
-            at.entry(t.to_bits()).or_default().extend(v);
+        for (t, bins) in d.histograms.get(&r.run_id).into_iter().flatten() {
+            let acc = at
+                .entry(*t)
+                .or_insert_with(|| bins.iter().map(|b| (b.0, b.1, 0.0)).collect());
+            for (a, b) in acc.iter_mut().zip(bins) {
+                a.2 += b.2;
+            }
         }
     }
     at
 }
 
+/// The probability density on the finite bins (the overflow bin counts in the total).
+fn density(bins: &[(f64, f64, f64)]) -> Vec<(f64, f64)> {
+    let total: f64 = bins.iter().map(|b| b.2).sum::<f64>().max(1.0);
+    bins.iter()
+        .filter(|b| b.1.is_finite())
+        .map(|b| (0.5 * (b.0 + b.1), b.2 / (total * (b.1 - b.0))))
+        .collect()
+}
+
+fn bubbles(bins: &[(f64, f64, f64)]) -> usize {
+    bins.iter().map(|b| b.2).sum::<f64>() as usize
+}
+
 fn distributions(d: &Data) -> Vec<Outcome> {
-    if d.distributions.values().all(|v| v.is_empty()) {
+    if d.histograms.values().all(|v| v.is_empty()) {
         return vec![Outcome::Omitted {
             title: "size distributions".into(),
-            why: "no distribution times in this sweep".into(),
+            why: "no histograms (no distribution times, or tables of an older wetfoam)".into(),
         }];
     }
     let mut out = vec![];
@@ -297,7 +301,11 @@ fn distributions(d: &Data) -> Vec<Outcome> {
             .map(|(i, (t, v))| {
                 Series::new(
                     Kind::Line,
-                    Some(format!("t* = {} ({} bubbles)", plot::short(f64::from_bits(t)), v.len())),
+                    Some(format!(
+                        "t* = {} ({} bubbles)",
+                        plot::short(f64::from_bits(t)),
+                        bubbles(&v)
+                    )),
                     color(i),
                     density(&v),
                 )
@@ -324,7 +332,7 @@ fn distributions(d: &Data) -> Vec<Outcome> {
                 } else {
                     format!(" Kolmogorov–Smirnov distance between successive times: {}.", ks.join(", "))
                 };
-                format!("Pooled over replicas, 30 bins on [0, 3]; curves that collapse at late times mark the scaling state.{ks}")
+                format!("Pooled over replicas from the histograms table (bins of 0.1 on [0, 3)); curves that collapse at late times mark the scaling state.{ks}")
             },
         ));
     }

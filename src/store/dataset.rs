@@ -7,7 +7,7 @@
 //! <dir>/manifests/<hash>.toml             every manifest that has run here (BLAKE3 of its text)
 //! <dir>/runs.parquet                      assembled, one row per replica of the current plan
 //! <dir>/runs/<run_id>.parquet             one row: written last, marks completion
-//! <dir>/timeseries/<run_id>.parquet       (and distributions/, snapshots/)
+//! <dir>/timeseries/<run_id>.parquet       (and distributions/, histograms/, snapshots/)
 //! <dir>/checkpoints/<run_id>.ckpt         a replica in progress; removed once it is complete
 //! <dir>/preparations/<key>.prep           packings shared by paired replicas
 //! ```
@@ -21,16 +21,17 @@ use arrow_array::{Array, RecordBatch, StringArray};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use std::path::{Path, PathBuf};
 
-pub const PART_TABLES: [&str; 3] = ["timeseries", "distributions", "snapshots"];
+pub const PART_TABLES: [&str; 4] = ["timeseries", "distributions", "histograms", "snapshots"];
 
 /// The part tables of a sweep with a `[mechanics]` section.
 pub const MECHANICS_TABLES: [&str; 2] = ["moduli", "mechanics"];
 
 /// Every directory of part files (the completion records in runs/ included).
-const PART_DIRS: [&str; 6] = [
+const PART_DIRS: [&str; 7] = [
     "runs",
     "timeseries",
     "distributions",
+    "histograms",
     "snapshots",
     "moduli",
     "mechanics",

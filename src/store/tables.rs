@@ -228,6 +228,47 @@ pub fn distributions(id: &str, o: &RunOutput) -> Table {
     .f64("r_over_mean", "", "R / ⟨R⟩", v)
 }
 
+/// The fixed bins of `histograms`: width 0.1 on [0, 3) and one overflow bin [3, ∞).
+pub const HISTOGRAM_WIDTH: f64 = 0.1;
+pub const HISTOGRAM_BINS: usize = 30;
+
+/// Counts of R/⟨R⟩ on the fixed bins, one row per replica, distribution time and bin.
+pub fn histograms(id: &str, o: &RunOutput) -> Table {
+    let top = HISTOGRAM_WIDTH * HISTOGRAM_BINS as f64;
+    let mut rows: Vec<(f64, f64, f64, u64, u64)> = vec![];
+    for d in &o.distributions {
+        let mut c = [0u64; HISTOGRAM_BINS + 1];
+        for &v in &d.r_over_mean {
+            let b = if v >= top {
+                HISTOGRAM_BINS
+            } else {
+                (v / HISTOGRAM_WIDTH).floor().max(0.0) as usize
+            };
+            c[b.min(HISTOGRAM_BINS)] += 1;
+        }
+        let total = d.r_over_mean.len() as u64;
+        for (b, &count) in c.iter().enumerate() {
+            let lo = b as f64 * HISTOGRAM_WIDTH;
+            let hi = if b == HISTOGRAM_BINS {
+                f64::INFINITY
+            } else {
+                (b + 1) as f64 * HISTOGRAM_WIDTH
+            };
+            rows.push((d.t_star, lo, hi, count, total));
+        }
+    }
+    Table::new(
+        "histograms",
+        "The size distribution of R/⟨R⟩ as counts on fixed bins (width 0.1 on [0, 3), overflow [3, ∞)), one row per replica, distribution time and bin.",
+    )
+    .str("run_id", "", "replica identity", rep(id, rows.len()))
+    .f64("t_star", "t*", "coarsening time", rows.iter().map(|r| r.0))
+    .f64("bin_lo", "", "lower edge of the bin of R/⟨R⟩", rows.iter().map(|r| r.1))
+    .f64("bin_hi", "", "upper edge (inf for the overflow bin)", rows.iter().map(|r| r.2))
+    .u64("count", "", "bubbles in the bin", rows.iter().map(|r| r.3))
+    .u64("bubbles", "", "bubbles at this time (the sum of the counts)", rows.iter().map(|r| r.4))
+}
+
 pub fn snapshots(id: &str, o: &RunOutput) -> Table {
     let sn = &o.snapshots;
     let n: usize = sn.iter().map(|s| s.id.len()).sum();
@@ -673,6 +714,7 @@ pub fn schema_pages() -> Vec<(&'static str, String)> {
     let tables = [
         timeseries("", &empty),
         distributions("", &empty),
+        histograms("", &empty),
         snapshots("", &empty),
         runs(&[]),
         crate::fit::report::fits_table(&[]),
@@ -710,7 +752,7 @@ pub fn schema_pages() -> Vec<(&'static str, String)> {
            (replicas that differ only in ε_K share their id).\n\
          - A sweep directory holds manifest.toml (the current manifest), manifests/<hash>.toml\n\
            (every manifest that has run there), runs.parquet (assembled: one row per replica of the\n\
-           current manifest), and one part file per replica in runs/, timeseries/, distributions/,\n\
+           current manifest), and one part file per replica in runs/, timeseries/, distributions/, histograms/,\n\
            snapshots/ (<run_id>.parquet; moduli/ and mechanics/ with a [mechanics] section); a\n\
            replica is complete when its runs/ part exists (written last). Replicas of an earlier\n\
            manifest stay in the part folders as *orphans* until `wetfoam clean DIR --orphans`:\n\
@@ -723,7 +765,7 @@ pub fn schema_pages() -> Vec<(&'static str, String)> {
            multi-file scan.\n\
          - Determinism: every table but the `wall_seconds` column of `runs` is bit-identical for\n\
            the same parameters and seed, whether a replica ran at once or was stopped and resumed\n\
-           from checkpoints (checkpoints/<run_id>.ckpt while it runs; they are not results).\n\nTables: timeseries, distributions, snapshots, runs (per replica, by `wetfoam run` and\n\
+           from checkpoints (checkpoints/<run_id>.ckpt while it runs; they are not results).\n\nTables: timeseries, distributions, histograms, snapshots, runs (per replica, by `wetfoam run` and\n\
          `wetfoam sweep`); fits, local_slopes (by `wetfoam fit`); moduli, mechanics (by sweeps with a\n\
          [mechanics] section, in moduli/ and mechanics/ part files).\n",
             prep = crate::engine::prepare::PREPARATION_PARAMETERS.join(", ")

@@ -173,6 +173,7 @@ fn run_one(cx: &Shared, r: &Replica) -> Result<Turn, StoreError> {
     let mut parts = vec![
         tables::timeseries(&r.run_id, &out),
         tables::distributions(&r.run_id, &out),
+        tables::histograms(&r.run_id, &out),
         tables::snapshots(&r.run_id, &out),
     ];
     if let Some(spec) = &m.mechanics {

@@ -47,7 +47,7 @@ pub fn runs_rows(dir: &Path) -> Vec<String> {
 /// Every per-replica part file of the long tables, by name, with its bytes (sorted).
 pub fn part_files(dir: &Path) -> Vec<(String, Vec<u8>)> {
     let mut out = vec![];
-    for sub in ["timeseries", "distributions", "snapshots"] {
+    for sub in ["timeseries", "distributions", "histograms", "snapshots"] {
         for e in std::fs::read_dir(dir.join(sub)).unwrap() {
             let p = e.unwrap().path();
             out.push((
