@@ -318,3 +318,70 @@ fn headless_chromium_renders_the_page_without_errors() {
         "every figure reaches the rendered page"
     );
 }
+
+/// A sweep with a [mechanics] section: G'(ω), G''(ω) per age and τ_r against age are drawn
+/// from the moduli and mechanics tables, point for point.
+#[test]
+fn mechanics_figures_draw_the_moduli_and_relaxation_times() {
+    let d = std::env::temp_dir().join(format!("wetfoam-report-{}-mech", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    let m = d.join("m.toml");
+    let manifest = r#"
+schema_version = 1
+[sweep]
+name = "mech"
+seed = 5
+[model]
+n = 150
+t_end = 4.0
+n_min = 30
+kappa = 0.0
+compress_time = 20.0
+eps_k = 4e-3
+[grid]
+phi = [0.9]
+replicas = 2
+[output]
+n_log = 8
+[mechanics]
+ages = [0.0, 4.0]
+omega = { from = 1e-3, to = 10.0, n = 9 }
+"#;
+    std::fs::write(&m, manifest).unwrap();
+    let out = d.join("out");
+    common::sweep_ok(&m, &out, &[]);
+    for args in [vec!["fit", "--quiet"], vec!["report"]] {
+        let o = Command::new(BIN).args(&args).arg(&out).output().unwrap();
+        assert!(o.status.success(), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
+    }
+    let html = std::fs::read_to_string(out.join("report/index.html")).unwrap();
+    let figs = figures(&html);
+    let g = &figs["moduli-0"];
+    let lines = series(g, "Line");
+    assert_eq!(lines.len(), 2, "one G' curve per age");
+    assert!(lines.iter().all(|s| points(s).len() == 9), "one point per ω");
+    let dots: usize = series(g, "Points").iter().map(|s| points(s).len()).sum();
+    assert_eq!(count(&g.svg, "circle"), dots, "G'' dots in the SVG");
+    // τ_r against age: the replica mean of the mechanics table at each age
+    let tau = &figs["tau-r"];
+    let drawn = points(series(tau, "Line")[0]);
+    let mut by_age: BTreeMap<u64, Vec<f64>> = BTreeMap::new();
+    for e in std::fs::read_dir(out.join("mechanics")).unwrap() {
+        let b = read_all(&e.unwrap().path()).unwrap();
+        let (t, tr) = (column_f64(&b, "t_star").unwrap(), column_f64(&b, "tau_r").unwrap());
+        let stable = b.column_by_name("stable").unwrap();
+        let stable = stable.as_any().downcast_ref::<arrow_array::BooleanArray>().unwrap();
+        for i in 0..t.len() {
+            if tr[i].is_finite() && stable.value(i) && t[i] > 0.0 {
+                by_age.entry(t[i].to_bits()).or_default().push(tr[i]);
+            }
+        }
+    }
+    let expect: Vec<(f64, f64)> = by_age
+        .into_iter()
+        .map(|(t, v)| (f64::from_bits(t), v.iter().sum::<f64>() / v.len() as f64))
+        .collect();
+    let drawn_positive: Vec<(f64, f64)> = drawn.into_iter().filter(|p| p.0 > 0.0).collect();
+    assert_eq!(drawn_positive, expect);
+}
