@@ -16,10 +16,17 @@ pub struct PlanArgs {
     /// Print only the counts per grid point.
     #[arg(long)]
     pub summary: bool,
+    /// Results directory whose completed replicas calibrate the time estimate
+    /// [default: results/<sweep name>].
+    #[arg(short, long)]
+    pub out: Option<PathBuf>,
+    /// Override a manifest value, as for `sweep` (repeatable).
+    #[arg(long, value_name = "KEY.PATH=VALUE")]
+    pub set: Vec<String>,
 }
 
 pub fn main(a: PlanArgs) -> Result<i32> {
-    let (m, _) = manifest::load(&a.manifest)?;
+    let (m, _) = manifest::load_with_sets(&a.manifest, &a.set)?;
     let plan = expand::expand(&m)?;
     let points = expand::points(&m);
     let mut out = std::io::BufWriter::new(std::io::stdout().lock());
@@ -37,6 +44,28 @@ pub fn main(a: PlanArgs) -> Result<i32> {
         writeln!(out, "  axis {k} ({}): {}", v.len(), vals.join(", "))?;
     }
     writeln!(out, "  relative cost (Σ n·t_end/ε_K): {total:.3e}")?;
+    {
+        use wetfoam::sweep::select::{REFERENCE_SECONDS_PER_COST, calibrate, duration, wall_seconds};
+        let dir = a.out.clone().unwrap_or_else(|| PathBuf::from("results").join(&m.name));
+        let (rate, basis) = match calibrate(&wetfoam::store::dataset::Dataset::open(&dir), &plan) {
+            Some((rate, n)) => (
+                rate,
+                format!("calibrated on {n} completed replicas in {}", dir.display()),
+            ),
+            None => (
+                REFERENCE_SECONDS_PER_COST,
+                "rate of the reference machine, 2-core CI kind".into(),
+            ),
+        };
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let all: Vec<&expand::Replica> = plan.iter().collect();
+        writeln!(
+            out,
+            "  estimated time: {} of engine time, {} on {cores} cores ({basis})",
+            duration(total * rate),
+            duration(wall_seconds(&all, rate, cores))
+        )?;
+    }
     if !a.summary {
         writeln!(out, "{:<18} {:>20} {:>4} {:>7}  point", "run_id", "seed", "rep", "n")?;
         for r in &plan {

@@ -7,17 +7,35 @@ use wetfoam::sweep::{exec, expand, manifest};
 
 #[derive(Args, Debug)]
 #[command(
-    after_help = "EXAMPLES:\n  wetfoam sweep sweeps/smoke.toml\n  wetfoam sweep sweeps/phi-scan.toml --out /scratch/phi-scan --jobs 16\n  wetfoam sweep sweeps/smoke.toml --force   # rerun everything"
+    after_help = "EXAMPLES:\n  wetfoam sweep sweeps/smoke.toml\n  wetfoam sweep sweeps/phi-scan.toml -o /scratch/phi-scan -j 16\n  wetfoam sweep sweeps/smoke.toml --set model.n=400 --set 'grid.kappa=[0, 0.1]' -o results/smoke-small\n  wetfoam sweep sweeps/smoke.toml --where phi=0.9,kappa=0 --dry-run\n  wetfoam sweep sweeps/smoke.toml --force   # rerun everything\n\nExit codes: 0 all selected replicas complete, 1 error, 3 some failed, 75 stopped by a signal after checkpointing (rerun to resume)."
 )]
 pub struct SweepArgs {
     /// The sweep manifest (TOML).
     pub manifest: PathBuf,
     /// Results directory [default: results/<sweep name>].
-    #[arg(long)]
+    #[arg(short, long)]
     pub out: Option<PathBuf>,
     /// Replicas run at once [default: the number of cores].
-    #[arg(long)]
+    #[arg(short, long)]
     pub jobs: Option<usize>,
+    /// Override a manifest value: `model.n=500`, `grid.kappa=[0,0.1]`, `sweep.seed=3`
+    /// (repeatable). The effective manifest is what is recorded and hashed.
+    #[arg(long, value_name = "KEY.PATH=VALUE")]
+    pub set: Vec<String>,
+    /// Run only the grid points where every AXIS=VALUE holds, e.g. `phi=0.9,kappa=0`
+    /// (repeatable: all conditions hold).
+    #[arg(long = "where", value_name = "AXIS=VALUE,…")]
+    pub where_: Vec<String>,
+    /// Run only this replica (repeatable; ids as `wetfoam plan` prints them).
+    #[arg(long, value_name = "ID")]
+    pub run_id: Vec<String>,
+    /// List what would run against the directory and how long it would take; run nothing.
+    #[arg(long)]
+    pub dry_run: bool,
+    /// Leave failed replicas as they are (failures are deterministic: a rerun fails again
+    /// unless something changed).
+    #[arg(long)]
+    pub skip_failed: bool,
     /// Rerun replicas that are already complete.
     #[arg(long)]
     pub force: bool,
@@ -43,8 +61,9 @@ pub struct SweepArgs {
 pub fn main(a: SweepArgs) -> Result<i32> {
     // first, so that a signal arriving at once is already a checkpointed stop
     let stop = super::stop_flag()?;
-    let (m, src) = manifest::load(&a.manifest)?;
+    let (m, src) = manifest::load_with_sets(&a.manifest, &a.set)?;
     let plan = expand::expand(&m)?;
+    let only = wetfoam::sweep::select::select(&plan, &m.axes, &a.where_, &a.run_id).map_err(anyhow::Error::msg)?;
     let out = a.out.unwrap_or_else(|| PathBuf::from("results").join(&m.name));
     let jobs = a
         .jobs
@@ -69,22 +88,36 @@ pub fn main(a: SweepArgs) -> Result<i32> {
         shard,
         jobs,
         force: a.force,
+        only,
+        skip_failed: a.skip_failed,
         claim: a.claim,
         quiet: a.quiet,
         checkpoint_every,
         stop: Some(stop),
     };
+    if a.dry_run {
+        return dry_run(&m, &plan, &o);
+    }
     let r = exec::run_sweep(&m, &src, &plan, &o).with_context(|| {
         format!(
             "sweep {} stopped (the replicas complete so far are kept; rerun the same command to resume)",
             m.name
         )
     })?;
+    let mut left_failed = 0;
+    if o.skip_failed {
+        let ds = wetfoam::store::dataset::Dataset::open(&out);
+        left_failed = plan
+            .iter()
+            .filter(|r| o.only.as_ref().is_none_or(|s| s.contains(&r.run_id)))
+            .filter(|r| matches!(ds.state(&r.run_id), wetfoam::store::dataset::PartState::Failed(_)))
+            .count();
+    }
     println!(
         "sweep {}: {} planned, {} already complete, {} run, {} failed, {:.1} s -> {}",
         m.name,
         r.planned,
-        r.skipped,
+        r.skipped - left_failed,
         r.ran,
         r.failed.len(),
         r.wall_seconds,
@@ -115,5 +148,54 @@ pub fn main(a: SweepArgs) -> Result<i32> {
         }
         return Ok(wetfoam::sweep::checkpointed::EXIT_CHECKPOINTED);
     }
-    Ok(if r.failed.is_empty() { 0 } else { 3 })
+    if left_failed > 0 {
+        println!(
+            "  {left_failed} failed replicas left as they are (--skip-failed); `wetfoam clean --failed` removes them"
+        );
+    }
+    Ok(if r.failed.is_empty() && left_failed == 0 { 0 } else { 3 })
+}
+
+/// `--dry-run`: what would run, against the directory as it is, and the time it would take.
+fn dry_run(m: &manifest::Manifest, plan: &[expand::Replica], o: &exec::Options) -> Result<i32> {
+    use wetfoam::store::dataset::{Dataset, PartState};
+    use wetfoam::sweep::select::{REFERENCE_SECONDS_PER_COST, calibrate, duration, wall_seconds};
+    let ds = Dataset::open(&o.out);
+    let todo = exec::pending(m, plan, &ds, o);
+    let (rate, basis) = match calibrate(&ds, plan) {
+        Some((rate, n)) => (rate, format!("calibrated on the {n} completed replicas here")),
+        None => (
+            REFERENCE_SECONDS_PER_COST,
+            "no completed replica here yet: rate of the reference machine (2-core CI machine kind)".to_string(),
+        ),
+    };
+    println!(
+        "sweep {} (dry run) -> {}: {} of {} replicas would run",
+        m.name,
+        o.out.display(),
+        todo.len(),
+        plan.len()
+    );
+    for r in &todo {
+        let state = match ds.state_expecting(&r.run_id, exec::expected_tables(m)) {
+            PartState::Missing if ds.checkpoint(&r.run_id).exists() => "resume from checkpoint".to_string(),
+            PartState::Missing => "new".to_string(),
+            PartState::Failed(e) => format!("rerun, failed before: {e}"),
+            PartState::Corrupt(e) => format!("rerun, corrupt: {e}"),
+            PartState::Done => "rerun (--force)".to_string(),
+        };
+        println!(
+            "  {} {} replica {}  ~{}  {state}",
+            r.run_id,
+            r.point_label(),
+            r.replica,
+            duration(r.cost() * rate)
+        );
+    }
+    println!(
+        "estimated wall time on {} jobs: {} ({basis})",
+        o.jobs,
+        duration(wall_seconds(&todo, rate, o.jobs))
+    );
+    Ok(0)
 }

@@ -30,6 +30,10 @@ pub struct Options {
     pub shard: Option<(usize, usize)>,
     pub jobs: usize,
     pub force: bool,
+    /// Run only these replicas (`--where`, `--run-id`); the runs table still covers the plan.
+    pub only: Option<std::collections::BTreeSet<String>>,
+    /// Leave failed replicas as they are instead of rerunning them.
+    pub skip_failed: bool,
     /// Work in a directory that holds another sweep's results or files wetfoam does not
     /// write (they are left as they are).
     pub claim: bool,
@@ -242,6 +246,26 @@ fn runs_metadata(m: &Manifest) -> Vec<(String, String)> {
     ]
 }
 
+/// The replicas of `plan` a run with these options would start, in the order it starts
+/// them (most expensive first, ties by identity): those selected, not complete (unless
+/// `force`) and not failed when `skip_failed`.
+pub fn pending<'a>(m: &Manifest, plan: &'a [Replica], ds: &Dataset, o: &Options) -> Vec<&'a Replica> {
+    let mut todo: Vec<&Replica> = plan
+        .iter()
+        .filter(|r| o.only.as_ref().is_none_or(|s| s.contains(&r.run_id)))
+        .filter(|r| {
+            o.force
+                || match ds.state_expecting(&r.run_id, expected_tables(m)) {
+                    PartState::Done => false,
+                    PartState::Failed(_) => !o.skip_failed,
+                    PartState::Missing | PartState::Corrupt(_) => true,
+                }
+        })
+        .collect();
+    todo.sort_by(|a, b| b.cost().total_cmp(&a.cost()).then_with(|| a.run_id.cmp(&b.run_id)));
+    todo
+}
+
 /// Run the plan (or, with `o.shard`, its share): a local sweep locks the directory, writes the
 /// manifest and assembles `runs.parquet`; a shard writes only its own replicas' files.
 pub fn run_sweep(m: &Manifest, src: &str, plan: &[Replica], o: &Options) -> Result<Report, SweepError> {
@@ -270,17 +294,16 @@ pub fn run_sweep(m: &Manifest, src: &str, plan: &[Replica], o: &Options) -> Resu
         }
     };
 
-    let mut todo: Vec<&Replica> = plan
+    let selected = plan
         .iter()
-        .filter(|r| o.force || ds.state_expecting(&r.run_id, expected_tables(m)) != PartState::Done)
-        .collect();
+        .filter(|r| o.only.as_ref().is_none_or(|s| s.contains(&r.run_id)))
+        .count();
+    let todo = pending(m, plan, &ds, o);
     let mut report = Report {
-        planned: plan.len(),
-        skipped: plan.len() - todo.len(),
+        planned: selected,
+        skipped: selected - todo.len(),
         ..Report::default()
     };
-    // most expensive first, ties by identity (deterministic order of submission)
-    todo.sort_by(|a, b| b.cost().total_cmp(&a.cost()).then_with(|| a.run_id.cmp(&b.run_id)));
 
     let pb = ProgressBar::new(todo.len() as u64);
     let tty = std::io::stderr().is_terminal();
@@ -288,14 +311,14 @@ pub fn run_sweep(m: &Manifest, src: &str, plan: &[Replica], o: &Options) -> Resu
         pb.set_draw_target(ProgressDrawTarget::hidden());
     }
     pb.set_style(
-        ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} {msg} ETA {eta}")
+        ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} ended · {msg} · ETA {eta}")
             .expect("valid template")
             .progress_chars("=> "),
     );
     let (done, failed, running) = (AtomicUsize::new(0), AtomicUsize::new(0), AtomicUsize::new(0));
     let msg = |pb: &ProgressBar| {
         pb.set_message(format!(
-            "done {} failed {} running {}",
+            "{} ok · {} failed · {} running",
             done.load(Ordering::Relaxed),
             failed.load(Ordering::Relaxed),
             running.load(Ordering::Relaxed)

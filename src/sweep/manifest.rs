@@ -561,6 +561,68 @@ pub fn parse(file: &str, src: &str) -> Result<Manifest, ManifestError> {
     })
 }
 
+/// Apply `--set key.path=value` overrides to a manifest's text: the value is read as a TOML
+/// value (`500`, `[0, 0.1]`, `"fire"`), or as a string when it is not one (`fire`). Returns
+/// the effective manifest, which is what is recorded and hashed.
+pub fn apply_sets(file: &str, src: &str, sets: &[String]) -> Result<String, ManifestError> {
+    if sets.is_empty() {
+        return Ok(src.to_string());
+    }
+    let err = |message: String| ManifestError {
+        file: file.to_string(),
+        line: 0,
+        message,
+    };
+    let mut doc: toml::Table = src.parse().map_err(|e: toml::de::Error| {
+        err(format!(
+            "cannot apply --set to a manifest that does not parse: {}",
+            e.message()
+        ))
+    })?;
+    for s in sets {
+        let (path, raw) = s
+            .split_once('=')
+            .ok_or_else(|| err(format!("--set {s:?}: expected KEY.PATH=VALUE, e.g. model.n=500")))?;
+        let keys: Vec<&str> = path.trim().split('.').collect();
+        if keys.iter().any(|k| k.is_empty()) {
+            return Err(err(format!("--set {s:?}: empty key in {path:?}")));
+        }
+        let value = format!("v = {}", raw.trim())
+            .parse::<toml::Table>()
+            .ok()
+            .and_then(|mut t| t.remove("v"))
+            .unwrap_or_else(|| Value::String(raw.trim().to_string()));
+        let mut table = &mut doc;
+        for k in &keys[..keys.len() - 1] {
+            let next = table
+                .entry(k.to_string())
+                .or_insert_with(|| Value::Table(toml::Table::new()));
+            table = next
+                .as_table_mut()
+                .ok_or_else(|| err(format!("--set {s:?}: `{k}` is not a section")))?;
+        }
+        table.insert(keys[keys.len() - 1].to_string(), value);
+    }
+    Ok(toml::to_string(&doc).expect("a table serialises"))
+}
+
+/// Read and parse a manifest file, with `--set` overrides (none: the file as it is).
+pub fn load_with_sets(path: &std::path::Path, sets: &[String]) -> Result<(Manifest, String), ManifestError> {
+    let file = path.display().to_string();
+    let src = std::fs::read_to_string(path).map_err(|e| ManifestError {
+        file: file.clone(),
+        line: 0,
+        message: format!("cannot read: {e}"),
+    })?;
+    let effective = apply_sets(&file, &src, sets)?;
+    let shown = if sets.is_empty() {
+        file
+    } else {
+        format!("{file} (with --set)")
+    };
+    Ok((parse(&shown, &effective)?, effective))
+}
+
 /// Read and parse a manifest file.
 pub fn load(path: &std::path::Path) -> Result<(Manifest, String), ManifestError> {
     let file = path.display().to_string();

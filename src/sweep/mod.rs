@@ -7,5 +7,6 @@ pub mod exec;
 pub mod expand;
 pub mod manifest;
 pub mod preparations;
+pub mod select;
 pub mod shard;
 pub mod slurm;

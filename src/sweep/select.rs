@@ -1,0 +1,127 @@
+//! Running part of a plan, and how long it will take: `--where` and `--run-id` select
+//! replicas; the time estimate converts `Replica::cost` to seconds with a rate calibrated
+//! on the directory's completed replicas (or, before any, the reference machine's).
+
+use super::expand::Replica;
+use super::manifest::{AxisValue, canonical_f64};
+use crate::store::dataset::{Dataset, PartState, column_f64, read_all};
+use std::collections::BTreeSet;
+
+/// The replicas that `--where KEY=VALUE[,KEY=VALUE…]` (every condition must hold) and
+/// `--run-id ID` (any of them) select; None when neither is given.
+pub fn select(
+    plan: &[Replica],
+    axes: &[(String, Vec<AxisValue>)],
+    wheres: &[String],
+    run_ids: &[String],
+) -> Result<Option<BTreeSet<String>>, String> {
+    if wheres.is_empty() && run_ids.is_empty() {
+        return Ok(None);
+    }
+    let mut conds: Vec<(String, String)> = vec![];
+    for w in wheres {
+        for c in w.split(',').map(str::trim).filter(|c| !c.is_empty()) {
+            let (k, v) = c
+                .split_once('=')
+                .ok_or_else(|| format!("--where {c:?}: expected AXIS=VALUE, e.g. phi=0.9"))?;
+            let (k, v) = (k.trim(), v.trim());
+            let Some((_, values)) = axes.iter().find(|(a, _)| a == k) else {
+                let names: Vec<&str> = axes.iter().map(|(a, _)| a.as_str()).collect();
+                return Err(format!(
+                    "--where {c:?}: `{k}` is not an axis of this sweep (axes: {})",
+                    if names.is_empty() {
+                        "none".to_string()
+                    } else {
+                        names.join(", ")
+                    }
+                ));
+            };
+            if !values.iter().any(|x| same(x, v)) {
+                let vals: Vec<String> = values.iter().map(|x| x.to_string()).collect();
+                return Err(format!(
+                    "--where {c:?}: `{k}` has no value {v} (values: {})",
+                    vals.join(", ")
+                ));
+            }
+            conds.push((k.to_string(), v.to_string()));
+        }
+    }
+    for id in run_ids {
+        if !plan.iter().any(|r| &r.run_id == id) {
+            return Err(format!(
+                "--run-id {id}: no replica of this plan has it (see `wetfoam plan`)"
+            ));
+        }
+    }
+    let chosen = plan
+        .iter()
+        .filter(|r| {
+            let by_where = !conds.is_empty()
+                && conds
+                    .iter()
+                    .all(|(k, v)| r.point.iter().any(|(a, x)| a == k && same(x, v)));
+            by_where || run_ids.contains(&r.run_id)
+        })
+        .map(|r| r.run_id.clone())
+        .collect();
+    Ok(Some(chosen))
+}
+
+/// An axis value and a value typed on the command line: numbers compare canonically.
+fn same(x: &AxisValue, v: &str) -> bool {
+    match x {
+        AxisValue::Float(f) => v.parse::<f64>().is_ok_and(|g| canonical_f64(g) == *f),
+        AxisValue::Int(i) => v.parse::<i64>().is_ok_and(|g| g == *i),
+        AxisValue::Str(s) => s == v || s.replace('_', "-") == v,
+        AxisValue::Bool(b) => v.parse::<bool>().is_ok_and(|g| g == *b),
+    }
+}
+
+/// Engine seconds per unit of `Replica::cost` measured on the reference machine (2 cores of
+/// the CI machine kind: the smoke sweep, 178 s of engine time for 7.68e9 cost units).
+pub const REFERENCE_SECONDS_PER_COST: f64 = 2.3e-8;
+
+/// Seconds per cost unit from the completed replicas of `plan` in `ds` and how many there
+/// were; None before any.
+pub fn calibrate(ds: &Dataset, plan: &[Replica]) -> Option<(f64, usize)> {
+    let (mut secs, mut cost, mut n) = (0.0, 0.0, 0);
+    for r in plan {
+        if ds.state(&r.run_id) != PartState::Done {
+            continue;
+        }
+        let Ok(b) = read_all(&ds.part("runs", &r.run_id)) else {
+            continue;
+        };
+        if let Some(w) = column_f64(&b, "wall_seconds").ok().and_then(|w| w.first().copied())
+            && w.is_finite()
+            && w > 0.0
+        {
+            secs += w;
+            cost += r.cost();
+            n += 1;
+        }
+    }
+    (n > 0 && cost > 0.0).then(|| (secs / cost, n))
+}
+
+/// Wall seconds of running these replicas on `jobs` threads at `rate` seconds per cost
+/// unit: the larger of the even share and the longest replica (most expensive first).
+pub fn wall_seconds(replicas: &[&Replica], rate: f64, jobs: usize) -> f64 {
+    let costs: Vec<f64> = replicas.iter().map(|r| r.cost() * rate).collect();
+    let total: f64 = costs.iter().sum();
+    let longest = costs.iter().copied().fold(0.0, f64::max);
+    (total / jobs.max(1) as f64).max(longest)
+}
+
+/// Seconds as a short duration: 45 s, 12 min, 3.4 h, 2.1 d.
+pub fn duration(s: f64) -> String {
+    if s < 90.0 {
+        format!("{s:.0} s")
+    } else if s < 5400.0 {
+        format!("{:.0} min", s / 60.0)
+    } else if s < 172_800.0 {
+        format!("{:.1} h", s / 3600.0)
+    } else {
+        format!("{:.1} d", s / 86400.0)
+    }
+}
