@@ -13,7 +13,7 @@ import pyarrow.parquet as pq
 
 d = Path(sys.argv[1])
 md = pq.read_metadata(d / "timeseries.parquet").metadata
-assert md[b"wetfoam.schema_version"] == b"1", md
+assert md[b"wetfoam.schema_version"] == b"2", md
 
 ts = pd.read_parquet(d / "timeseries.parquet")
 runs = pd.read_parquet(d / "runs.parquet")

@@ -39,6 +39,8 @@ pub struct ModuliArgs {
 #[derive(clap::ValueEnum, Clone, Copy, Debug)]
 pub enum DampingArg {
     Contact,
+    /// (also spelled mean_field, as in manifests)
+    #[value(alias = "mean_field")]
     MeanField,
 }
 

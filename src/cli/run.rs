@@ -31,7 +31,7 @@ pub struct RunArgs {
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Output directory (created).
-    #[arg(long)]
+    #[arg(short, long)]
     pub out: PathBuf,
     /// Stop below this many bubbles.
     #[arg(long, default_value_t = 300)]
@@ -136,6 +136,8 @@ fn refuse_out(out: &std::path::Path, force: bool) -> Option<String> {
 pub enum MeanFieldArg {
     Harmonic,
     Arithmetic,
+    /// (also spelled free_perimeter, as in manifests)
+    #[value(alias = "free_perimeter")]
     FreePerimeter,
 }
 #[derive(clap::ValueEnum, Clone, Copy, Debug)]

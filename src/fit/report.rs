@@ -716,7 +716,7 @@ pub fn fits_table(rows: &[FitRow]) -> Table {
         "95% interval, high end",
         rows.iter().map(|r| r.ci_high),
     )
-    .u64(
+    .count(
         "n_replicas",
         "",
         "replicas behind the value",

@@ -73,9 +73,11 @@ pub enum PartState {
 }
 
 impl Dataset {
-    /// Open (creating the directories) a results directory.
+    /// Open (creating the directory, its completion records and checkpoints) a results
+    /// directory. Table folders appear with their first part, so a sweep without mechanics
+    /// has no empty moduli/ or mechanics/ that a glob would trip over.
     pub fn create(dir: &Path) -> Result<Dataset, StoreError> {
-        for sub in PART_DIRS.into_iter().chain([CHECKPOINTS]) {
+        for sub in ["runs", CHECKPOINTS] {
             let d = dir.join(sub);
             std::fs::create_dir_all(&d).map_err(io(&d))?;
         }
@@ -253,6 +255,8 @@ impl Dataset {
         md: &[(String, String)],
     ) -> Result<(), StoreError> {
         for t in parts {
+            let d = self.dir.join(t.name);
+            std::fs::create_dir_all(&d).map_err(io(&d))?;
             write_table(t, &self.part(t.name, run_id), md)?;
         }
         write_table(run_row, &self.part("runs", run_id), md)
@@ -353,10 +357,13 @@ pub fn read_all(path: &Path) -> Result<RecordBatch, StoreError> {
 
 /// A column read back as numbers (integers are widened), strings, for the fit layer.
 pub fn column_f64(b: &RecordBatch, name: &str) -> Result<Vec<f64>, String> {
-    use arrow_array::{Float64Array, UInt32Array, UInt64Array};
+    use arrow_array::{Float64Array, Int64Array, UInt32Array, UInt64Array};
     let c = b.column_by_name(name).ok_or_else(|| format!("no column `{name}`"))?;
     if let Some(a) = c.as_any().downcast_ref::<Float64Array>() {
         return Ok(a.iter().map(|x| x.unwrap_or(f64::NAN)).collect());
+    }
+    if let Some(a) = c.as_any().downcast_ref::<Int64Array>() {
+        return Ok(a.iter().map(|x| x.map_or(f64::NAN, |v| v as f64)).collect());
     }
     if let Some(a) = c.as_any().downcast_ref::<UInt64Array>() {
         return Ok(a.iter().map(|x| x.map_or(f64::NAN, |v| v as f64)).collect());

@@ -1,7 +1,7 @@
 //! A table as named, documented Arrow columns; the single source of both the Parquet files
 //! and their published description in results-schema/.
 
-use arrow_array::{ArrayRef, BooleanArray, Float64Array, StringArray, UInt32Array, UInt64Array};
+use arrow_array::{ArrayRef, BooleanArray, Float64Array, Int64Array, StringArray, UInt32Array};
 use std::sync::Arc;
 
 #[derive(Clone, Debug)]
@@ -69,14 +69,17 @@ impl Table {
         self.push(name, unit, doc, false, Arc::new(Float64Array::from_iter_values(v)))
     }
 
-    pub fn u64(
+    /// A count, stored as Int64 (signed: differences of counts stay right in pandas and
+    /// polars, where unsigned ones wrap around).
+    pub fn count(
         self,
         name: &'static str,
         unit: &'static str,
         doc: &'static str,
         v: impl IntoIterator<Item = u64>,
     ) -> Self {
-        self.push(name, unit, doc, false, Arc::new(UInt64Array::from_iter_values(v)))
+        let values = v.into_iter().map(|x| i64::try_from(x).unwrap_or(i64::MAX));
+        self.push(name, unit, doc, false, Arc::new(Int64Array::from_iter_values(values)))
     }
 
     pub fn u32(

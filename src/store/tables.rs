@@ -7,7 +7,7 @@ use crate::engine::params::ModelParams;
 use crate::engine::run::RunOutput;
 use crate::mechanics::response::Response;
 
-pub const SCHEMA_VERSION: &str = "1";
+pub const SCHEMA_VERSION: &str = "2";
 
 /// What identifies a replica and how it went, beside its output.
 pub struct RunInfo<'a> {
@@ -35,7 +35,7 @@ pub fn timeseries(id: &str, o: &RunOutput) -> Table {
     Table::new("timeseries", "One row per replica and output time (MODEL.md §8).")
         .str("run_id", "", "replica identity (joins `runs`)", rep(id, n))
         .f64("t_star", "t*", "coarsening time K t / R̄²", s.iter().map(|x| x.t_star))
-        .u64("n", "", "number of bubbles", s.iter().map(|x| x.n as u64))
+        .count("n", "", "number of bubbles", s.iter().map(|x| x.n as u64))
         .f64("mean_r", "length", "⟨R⟩ over all bubbles", s.iter().map(|x| x.mean_r))
         .f64(
             "mean_r_nr",
@@ -83,7 +83,7 @@ pub fn timeseries(id: &str, o: &RunOutput) -> Table {
             "fraction of bubbles that are rattlers",
             s.iter().map(|x| x.rattler_fraction),
         )
-        .u64(
+        .count(
             "backbone_contacts",
             "",
             "contacts among non-rattlers",
@@ -120,19 +120,19 @@ pub fn timeseries(id: &str, o: &RunOutput) -> Table {
             "mean residual force / mean contact force",
             s.iter().map(|x| x.mean_residual_rel),
         )
-        .u64(
+        .count(
             "removed",
             "",
             "bubbles removed since t* = 0",
             s.iter().map(|x| x.removed as u64),
         )
-        .u64(
+        .count(
             "steps_accepted",
             "",
             "accepted steps since the previous row",
             s.iter().map(|x| x.steps.accepted),
         )
-        .u64(
+        .count(
             "steps_rejected",
             "",
             "rejected steps (error, volume, rearrangement or relaxation) since the previous row",
@@ -156,13 +156,13 @@ pub fn timeseries(id: &str, o: &RunOutput) -> Table {
             "largest accepted step since the previous row",
             s.iter().map(|x| x.steps.dt_max),
         )
-        .u64(
+        .count(
             "relax_iterations",
             "",
             "quasistatic: force-balance (FIRE) iterations since the previous row (0 when overdamped)",
             s.iter().map(|x| x.steps.relax_iterations),
         )
-        .u64(
+        .count(
             "rearrangements",
             "",
             "quasistatic: accepted steps across which the balanced packing jumped (a rearrangement), since the previous row",
@@ -174,7 +174,7 @@ pub fn timeseries(id: &str, o: &RunOutput) -> Table {
             "quasistatic: largest max|F|/mean contact force after any relaxation since the previous row (0 when overdamped)",
             s.iter().map(|x| x.steps.residual_max),
         )
-        .u64(
+        .count(
             "neighbour_builds",
             "",
             "neighbour-list builds so far",
@@ -204,7 +204,7 @@ pub fn timeseries(id: &str, o: &RunOutput) -> Table {
             "mean film chord A_ij of overlapping pairs (NaN without any)",
             s.iter().map(|x| x.exchange.mean_chord),
         )
-        .u64(
+        .count(
             "capped_chords",
             "",
             "films whose chord is held at its cap 2 min(R_i, R_j) (one disk's centre near or inside the other)",
@@ -265,8 +265,8 @@ pub fn histograms(id: &str, o: &RunOutput) -> Table {
     .f64("t_star", "t*", "coarsening time", rows.iter().map(|r| r.0))
     .f64("bin_lo", "", "lower edge of the bin of R/⟨R⟩", rows.iter().map(|r| r.1))
     .f64("bin_hi", "", "upper edge (inf for the overflow bin)", rows.iter().map(|r| r.2))
-    .u64("count", "", "bubbles in the bin", rows.iter().map(|r| r.3))
-    .u64("bubbles", "", "bubbles at this time (the sum of the counts)", rows.iter().map(|r| r.4))
+    .count("count", "", "bubbles in the bin", rows.iter().map(|r| r.3))
+    .count("bubbles", "", "bubbles at this time (the sum of the counts)", rows.iter().map(|r| r.4))
 }
 
 pub fn snapshots(id: &str, o: &RunOutput) -> Table {
@@ -394,7 +394,7 @@ pub fn mechanics(id: &str, damping: &str, states: &[(f64, Result<Response, Strin
         "contact damping: lim G''/ω (NaN for mean-field)",
         get(|r| r.eta_inf),
     )
-    .u64(
+    .count(
         "n_backbone",
         "",
         "non-rattler bubbles",
@@ -442,13 +442,13 @@ pub fn runs(rows: &[(RunInfo<'_>, &RunOutput)]) -> Table {
         "sweep name (empty for a single run)",
         rows.iter().map(|(i, _)| i.sweep),
     )
-    .u64(
+    .count(
         "replica",
         "",
         "replica index within its grid point",
         rows.iter().map(|(i, _)| i.replica as u64),
     )
-    .u64(
+    .count(
         "seed",
         "",
         "seed of the replica's ChaCha8 stream",
@@ -456,7 +456,7 @@ pub fn runs(rows: &[(RunInfo<'_>, &RunOutput)]) -> Table {
     )
     .f64("phi", "", "target gas fraction φ0", p(|m| m.phi))
     .f64("kappa", "", "κ", p(|m| m.kappa))
-    .u64(
+    .count(
         "n",
         "",
         "initial number of bubbles",
@@ -465,7 +465,7 @@ pub fn runs(rows: &[(RunInfo<'_>, &RunOutput)]) -> Table {
     .f64("mean_radius", "length", "R̄", p(|m| m.mean_radius))
     .f64("polydispersity", "", "sd of initial radii / R̄", p(|m| m.polydispersity))
     .f64("t_end", "t*", "requested end", p(|m| m.t_end))
-    .u64(
+    .count(
         "n_min",
         "",
         "run ends below this many bubbles",
@@ -553,7 +553,7 @@ pub fn runs(rows: &[(RunInfo<'_>, &RunOutput)]) -> Table {
         "wall-time budget of the replica (0 = none)",
         p(|m| m.wall_time_limit),
     )
-    .u64(
+    .count(
         "relax_max_iter",
         "",
         "cap on the preparation's relaxation iterations",
@@ -590,13 +590,13 @@ pub fn runs(rows: &[(RunInfo<'_>, &RunOutput)]) -> Table {
         "coarsening time reached",
         rows.iter().map(|(_, o)| o.t_star_final),
     )
-    .u64(
+    .count(
         "n_final",
         "",
         "bubbles left",
         rows.iter().map(|(_, o)| o.samples.last().map_or(0, |s| s.n as u64)),
     )
-    .u64(
+    .count(
         "removed",
         "",
         "bubbles removed",
@@ -620,7 +620,7 @@ pub fn runs(rows: &[(RunInfo<'_>, &RunOutput)]) -> Table {
         "⟨R⟩ at the end",
         rows.iter().map(|(_, o)| last(o, |s| s.mean_r)),
     )
-    .u64(
+    .count(
         "relax_iterations",
         "",
         "iterations of the relaxation",
@@ -640,26 +640,26 @@ pub fn runs(rows: &[(RunInfo<'_>, &RunOutput)]) -> Table {
         "max residual / mean contact force after relaxation",
         rows.iter().map(|(_, o)| prep(o, |p| p.relax.residual)),
     )
-    .u64(
+    .count(
         "steps_accepted",
         "",
         "accepted coarsening steps",
         rows.iter().map(|(_, o)| o.steps.accepted),
     )
-    .u64(
+    .count(
         "steps_rejected",
         "",
         "rejected coarsening steps",
         rows.iter()
             .map(|(_, o)| o.steps.rejected()),
     )
-    .u64(
+    .count(
         "relax_iterations_coarsening",
         "",
         "quasistatic: force-balance iterations of the whole coarsening (0 when overdamped)",
         rows.iter().map(|(_, o)| o.steps.relax_iterations),
     )
-    .u64(
+    .count(
         "rearrangements",
         "",
         "quasistatic: accepted steps across which the packing rearranged",
@@ -760,6 +760,8 @@ pub fn schema_pages() -> Vec<(&'static str, String)> {
            `polars.scan_parquet(\"results/smoke/timeseries/*.parquet\").join(polars.scan_parquet(\"results/smoke/runs.parquet\"), on=\"run_id\")`.\n\
          - `seed` seeds the replica's ChaCha8 stream (rand_chacha), which draws the radii and\n\
            then the positions of the preparation protocol.\n\
+         - Counts (bubbles, steps, contacts, …) are Int64, so that differences of counts stay\n\
+           right in pandas and polars (schema 2; schema 1 wrote UInt64).\n\
          - Parquet key-value metadata: wetfoam.version, wetfoam.schema_version, wetfoam.run_id,\n\
            wetfoam.seed. The same facts are columns of `runs`, since metadata does not survive a\n\
            multi-file scan.\n\

@@ -48,7 +48,11 @@ pub fn runs_rows(dir: &Path) -> Vec<String> {
 pub fn part_files(dir: &Path) -> Vec<(String, Vec<u8>)> {
     let mut out = vec![];
     for sub in ["timeseries", "distributions", "histograms", "snapshots"] {
-        for e in std::fs::read_dir(dir.join(sub)).unwrap() {
+        // a table folder appears with its first part
+        let Ok(rd) = std::fs::read_dir(dir.join(sub)) else {
+            continue;
+        };
+        for e in rd {
             let p = e.unwrap().path();
             out.push((
                 format!("{sub}/{}", p.file_name().unwrap().to_string_lossy()),
