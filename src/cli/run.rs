@@ -22,7 +22,7 @@ pub struct RunArgs {
     /// Weight κ of the continuous phase (0 = films only).
     #[arg(long, default_value_t = 0.1)]
     pub kappa: f64,
-    /// Number of bubbles [default: 3000 for κ = 0, else 10000 (MODEL.md §6)].
+    /// Number of bubbles [default: 3000 for κ = 0, else 10000, the literature's protocol sizes].
     #[arg(long)]
     pub n: Option<usize>,
     /// End of the run in t*.

@@ -32,7 +32,7 @@ fn rep(id: &str, n: usize) -> impl Iterator<Item = &str> {
 pub fn timeseries(id: &str, o: &RunOutput) -> Table {
     let s = &o.samples;
     let n = s.len();
-    Table::new("timeseries", "One row per replica and output time (MODEL.md §8).")
+    Table::new("timeseries", "One row per replica and output time.")
         .str("run_id", "", "replica identity (joins `runs`)", rep(id, n))
         .f64("t_star", "t*", "coarsening time K t / R̄²", s.iter().map(|x| x.t_star))
         .count("n", "", "number of bubbles", s.iter().map(|x| x.n as u64))
@@ -67,7 +67,7 @@ pub fn timeseries(id: &str, o: &RunOutput) -> Table {
         .f64(
             "z",
             "",
-            "mean coordination of non-rattlers (MODEL.md §7)",
+            "mean coordination of non-rattlers: 2 × contacts among non-rattlers / their number (a rattler has fewer than 3 such contacts, removed iteratively)",
             s.iter().map(|x| x.z),
         )
         .f64("z_minus_zc", "", "z − 4", s.iter().map(|x| x.z_minus_zc))
