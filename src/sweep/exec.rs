@@ -75,6 +75,9 @@ pub enum SweepError {
     NotOurs(String),
 }
 
+/// How often a sweep whose log is not a terminal prints a progress line.
+const HEARTBEAT: Duration = Duration::from_secs(180);
+
 /// The part tables a replica of this manifest has besides the long ones.
 pub fn expected_tables(m: &Manifest) -> &'static [&'static str] {
     if m.mechanics.is_some() {
@@ -305,24 +308,43 @@ pub fn run_sweep(m: &Manifest, src: &str, plan: &[Replica], o: &Options) -> Resu
         ..Report::default()
     };
 
-    let pb = ProgressBar::new(todo.len() as u64);
+    // the bar advances by cost, so that its ETA weighs the expensive replicas that run first
+    const UNITS: u64 = 10_000;
+    let total_cost: f64 = todo.iter().map(|r| r.cost()).sum::<f64>().max(f64::MIN_POSITIVE);
+    let done_cost = Mutex::new(0.0f64);
+    let pb = ProgressBar::new(UNITS);
     let tty = std::io::stderr().is_terminal();
     if o.quiet || !tty {
         pb.set_draw_target(ProgressDrawTarget::hidden());
     }
     pb.set_style(
-        ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} ended · {msg} · ETA {eta}")
+        ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {msg} · ETA {eta} (by cost)")
             .expect("valid template")
             .progress_chars("=> "),
     );
     let (done, failed, running) = (AtomicUsize::new(0), AtomicUsize::new(0), AtomicUsize::new(0));
-    let msg = |pb: &ProgressBar| {
-        pb.set_message(format!(
-            "{} ok · {} failed · {} running",
-            done.load(Ordering::Relaxed),
-            failed.load(Ordering::Relaxed),
+    let n_todo = todo.len();
+    let counts = || {
+        let (d, f) = (done.load(Ordering::Relaxed), failed.load(Ordering::Relaxed));
+        format!(
+            "{}/{n_todo} ended · {d} ok · {f} failed · {} running",
+            d + f,
             running.load(Ordering::Relaxed)
-        ))
+        )
+    };
+    let msg = |pb: &ProgressBar| pb.set_message(counts());
+    // remaining time from the cost done so far (unknown before the first replica ends)
+    let eta = || {
+        let f = *done_cost.lock().expect("lock") / total_cost;
+        if f <= 0.0 {
+            "unknown".to_string()
+        } else {
+            super::select::duration(started.elapsed().as_secs_f64() * (1.0 - f) / f)
+        }
+    };
+    let stamp = || {
+        let s = started.elapsed().as_secs();
+        format!("[+{:02}:{:02}:{:02}]", s / 3600, s / 60 % 60, s % 60)
     };
     msg(&pb);
     let failures = Mutex::new(vec![]);
@@ -358,56 +380,81 @@ pub fn run_sweep(m: &Manifest, src: &str, plan: &[Replica], o: &Options) -> Resu
         reused: &reused,
     };
     let pool = rayon::ThreadPoolBuilder::new().num_threads(o.jobs.max(1)).build()?;
-    pool.install(|| {
-        todo.par_iter().for_each(|r| {
-            if stop.load(Ordering::Relaxed) {
-                not_started.fetch_add(1, Ordering::Relaxed);
-                return;
-            }
-            running.fetch_add(1, Ordering::Relaxed);
-            msg(&pb);
-            let t0 = Instant::now();
-            let res = run_one(&shared, r);
-            running.fetch_sub(1, Ordering::Relaxed);
-            match res {
-                Ok(Turn::Done) => {
-                    done.fetch_add(1, Ordering::Relaxed);
-                    if !tty {
-                        log(format!(
-                            "  done   {} {} replica {} ({:.1} s)",
-                            r.run_id,
-                            r.point_label(),
-                            r.replica,
-                            t0.elapsed().as_secs_f64()
-                        ));
+    let finished = AtomicBool::new(false);
+    std::thread::scope(|scope| {
+        // a log that is not a terminal gets a line every HEARTBEAT even while long replicas run
+        if !tty && !o.quiet {
+            scope.spawn(|| {
+                let mut last = Instant::now();
+                while !finished.load(Ordering::Relaxed) {
+                    std::thread::sleep(Duration::from_millis(200));
+                    if last.elapsed() >= HEARTBEAT {
+                        last = Instant::now();
+                        log(format!("{} {} · ETA {}", stamp(), counts(), eta()));
                     }
                 }
-                Ok(Turn::Suspended(t_star)) => {
-                    log(format!("  checkpointed {} at t* = {t_star:.6}", r.run_id));
-                    suspended.lock().expect("lock").push((r.run_id.clone(), t_star));
+            });
+        }
+        pool.install(|| {
+            todo.par_iter().for_each(|r| {
+                if stop.load(Ordering::Relaxed) {
+                    not_started.fetch_add(1, Ordering::Relaxed);
+                    return;
                 }
-                Ok(Turn::Failed(e)) => {
-                    failed.fetch_add(1, Ordering::Relaxed);
-                    log(format!(
-                        "  FAILED {} {} replica {}: {e}",
-                        r.run_id,
-                        r.point_label(),
-                        r.replica
-                    ));
-                    failures
-                        .lock()
-                        .expect("lock")
-                        .push((r.run_id.clone(), r.point_label(), e));
+                running.fetch_add(1, Ordering::Relaxed);
+                msg(&pb);
+                let t0 = Instant::now();
+                let res = run_one(&shared, r);
+                running.fetch_sub(1, Ordering::Relaxed);
+                let frac = {
+                    let mut c = done_cost.lock().expect("lock");
+                    *c += r.cost();
+                    *c / total_cost
+                };
+                match res {
+                    Ok(Turn::Done) => {
+                        done.fetch_add(1, Ordering::Relaxed);
+                        if !tty {
+                            log(format!(
+                                "{} {} · done {} {} replica {} ({:.1} s) · ETA {}",
+                                stamp(),
+                                counts(),
+                                r.run_id,
+                                r.point_label(),
+                                r.replica,
+                                t0.elapsed().as_secs_f64(),
+                                eta()
+                            ));
+                        }
+                    }
+                    Ok(Turn::Suspended(t_star)) => {
+                        log(format!("  checkpointed {} at t* = {t_star:.6}", r.run_id));
+                        suspended.lock().expect("lock").push((r.run_id.clone(), t_star));
+                    }
+                    Ok(Turn::Failed(e)) => {
+                        failed.fetch_add(1, Ordering::Relaxed);
+                        log(format!(
+                            "  FAILED {} {} replica {}: {e}",
+                            r.run_id,
+                            r.point_label(),
+                            r.replica
+                        ));
+                        failures
+                            .lock()
+                            .expect("lock")
+                            .push((r.run_id.clone(), r.point_label(), e));
+                    }
+                    Err(e) => {
+                        log(format!("  STORE ERROR {}: {e}", r.run_id));
+                        stop.store(true, Ordering::Relaxed);
+                        store_error.lock().expect("lock").get_or_insert(e);
+                    }
                 }
-                Err(e) => {
-                    log(format!("  STORE ERROR {}: {e}", r.run_id));
-                    stop.store(true, Ordering::Relaxed);
-                    store_error.lock().expect("lock").get_or_insert(e);
-                }
-            }
-            pb.inc(1);
-            msg(&pb);
-        })
+                pb.set_position((frac * UNITS as f64) as u64);
+                msg(&pb);
+            })
+        });
+        finished.store(true, Ordering::Relaxed);
     });
     pb.finish_and_clear();
     if let Some(e) = store_error.into_inner().expect("lock") {
