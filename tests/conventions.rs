@@ -103,6 +103,26 @@ fn set_is_recorded_in_the_effective_manifest() {
     let b = wetfoam::store::dataset::read_all(&out.join("runs.parquet")).unwrap();
     let n = wetfoam::store::dataset::column_f64(&b, "n").unwrap();
     assert!(n.iter().all(|&x| x == 150.0));
+    // the assembled table's metadata is the sweep's, not its first replica's
+    let f = std::fs::File::open(out.join("runs.parquet")).unwrap();
+    let r = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(f).unwrap();
+    let kv: Vec<String> = r
+        .metadata()
+        .file_metadata()
+        .key_value_metadata()
+        .unwrap()
+        .iter()
+        .map(|k| k.key.clone())
+        .collect();
+    assert!(kv.contains(&"wetfoam.sweep".to_string()), "{kv:?}");
+    assert!(
+        !kv.contains(&"wetfoam.run_id".to_string()) && !r.schema().metadata().contains_key("wetfoam.run_id"),
+        "{kv:?}"
+    );
+    assert_eq!(
+        r.schema().field_with_name("n_final").unwrap().data_type(),
+        &arrow_schema::DataType::Int64
+    );
     // `status` reads the effective manifest: all done
     let st = Command::new(BIN).arg("status").arg(&out).output().unwrap();
     assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stdout));

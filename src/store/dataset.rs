@@ -338,6 +338,12 @@ impl Dataset {
             table: "runs".into(),
             cause,
         })?;
+        // the parts' schema metadata names one replica (its run_id and seed): not the table's
+        let schema = std::sync::Arc::new(arrow_schema::Schema::new(all.schema().fields().clone()));
+        let all = RecordBatch::try_new(schema, all.columns().to_vec()).map_err(|cause| StoreError::Arrow {
+            table: "runs".into(),
+            cause,
+        })?;
         super::parquet::write_batch(&all, &assembled, md)?;
         Ok(all.num_rows())
     }

@@ -1,7 +1,7 @@
 //! A table as named, documented Arrow columns; the single source of both the Parquet files
 //! and their published description in results-schema/.
 
-use arrow_array::{ArrayRef, BooleanArray, Float64Array, Int64Array, StringArray, UInt32Array};
+use arrow_array::{ArrayRef, BooleanArray, Float64Array, Int64Array, StringArray, UInt32Array, UInt64Array};
 use std::sync::Arc;
 
 #[derive(Clone, Debug)]
@@ -67,6 +67,17 @@ impl Table {
         v: impl IntoIterator<Item = f64>,
     ) -> Self {
         self.push(name, unit, doc, false, Arc::new(Float64Array::from_iter_values(v)))
+    }
+
+    /// An unsigned 64-bit identity (a seed: not a count, never subtracted).
+    pub fn u64(
+        self,
+        name: &'static str,
+        unit: &'static str,
+        doc: &'static str,
+        v: impl IntoIterator<Item = u64>,
+    ) -> Self {
+        self.push(name, unit, doc, false, Arc::new(UInt64Array::from_iter_values(v)))
     }
 
     /// A count, stored as Int64 (signed: differences of counts stay right in pandas and

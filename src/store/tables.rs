@@ -448,7 +448,7 @@ pub fn runs(rows: &[(RunInfo<'_>, &RunOutput)]) -> Table {
         "replica index within its grid point",
         rows.iter().map(|(i, _)| i.replica as u64),
     )
-    .count(
+    .u64(
         "seed",
         "",
         "seed of the replica's ChaCha8 stream",
