@@ -32,6 +32,40 @@ fn spec(bin: &Path, manifest: &Path, out: &Path) -> SlurmSpec {
         checkpoint_every: 300,
         signal_lead: 60,
         max_requeues: 20,
+        sbatch_args: vec![],
+        preamble: String::new(),
+    }
+}
+
+/// `--sbatch-arg` lines land in both scripts' #SBATCH block, `--preamble` after the
+/// signal traps and before wetfoam; a line break in an argument is refused.
+#[test]
+fn sbatch_args_and_preamble_reach_both_scripts() {
+    let base = spec(Path::new("/bin/wetfoam"), Path::new("/m.toml"), Path::new("/out"));
+    let s = SlurmSpec {
+        sbatch_args: vec!["--mem=8G".into(), "--qos=long".into()],
+        preamble: "module load gcc\nexport OMP_NUM_THREADS=1\n".into(),
+        ..base.clone()
+    };
+    let (array, merge) = scripts(&s).unwrap();
+    for script in [&array, &merge] {
+        assert!(script.contains("#SBATCH --mem=8G\n#SBATCH --qos=long\n"), "{script}");
+        let (pre, run) = (
+            script.find("module load gcc").unwrap(),
+            script.find("/bin/wetfoam").unwrap(),
+        );
+        assert!(pre < run, "{script}");
+        let last_sbatch = script.rfind("#SBATCH").unwrap();
+        assert!(last_sbatch < pre, "{script}");
+    }
+    assert!(array.find("trap 'stop' TERM").unwrap() < array.find("module load gcc").unwrap());
+    for evil in ["--mem=8G\nrm -rf /", "mem=8G"] {
+        let e = scripts(&SlurmSpec {
+            sbatch_args: vec![evil.into()],
+            ..base.clone()
+        })
+        .unwrap_err();
+        assert_eq!(e.what, "sbatch argument", "{evil:?}");
     }
 }
 

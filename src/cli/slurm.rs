@@ -45,6 +45,13 @@ pub struct SlurmArgs {
     /// How many times one task may requeue itself.
     #[arg(long, default_value_t = 20)]
     pub max_requeues: u32,
+    /// An extra #SBATCH option for both scripts, e.g. `--sbatch-arg=--mem=8G`
+    /// (repeatable).
+    #[arg(long, value_name = "OPTION", allow_hyphen_values = true)]
+    pub sbatch_arg: Vec<String>,
+    /// A file of shell lines both scripts run before wetfoam (module loads, environment).
+    #[arg(long, value_name = "FILE")]
+    pub preamble: Option<PathBuf>,
     /// Submit with sbatch and print the job ids.
     #[arg(long)]
     pub submit: bool,
@@ -73,6 +80,11 @@ pub fn main(a: SlurmArgs) -> Result<i32> {
         checkpoint_every: a.checkpoint_every,
         signal_lead: a.signal_lead,
         max_requeues: a.max_requeues,
+        sbatch_args: a.sbatch_arg.clone(),
+        preamble: match &a.preamble {
+            Some(p) => std::fs::read_to_string(p).with_context(|| format!("--preamble {}", p.display()))?,
+            None => String::new(),
+        },
     };
     let (array, merge) = scripts(&spec)?;
     {

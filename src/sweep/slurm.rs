@@ -30,6 +30,10 @@ pub struct SlurmSpec {
     pub signal_lead: u64,
     /// How many times a task requeues itself after a checkpointed stop.
     pub max_requeues: u32,
+    /// Extra `#SBATCH` options, each as sbatch takes it (`--mem=8G`, `--qos=long`).
+    pub sbatch_args: Vec<String>,
+    /// Shell lines run before wetfoam in each script (module loads, environment).
+    pub preamble: String,
 }
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -157,6 +161,24 @@ pub fn scripts(s: &SlurmSpec) -> Result<(String, String), UnsafeValue> {
             expected: "a path without spaces or shell metacharacters (it appears in #SBATCH --output)",
         });
     }
+    for arg in &s.sbatch_args {
+        // one #SBATCH line each: an option, no line break, nothing Slurm would not parse
+        let ok = arg.starts_with('-') && !arg.chars().any(|c| c.is_control()) && arg.len() <= 200;
+        if !ok {
+            return Err(UnsafeValue {
+                what: "sbatch argument",
+                value: arg.clone(),
+                expected: "an sbatch option such as --mem=8G or --qos=long, on one line",
+            });
+        }
+    }
+    if s.preamble.contains('\0') {
+        return Err(UnsafeValue {
+            what: "preamble",
+            value: "(file contents)".into(),
+            expected: "a text file of shell lines",
+        });
+    }
     let head = |job: &str| {
         let mut h = format!(
             "#!/bin/bash\n#SBATCH --job-name=wetfoam-{}{job}\n#SBATCH --time={}\n",
@@ -168,7 +190,16 @@ pub fn scripts(s: &SlurmSpec) -> Result<(String, String), UnsafeValue> {
         if let Some(a) = &s.account {
             h += &format!("#SBATCH --account={a}\n");
         }
+        for arg in &s.sbatch_args {
+            h += &format!("#SBATCH {arg}\n");
+        }
         h
+    };
+    // the user's own lines (module loads), after the #SBATCH block, before anything runs
+    let preamble = if s.preamble.is_empty() {
+        String::new()
+    } else {
+        format!("# --preamble\n{}\n", s.preamble.trim_end())
     };
     // No `set -e`: the script must see wetfoam's exit code to decide on requeueing. Slurm's
     // warning before the time limit is USR1, so that a user's scancel (TERM) checkpoints
@@ -183,6 +214,7 @@ pub fn scripts(s: &SlurmSpec) -> Result<(String, String), UnsafeValue> {
          stop() {{ stopped=1; if [ -n \"$pid\" ]; then kill -TERM \"$pid\" 2>/dev/null; fi; }}\n\
          trap 'requeue=1; stop' USR1\n\
          trap 'stop' TERM\n\
+         {preamble}\
          # one cost-balanced shard per array task; reruns skip what is complete and resume\n\
          # checkpoints; the log gets a line per finished replica and per checkpoint\n\
          {bin} sweep {manifest} --out {out} --shard auto --jobs \"${{SLURM_CPUS_PER_TASK:-1}}\" --checkpoint-every {} &\n\
@@ -211,7 +243,7 @@ pub fn scripts(s: &SlurmSpec) -> Result<(String, String), UnsafeValue> {
     );
     let merge = format!(
         "{}#SBATCH --cpus-per-task=1\n#SBATCH --output={logs_str}/%j-merge.out\nset -euo pipefail\n\
-         {bin} merge {manifest} --out {out}\nexec {bin} fit {out} --quiet\n",
+         {preamble}{bin} merge {manifest} --out {out}\nexec {bin} fit {out} --quiet\n",
         head("-merge")
     );
     Ok((array, merge))
