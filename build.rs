@@ -8,6 +8,18 @@ fn main() {
         .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
         .unwrap_or_default();
     println!("cargo:rustc-env=WETFOAM_GIT_COMMIT={commit}");
+    // whether the tree had uncommitted changes to tracked files when built
+    let dirty = std::process::Command::new("git")
+        .args(["status", "--porcelain", "--untracked-files=no"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| !o.stdout.is_empty());
+    println!(
+        "cargo:rustc-env=WETFOAM_GIT_DIRTY={}",
+        dirty.map_or("", |d| if d { "true" } else { "false" })
+    );
+    println!("cargo:rerun-if-changed=.git/index");
     println!("cargo:rerun-if-changed=.git/HEAD");
     println!("cargo:rerun-if-changed=.git/refs/heads");
 }

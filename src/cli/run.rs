@@ -229,6 +229,7 @@ pub fn main(a: RunArgs) -> Result<i32> {
         p.n, p.phi, p.kappa, p.eps_k, p.t_end
     );
     let started = Instant::now();
+    let turn_started = wetfoam::store::checkpoint::unix_now();
     let quiet = a.quiet;
     let mut r0 = f64::NAN;
     let mut progress = |s: &wetfoam::engine::observe::Sample| {
@@ -275,6 +276,7 @@ pub fn main(a: RunArgs) -> Result<i32> {
         ("wetfoam.run_id".to_string(), id.clone()),
         ("wetfoam.seed".to_string(), p.seed.to_string()),
     ];
+    let provenance = tables::Provenance::here(turn_started);
     let info = tables::RunInfo {
         run_id: &id,
         params: &p,
@@ -282,6 +284,7 @@ pub fn main(a: RunArgs) -> Result<i32> {
         sweep: "",
         replica: 0,
         manifest_hash: "",
+        provenance: &provenance,
     };
     for t in [
         tables::timeseries(&id, &out),

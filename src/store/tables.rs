@@ -20,6 +20,43 @@ pub struct RunInfo<'a> {
     pub replica: usize,
     /// BLAKE3 of the manifest text ("" for a single run).
     pub manifest_hash: &'a str,
+    /// Where and when it ran.
+    pub provenance: &'a Provenance,
+}
+
+/// Where and when a replica's last turn ran: not part of the deterministic data.
+#[derive(Clone, Debug, Default)]
+pub struct Provenance {
+    /// Seconds since the Unix epoch when this turn started and when the record was written.
+    pub started_unix: u64,
+    pub ended_unix: u64,
+    pub host: String,
+    /// SLURM_JOB_ID (the array's job id for an array task) and SLURM_ARRAY_TASK_ID, if any.
+    pub slurm_job: Option<String>,
+    pub slurm_task: Option<String>,
+}
+
+impl Provenance {
+    /// This process's facts, for a turn that started at `started_unix`.
+    pub fn here(started_unix: u64) -> Self {
+        let var = |k: &str| std::env::var(k).ok().filter(|v| !v.is_empty());
+        Provenance {
+            started_unix,
+            ended_unix: super::checkpoint::unix_now(),
+            host: super::lock::hostname(),
+            slurm_job: var("SLURM_ARRAY_JOB_ID").or_else(|| var("SLURM_JOB_ID")),
+            slurm_task: var("SLURM_ARRAY_TASK_ID"),
+        }
+    }
+}
+
+/// Whether the build's tree had uncommitted changes (None when unknown).
+pub fn git_dirty() -> Option<bool> {
+    match env!("WETFOAM_GIT_DIRTY") {
+        "true" => Some(true),
+        "false" => Some(false),
+        _ => None,
+    }
 }
 
 /// The git commit wetfoam was built from ("" when unknown).
@@ -683,6 +720,42 @@ pub fn runs(rows: &[(RunInfo<'_>, &RunOutput)]) -> Table {
         "git commit of the build (empty when unknown)",
         rows.iter().map(|_| GIT_COMMIT),
     )
+    .opt_str(
+        "git_dirty",
+        "",
+        "\"true\" when the build's tree had uncommitted changes, \"false\" when clean, null when unknown",
+        rows.iter().map(|_| git_dirty().map(|d| d.to_string())),
+    )
+    .count(
+        "started_unix",
+        "s",
+        "when the turn that finished the replica started (seconds since 1970; a resumed replica began earlier); not deterministic",
+        rows.iter().map(|(i, _)| i.provenance.started_unix),
+    )
+    .count(
+        "ended_unix",
+        "s",
+        "when the replica's record was written (seconds since 1970); not deterministic",
+        rows.iter().map(|(i, _)| i.provenance.ended_unix),
+    )
+    .str(
+        "host",
+        "",
+        "host that finished the replica; not deterministic",
+        rows.iter().map(|(i, _)| i.provenance.host.as_str()),
+    )
+    .opt_str(
+        "slurm_job",
+        "",
+        "Slurm job id (of the array) that finished the replica, null outside Slurm",
+        rows.iter().map(|(i, _)| i.provenance.slurm_job.clone()),
+    )
+    .opt_str(
+        "slurm_task",
+        "",
+        "Slurm array task id, null outside an array",
+        rows.iter().map(|(i, _)| i.provenance.slurm_task.clone()),
+    )
     .str(
         "manifest_hash",
         "",
@@ -765,7 +838,8 @@ pub fn schema_pages() -> Vec<(&'static str, String)> {
          - Parquet key-value metadata: wetfoam.version, wetfoam.schema_version, wetfoam.run_id,\n\
            wetfoam.seed. The same facts are columns of `runs`, since metadata does not survive a\n\
            multi-file scan.\n\
-         - Determinism: every table but the `wall_seconds` column of `runs` is bit-identical for\n\
+         - Determinism: every table but the provenance columns of `runs` (`wall_seconds`,\n\
+           `started_unix`, `ended_unix`, `host`, `slurm_job`, `slurm_task`) is bit-identical for\n\
            the same parameters and seed, whether a replica ran at once or was stopped and resumed\n\
            from checkpoints (checkpoints/<run_id>.ckpt while it runs; they are not results).\n\nTables: timeseries, distributions, histograms, snapshots, runs (per replica, by `wetfoam run` and\n\
          `wetfoam sweep`); fits, local_slopes (by `wetfoam fit`); moduli, mechanics (by sweeps with a\n\

@@ -133,6 +133,7 @@ fn run_one(cx: &Shared, r: &Replica) -> Result<Turn, StoreError> {
         cache,
         reused,
     } = *cx;
+    let turn_started = crate::store::checkpoint::unix_now();
     if o.force {
         ds.remove_checkpoint(&r.run_id)?;
     }
@@ -169,6 +170,7 @@ fn run_one(cx: &Shared, r: &Replica) -> Result<Turn, StoreError> {
         Ended::Finished { out, seconds } => (out, seconds),
         Ended::Suspended { t_star } => return Ok(Turn::Suspended(t_star)),
     };
+    let provenance = tables::Provenance::here(turn_started);
     let info = tables::RunInfo {
         run_id: &r.run_id,
         params: &r.params,
@@ -176,6 +178,7 @@ fn run_one(cx: &Shared, r: &Replica) -> Result<Turn, StoreError> {
         sweep: &m.name,
         replica: r.replica,
         manifest_hash: &m.hash,
+        provenance: &provenance,
     };
     let mut parts = vec![
         tables::timeseries(&r.run_id, &out),

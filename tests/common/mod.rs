@@ -25,12 +25,21 @@ distribution_times = [0.0, 2.0]
 snapshot_times = [1.0]
 "#;
 
-/// The runs table without its wall-time column (the one machine-dependent column), as
-/// printable rows.
+/// The machine- and time-dependent columns of `runs` (not part of the deterministic data).
+pub const PROVENANCE: [&str; 6] = [
+    "wall_seconds",
+    "started_unix",
+    "ended_unix",
+    "host",
+    "slurm_job",
+    "slurm_task",
+];
+
+/// The runs table without its provenance columns, as printable rows.
 pub fn runs_rows(dir: &Path) -> Vec<String> {
     let b = wetfoam::store::dataset::read_all(&dir.join("runs.parquet")).unwrap();
     let keep: Vec<usize> = (0..b.num_columns())
-        .filter(|&i| b.schema().field(i).name() != "wall_seconds")
+        .filter(|&i| !PROVENANCE.contains(&b.schema().field(i).name().as_str()))
         .collect();
     let b = b.project(&keep).unwrap();
     (0..b.num_rows())
