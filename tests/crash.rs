@@ -80,15 +80,6 @@ fn assert_nothing_partial(out: &Path, run_ids: &[String]) {
     }
 }
 
-fn plan_ids(m: &Path) -> Vec<String> {
-    let (man, _) = wetfoam::sweep::manifest::load(m).unwrap();
-    wetfoam::sweep::expand::expand(&man)
-        .unwrap()
-        .into_iter()
-        .map(|r| r.run_id)
-        .collect()
-}
-
 fn assert_same_as(out: &Path, reference: &Path, n_replicas: usize) {
     assert!(
         common::part_files(out) == common::part_files(reference),
@@ -102,7 +93,7 @@ fn assert_same_as(out: &Path, reference: &Path, n_replicas: usize) {
 /// Kill −9 `trials` times at seeded random moments in `window` after each start, resuming each
 /// time; returns how many kills found a checkpoint to resume from on the next start.
 fn kill_chain(m: &Path, out: &Path, extra: &[&str], seed: u64, trials: usize, window: (u64, u64)) -> usize {
-    let ids = plan_ids(m);
+    let ids = common::plan_ids(m);
     let ds = Dataset::open(out);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut with_checkpoint = 0;
@@ -146,7 +137,7 @@ fn kill_9_at_random_moments_during_a_sweep_loses_nothing() {
     assert_same_as(&out, &reference, 8);
     let ds = Dataset::open(&out);
     assert!(
-        plan_ids(&m).iter().all(|id| !ds.checkpoint(id).exists()),
+        common::plan_ids(&m).iter().all(|id| !ds.checkpoint(id).exists()),
         "checkpoints outlive their replicas"
     );
 }
@@ -157,7 +148,7 @@ fn kill_9_at_random_moments_during_one_long_replica_resumes_from_checkpoints() {
     // the kills are placed on that scale, whatever the machine's speed
     let (m, reference) = setup("long-ref", LONG);
     let extra = ["--checkpoint-every", "0.1"];
-    let ckpt = Dataset::open(&reference).checkpoint(&plan_ids(&m)[0]);
+    let ckpt = Dataset::open(&reference).checkpoint(&common::plan_ids(&m)[0]);
     let t0 = Instant::now();
     let mut child = spawn(&m, &reference, &extra);
     while !ckpt.exists() && child.try_wait().unwrap().is_none() {
@@ -191,7 +182,7 @@ fn sigterm_checkpoints_exits_75_and_resumes_bit_identically() {
     let (m, reference) = setup("term-ref", LONG);
     common::sweep_ok(&m, &reference, &[]);
     let (_, out) = setup("term", LONG);
-    let ids = plan_ids(&m);
+    let ids = common::plan_ids(&m);
     let ds = Dataset::open(&out);
     let ckpt = ds.checkpoint(&ids[0]);
     let mut rng = ChaCha8Rng::seed_from_u64(3);
@@ -233,7 +224,7 @@ fn a_damaged_checkpoint_is_discarded_and_the_replica_rerun() {
     let (m, reference) = setup("bad-ref", SWEEP);
     common::sweep_ok(&m, &reference, &[]);
     let (_, out) = setup("bad", SWEEP);
-    let ids = plan_ids(&m);
+    let ids = common::plan_ids(&m);
     let ds = Dataset::create(&out).unwrap();
     std::fs::write(ds.checkpoint(&ids[0]), b"WETFOAM-CKPT but torn").unwrap();
     let o = common::sweep_output(&m, &out, &[]);
@@ -351,7 +342,7 @@ fn a_full_disk_is_a_clear_error_and_the_sweep_resumes_once_there_is_room() {
     let mnt = m.parent().unwrap().join("mnt");
     let Some(fs) = Tmpfs::mount(&mnt, "160k") else { return };
     let out = mnt.join("out");
-    let ids = plan_ids(&m);
+    let ids = common::plan_ids(&m);
     let o = common::sweep_output(&m, &out, &["--jobs", "1", "--checkpoint-every", "0.01"]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{err}");
@@ -448,5 +439,5 @@ fn a_full_disk_stops_a_long_running_replica_too() {
         "the sweep went on computing for {:?} after the disk filled",
         t0.elapsed()
     );
-    assert_nothing_partial(&out, &plan_ids(&m));
+    assert_nothing_partial(&out, &common::plan_ids(&m));
 }

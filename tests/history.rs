@@ -34,12 +34,7 @@ fn text(o: &Output) -> String {
 }
 
 fn plan(m: &Path) -> BTreeSet<String> {
-    let (man, _) = wetfoam::sweep::manifest::load(m).unwrap();
-    wetfoam::sweep::expand::expand(&man)
-        .unwrap()
-        .into_iter()
-        .map(|r| r.run_id)
-        .collect()
+    common::plan_ids(m).into_iter().collect()
 }
 
 /// The README's loading pattern: every `timeseries/*.parquet` inner-joined with runs.parquet

@@ -40,7 +40,11 @@ fn pins(d: Damping) -> bool {
 }
 
 /// A real particle-block solve A_pp x = rhs_p with the pinned dofs removed (their x = 0).
-fn solve_real(a: &Blocks, rhs: &[f64], pin: bool) -> Result<Vec<f64>, ModulusError> {
+/// The real particle block with the pinned dofs removed, the map old → new dof and the
+/// number of dofs kept.
+type Pinned = (SparseColMat<usize, f64>, Vec<usize>, usize);
+
+fn pinned_block(a: &Blocks, pin: bool) -> Result<Pinned, ModulusError> {
     let (map, m) = kept(a.n, pin);
     let trip: Vec<Triplet<usize, usize, f64>> =
         a.pp.iter()
@@ -49,6 +53,11 @@ fn solve_real(a: &Blocks, rhs: &[f64], pin: bool) -> Result<Vec<f64>, ModulusErr
             .collect();
     let mat = SparseColMat::<usize, f64>::try_new_from_triplets(m, m, &trip)
         .map_err(|e| ModulusError::Assembly(format!("{e:?}")))?;
+    Ok((mat, map, m))
+}
+
+fn solve_real(a: &Blocks, rhs: &[f64], pin: bool) -> Result<Vec<f64>, ModulusError> {
+    let (mat, map, m) = pinned_block(a, pin)?;
     let lu = mat.sp_lu().map_err(|e| ModulusError::Singular {
         omega: 0.0,
         msg: e.to_string(),
@@ -75,14 +84,7 @@ fn solve_real(a: &Blocks, rhs: &[f64], pin: bool) -> Result<Vec<f64>, ModulusErr
 /// factorisation exists (no negative or zero non-trivial eigenvalue). A saddle, which a
 /// force balance can also reach, fails it.
 pub fn is_stable_minimum(k: &Blocks) -> Result<bool, ModulusError> {
-    let (map, m) = kept(k.n, true);
-    let trip: Vec<Triplet<usize, usize, f64>> =
-        k.pp.iter()
-            .filter(|(r, c, _)| map[*r] != usize::MAX && map[*c] != usize::MAX)
-            .map(|&(r, c, v)| Triplet::new(map[r], map[c], v))
-            .collect();
-    let mat = SparseColMat::<usize, f64>::try_new_from_triplets(m, m, &trip)
-        .map_err(|e| ModulusError::Assembly(format!("{e:?}")))?;
+    let (mat, _, _) = pinned_block(k, true)?;
     Ok(mat.sp_cholesky(faer::Side::Lower).is_ok())
 }
 

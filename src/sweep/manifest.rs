@@ -625,11 +625,5 @@ pub fn load_with_sets(path: &std::path::Path, sets: &[String]) -> Result<(Manife
 
 /// Read and parse a manifest file.
 pub fn load(path: &std::path::Path) -> Result<(Manifest, String), ManifestError> {
-    let file = path.display().to_string();
-    let src = std::fs::read_to_string(path).map_err(|e| ManifestError {
-        file: file.clone(),
-        line: 0,
-        message: format!("cannot read: {e}"),
-    })?;
-    Ok((parse(&file, &src)?, src))
+    load_with_sets(path, &[])
 }

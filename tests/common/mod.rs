@@ -111,3 +111,13 @@ pub fn wait_output(child: std::process::Child, limit: std::time::Duration) -> st
     }
     child.wait_with_output().unwrap()
 }
+
+/// The run ids of a manifest's plan, in plan order.
+pub fn plan_ids(m: &Path) -> Vec<String> {
+    let (man, _) = wetfoam::sweep::manifest::load(m).unwrap();
+    wetfoam::sweep::expand::expand(&man)
+        .unwrap()
+        .into_iter()
+        .map(|r| r.run_id)
+        .collect()
+}
