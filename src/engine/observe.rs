@@ -327,7 +327,12 @@ impl Schedule {
         if self.n_log >= 2 && self.t_first > 0.0 && self.t_first < t_end {
             let (a, b) = (self.t_first.ln(), t_end.ln());
             for k in 0..self.n_log {
-                let t = (a + (b - a) * k as f64 / (self.n_log - 1) as f64).exp();
+                // the ends exactly as given: the last sample is at t_end, not 79.9999999999999
+                let t = match k {
+                    0 => self.t_first,
+                    k if k == self.n_log - 1 => t_end,
+                    k => (a + (b - a) * k as f64 / (self.n_log - 1) as f64).exp(),
+                };
                 times.push((t.min(t_end), false, false));
             }
         } else if self.n_log == 1 {
@@ -367,5 +372,22 @@ impl Schedule {
             }
         }
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The log-spaced times start and end exactly where asked: a reader's `t_star == 80`
+    /// finds the last sample.
+    #[test]
+    fn log_spaced_outputs_end_exactly_at_t_end() {
+        for t_end in [80.0, 100.0, 7.3, 1e4] {
+            let s = Schedule::default().stops(t_end);
+            assert_eq!(s.last().unwrap().t_star, t_end);
+            assert!(s.iter().any(|x| x.t_star == 1e-2));
+            assert!(s.windows(2).all(|w| w[0].t_star < w[1].t_star));
+        }
     }
 }
