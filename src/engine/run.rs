@@ -310,13 +310,9 @@ impl Coarsening {
             *self.stepper.stats(),
             force,
         )?;
-        let cp = crate::engine::gas::ContinuousPhase {
-            form: p.mean_field,
-            k: p.k_gas(),
-            kappa: p.kappa,
-            mean_radius: p.mean_radius,
-        };
-        s.exchange = exchange(&self.foam, &self.list.pairs, &cp, p.films);
+        // the same gas terms the dynamics integrates
+        let d = crate::engine::dynamics::Dynamics::from_params(p);
+        s.exchange = exchange(&self.foam, &self.list.pairs, &d.continuous, d.films);
         Ok(s)
     }
 
