@@ -131,6 +131,10 @@ fn every_figure_draws_its_data_and_the_fitted_lines_are_the_stored_fits() {
     }
     assert!(!figs.keys().any(|k| k.starts_with("moduli")));
     assert!(md.contains("8 planned, 8 done, 0 failed, 0 missing"), "{md}");
+    assert!(
+        html.contains("8 planned, 8 done, 0 failed, 0 missing"),
+        "the page opens with the same counts"
+    );
 
     // α against φ: one dot per grid point whose fitted α is finite, as in fits.parquet
     let fits = point_fits(&out);

@@ -97,6 +97,22 @@ fn across(
     out
 }
 
+/// At one κ, each grid point's replicas and their mean (and range) of `f` at every output
+/// time t* > 0 (log-time figures), with the point's colour index.
+type MeanCurve<'a> = (usize, Point, Vec<&'a Replica>, Vec<(f64, f64, f64, f64, usize)>);
+
+fn mean_curves<'a>(d: &'a Data, k: f64, f: impl Fn(&super::data::Series, usize) -> f64 + Copy) -> Vec<MeanCurve<'a>> {
+    d.points()
+        .into_iter()
+        .filter(|(p, _)| p.kappa == k)
+        .enumerate()
+        .map(|(i, (p, reps))| {
+            let pts = across(d, &reps, f).into_iter().filter(|q| q.0 > 0.0).collect();
+            (i, p, reps, pts)
+        })
+        .collect()
+}
+
 /// Mean curve as a line plus its replica band.
 fn curve(label: String, i: usize, pts: &[(f64, f64, f64, f64, usize)]) -> Vec<Series> {
     let mut band = Series::new(Kind::Band, None, color(i), pts.iter().map(|p| (p.0, p.1)).collect());
@@ -158,8 +174,7 @@ fn growth(d: &Data, which: &str) -> Vec<Outcome> {
     for (ki, k) in kappas(d).into_iter().enumerate() {
         let mut series = vec![];
         let mut notes = vec![];
-        for (i, (p, reps)) in d.points().into_iter().filter(|(p, _)| p.kappa == k).enumerate() {
-            let pts: Vec<_> = across(d, &reps, value).into_iter().filter(|p| p.0 > 0.0).collect();
+        for (i, p, reps, pts) in mean_curves(d, k, value) {
             series.extend(curve(format!("φ = {}", p.phi), i, &pts));
             let xy: Vec<(f64, f64)> = pts.iter().map(|p| (p.0, p.1)).collect();
             if let (Some(f), Some((lo, hi))) = (d.point_fit(quantity, &p), window(d, quantity, &reps))
@@ -476,7 +491,7 @@ fn divergence(d: &Data) -> Vec<Outcome> {
             series.push(Series::new(
                 Kind::Fit,
                 Some(format!("fit: φ_c = {:.4}, β = {:.2}", pc.value, beta.value)),
-                BLACK_RGB,
+                plotters::style::BLACK,
                 vec![
                     (lo, amp.value * lo.powf(-beta.value)),
                     (hi, amp.value * hi.powf(-beta.value)),
@@ -501,17 +516,11 @@ fn divergence(d: &Data) -> Vec<Outcome> {
     out
 }
 
-const BLACK_RGB: plotters::style::RGBColor = plotters::style::RGBColor(0, 0, 0);
-
 fn coordination(d: &Data) -> Vec<Outcome> {
     let mut out = vec![];
     for (ki, k) in kappas(d).into_iter().enumerate() {
         let mut series = vec![];
-        for (i, (p, reps)) in d.points().into_iter().filter(|(p, _)| p.kappa == k).enumerate() {
-            let pts: Vec<_> = across(d, &reps, |s, i| s.z[i] - 4.0)
-                .into_iter()
-                .filter(|p| p.0 > 0.0)
-                .collect();
+        for (i, p, _, pts) in mean_curves(d, k, |s, i| s.z[i] - 4.0) {
             series.extend(curve(format!("φ = {}", p.phi), i, &pts));
         }
         out.push(drawn(
@@ -534,11 +543,7 @@ fn channels(d: &Data) -> Vec<Outcome> {
     let mut out = vec![];
     for (ki, k) in kappas(d).into_iter().enumerate().filter(|(_, k)| *k > 0.0) {
         let mut series = vec![];
-        for (i, (p, reps)) in d.points().into_iter().filter(|(p, _)| p.kappa == k).enumerate() {
-            let pts: Vec<_> = across(d, &reps, |s, i| s.continuous[i] / s.film[i])
-                .into_iter()
-                .filter(|p| p.0 > 0.0)
-                .collect();
+        for (i, p, _, pts) in mean_curves(d, k, |s, i| s.continuous[i] / s.film[i]) {
             series.extend(curve(format!("φ = {}", p.phi), i, &pts));
         }
         out.push(drawn(
@@ -820,7 +825,7 @@ pub fn all(d: &Data) -> Vec<Outcome> {
     out
 }
 
-/// Points whose replicas' parameters the page should state once.
+/// A grid point's parameters in full, for the summary's list of points.
 pub fn describe(p: &Point) -> String {
     format!(
         "φ = {}, κ = {}, N = {}, ε_K = {}, {}",

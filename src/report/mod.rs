@@ -164,45 +164,40 @@ pub fn write(dir: &Path, out: &Path, plan: &PlanStatus) -> Result<Written, Strin
         .sum();
     let points = d.points();
 
-    let mut md = String::new();
-    let _ = writeln!(
-        md,
-        "# wetfoam report: {}\n",
-        if plan.sweep.is_empty() {
-            dir.display().to_string()
-        } else {
-            plan.sweep.clone()
-        }
-    );
-    let _ = writeln!(
-        md,
-        "- grid points: {}\n- replicas: {} planned, {done} done, {} failed, {} missing{}\n- engine time used: {:.1} h ({:.0} s)",
+    // what both the page and summary.md open with
+    let title = if plan.sweep.is_empty() {
+        dir.display().to_string()
+    } else {
+        plan.sweep.clone()
+    };
+    let orphans = if plan.orphans > 0 {
+        format!(" ({} orphans of earlier manifests left out)", plan.orphans)
+    } else {
+        String::new()
+    };
+    let counts = format!(
+        "{} grid points · replicas: {} planned, {done} done, {} failed, {} missing{orphans} · engine time used: {:.1} h ({:.0} s)",
         points.len(),
         plan.planned.max(d.replicas.len()),
         failed.len(),
         plan.missing,
-        if plan.orphans > 0 {
-            format!(" ({} orphans of earlier manifests left out)", plan.orphans)
-        } else {
-            String::new()
-        },
         wall / 3600.0,
         wall
     );
+    let failures: Vec<String> = failed
+        .iter()
+        .map(|r| format!("{} ({}, replica {}): {}", r.run_id, r.point.label(), r.replica, r.error))
+        .collect();
+
+    let mut md = String::new();
+    let _ = writeln!(md, "# wetfoam report: {title}\n\n{counts}\n");
     for (p, reps) in &points {
         let _ = writeln!(md, "- {}: {} replicas", figures::describe(p), reps.len());
     }
-    if !failed.is_empty() {
+    if !failures.is_empty() {
         let _ = writeln!(md, "\n## Failed replicas\n");
-        for r in &failed {
-            let _ = writeln!(
-                md,
-                "- {} ({}, replica {}): {}",
-                r.run_id,
-                r.point.label(),
-                r.replica,
-                r.error
-            );
+        for f in &failures {
+            let _ = writeln!(md, "- {f}");
         }
     }
     let _ = writeln!(md, "\n## Warnings\n");
@@ -242,38 +237,18 @@ pub fn write(dir: &Path, out: &Path, plan: &PlanStatus) -> Result<Written, Strin
     let _ = write!(
         html,
         "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>wetfoam report: {}</title>\n<style>\nbody{{font-family:sans-serif;margin:1.5em;max-width:1400px;color:#222}}\nfigure{{display:inline-block;vertical-align:top;margin:0 1em 1.5em 0;width:620px}}\nfigure.pic{{width:300px}}\nfigcaption{{font-size:0.85em;color:#444}}\ntable{{border-collapse:collapse;font-size:0.85em}}td,th{{border:1px solid #ccc;padding:2px 6px;text-align:left}}\n.warn{{color:#8a4b00}}\n</style></head><body>\n",
-        escape(&plan.sweep)
+        escape(&title)
     );
     let _ = writeln!(
         html,
-        "<h1>wetfoam report: {}</h1>",
-        escape(if plan.sweep.is_empty() { "results" } else { &plan.sweep })
+        "<h1>wetfoam report: {}</h1>\n<p>{}</p>",
+        escape(&title),
+        escape(&counts)
     );
-    let _ = writeln!(
-        html,
-        "<p>{} grid points · {} replicas planned · {done} done · {} failed · {} missing{} · engine time {:.1} h</p>",
-        points.len(),
-        plan.planned.max(d.replicas.len()),
-        failed.len(),
-        plan.missing,
-        if plan.orphans > 0 {
-            format!(" · {} orphans left out", plan.orphans)
-        } else {
-            String::new()
-        },
-        wall / 3600.0
-    );
-    if !failed.is_empty() {
+    if !failures.is_empty() {
         let _ = writeln!(html, "<h2>Failed replicas</h2><ul>");
-        for r in &failed {
-            let _ = writeln!(
-                html,
-                "<li>{} ({}, replica {}): {}</li>",
-                r.run_id,
-                escape(&r.point.label()),
-                r.replica,
-                escape(&r.error)
-            );
+        for f in &failures {
+            let _ = writeln!(html, "<li>{}</li>", escape(f));
         }
         let _ = writeln!(html, "</ul>");
     }

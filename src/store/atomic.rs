@@ -46,3 +46,11 @@ pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<(), StoreError> {
         std::io::Write::write_all(f, bytes).map_err(io_error(tmp))
     })
 }
+
+/// Remove a file if it is there (absent is fine).
+pub fn remove_if_present(path: &Path) -> Result<(), StoreError> {
+    match std::fs::remove_file(path) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(io_error(path)(e)),
+        _ => Ok(()),
+    }
+}

@@ -66,10 +66,7 @@ pub fn write<T: Serialize>(path: &Path, header: &Header, state: &T) -> Result<()
 
 /// Remove a checkpoint that has served (absent is fine).
 pub fn remove(path: &Path) -> Result<(), StoreError> {
-    match std::fs::remove_file(path) {
-        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(super::atomic::io_error(path)(e)),
-        _ => Ok(()),
-    }
+    super::atomic::remove_if_present(path)
 }
 
 fn verified(path: &Path) -> Result<Vec<u8>, CheckpointError> {

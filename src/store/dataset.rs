@@ -205,10 +205,9 @@ impl Dataset {
         let mut n = 0;
         let files = PART_DIRS.map(|sub| self.part(sub, run_id));
         for p in files.iter().chain([&self.checkpoint(run_id)]) {
-            match std::fs::remove_file(p) {
-                Ok(()) => n += 1,
-                Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
-                Err(e) => return Err(io(p)(e)),
+            if p.exists() {
+                super::atomic::remove_if_present(p)?;
+                n += 1;
             }
         }
         Ok(n)
@@ -330,7 +329,7 @@ impl Dataset {
         let assembled = self.dir.join("runs.parquet");
         let Some(first) = batches.first() else {
             // none of the plan is complete: an earlier runs.parquet would describe other replicas
-            super::checkpoint::remove(&assembled)?;
+            super::atomic::remove_if_present(&assembled)?;
             return Ok(0);
         };
         let schema = first.schema();
