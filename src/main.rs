@@ -1,10 +1,24 @@
-//! wetfoam: the command-line front of the library. Exit codes: 0 success, 1 error,
-//! 3 a run or sweep that failed (or is incomplete, for `status`), 4 a check that found moved fits,
-//! 75 a sweep stopped by SIGTERM/SIGINT after checkpointing (rerun to resume).
+//! wetfoam: the command-line front of the library. Exit statuses are the variants of [`Exit`].
 
 use clap::{Parser, Subcommand};
 
 mod cli;
+
+/// Every exit status of the command line, in one place (README and `sweep --help` list them).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(i32)]
+pub enum Exit {
+    /// Everything that was asked for is done.
+    Success = 0,
+    /// An error; the message is on stderr. Also clap's status for a bad command line is 2.
+    Error = 1,
+    /// A run or some replicas of a sweep failed, or (`status`, `merge`) the plan is not complete.
+    Incomplete = 3,
+    /// `check` found fits that moved beyond their tolerance.
+    Moved = 4,
+    /// Stopped by SIGTERM/SIGINT after checkpointing: rerun the same command to resume.
+    Checkpointed = wetfoam::sweep::checkpointed::EXIT_CHECKPOINTED,
+}
 
 #[derive(Parser, Debug)]
 #[command(
@@ -65,16 +79,16 @@ fn main() {
         Command::Schema(a) => cli::schema::main(a),
     };
     match result {
-        Ok(code) => std::process::exit(code),
+        Ok(code) => std::process::exit(code as i32),
         Err(e) => {
             // a closed pipe (`wetfoam plan … | head`) is not an error
             if e.downcast_ref::<std::io::Error>()
                 .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
             {
-                std::process::exit(0);
+                std::process::exit(Exit::Success as i32);
             }
             eprintln!("error: {e:#}");
-            std::process::exit(1);
+            std::process::exit(Exit::Error as i32);
         }
     }
 }

@@ -1,5 +1,6 @@
 //! `wetfoam bench`: figures for the engine's hot paths, on one core (the engine is serial).
 
+use crate::Exit;
 use anyhow::Result;
 use clap::Args;
 use rand::SeedableRng;
@@ -44,7 +45,7 @@ pub struct BenchArgs {
     pub span: f64,
 }
 
-pub fn main(a: BenchArgs) -> Result<i32> {
+pub fn main(a: BenchArgs) -> Result<Exit> {
     if let Some(sizes) = &a.mechanics {
         return mechanics(sizes);
     }
@@ -59,7 +60,7 @@ pub fn main(a: BenchArgs) -> Result<i32> {
         }
         coarsening(n, a.coarsening_steps, !a.skip_preparation && !a.only_coarsening)?;
     }
-    Ok(0)
+    Ok(Exit::Success)
 }
 
 /// The reference workload: Gaussian radii mean 1 sd 0.21, random positions at φ = 0.90,
@@ -168,7 +169,7 @@ fn coarsening(n: usize, steps: usize, time_preparation: bool) -> Result<()> {
 
 /// Seconds, accepted steps and relaxation iterations per unit t* in both dynamics modes,
 /// from one FIRE-prepared packing per state, after the same warm-up.
-fn per_t_star(sizes: &[usize], span: f64) -> Result<i32> {
+fn per_t_star(sizes: &[usize], span: f64) -> Result<Exit> {
     use wetfoam::engine::observe::Schedule;
     use wetfoam::engine::params::DynamicsMode;
     use wetfoam::engine::run::{Coarsening, Control, Outcome};
@@ -244,7 +245,7 @@ fn per_t_star(sizes: &[usize], span: f64) -> Result<i32> {
             }
         }
     }
-    Ok(0)
+    Ok(Exit::Success)
 }
 
 /// Accepted steps and relaxation iterations recorded after t* = `t0` (each sample carries
@@ -258,7 +259,7 @@ fn warm_up_excluded(samples: &[wetfoam::engine::observe::Sample], t0: f64) -> (u
 
 /// G*(ω) at 64 frequencies (contact damping, sparse Schur complement) on FIRE-prepared
 /// packings at φ = 0.90, and the dense mode sums for the smallest.
-fn mechanics(sizes: &[usize]) -> Result<i32> {
+fn mechanics(sizes: &[usize]) -> Result<Exit> {
     use wetfoam::mechanics::backbone::Backbone;
     use wetfoam::mechanics::matrices::{Damping, damping, stiffness};
     use wetfoam::mechanics::modes::Modes;
@@ -306,5 +307,5 @@ fn mechanics(sizes: &[usize]) -> Result<i32> {
             );
         }
     }
-    Ok(0)
+    Ok(Exit::Success)
 }

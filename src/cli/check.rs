@@ -1,5 +1,6 @@
 //! `wetfoam check`: compare a results directory's fits with a stored reference.
 
+use crate::Exit;
 use anyhow::{Context, Result};
 use clap::Args;
 use std::path::PathBuf;
@@ -23,7 +24,7 @@ pub struct CheckArgs {
     pub censoring: super::fit::CensoringArg,
 }
 
-pub fn main(a: CheckArgs) -> Result<i32> {
+pub fn main(a: CheckArgs) -> Result<Exit> {
     let text = std::fs::read_to_string(&a.against).with_context(|| format!("cannot read {}", a.against.display()))?;
     let r: reference::Reference =
         toml::from_str(&text).with_context(|| format!("{} is not a reference file", a.against.display()))?;
@@ -53,5 +54,5 @@ pub fn main(a: CheckArgs) -> Result<i32> {
         diffs.len(),
         a.against.display()
     );
-    Ok(if moved == 0 { 0 } else { 4 })
+    Ok(if moved == 0 { Exit::Success } else { Exit::Moved })
 }

@@ -2,6 +2,7 @@
 //! no longer plans (orphans) or that failed, listing them first; nothing is removed
 //! without `--yes`.
 
+use crate::Exit;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use std::path::PathBuf;
@@ -28,7 +29,7 @@ pub struct CleanArgs {
     pub yes: bool,
 }
 
-pub fn main(a: CleanArgs) -> Result<i32> {
+pub fn main(a: CleanArgs) -> Result<Exit> {
     if !a.orphans && !a.failed {
         bail!("say what to clean: --orphans, --failed or both");
     }
@@ -66,7 +67,7 @@ pub fn main(a: CleanArgs) -> Result<i32> {
             victims.len(),
             a.dir.display()
         );
-        return Ok(0);
+        return Ok(Exit::Success);
     }
     let mut files = 0;
     for (id, _) in &victims {
@@ -78,5 +79,5 @@ pub fn main(a: CleanArgs) -> Result<i32> {
         victims.len(),
         a.dir.display()
     );
-    Ok(0)
+    Ok(Exit::Success)
 }

@@ -1,5 +1,6 @@
 //! `wetfoam fit`: α, τ_c, z crossings and the jamming divergence from a results directory.
 
+use crate::Exit;
 use anyhow::{Context, Result};
 use clap::Args;
 use std::path::PathBuf;
@@ -97,7 +98,7 @@ pub fn print_rows(rows: &[wetfoam::fit::FitRow]) {
     }
 }
 
-pub fn main(a: FitArgs) -> Result<i32> {
+pub fn main(a: FitArgs) -> Result<Exit> {
     let (rows, slopes) = fit_directory(&a.dir, a.bootstrap, a.seed, a.phi_c, a.censoring.rule())
         .map_err(anyhow::Error::msg)
         .with_context(|| format!("cannot fit {}", a.dir.display()))?;
@@ -138,5 +139,5 @@ pub fn main(a: FitArgs) -> Result<i32> {
             path.display()
         );
     }
-    Ok(0)
+    Ok(Exit::Success)
 }

@@ -1,5 +1,6 @@
 //! `wetfoam merge`: the merge step of a sharded sweep (manifest copy and runs table).
 
+use crate::Exit;
 use anyhow::Result;
 use clap::Args;
 use std::path::PathBuf;
@@ -16,12 +17,12 @@ pub struct MergeArgs {
     pub out: Option<PathBuf>,
 }
 
-pub fn main(a: MergeArgs) -> Result<i32> {
+pub fn main(a: MergeArgs) -> Result<Exit> {
     let (m, src) = manifest::load(&a.manifest)?;
     let plan = expand::expand(&m)?;
     let out = a.out.unwrap_or_else(|| PathBuf::from("results").join(&m.name));
     // not while a local sweep (or another merge) works in the directory
-    wetfoam::store::dataset::Dataset::open(&out)
+    Dataset::open(&out)
         .ownership(&m.name)
         .map_err(|e| anyhow::anyhow!("{e}: merge refuses it"))?;
     let _lock = if out.is_dir() {
@@ -41,5 +42,9 @@ pub fn main(a: MergeArgs) -> Result<i32> {
         plan.len(),
         out.display()
     );
-    Ok(if done == plan.len() { 0 } else { 3 })
+    Ok(if done == plan.len() {
+        Exit::Success
+    } else {
+        Exit::Incomplete
+    })
 }

@@ -1,5 +1,6 @@
 //! `wetfoam moduli`: the complex shear modulus G*(ω) of one saved snapshot.
 
+use crate::Exit;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use std::path::PathBuf;
@@ -44,7 +45,7 @@ pub enum DampingArg {
     MeanField,
 }
 
-pub fn main(a: ModuliArgs) -> Result<i32> {
+pub fn main(a: ModuliArgs) -> Result<Exit> {
     if !(a.omega_from > 0.0 && a.omega_to >= a.omega_from && a.n_omega >= 1 && a.b > 0.0) {
         bail!("expected 0 < --omega-from <= --omega-to, --n-omega >= 1 and --b > 0");
     }
@@ -132,5 +133,5 @@ pub fn main(a: ModuliArgs) -> Result<i32> {
     for (w, g) in res.omegas.iter().zip(&res.g) {
         println!("{w:>14.6e} {:>14.6e} {:>14.6e}", g.re, g.im);
     }
-    Ok(0)
+    Ok(Exit::Success)
 }

@@ -1,5 +1,6 @@
 //! `wetfoam plan`: the replicas a manifest expands into, without running anything.
 
+use crate::Exit;
 use anyhow::Result;
 use clap::Args;
 use std::io::Write;
@@ -25,7 +26,7 @@ pub struct PlanArgs {
     pub set: Vec<String>,
 }
 
-pub fn main(a: PlanArgs) -> Result<i32> {
+pub fn main(a: PlanArgs) -> Result<Exit> {
     let (m, _) = manifest::load_with_sets(&a.manifest, &a.set)?;
     let plan = expand::expand(&m)?;
     let points = expand::points(&m);
@@ -81,5 +82,5 @@ pub fn main(a: PlanArgs) -> Result<i32> {
         }
     }
     out.flush()?;
-    Ok(0)
+    Ok(Exit::Success)
 }

@@ -1,6 +1,7 @@
 //! `wetfoam report`: the morning report of a results directory (index.html with the
 //! paper's figures as inline SVG, and summary.md).
 
+use crate::Exit;
 use anyhow::{Result, bail};
 use clap::Args;
 use std::io::Write;
@@ -22,7 +23,7 @@ pub struct ReportArgs {
     pub out: Option<PathBuf>,
 }
 
-pub fn main(a: ReportArgs) -> Result<i32> {
+pub fn main(a: ReportArgs) -> Result<Exit> {
     if !a.dir.join("runs.parquet").exists() {
         bail!(
             "{} has no runs.parquet: not a results directory, or no replica is complete yet",
@@ -58,5 +59,5 @@ pub fn main(a: ReportArgs) -> Result<i32> {
     for line in &w.warnings {
         writeln!(so, "  {line}")?;
     }
-    Ok(0)
+    Ok(Exit::Success)
 }

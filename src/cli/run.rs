@@ -1,5 +1,6 @@
 //! `wetfoam run`: one replica, prepared and coarsened, written as Parquet.
 
+use crate::Exit;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use std::path::PathBuf;
@@ -118,7 +119,7 @@ fn refuse_out(out: &std::path::Path, force: bool) -> Option<String> {
     }
     let foreign: Vec<&String> = names
         .iter()
-        .filter(|n| !RUN_FILES.contains(&n.as_str()) && !n.ends_with(wetfoam::store::atomic::TEMPORARY_SUFFIX))
+        .filter(|n| !RUN_FILES.contains(&n.as_str()) && !n.ends_with(store::atomic::TEMPORARY_SUFFIX))
         .collect();
     if let Some(f) = foreign.first() {
         return Some(format!("{} holds files wetfoam does not write ({f}…)", out.display()));
@@ -208,7 +209,7 @@ impl RunArgs {
     }
 }
 
-pub fn main(a: RunArgs) -> Result<i32> {
+pub fn main(a: RunArgs) -> Result<Exit> {
     // first, so that a signal arriving at once is already a checkpointed stop
     let stop = super::stop_flag()?;
     let every = super::checkpoint_period(a.checkpoint_every)?;
@@ -229,7 +230,7 @@ pub fn main(a: RunArgs) -> Result<i32> {
         p.n, p.phi, p.kappa, p.eps_k, p.t_end
     );
     let started = Instant::now();
-    let turn_started = wetfoam::store::checkpoint::unix_now();
+    let turn_started = store::checkpoint::unix_now();
     let quiet = a.quiet;
     let mut r0 = f64::NAN;
     let mut progress = |s: &wetfoam::engine::observe::Sample| {
@@ -267,7 +268,7 @@ pub fn main(a: RunArgs) -> Result<i32> {
                 "run {id} stopped by a signal at t* = {t_star:.6}; checkpoint {} (run the same command to resume)",
                 ckpt.display()
             );
-            return Ok(wetfoam::sweep::checkpointed::EXIT_CHECKPOINTED);
+            return Ok(Exit::Checkpointed);
         }
     };
     let md = vec![
@@ -298,7 +299,7 @@ pub fn main(a: RunArgs) -> Result<i32> {
     }
     std::fs::write(a.out.join("params.toml"), toml::to_string(&p)?)?;
     // the results are written: the checkpoint has served
-    wetfoam::store::checkpoint::remove(&ckpt)?;
+    store::checkpoint::remove(&ckpt)?;
     let (first, last) = (out.samples.first(), out.samples.last());
     println!(
         "run {id} ended by {} at t* = {:.4} after {:.1} s",
@@ -356,7 +357,7 @@ pub fn main(a: RunArgs) -> Result<i32> {
     println!("  output         {}", a.out.display());
     if let End::Failed(e) = &out.end {
         eprintln!("error: the run failed: {e}");
-        return Ok(3);
+        return Ok(Exit::Incomplete);
     }
-    Ok(0)
+    Ok(Exit::Success)
 }

@@ -1,5 +1,6 @@
 //! `wetfoam schema`: print (or write) the published description of every table.
 
+use crate::Exit;
 use anyhow::Result;
 use clap::Args;
 use std::path::PathBuf;
@@ -11,7 +12,7 @@ pub struct SchemaArgs {
     pub write: Option<PathBuf>,
 }
 
-pub fn main(a: SchemaArgs) -> Result<i32> {
+pub fn main(a: SchemaArgs) -> Result<Exit> {
     let pages = wetfoam::store::tables::schema_pages();
     match a.write {
         Some(dir) => {
@@ -26,5 +27,5 @@ pub fn main(a: SchemaArgs) -> Result<i32> {
             }
         }
     }
-    Ok(0)
+    Ok(Exit::Success)
 }

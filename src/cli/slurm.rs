@@ -1,6 +1,7 @@
 //! `wetfoam slurm`: sbatch scripts for a sweep (a job array of shards and a dependent merge
 //! and fit job), and optionally their submission.
 
+use crate::Exit;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use std::path::PathBuf;
@@ -57,7 +58,7 @@ pub struct SlurmArgs {
     pub submit: bool,
 }
 
-pub fn main(a: SlurmArgs) -> Result<i32> {
+pub fn main(a: SlurmArgs) -> Result<Exit> {
     let (m, src) = manifest::load(&a.manifest)?;
     let plan = expand::expand(&m)?;
     let out = a.out.unwrap_or_else(|| PathBuf::from("results").join(&m.name));
@@ -108,7 +109,7 @@ pub fn main(a: SlurmArgs) -> Result<i32> {
             "submit with: wetfoam slurm {} --submit (or sbatch them, the merge with --dependency=afterok:<array id>)",
             a.manifest.display()
         );
-        return Ok(0);
+        return Ok(Exit::Success);
     }
     let sbatch = |args: &[&str]| -> Result<String> {
         let o = Command::new("sbatch")
@@ -132,5 +133,5 @@ pub fn main(a: SlurmArgs) -> Result<i32> {
         pm.to_str().context("non-UTF-8 path")?,
     ])?;
     println!("submitted array job {array_id} and merge job {merge_id}");
-    Ok(0)
+    Ok(Exit::Success)
 }

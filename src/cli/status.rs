@@ -3,6 +3,7 @@
 //! left; `--json` gives the same as one JSON object. It works on a Slurm sweep from
 //! submission on (`wetfoam slurm` writes the manifest), before `merge`.
 
+use crate::Exit;
 use anyhow::{Context, Result};
 use clap::Args;
 use serde::Serialize;
@@ -124,9 +125,13 @@ fn collect(a: &StatusArgs) -> Result<Status> {
     })
 }
 
-pub fn main(a: StatusArgs) -> Result<i32> {
+pub fn main(a: StatusArgs) -> Result<Exit> {
     let s = collect(&a)?;
-    let code = if s.totals.done == s.planned { 0 } else { 3 };
+    let code = if s.totals.done == s.planned {
+        Exit::Success
+    } else {
+        Exit::Incomplete
+    };
     if a.json {
         println!("{}", serde_json::to_string_pretty(&s)?);
         return Ok(code);

@@ -1,5 +1,6 @@
 //! `wetfoam sweep`: run every replica of a manifest that is not complete yet.
 
+use crate::Exit;
 use anyhow::{Context, Result};
 use clap::Args;
 use std::path::PathBuf;
@@ -58,7 +59,7 @@ pub struct SweepArgs {
     pub quiet: bool,
 }
 
-pub fn main(a: SweepArgs) -> Result<i32> {
+pub fn main(a: SweepArgs) -> Result<Exit> {
     // first, so that a signal arriving at once is already a checkpointed stop
     let stop = super::stop_flag()?;
     let (m, src) = manifest::load_with_sets(&a.manifest, &a.set)?;
@@ -146,18 +147,22 @@ pub fn main(a: SweepArgs) -> Result<i32> {
         for (id, t_star) in &r.suspended {
             println!("  checkpointed {id} at t* = {t_star:.6}");
         }
-        return Ok(wetfoam::sweep::checkpointed::EXIT_CHECKPOINTED);
+        return Ok(Exit::Checkpointed);
     }
     if left_failed > 0 {
         println!(
             "  {left_failed} failed replicas left as they are (--skip-failed); `wetfoam clean --failed` removes them"
         );
     }
-    Ok(if r.failed.is_empty() && left_failed == 0 { 0 } else { 3 })
+    Ok(if r.failed.is_empty() && left_failed == 0 {
+        Exit::Success
+    } else {
+        Exit::Incomplete
+    })
 }
 
 /// `--dry-run`: what would run, against the directory as it is, and the time it would take.
-fn dry_run(m: &manifest::Manifest, plan: &[expand::Replica], o: &exec::Options) -> Result<i32> {
+fn dry_run(m: &manifest::Manifest, plan: &[expand::Replica], o: &exec::Options) -> Result<Exit> {
     use wetfoam::store::dataset::{Dataset, PartState};
     use wetfoam::sweep::select::{REFERENCE_SECONDS_PER_COST, calibrate, duration, wall_seconds};
     let ds = Dataset::open(&o.out);
@@ -197,5 +202,5 @@ fn dry_run(m: &manifest::Manifest, plan: &[expand::Replica], o: &exec::Options) 
         o.jobs,
         duration(wall_seconds(&todo, rate, o.jobs))
     );
-    Ok(0)
+    Ok(Exit::Success)
 }

@@ -311,7 +311,7 @@ impl Coarsening {
             force,
         )?;
         // the same gas terms the dynamics integrates
-        let d = crate::engine::dynamics::Dynamics::from_params(p);
+        let d = Dynamics::from_params(p);
         s.exchange = exchange(&self.foam, &self.list.pairs, &d.continuous, d.films);
         Ok(s)
     }

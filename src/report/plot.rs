@@ -179,7 +179,7 @@ type Area<'a> = DrawingArea<SVGBackend<'a>, plotters::coord::Shift>;
 
 fn draw(
     c: &Chart,
-    root: &Area,
+    root: &Area<'_>,
     (xr, yr): (std::ops::Range<f64>, std::ops::Range<f64>),
 ) -> Result<(), Box<dyn std::error::Error>> {
     root.fill(&WHITE)?;

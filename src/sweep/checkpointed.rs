@@ -46,7 +46,7 @@ pub(crate) fn program() -> String {
 
 /// The state to resume from, if a usable checkpoint exists; one that cannot be used is
 /// removed, and `discard` told why.
-fn resumable(c: &Checkpointing, spec: &str, discard: &mut dyn FnMut(String)) -> Option<Coarsening> {
+fn resumable(c: &Checkpointing<'_>, spec: &str, discard: &mut dyn FnMut(String)) -> Option<Coarsening> {
     if !c.path.exists() {
         return None;
     }
@@ -81,7 +81,7 @@ fn resumable(c: &Checkpointing, spec: &str, discard: &mut dyn FnMut(String)) -> 
 pub fn run_checkpointed(
     p: &ModelParams,
     schedule: &Schedule,
-    c: &Checkpointing,
+    c: &Checkpointing<'_>,
     fresh: &mut dyn FnMut() -> Result<Option<Coarsening>, StoreError>,
     progress: &mut dyn FnMut(&Sample),
     log: &dyn Fn(String),

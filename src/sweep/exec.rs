@@ -122,7 +122,7 @@ struct Shared<'a> {
 
 /// Run one replica (from its checkpoint if it has one) and write it; Err only when the
 /// store fails.
-fn run_one(cx: &Shared, r: &Replica) -> Result<Turn, StoreError> {
+fn run_one(cx: &Shared<'_>, r: &Replica) -> Result<Turn, StoreError> {
     let Shared {
         m,
         ds,
