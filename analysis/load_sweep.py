@@ -49,5 +49,5 @@ for name in ["distributions", "histograms", "snapshots"]:
 if (d / "fits.parquet").exists():
     fits = pl.read_parquet(d / "fits.parquet")
     assert fits.height > 0
-    print(fits.filter((pl.col("run_id") == "") & (pl.col("quantity") == "alpha")).select("phi", "kappa", "value", "stderr", "note"))
+    print(fits.filter(pl.col("run_id").is_null() & (pl.col("quantity") == "alpha")).select("phi", "kappa", "value", "stderr", "note"))
 print(last_pl)

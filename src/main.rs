@@ -92,3 +92,29 @@ fn main() {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::Cli;
+    use clap::CommandFactory;
+
+    /// Every subcommand and every flag or argument of every subcommand has a description in
+    /// `--help` (clap's own consistency checks run too).
+    #[test]
+    fn every_flag_has_a_description() {
+        let cli = Cli::command();
+        cli.clone().debug_assert();
+        let mut missing = vec![];
+        for sub in cli.get_subcommands() {
+            if sub.get_about().is_none() {
+                missing.push(format!("wetfoam {}", sub.get_name()));
+            }
+            for arg in sub.get_arguments().filter(|a| !matches!(a.get_id().as_str(), "help" | "version")) {
+                if arg.get_help().is_none() && arg.get_long_help().is_none() {
+                    missing.push(format!("wetfoam {} {}", sub.get_name(), arg.get_id()));
+                }
+            }
+        }
+        assert!(missing.is_empty(), "no description in --help: {missing:?}");
+    }
+}

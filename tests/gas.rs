@@ -15,7 +15,7 @@ use wetfoam::engine::space::PeriodicBox;
 
 fn rates(p: &ModelParams, foam: &Foam) -> Vec<f64> {
     let dy = Dynamics::from_params(p);
-    let mut list = NeighbourList::new(p.skin * p.mean_radius);
+    let mut list = NeighbourList::new(p.skin_length());
     list.build(&foam.pos, &foam.radius, &foam.bx).unwrap();
     let n = foam.len();
     let (mut v, mut dv, mut sc) = (vec![[0.0; 2]; n], vec![0.0; n], Default::default());

@@ -61,7 +61,7 @@ fn global_error_scales_like_a_second_order_scheme() {
 fn check_list_along_run(p: &ModelParams, steps: usize) -> (usize, u64) {
     let (mut foam, _) = prepare(p).unwrap();
     let dy = Dynamics::from_params(p);
-    let mut list = NeighbourList::new(p.skin * p.mean_radius);
+    let mut list = NeighbourList::new(p.skin_length());
     let mut heun = Heun::new(p.relax_dt, p.tol);
     let mut map = vec![];
     let mut new_contacts = 0;

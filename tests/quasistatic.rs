@@ -115,7 +115,7 @@ fn the_gas_step_is_second_order_on_a_smooth_path() {
         ..ModelParams::default()
     };
     let gas = gas_rates(&p);
-    let mut list = NeighbourList::new(p.skin * p.mean_radius);
+    let mut list = NeighbourList::new(p.skin_length());
     let fire = Fire {
         ftol: p.force_tol,
         ..Fire::default()
@@ -123,7 +123,7 @@ fn the_gas_step_is_second_order_on_a_smooth_path() {
     fire.minimize(r0, &mut foam, &mut list).unwrap();
     // the state after one step of h, or after 64 steps of h/64 (the reference)
     let advance = |h: f64, steps: usize| {
-        let (mut f, mut l) = (foam.clone(), NeighbourList::new(p.skin * p.mean_radius));
+        let (mut f, mut l) = (foam.clone(), NeighbourList::new(p.skin_length()));
         let mut q = Quasistatic::new(&p);
         for _ in 0..steps {
             q.h = h;

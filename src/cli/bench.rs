@@ -139,7 +139,7 @@ fn coarsening(n: usize, steps: usize, time_preparation: bool) -> Result<()> {
         fire_s, prep.relax.iterations
     );
     let dy = Dynamics::from_params(&p);
-    let mut list = NeighbourList::new(p.skin * p.mean_radius);
+    let mut list = NeighbourList::new(p.skin_length());
     let mut heun = Heun::new(p.relax_dt, p.tol);
     let mut map = Vec::new();
     let mut step = |foam: &mut wetfoam::engine::foam::Foam, heun: &mut Heun, list: &mut NeighbourList| -> Result<()> {
@@ -275,7 +275,7 @@ fn mechanics(sizes: &[usize]) -> Result<Exit> {
             ..ModelParams::default()
         };
         let (foam, _) = prepare(&p)?;
-        let (bb, _) = Backbone::of(&foam, p.mean_radius, p.skin * p.mean_radius, p.contact_tol, 1e-10)?;
+        let (bb, _) = Backbone::of(&foam, p.mean_radius, p.skin_length(), p.contact_tol, wetfoam::engine::minimize::FIRE_FTOL)?;
         let t = Instant::now();
         let kk = stiffness(&bb);
         let d = Damping::contact(1.0);

@@ -17,6 +17,7 @@ pub struct CheckArgs {
     /// Bootstrap resamplings and seed: must match those the reference was made with.
     #[arg(long, default_value_t = 200)]
     pub bootstrap: usize,
+    /// Seed of the bootstrap resampling (the reference was made with the same).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// The censoring rule the reference was made with.

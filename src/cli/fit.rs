@@ -4,7 +4,8 @@ use crate::Exit;
 use anyhow::{Context, Result};
 use clap::Args;
 use std::path::PathBuf;
-use wetfoam::fit::report::{Censoring, fits_table};
+use wetfoam::fit::Censoring;
+use wetfoam::store::fits;
 use wetfoam::fit::{fit_directory, reference};
 use wetfoam::store::{self, tables::SCHEMA_VERSION};
 
@@ -111,8 +112,8 @@ pub fn main(a: FitArgs) -> Result<Exit> {
             format!("{:?}", a.censoring).to_lowercase(),
         ),
     ];
-    store::write_table(&fits_table(&rows), &a.dir.join("fits.parquet"), &md)?;
-    store::write_table(&slopes, &a.dir.join("local_slopes.parquet"), &md)?;
+    store::write_table(&fits::fits(&rows), &a.dir.join("fits.parquet"), &md)?;
+    store::write_table(&fits::local_slopes(&slopes), &a.dir.join("local_slopes.parquet"), &md)?;
     if !a.quiet {
         print_rows(&rows);
         println!(

@@ -24,15 +24,19 @@ pub struct ModuliArgs {
     /// The snapshot's age t* (one of the snapshot times of the run).
     #[arg(long)]
     pub t_star: f64,
+    /// Damping model: contact (relative velocities of touching bubbles) or mean_field (drag against the affine flow).
     #[arg(long, value_enum, default_value_t = DampingArg::Contact)]
     pub damping: DampingArg,
     /// Damping coefficient b.
     #[arg(long, default_value_t = 1.0)]
     pub b: f64,
+    /// Lowest angular frequency ω of the grid, in inverse mechanical time.
     #[arg(long, default_value_t = 1e-5)]
     pub omega_from: f64,
+    /// Highest angular frequency ω of the grid.
     #[arg(long, default_value_t = 1e2)]
     pub omega_to: f64,
+    /// Number of log-spaced frequencies from --omega-from to --omega-to.
     #[arg(long, default_value_t = 32)]
     pub n_omega: usize,
 }
@@ -106,7 +110,7 @@ pub fn main(a: ModuliArgs) -> Result<Exit> {
     let spec = ResponseSpec {
         omegas: log_grid(a.omega_from, a.omega_to, a.n_omega),
         damping,
-        ftol: 1e-10,
+        ftol: wetfoam::engine::minimize::FIRE_FTOL,
         contact_tol: tol,
         skin,
     };

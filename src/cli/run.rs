@@ -29,6 +29,7 @@ pub struct RunArgs {
     /// End of the run in t*.
     #[arg(long, default_value_t = 50.0)]
     pub t_end: f64,
+    /// Seed of the replica's random stream (radii, then positions); a run is reproducible from it.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Output directory (created).
@@ -43,19 +44,25 @@ pub struct RunArgs {
     /// ε_K = K/R̄² (docs/eps_k-convergence.md).
     #[arg(long, default_value_t = wetfoam::engine::params::DEFAULT_EPS_K)]
     pub eps_k: f64,
+    /// Reference radius R_c of the continuous-phase exchange: the harmonic mean (conserves gas), the arithmetic mean, or the free-perimeter weighting.
     #[arg(long, value_enum, default_value_t = MeanFieldArg::Harmonic)]
     pub mean_field: MeanFieldArg,
     /// Turn the thin-film exchange off.
     #[arg(long)]
     pub no_films: bool,
+    /// Whether --removal-threshold is a volume or a radius.
     #[arg(long, value_enum, default_value_t = RemovalArg::Volume)]
     pub removal: RemovalArg,
+    /// A bubble below this volume (or radius) vanishes and its gas goes to its neighbours.
     #[arg(long, default_value_t = 1e-6)]
     pub removal_threshold: f64,
+    /// Relaxation of the prepared packing: the paper's overdamped steps, or FIRE.
     #[arg(long, value_enum, default_value_t = RelaxArg::Paper)]
     pub relax: RelaxArg,
+    /// Mean initial radius R̄, the unit of length; also the force scale F0.
     #[arg(long, default_value_t = 0.006)]
     pub mean_radius: f64,
+    /// Standard deviation of the initial radii relative to R̄.
     #[arg(long, default_value_t = 0.21)]
     pub polydispersity: f64,
     /// Number of log-spaced output times.

@@ -2,6 +2,7 @@
 //! gas exchange (§3) evaluated in one pass over the listed pairs.
 
 use super::chord::chord_with_inverse;
+use super::energy::Overlap;
 use super::gas::{ContinuousPhase, film_flux, free_perimeter};
 use super::params::{MeanField, ModelParams};
 use super::partition::Pair;
@@ -100,22 +101,18 @@ impl Dynamics {
             let dx = a[0] - b[0] + p.sx as f64 * bx.lx;
             let dy = a[1] - b[1] + p.sy as f64 * bx.ly;
             let (ri, rj) = (a[2], b[2]);
-            let sum_r = ri + rj;
-            let d2 = dx * dx + dy * dy;
-            if d2 >= sum_r * sum_r {
+            let Some(ct) = Overlap::of(dx, dy, ri + rj) else {
                 continue;
-            }
-            let d = d2.sqrt();
-            let inv_d = 1.0 / d;
+            };
             let (mut fx, mut fy, mut q, mut chord) = (0.0, 0.0, 0.0, 0.0);
             if M {
                 // F0 ε n (MODEL.md §2)
-                let c = f0 * (1.0 - d / sum_r) * inv_d;
+                let c = ct.force_over_d(f0);
                 fx = c * dx;
                 fy = c * dy;
             }
             if F || C {
-                chord = chord_with_inverse(d2, inv_d, ri, rj);
+                chord = chord_with_inverse(ct.d2, ct.inv_d, ri, rj);
                 if F {
                     // thin-film term, once per pair (antisymmetric)
                     q = film_flux(k, chord, a[3], b[3]);
@@ -144,9 +141,3 @@ pub struct RatesScratch {
     free_perimeter: Vec<f64>,
 }
 
-impl super::foam::Foam {
-    /// φ from radii (the volumes are π R²).
-    pub fn phi_of(radius: &[f64], bx: &PeriodicBox) -> f64 {
-        radius.iter().map(|&r| super::foam::volume_of(r)).sum::<f64>() / bx.area()
-    }
-}

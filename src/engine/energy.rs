@@ -7,31 +7,76 @@
 use super::partition::Pair;
 use super::space::PeriodicBox;
 
-/// Dimensionless overlap ε = 1 − d/(R_i + R_j) (positive for overlapping pairs).
-#[inline]
-pub fn overlap(d: f64, ri: f64, rj: f64) -> f64 {
-    1.0 - d / (ri + rj)
+/// One pair, r_ij = r_i − r_j = (dx, dy): the pair kernel of Durian's repulsion.
+/// Forces (preparation, minimisation, dynamics), energy, stress and the stiffness of linear
+/// response all read it, so the model's pair law is written once.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Overlap {
+    /// |r_ij|².
+    pub d2: f64,
+    /// |r_ij|.
+    pub d: f64,
+    /// 1/|r_ij|.
+    pub inv_d: f64,
+    /// R_i + R_j.
+    pub sum_r: f64,
+    /// ε_ij = 1 − d/(R_i + R_j) > 0.
+    pub eps: f64,
 }
 
-/// Pair energy (F0/2)(R_i + R_j) ε² of an overlapping pair.
-#[inline]
-pub fn pair_energy(f0: f64, d: f64, ri: f64, rj: f64) -> f64 {
-    let e = overlap(d, ri, rj);
-    0.5 * f0 * (ri + rj) * e * e
-}
+impl Overlap {
+    /// The pair at separation (dx, dy) if it overlaps (d < R_i + R_j), else `None`.
+    #[inline(always)]
+    pub fn of(dx: f64, dy: f64, sum_r: f64) -> Option<Overlap> {
+        let d2 = dx * dx + dy * dy;
+        if d2 >= sum_r * sum_r {
+            return None;
+        }
+        Some(Overlap::from_d2(d2, sum_r))
+    }
 
-/// The 2×2 stiffness block ∂²U/∂r_i∂r_i of one overlapping pair at separation r_ij =
-/// r_i − r_j: k n nᵀ − (f/r) t tᵀ with k = F0/(R_i + R_j), f = k (R_i + R_j − r) the
-/// repulsive force and t ⊥ n (MECHANICS.md §2). The off-diagonal blocks are its negative.
-#[inline]
-pub fn pair_stiffness(f0: f64, rij: [f64; 2], sum_r: f64) -> [[f64; 2]; 2] {
-    let r = (rij[0] * rij[0] + rij[1] * rij[1]).sqrt();
-    let n = [rij[0] / r, rij[1] / r];
-    let t = [-n[1], n[0]];
-    let k = f0 / sum_r;
-    let f_over_r = k * (sum_r - r) / r;
-    let m = |a: usize, b: usize| k * (n[a] * n[b]) - f_over_r * (t[a] * t[b]);
-    [[m(0, 0), m(0, 1)], [m(1, 0), m(1, 1)]]
+    /// The pair at separation (dx, dy) whether it overlaps or not (ε ≤ 0 if not).
+    #[inline]
+    pub fn at(dx: f64, dy: f64, sum_r: f64) -> Overlap {
+        Overlap::from_d2(dx * dx + dy * dy, sum_r)
+    }
+
+    #[inline(always)]
+    fn from_d2(d2: f64, sum_r: f64) -> Overlap {
+        let d = d2.sqrt();
+        Overlap { d2, d, inv_d: 1.0 / d, sum_r, eps: 1.0 - d / sum_r }
+    }
+
+    /// |F_ij| = F0 ε_ij.
+    #[inline(always)]
+    pub fn force(&self, f0: f64) -> f64 {
+        f0 * self.eps
+    }
+
+    /// F0 ε_ij / d: the force on i is this times (dx, dy), on j minus that.
+    #[inline(always)]
+    pub fn force_over_d(&self, f0: f64) -> f64 {
+        f0 * self.eps * self.inv_d
+    }
+
+    /// U_ij = (F0/2)(R_i + R_j) ε_ij², so that F = −∂U/∂r.
+    #[inline(always)]
+    pub fn energy(&self, f0: f64) -> f64 {
+        0.5 * f0 * self.sum_r * self.eps * self.eps
+    }
+
+    /// The 2×2 stiffness block ∂²U/∂r_i∂r_i at r_ij = (dx, dy): k n nᵀ − (f/d) t tᵀ with
+    /// k = F0/(R_i + R_j), f = F0 ε the repulsive force and t ⊥ n (MECHANICS.md §2). The
+    /// off-diagonal blocks are its negative.
+    #[inline]
+    pub fn stiffness(&self, f0: f64, dx: f64, dy: f64) -> [[f64; 2]; 2] {
+        let n = [dx * self.inv_d, dy * self.inv_d];
+        let t = [-n[1], n[0]];
+        let k = f0 / self.sum_r;
+        let f_over_d = self.force_over_d(f0);
+        let m = |a: usize, b: usize| k * (n[a] * n[b]) - f_over_d * (t[a] * t[b]);
+        [[m(0, 0), m(0, 1)], [m(1, 0), m(1, 1)]]
+    }
 }
 
 /// Sums over contacts that come with a force evaluation.
@@ -85,25 +130,20 @@ pub fn forces<const SUMS: bool>(
         let (i, j) = (p.i as usize, p.j as usize);
         let dx = pos[i][0] - pos[j][0] + p.sx as f64 * bx.lx;
         let dy = pos[i][1] - pos[j][1] + p.sy as f64 * bx.ly;
-        let sum_r = radius[i] + radius[j];
-        let d2 = dx * dx + dy * dy;
-        if d2 >= sum_r * sum_r {
+        let Some(ct) = Overlap::of(dx, dy, radius[i] + radius[j]) else {
             continue;
-        }
-        let d = d2.sqrt();
-        let eps = 1.0 - d / sum_r;
-        // F0 ε n with n = (dx, dy)/d
-        let c = f0 * eps / d;
+        };
+        let c = ct.force_over_d(f0);
         let (fx, fy) = (c * dx, c * dy);
         force[i][0] += fx;
         force[i][1] += fy;
         force[j][0] -= fx;
         force[j][1] -= fy;
         if SUMS {
-            let fmag = f0 * eps;
-            s.energy += 0.5 * f0 * sum_r * eps * eps;
-            s.virial += fmag * d;
-            s.shear += fmag * dx * dy / d;
+            let fmag = ct.force(f0);
+            s.energy += ct.energy(f0);
+            s.virial += fmag * ct.d;
+            s.shear += fmag * dx * dy * ct.inv_d;
             s.force_sum += fmag;
             s.contacts += 1;
         }

@@ -54,9 +54,15 @@ impl Foam {
         self.vol.iter().sum()
     }
 
-    /// Gas fraction φ = Σ V_i / (Lx Ly).
+    /// Gas fraction φ = Σ V_i / (Lx Ly) of this foam.
     pub fn phi(&self) -> f64 {
-        self.total_volume() / self.bx.area()
+        Foam::phi_of(&self.radius, &self.bx)
+    }
+
+    /// Gas fraction φ = Σ π R_i² / (Lx Ly): the one definition, also used on the radii of an
+    /// integrator stage, which are not a `Foam`.
+    pub fn phi_of(radius: &[f64], bx: &PeriodicBox) -> f64 {
+        radius.iter().map(|&r| volume_of(r)).sum::<f64>() / bx.area()
     }
 
     pub fn sync_radii(&mut self) {

@@ -95,6 +95,11 @@ pub fn relax_paper(
     })
 }
 
+/// The relative force tolerance of every relaxation of a prepared or probed state: FIRE stops at
+/// max|F| ≤ `FIRE_FTOL` · mean contact force (preparation, and the mechanical backbone).
+/// Tighter targets approach the round-off floor of the force sums at N ~ 10³.
+pub const FIRE_FTOL: f64 = 1e-10;
+
 /// FIRE 2.0 settings; `Default` gives LAMMPS's documented defaults for `min_style fire`
 /// relative to the initial step `dt0`.
 #[derive(Clone, Copy, Debug, PartialEq)]

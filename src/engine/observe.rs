@@ -2,12 +2,12 @@
 //! configuration snapshots at selected times, and the output schedule.
 
 use super::chord::chord_with_inverse;
-use super::energy::{forces, max_force};
+use super::energy::{Overlap, forces, max_force};
 use super::foam::Foam;
 use super::gas::{ContinuousPhase, film_flux, free_perimeter};
 use super::integrate::StepStats;
 use super::partition::NeighbourList;
-use super::structure::{Backbone, Z_C, contacts, edges};
+use super::structure::{RattlerRule, Z_C, contacts, edges};
 
 /// One row of the time series.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -75,19 +75,17 @@ pub fn exchange(foam: &Foam, pairs: &[super::partition::Pair], cp: &ContinuousPh
         let (i, j) = (p.i as usize, p.j as usize);
         let [dx, dy] = p.separation(&foam.pos, &foam.bx);
         let (ri, rj) = (foam.radius[i], foam.radius[j]);
-        let d2 = dx * dx + dy * dy;
-        if d2 >= (ri + rj) * (ri + rj) {
+        let Some(o) = Overlap::of(dx, dy, ri + rj) else {
             continue;
-        }
-        let d = d2.sqrt();
-        let a = chord_with_inverse(d2, 1.0 / d, ri, rj);
-        if d2 <= (ri * ri - rj * rj).abs() {
+        };
+        let a = chord_with_inverse(o.d2, o.inv_d, ri, rj);
+        if o.d2 <= (ri * ri - rj * rj).abs() {
             capped += 1;
         }
         if films {
             film += film_flux(1.0, a, inv_r[i], inv_r[j]).abs();
         }
-        overlap += ri + rj - d;
+        overlap += ri + rj - o.d;
         chord_sum += a;
         count += 1;
         covered[i] += a;
@@ -161,7 +159,7 @@ pub fn sample(
     let sums = forces::<true>(&foam.pos, &foam.radius, &foam.bx, &list.pairs, f0, force);
     let fmax = max_force(force);
     let c = contacts(&foam.pos, &foam.radius, &foam.bx, &list.pairs, contact_tol);
-    let bb = Backbone::find(n, &edges(&c));
+    let bb = RattlerRule::find(n, &edges(&c));
     let nf = n as f64;
     let mean_r = foam.radius.iter().sum::<f64>() / nf;
     let mean_r2 = foam.radius.iter().map(|r| r * r).sum::<f64>() / nf;
@@ -221,7 +219,7 @@ pub fn distribution(t_star: f64, foam: &Foam) -> Distribution {
 pub fn snapshot(t_star: f64, foam: &Foam, pairs: &[super::partition::Pair], contact_tol: f64) -> Snapshot {
     let c = contacts(&foam.pos, &foam.radius, &foam.bx, pairs, contact_tol);
     Snapshot {
-        rattler: Backbone::find(foam.len(), &edges(&c)).rattler,
+        rattler: RattlerRule::find(foam.len(), &edges(&c)).rattler,
         t_star,
         lx: foam.bx.lx,
         ly: foam.bx.ly,

@@ -335,6 +335,11 @@ impl ModelParams {
             .collect()
     }
 
+    /// The Verlet skin as a length: `skin` is stored relative to R̄.
+    pub fn skin_length(&self) -> f64 {
+        self.skin * self.mean_radius
+    }
+
     /// Gas exchange constant K = ε_K R̄² (MODEL.md §3, mechanical time units).
     pub fn k_gas(&self) -> f64 {
         self.eps_k * self.mean_radius * self.mean_radius

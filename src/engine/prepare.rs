@@ -66,9 +66,6 @@ pub fn compress(
     Ok(steps)
 }
 
-/// Relative force tolerance of FIRE in the preparation protocol.
-pub const FIRE_PREPARATION_FTOL: f64 = 1e-10;
-
 /// A monodisperse triangular crystal of `nx` × `ny` bubbles (ny even) with nearest-neighbour
 /// spacing `a`, filling its periodic box exactly: the ordered reference packing.
 pub fn triangular_lattice(nx: usize, ny: usize, a: f64, radius: f64) -> Foam {
@@ -111,7 +108,7 @@ pub fn prepare(p: &ModelParams) -> Result<(Foam, Preparation), BoxTooSmall> {
     let mut rng = ChaCha8Rng::seed_from_u64(p.seed);
     let radius = draw_radii(&mut rng, p.n, p.mean_radius, p.polydispersity);
     let mut foam = random_foam(&mut rng, radius, p.phi_initial);
-    let mut list = NeighbourList::new(p.skin * p.mean_radius);
+    let mut list = NeighbourList::new(p.skin_length());
     let f0 = p.mean_radius;
     let compress_steps = compress(f0, &mut foam, &mut list, p.phi, p.compress_time, p.relax_dt)?;
     let relax = match p.relax {
@@ -129,7 +126,7 @@ pub fn prepare(p: &ModelParams) -> Result<(Foam, Preparation), BoxTooSmall> {
         // round-off for large packings (the tests drive it to 1e-12 on small ones).
         Relax::Fire => Fire {
             max_iter: p.relax_max_iter,
-            ftol: FIRE_PREPARATION_FTOL,
+            ftol: super::minimize::FIRE_FTOL,
             ..Fire::default()
         }
         .minimize(f0, &mut foam, &mut list)?,

@@ -169,7 +169,7 @@ impl Coarsening {
         Coarsening {
             initial_volume: foam.total_volume(),
             foam,
-            list: NeighbourList::new(p.skin * p.mean_radius),
+            list: NeighbourList::new(p.skin_length()),
             stepper: match p.dynamics {
                 DynamicsMode::Overdamped => Stepper::Overdamped(Heun::new(p.relax_dt, p.tol)),
                 DynamicsMode::Quasistatic => Stepper::Quasistatic(Quasistatic::new(p)),

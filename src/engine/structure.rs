@@ -1,6 +1,6 @@
 //! Structure (MODEL.md §7): contacts, the rattler rule, mean coordination z.
 
-use super::energy::overlap;
+use super::energy::Overlap;
 use super::partition::Pair;
 use super::space::PeriodicBox;
 
@@ -14,7 +14,7 @@ pub fn contacts(pos: &[[f64; 2]], radius: &[f64], bx: &PeriodicBox, pairs: &[Pai
         .iter()
         .filter(|p| {
             let [dx, dy] = p.separation(pos, bx);
-            overlap((dx * dx + dy * dy).sqrt(), radius[p.i as usize], radius[p.j as usize]) > tol
+            Overlap::at(dx, dy, radius[p.i as usize] + radius[p.j as usize]).eps > tol
         })
         .copied()
         .collect()
@@ -25,9 +25,9 @@ pub fn edges(contacts: &[Pair]) -> Vec<(u32, u32)> {
     contacts.iter().map(|p| (p.i, p.j)).collect()
 }
 
-/// The result of the rattler rule.
+/// The result of the rattler rule (not the mechanics backbone, which is built from it).
 #[derive(Clone, Debug, PartialEq)]
-pub struct Backbone {
+pub struct RattlerRule {
     /// `true` for rattlers.
     pub rattler: Vec<bool>,
     /// Contacts among non-rattlers.
@@ -36,10 +36,10 @@ pub struct Backbone {
     pub non_rattlers: usize,
 }
 
-impl Backbone {
+impl RattlerRule {
     /// Rattler rule: a bubble with fewer than D + 1 = 3 contacts among non-rattlers is a
     /// rattler; remove iteratively until none is left.
-    pub fn find(n: usize, contacts: &[(u32, u32)]) -> Backbone {
+    pub fn find(n: usize, contacts: &[(u32, u32)]) -> RattlerRule {
         const MIN_CONTACTS: u32 = 3;
         let mut deg = vec![0u32; n];
         let mut adj_start = vec![0usize; n + 1];
@@ -80,7 +80,7 @@ impl Backbone {
             .filter(|&&(i, j)| !rattler[i as usize] && !rattler[j as usize])
             .count();
         let non_rattlers = rattler.iter().filter(|&&r| !r).count();
-        Backbone {
+        RattlerRule {
             rattler,
             contacts: kept,
             non_rattlers,
@@ -125,11 +125,11 @@ mod tests {
         (f.pos, f.radius, f.bx)
     }
 
-    fn backbone_of(pos: &[[f64; 2]], radius: &[f64], bx: &PeriodicBox) -> Backbone {
+    fn backbone_of(pos: &[[f64; 2]], radius: &[f64], bx: &PeriodicBox) -> RattlerRule {
         let mut list = NeighbourList::new(0.1 * radius[0]);
         list.build(pos, radius, bx).unwrap();
         let c = contacts(pos, radius, bx, &list.pairs, 1e-9);
-        Backbone::find(pos.len(), &edges(&c))
+        RattlerRule::find(pos.len(), &edges(&c))
     }
 
     #[test]
@@ -188,7 +188,7 @@ mod tests {
             (7, 4),
             (5, 7), // 4 has 3 (3,5,7); 5 has 3 (4,6,7); 6 has 2; 7 has 3 (6,4,5)
         ];
-        let b = Backbone::find(8, &c);
+        let b = RattlerRule::find(8, &c);
         // 6 goes first (2 contacts); then 7 has (4,5) = 2 → goes; then 5 has (4) → goes;
         // then 4 has (3) → goes. K4 remains: 4 bubbles, 6 contacts, z = 3.
         for k in 4..8 {

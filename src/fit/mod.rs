@@ -22,10 +22,16 @@
 pub mod censoring;
 pub mod coarsening;
 pub mod collapse;
+pub mod directory;
 pub mod jamming;
+mod jamming_summary;
+pub mod load;
 pub mod lsq;
+mod point;
 pub mod reference;
-pub mod report;
+mod replica;
+mod rows;
 pub mod scaling;
 
-pub use report::{FitRow, fit_directory};
+pub use crate::store::fits::FitRow;
+pub use directory::{Censoring, fit_directory};

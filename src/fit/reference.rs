@@ -6,7 +6,7 @@
 //! computed physics is noticed, and the diff table shows it in units of the standard error
 //! so that a reviewer can tell noise from a real shift before updating the reference.
 
-use super::report::FitRow;
+use crate::store::fits::FitRow;
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

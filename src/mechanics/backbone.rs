@@ -4,7 +4,8 @@
 use crate::engine::foam::Foam;
 use crate::engine::minimize::{Fire, RelaxReport};
 use crate::engine::partition::{BoxTooSmall, NeighbourList};
-use crate::engine::structure::{Backbone as RattlerRule, contacts, edges};
+use crate::engine::energy::Overlap;
+use crate::engine::structure::{RattlerRule, contacts, edges};
 
 /// One backbone contact in backbone numbering.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -15,6 +16,13 @@ pub struct Contact {
     pub rij: [f64; 2],
     /// R_i + R_j.
     pub sum_r: f64,
+}
+
+impl Contact {
+    /// The pair kernel at this contact's separation.
+    pub fn overlap(&self) -> Overlap {
+        Overlap::at(self.rij[0], self.rij[1], self.sum_r)
+    }
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -109,8 +117,8 @@ impl Backbone {
         self.contacts
             .iter()
             .map(|c| {
-                let r = (c.rij[0] * c.rij[0] + c.rij[1] * c.rij[1]).sqrt();
-                self.f0 / c.sum_r * (c.sum_r - r) * r
+                let o = c.overlap();
+                o.force(self.f0) * o.d
             })
             .sum::<f64>()
             / (2.0 * self.volume)

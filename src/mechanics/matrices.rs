@@ -65,12 +65,12 @@ fn outer(a: [f64; 2], b: [f64; 2]) -> [[f64; 2]; 2] {
     [[a[0] * b[0], a[0] * b[1]], [a[1] * b[0], a[1] * b[1]]]
 }
 
-/// Stiffness: per contact M = k n nᵀ − (f/r) t tᵀ, k = F0/(R_i+R_j), f = k (R_i + R_j − r)
-/// (`energy::pair_stiffness`).
+/// Stiffness: per contact M = k n nᵀ − (f/r) t tᵀ, k = F0/(R_i+R_j), f = F0 ε
+/// (`energy::Overlap::stiffness`).
 pub fn stiffness(bb: &Backbone) -> Blocks {
     let mut k = Blocks::new(2 * bb.len());
     for c in &bb.contacts {
-        let m = crate::engine::energy::pair_stiffness(bb.f0, c.rij, c.sum_r);
+        let m = c.overlap().stiffness(bb.f0, c.rij[0], c.rij[1]);
         k.add_pair(c.i, c.j, m, c.rij[1]);
     }
     k

@@ -4,6 +4,7 @@
 pub mod atomic;
 pub mod checkpoint;
 pub mod dataset;
+pub mod fits;
 pub mod lock;
 pub mod parquet;
 pub mod table;

@@ -136,6 +136,30 @@ impl Table {
         self.push(name, unit, doc, true, Arc::new(a))
     }
 
+    /// A number column whose missing values (NaN where computed) are written as null, so that
+    /// readers see one kind of "missing" in every tool.
+    pub fn f64_or_null(
+        self,
+        name: &'static str,
+        unit: &'static str,
+        doc: &'static str,
+        v: impl IntoIterator<Item = f64>,
+    ) -> Self {
+        self.opt_f64(name, unit, doc, v.into_iter().map(|x| (!x.is_nan()).then_some(x)))
+    }
+
+    /// A text column whose missing values ("" where computed) are written as null.
+    pub fn str_or_null<S: AsRef<str>>(
+        self,
+        name: &'static str,
+        unit: &'static str,
+        doc: &'static str,
+        v: impl IntoIterator<Item = S>,
+    ) -> Self {
+        let v = v.into_iter().map(|s| Some(s.as_ref().to_string()).filter(|s| !s.is_empty()));
+        self.opt_str(name, unit, doc, v)
+    }
+
     pub fn opt_str(
         self,
         name: &'static str,

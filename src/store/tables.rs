@@ -7,7 +7,7 @@ use crate::engine::params::ModelParams;
 use crate::engine::run::RunOutput;
 use crate::mechanics::response::Response;
 
-pub const SCHEMA_VERSION: &str = "2";
+pub const SCHEMA_VERSION: &str = "3";
 
 /// What identifies a replica and how it went, beside its output.
 pub struct RunInfo<'a> {
@@ -74,10 +74,10 @@ pub fn timeseries(id: &str, o: &RunOutput) -> Table {
         .f64("t_star", "t*", "coarsening time K t / R̄²", s.iter().map(|x| x.t_star))
         .count("n", "", "number of bubbles", s.iter().map(|x| x.n as u64))
         .f64("mean_r", "length", "⟨R⟩ over all bubbles", s.iter().map(|x| x.mean_r))
-        .f64(
+        .f64_or_null(
             "mean_r_nr",
             "length",
-            "⟨R⟩ over non-rattlers (NaN when all are rattlers)",
+            "⟨R⟩ over non-rattlers (null when all are rattlers)",
             s.iter().map(|x| x.mean_r_nr),
         )
         .f64("mean_r2", "length²", "⟨R²⟩", s.iter().map(|x| x.mean_r2))
@@ -175,10 +175,10 @@ pub fn timeseries(id: &str, o: &RunOutput) -> Table {
             "rejected steps (error, volume, rearrangement or relaxation) since the previous row",
             s.iter().map(|x| x.steps.rejected()),
         )
-        .f64(
+        .f64_or_null(
             "dt_mean",
             "mechanical time or t*",
-            "mean accepted step since the previous row (NaN if none); mechanical time when overdamped, t* when quasistatic",
+            "mean accepted step since the previous row (null if none); mechanical time when overdamped, t* when quasistatic",
             s.iter().map(|x| x.steps.mean_dt()),
         )
         .f64(
@@ -229,16 +229,16 @@ pub fn timeseries(id: &str, o: &RunOutput) -> Table {
             "Σ over bubbles of |dV/dt*| of the continuous-phase term (0 at κ = 0); its ratio to film_exchange weighs the two channels",
             s.iter().map(|x| x.exchange.continuous),
         )
-        .f64(
+        .f64_or_null(
             "mean_overlap",
             "length",
-            "mean overlap R_i + R_j − d of overlapping pairs (NaN without any)",
+            "mean overlap R_i + R_j − d of overlapping pairs (null without any)",
             s.iter().map(|x| x.exchange.mean_overlap),
         )
-        .f64(
+        .f64_or_null(
             "mean_chord",
             "length",
-            "mean film chord A_ij of overlapping pairs (NaN without any)",
+            "mean film chord A_ij of overlapping pairs (null without any)",
             s.iter().map(|x| x.exchange.mean_chord),
         )
         .count(
@@ -406,29 +406,29 @@ pub fn mechanics(id: &str, damping: &str, states: &[(f64, Result<Response, Strin
         states.iter().map(|(t, _)| *t),
     )
     .str("damping", "", "contact | mean_field", std::iter::repeat_n(damping, n))
-    .f64(
+    .f64_or_null(
         "tau_r",
         "mechanical time",
-        "1/ω at the G' = G'' crossing (NaN when none on the grid)",
+        "1/ω at the G' = G'' crossing (null when none on the grid)",
         get(|r| r.tau_r.unwrap_or(f64::NAN)),
     )
-    .f64(
+    .f64_or_null(
         "g_static",
         "F0 / length",
-        "Maloney–Lemaître static modulus",
+        "Maloney–Lemaître static modulus (null without a response, as for every modulus here)",
         get(|r| r.g_static),
     )
-    .f64("g_aff", "F0 / length", "affine (Born) modulus K_γγ/V", get(|r| r.g_aff))
-    .f64(
+    .f64_or_null("g_aff", "F0 / length", "affine (Born) modulus K_γγ/V", get(|r| r.g_aff))
+    .f64_or_null(
         "g_inf",
         "F0 / length",
-        "contact damping: G'(∞) = ψ_BᵀKψ_B/V (NaN for mean-field)",
+        "contact damping: G'(∞) = ψ_BᵀKψ_B/V (null for mean-field)",
         get(|r| r.g_inf),
     )
-    .f64(
+    .f64_or_null(
         "eta_inf",
         "F0 · time / length",
-        "contact damping: lim G''/ω (NaN for mean-field)",
+        "contact damping: lim G''/ω (null for mean-field)",
         get(|r| r.eta_inf),
     )
     .count(
@@ -439,9 +439,9 @@ pub fn mechanics(id: &str, damping: &str, states: &[(f64, Result<Response, Strin
             .iter()
             .map(|(_, r)| r.as_ref().map_or(0, |r| r.n_backbone as u64)),
     )
-    .f64("z", "", "backbone mean coordination", get(|r| r.z))
-    .f64("pressure", "F0 / length", "backbone pressure", get(|r| r.pressure))
-    .f64(
+    .f64_or_null("z", "", "backbone mean coordination", get(|r| r.z))
+    .f64_or_null("pressure", "F0 / length", "backbone pressure", get(|r| r.pressure))
+    .f64_or_null(
         "residual",
         "",
         "max|F| / mean contact force after the force balance",
@@ -461,9 +461,79 @@ pub fn mechanics(id: &str, damping: &str, states: &[(f64, Result<Response, Strin
     )
 }
 
+/// Unit and description of every `ModelParams` field as a column of the runs table, in the
+/// order the columns appear. The values come from the parameters' serialised form
+/// (`runs_parameters`), so the table cannot drop a parameter that a run id hashes: a field
+/// missing here stops the build of the table, and `every_parameter_has_a_column` finds it
+/// first. `seed` has its own UInt64 column.
+pub const PARAMETER_COLUMNS: &[(&str, &str, &str)] = &[
+    ("phi", "", "target gas fraction φ0"),
+    ("kappa", "", "κ"),
+    ("n", "", "initial number of bubbles"),
+    ("mean_radius", "length", "R̄"),
+    ("polydispersity", "", "sd of initial radii / R̄"),
+    ("t_end", "t*", "requested end"),
+    ("n_min", "", "run ends below this many bubbles"),
+    ("tol", "length", "Heun absolute tolerance"),
+    ("mean_field", "", "R_c form: harmonic | arithmetic | free_perimeter"),
+    ("removal", "", "vanishing threshold read as volume | radius"),
+    ("removal_threshold", "length² or length", "vanishing threshold"),
+    ("eps_k", "", "ε_K = K / R̄² per unit mechanical time"),
+    ("films", "", "thin-film exchange on"),
+    ("frozen_positions", "", "positions frozen during coarsening"),
+    ("contact_tol", "", "overlap above which a pair is a contact"),
+    ("phi_initial", "", "gas fraction of the random placement"),
+    ("compress_time", "mechanical time", "duration of the compression"),
+    ("relax_dt", "mechanical time", "step of compression and relaxation"),
+    ("relax", "", "relaxation method: paper | fire"),
+    ("skin", "R̄", "Verlet skin"),
+    ("dynamics", "", "overdamped (positions and volumes coupled by eps_k) | quasistatic (positions at force balance, eps_k plays no role)"),
+    ("force_tol", "", "quasistatic: force balance when max|F| <= force_tol × mean contact force"),
+    ("wall_time_limit", "s", "wall-time budget of the replica (0 = none)"),
+    ("relax_max_iter", "", "cap on the preparation's relaxation iterations"),
+];
+
+/// The parameters as (key, value) maps, seed left out.
+fn parameter_values(params: &ModelParams) -> toml::Table {
+    let mut t = toml::Table::try_from(params).unwrap_or_else(|e| panic!("parameters serialise: {e}"));
+    t.remove("seed");
+    t
+}
+
+impl Table {
+    /// One column per `ModelParams` field, typed after its serialised value: numbers as
+    /// Float64, integers as Int64 counts, flags as Boolean, choices as their manifest spelling.
+    fn parameters(mut self, rows: &[(RunInfo<'_>, &RunOutput)]) -> Table {
+        let values: Vec<toml::Table> = rows.iter().map(|(i, _)| parameter_values(i.params)).collect();
+        let shape = parameter_values(&ModelParams::default());
+        if let Some(key) = shape.keys().find(|k| !PARAMETER_COLUMNS.iter().any(|c| c.0 == k.as_str())) {
+            panic!("ModelParams field `{key}` has no entry in store::tables::PARAMETER_COLUMNS");
+        }
+        for &(name, unit, doc) in PARAMETER_COLUMNS {
+            let value = |t: &toml::Table| {
+                t.get(name)
+                    .cloned()
+                    .unwrap_or_else(|| panic!("PARAMETER_COLUMNS names `{name}`, which ModelParams has not"))
+            };
+            let column = values.iter().map(value);
+            self = match value(&shape) {
+                toml::Value::Float(_) => self.f64(name, unit, doc, column.map(|v| v.as_float().unwrap_or(f64::NAN))),
+                toml::Value::Integer(_) => {
+                    self.count(name, unit, doc, column.map(|v| v.as_integer().map_or(0, |x| x as u64)))
+                }
+                toml::Value::Boolean(_) => self.bool(name, unit, doc, column.map(|v| v.as_bool().unwrap_or(false))),
+                toml::Value::String(_) => {
+                    self.str(name, unit, doc, column.map(|v| v.as_str().unwrap_or_default().to_string()))
+                }
+                other => panic!("parameter `{name}` serialises as {}, which has no column type", other.type_str()),
+            };
+        }
+        self
+    }
+}
+
 /// One row per replica: parameters, provenance and outcome.
 pub fn runs(rows: &[(RunInfo<'_>, &RunOutput)]) -> Table {
-    let p = |f: fn(&ModelParams) -> f64| rows.iter().map(move |(i, _)| f(i.params)).collect::<Vec<_>>();
     let first = |o: &RunOutput, f: fn(&crate::engine::observe::Sample) -> f64| o.samples.first().map_or(f64::NAN, f);
     let last = |o: &RunOutput, f: fn(&crate::engine::observe::Sample) -> f64| o.samples.last().map_or(f64::NAN, f);
     let prep =
@@ -473,10 +543,10 @@ pub fn runs(rows: &[(RunInfo<'_>, &RunOutput)]) -> Table {
         "One row per replica: every parameter, provenance and how the run ended.",
     )
     .str("run_id", "", "replica identity", rows.iter().map(|(i, _)| i.run_id))
-    .str(
+    .str_or_null(
         "sweep",
         "",
-        "sweep name (empty for a single run)",
+        "sweep name (null for a single run)",
         rows.iter().map(|(i, _)| i.sweep),
     )
     .count(
@@ -491,111 +561,7 @@ pub fn runs(rows: &[(RunInfo<'_>, &RunOutput)]) -> Table {
         "seed of the replica's ChaCha8 stream",
         rows.iter().map(|(i, _)| i.params.seed),
     )
-    .f64("phi", "", "target gas fraction φ0", p(|m| m.phi))
-    .f64("kappa", "", "κ", p(|m| m.kappa))
-    .count(
-        "n",
-        "",
-        "initial number of bubbles",
-        rows.iter().map(|(i, _)| i.params.n as u64),
-    )
-    .f64("mean_radius", "length", "R̄", p(|m| m.mean_radius))
-    .f64("polydispersity", "", "sd of initial radii / R̄", p(|m| m.polydispersity))
-    .f64("t_end", "t*", "requested end", p(|m| m.t_end))
-    .count(
-        "n_min",
-        "",
-        "run ends below this many bubbles",
-        rows.iter().map(|(i, _)| i.params.n_min as u64),
-    )
-    .f64("tol", "length", "Heun absolute tolerance", p(|m| m.tol))
-    .str(
-        "mean_field",
-        "",
-        "R_c form: harmonic | arithmetic | free_perimeter",
-        rows.iter().map(|(i, _)| i.params.mean_field.name()),
-    )
-    .str(
-        "removal",
-        "",
-        "vanishing threshold read as volume | radius",
-        rows.iter()
-            .map(|(i, _)| format!("{:?}", i.params.removal).to_lowercase()),
-    )
-    .f64(
-        "removal_threshold",
-        "length² or length",
-        "vanishing threshold",
-        p(|m| m.removal_threshold),
-    )
-    .f64("eps_k", "", "ε_K = K / R̄² per unit mechanical time", p(|m| m.eps_k))
-    .bool(
-        "films",
-        "",
-        "thin-film exchange on",
-        rows.iter().map(|(i, _)| i.params.films),
-    )
-    .bool(
-        "frozen_positions",
-        "",
-        "positions frozen during coarsening",
-        rows.iter().map(|(i, _)| i.params.frozen_positions),
-    )
-    .f64(
-        "contact_tol",
-        "",
-        "overlap above which a pair is a contact",
-        p(|m| m.contact_tol),
-    )
-    .f64(
-        "phi_initial",
-        "",
-        "gas fraction of the random placement",
-        p(|m| m.phi_initial),
-    )
-    .f64(
-        "compress_time",
-        "mechanical time",
-        "duration of the compression",
-        p(|m| m.compress_time),
-    )
-    .f64(
-        "relax_dt",
-        "mechanical time",
-        "step of compression and relaxation",
-        p(|m| m.relax_dt),
-    )
-    .str(
-        "relax",
-        "",
-        "relaxation method: paper | fire",
-        rows.iter().map(|(i, _)| format!("{:?}", i.params.relax).to_lowercase()),
-    )
-    .f64("skin", "R̄", "Verlet skin", p(|m| m.skin))
-    .str(
-        "dynamics",
-        "",
-        "overdamped (positions and volumes coupled by eps_k) | quasistatic (positions at force balance, eps_k plays no role)",
-        rows.iter().map(|(i, _)| i.params.dynamics.name()),
-    )
-    .f64(
-        "force_tol",
-        "",
-        "quasistatic: force balance when max|F| <= force_tol × mean contact force",
-        p(|m| m.force_tol),
-    )
-    .f64(
-        "wall_time_limit",
-        "s",
-        "wall-time budget of the replica (0 = none)",
-        p(|m| m.wall_time_limit),
-    )
-    .count(
-        "relax_max_iter",
-        "",
-        "cap on the preparation's relaxation iterations",
-        rows.iter().map(|(i, _)| i.params.relax_max_iter as u64),
-    )
+    .parameters(rows)
     .str(
         "status",
         "",
@@ -639,19 +605,19 @@ pub fn runs(rows: &[(RunInfo<'_>, &RunOutput)]) -> Table {
         "bubbles removed",
         rows.iter().map(|(_, o)| o.removed as u64),
     )
-    .f64(
+    .f64_or_null(
         "volume_drift_final",
         "",
-        "relative change of Σ V over the run",
+        "relative change of Σ V over the run (null without samples, as for mean_r_initial and mean_r_final)",
         rows.iter().map(|(_, o)| last(o, |s| s.volume_drift)),
     )
-    .f64(
+    .f64_or_null(
         "mean_r_initial",
         "length",
         "⟨R⟩ at t* = 0",
         rows.iter().map(|(_, o)| first(o, |s| s.mean_r)),
     )
-    .f64(
+    .f64_or_null(
         "mean_r_final",
         "length",
         "⟨R⟩ at the end",
@@ -671,10 +637,10 @@ pub fn runs(rows: &[(RunInfo<'_>, &RunOutput)]) -> Table {
         rows.iter()
             .map(|(_, o)| o.preparation.as_ref().is_some_and(|p| p.relax.converged)),
     )
-    .f64(
+    .f64_or_null(
         "relax_residual",
         "",
-        "max residual / mean contact force after relaxation",
+        "max residual / mean contact force after relaxation (null when the run failed before)",
         rows.iter().map(|(_, o)| prep(o, |p| p.relax.residual)),
     )
     .count(
@@ -714,10 +680,10 @@ pub fn runs(rows: &[(RunInfo<'_>, &RunOutput)]) -> Table {
         "wetfoam version",
         rows.iter().map(|_| env!("CARGO_PKG_VERSION")),
     )
-    .str(
+    .str_or_null(
         "git_commit",
         "",
-        "git commit of the build (empty when unknown)",
+        "git commit of the build (null when unknown)",
         rows.iter().map(|_| GIT_COMMIT),
     )
     .opt_str(
@@ -756,10 +722,10 @@ pub fn runs(rows: &[(RunInfo<'_>, &RunOutput)]) -> Table {
         "Slurm array task id, null outside an array",
         rows.iter().map(|(i, _)| i.provenance.slurm_task.clone()),
     )
-    .str(
+    .str_or_null(
         "manifest_hash",
         "",
-        "BLAKE3 of the manifest text (empty for a single run)",
+        "BLAKE3 of the manifest text (null for a single run)",
         rows.iter().map(|(i, _)| i.manifest_hash),
     )
     .str(
@@ -790,8 +756,8 @@ pub fn schema_pages() -> Vec<(&'static str, String)> {
         histograms("", &empty),
         snapshots("", &empty),
         runs(&[]),
-        crate::fit::report::fits_table(&[]),
-        crate::fit::report::slopes_table(&[]),
+        super::fits::fits(&[]),
+        super::fits::local_slopes(&[]),
         moduli("", &[]),
         mechanics("", "", &[]),
     ];
@@ -835,6 +801,11 @@ pub fn schema_pages() -> Vec<(&'static str, String)> {
            then the positions of the preparation protocol.\n\
          - Counts (bubbles, steps, contacts, …) are Int64, so that differences of counts stay\n\
            right in pandas and polars (schema 2; schema 1 wrote UInt64).\n\
+         - A missing value is null, in every table (schema 3; schema 2 wrote NaN or \"\"): a\n\
+           grid-point row of `fits` has a null run_id, a failed replica null moduli. A column\n\
+           that can hold nulls says so (nullable: yes) and says when.\n\
+         - The parameter columns of `runs` are derived from the engine's parameter set, one per\n\
+           parameter, so every parameter a run id covers is a column.\n\
          - Parquet key-value metadata: wetfoam.version, wetfoam.schema_version, wetfoam.run_id,\n\
            wetfoam.seed. The same facts are columns of `runs`, since metadata does not survive a\n\
            multi-file scan.\n\
@@ -848,4 +819,22 @@ pub fn schema_pages() -> Vec<(&'static str, String)> {
         ),
     ));
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every serialised parameter (what run ids hash) has a runs column, and no column names
+    /// a parameter that does not exist.
+    #[test]
+    fn every_parameter_has_a_column() {
+        let keys: Vec<String> = parameter_values(&ModelParams::default()).keys().cloned().collect();
+        let mut cols: Vec<String> = PARAMETER_COLUMNS.iter().map(|c| c.0.to_string()).collect();
+        cols.sort();
+        let mut sorted = keys.clone();
+        sorted.sort();
+        assert_eq!(sorted, cols);
+        assert!(keys.iter().any(|k| k == "relax_max_iter") && keys.iter().any(|k| k == "wall_time_limit"));
+    }
 }

@@ -209,9 +209,9 @@ fn probe(
     let rs = ResponseSpec {
         omegas: spec.omegas.clone(),
         damping: spec.damping,
-        ftol: 1e-10,
+        ftol: crate::engine::minimize::FIRE_FTOL,
         contact_tol: p.contact_tol,
-        skin: p.skin * p.mean_radius,
+        skin: p.skin_length(),
     };
     let mut states = vec![];
     for &age in &spec.ages {

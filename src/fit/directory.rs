@@ -1,0 +1,73 @@
+//! `fit_directory`: every fit of a results directory, in four steps — load the tables,
+//! fit each replica, summarise each grid point, then fit across grid points.
+
+use super::jamming_summary::{Divergence, beta_collapse, brackets, divergence_rows};
+use super::load::{GridKey, load};
+use super::point::{Group, scaling_rows, summarise_point};
+use super::replica::fit_replica;
+use crate::store::fits::{FitRow, LocalSlope};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// How fits treat replicas that ended before an event (τ_c, a z crossing).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Censoring {
+    /// As lower bounds: Kaplan–Meier medians per grid point, the censored divergence fit.
+    #[default]
+    Bounds,
+    /// Dropped (the rule before censoring was handled), for comparison.
+    Ignore,
+}
+
+/// Fit everything in a results directory; also returns the local slopes.
+/// `phi_c` fixes φ_c for the β collapse; otherwise the divergence fit's φ_c is used.
+pub fn fit_directory(
+    dir: &Path,
+    bootstrap: usize,
+    seed: u64,
+    phi_c: Option<f64>,
+    censoring: Censoring,
+) -> Result<(Vec<FitRow>, Vec<LocalSlope>), String> {
+    let series = load(dir)?;
+    let mut rows = vec![];
+    let mut slopes = vec![];
+    let mut groups: BTreeMap<[u64; 4], Group> = BTreeMap::new();
+    for s in &series {
+        fit_replica(s, groups.entry(s.key.bits()).or_default(), &mut rows, &mut slopes);
+    }
+    let mut classes_by_kappa: BTreeMap<u64, Vec<(f64, &'static str)>> = BTreeMap::new();
+    let mut kappa0 = Divergence::new();
+    for (gi, (bits, g)) in groups.iter().enumerate() {
+        let key = GridKey::from_bits(*bits);
+        let (point_rows, class) = summarise_point(key, g, censoring, seed.wrapping_add(gi as u64));
+        rows.extend(point_rows);
+        classes_by_kappa.entry(key.kappa.to_bits()).or_default().push((key.phi, class));
+        if key.kappa == 0.0 {
+            let e = kappa0.entry(key.phi.to_bits()).or_insert((key.phi, vec![], vec![]));
+            e.1.extend(g.events_of("tau_c"));
+            e.2.extend(g.events_of("tau_c_nr"));
+        }
+    }
+    rows.extend(scaling_rows(dir, &series)?);
+    for (kb, classes) in &classes_by_kappa {
+        rows.extend(brackets(f64::from_bits(*kb), classes));
+    }
+    if kappa0.len() >= 4 {
+        for (suffix, pick) in [("", 1usize), ("_nr", 2usize)] {
+            let samples: Vec<(f64, Vec<_>)> = kappa0
+                .values()
+                .map(|(p, a, b)| (*p, if pick == 1 { a.clone() } else { b.clone() }))
+                .collect();
+            rows.extend(divergence_rows(&samples, suffix, bootstrap, seed, censoring));
+        }
+    }
+    let mech = dir.join("mechanics");
+    if mech.is_dir() {
+        let fitted = rows
+            .iter()
+            .find(|r| r.quantity == "phi_c" && r.value.is_finite())
+            .map(|r| r.value);
+        rows.push(beta_collapse(dir, &mech, phi_c.or(fitted), &series)?);
+    }
+    Ok((rows, slopes))
+}

@@ -1,0 +1,192 @@
+//! Fits across grid points: the φ_c bracket per κ from the jamming classes, the κ = 0
+//! divergence τ_c = A (φ − φ_c)^(−β), and the β collapse of the relaxation times.
+
+use super::censoring::Obs;
+use super::directory::Censoring;
+use super::jamming::{censored_divergence, divergence};
+use super::load::{GridKey, Series};
+use super::rows::row;
+use crate::store::dataset::{column_f64, column_str, read_all};
+use crate::store::fits::FitRow;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// Per κ, the highest φ that unjams and the lowest that stays jammed (`classes`: φ and the
+/// jamming class of each grid point with that κ).
+pub(super) fn brackets(kappa: f64, classes: &[(f64, &str)]) -> Vec<FitRow> {
+    let low = classes
+        .iter()
+        .filter(|(_, c)| *c == "unjams")
+        .map(|(p, _)| *p)
+        .fold(f64::NAN, f64::max);
+    let high = classes
+        .iter()
+        .filter(|(_, c)| *c == "stays_jammed")
+        .map(|(p, _)| *p)
+        .fold(f64::NAN, f64::min);
+    let mut rows = vec![];
+    for (q, v, what) in [
+        ("phi_c_bracket_low", low, "highest phi that unjams"),
+        ("phi_c_bracket_high", high, "lowest phi that stays jammed"),
+    ] {
+        let mut r = row(q, GridKey::kappa(kappa), "", v, what);
+        r.n_replicas = 0;
+        if v.is_nan() {
+            r.note = "no such grid point".into();
+        }
+        rows.push(r);
+    }
+    rows
+}
+
+/// The event times of the κ = 0 points: per φ, τ_c and τ_c^nr of every replica.
+pub(super) type Divergence = BTreeMap<u64, (f64, Vec<Obs>, Vec<Obs>)>;
+
+/// φ_c and β of the κ = 0 divergence (suffix "" for τ_c, "_nr" for τ_c^nr).
+pub(super) fn divergence_rows(
+    samples: &[(f64, Vec<Obs>)],
+    suffix: &str,
+    bootstrap: usize,
+    seed: u64,
+    censoring: Censoring,
+) -> Vec<FitRow> {
+    let nan_key = GridKey::kappa(0.0);
+    let total: u64 = samples.iter().map(|s| s.1.len() as u64).sum();
+    let failed = |method: &str, e: String| {
+        let mut r = row(&format!("phi_c{suffix}"), nan_key, "", f64::NAN, method);
+        r.note = e;
+        vec![r]
+    };
+    if censoring == Censoring::Ignore {
+        let method = "tau_c = A (phi - phi_c)^-beta: profile over phi_c, OLS of ln(mean tau_c); replicas without tau_c dropped; bootstrap over replicas";
+        let kept: Vec<(f64, Vec<f64>)> = samples
+            .iter()
+            .map(|(p, o)| (*p, o.iter().filter(|x| x.observed).map(|x| x.t).collect()))
+            .collect();
+        return match divergence(&kept, bootstrap, seed) {
+            Ok(d) => [
+                ("phi_c", d.phi_c, d.se_phi_c, d.ci_phi_c),
+                ("beta", d.beta, d.se_beta, d.ci_beta),
+                // the prefactor A, so that the fitted curve can be drawn
+                ("tau_c_amplitude", d.amplitude, f64::NAN, (f64::NAN, f64::NAN)),
+            ]
+            .into_iter()
+            .map(|(q, v, se, ci)| {
+                let mut r = row(&format!("{q}{suffix}"), nan_key, "", v, method);
+                (r.stderr, r.ci_low, r.ci_high, r.gof) = (se, ci.0, ci.1, d.bootstrap as f64);
+                r.n_replicas = kept.iter().map(|s| s.1.len() as u64).sum();
+                r.note = "--censoring ignore: intervals ignore the replicas that ended before tau_c".into();
+                r
+            })
+            .collect(),
+            Err(e) => failed(method, e),
+        };
+    }
+    let method = "tau_c = A (phi - phi_c)^-beta: censored maximum likelihood of ln tau_c (replicas that ended first are bounds), profiled over phi_c; 95% profile-likelihood interval, bootstrap standard error";
+    match censored_divergence(samples, bootstrap, seed) {
+        Ok(d) => [
+            ("phi_c", d.phi_c, d.se_phi_c, d.ci_phi_c, d.loo_phi_c),
+            ("beta", d.beta, d.se_beta, d.ci_beta, d.loo_beta),
+            // the prefactor A, so that the fitted curve can be drawn
+            ("tau_c_amplitude", d.amplitude, f64::NAN, (f64::NAN, f64::NAN), f64::NAN),
+        ]
+        .into_iter()
+        .map(|(q, v, se, ci, loo)| {
+            let mut r = row(&format!("{q}{suffix}"), nan_key, "", v, method);
+            (r.stderr, r.ci_low, r.ci_high, r.gof, r.loo_shift) = (se, ci.0, ci.1, d.bootstrap as f64, loo);
+            r.n_replicas = total;
+            if d.bounded > 0 {
+                r.censored_by = format!("{} of {total} replicas bounded", d.bounded);
+            }
+            let mut notes = vec![format!("scatter of ln tau_c {:.3}", d.sigma)];
+            if d.open_high && q == "phi_c" {
+                notes.push("interval reaches the smallest phi: phi_c just below it is not excluded".into());
+            }
+            if d.loo_outside {
+                notes.push(format!(
+                    "WARNING: leaving one phi out moves phi_c by up to {:.2e} and beta by up to {:.3}, outside the interval",
+                    d.loo_phi_c, d.loo_beta
+                ));
+            }
+            r.note = notes.join("; ");
+            r
+        })
+        .collect(),
+        Err(e) => failed(method, e),
+    }
+}
+
+/// The collapse exponent β of τ_r(t*) curves, one per φ (means over replicas).
+pub(super) fn beta_collapse(dir: &Path, mech: &Path, phi_c: Option<f64>, series: &[Series]) -> Result<FitRow, String> {
+    let method = "minimise the pairwise log-log dispersion of (t* dphi^beta, tau_r dphi^beta); width where it doubles";
+    let mut r = row(
+        "beta_collapse",
+        GridKey::NONE,
+        "",
+        f64::NAN,
+        method,
+    );
+    r.n_replicas = 0;
+    let Some(phi_c) = phi_c else {
+        r.note = "no phi_c: fit the kappa = 0 divergence first or pass --phi-c".into();
+        return Ok(r);
+    };
+    let phi_of: BTreeMap<&str, f64> = series.iter().map(|s| (s.run_id.as_str(), s.key.phi)).collect();
+    let mut per: BTreeMap<(u64, u64), Vec<f64>> = BTreeMap::new();
+    let mut files: Vec<_> = std::fs::read_dir(mech)
+        .map_err(|e| format!("{}: {e}", mech.display()))?
+        .flatten()
+        .map(|e| e.path())
+        .collect();
+    files.sort();
+    for f in files.iter().filter(|f| f.extension().is_some_and(|x| x == "parquet")) {
+        let b = read_all(f).map_err(|e| e.to_string())?;
+        let (ids, t, tau) = (
+            column_str(&b, "run_id")?,
+            column_f64(&b, "t_star")?,
+            column_f64(&b, "tau_r")?,
+        );
+        // saddles (not stable minima) have no solid's relaxation time: left out
+        let stable = b
+            .column_by_name("stable")
+            .and_then(|c| c.as_any().downcast_ref::<arrow_array::BooleanArray>().cloned());
+        for k in 0..ids.len() {
+            if let Some(&phi) = phi_of.get(ids[k].as_str())
+                && tau[k].is_finite()
+                && t[k] > 0.0
+                && stable.as_ref().is_none_or(|s| s.value(k))
+            {
+                per.entry((phi.to_bits(), t[k].to_bits())).or_default().push(tau[k]);
+            }
+        }
+    }
+    let mut curves: BTreeMap<u64, super::collapse::Curve> = BTreeMap::new();
+    for ((pb, tb), v) in &per {
+        let phi = f64::from_bits(*pb);
+        let c = curves.entry(*pb).or_insert(super::collapse::Curve {
+            dphi: phi - phi_c,
+            points: vec![],
+        });
+        c.points
+            .push((f64::from_bits(*tb), v.iter().sum::<f64>() / v.len() as f64));
+        r.n_replicas = r.n_replicas.max(v.len() as u64);
+    }
+    let curves: Vec<_> = curves.into_values().collect();
+    match super::collapse::collapse(&curves, 0.05, 4.0) {
+        Ok(c) => {
+            (r.value, r.stderr, r.gof) = (c.beta, c.width, c.measure);
+            r.phi = phi_c;
+            r.note = format!(
+                "phi_c = {phi_c}; {} curves, {} overlapping points",
+                curves.len(),
+                c.overlaps
+            );
+            if c.beta - 0.05 < 1e-3 || 4.0 - c.beta < 1e-3 {
+                r.note += "; beta at the search boundary [0.05, 4]: not determined by these curves";
+            }
+        }
+        Err(e) => r.note = format!("{}: {e}", dir.display()),
+    }
+    Ok(r)
+}
+

@@ -1,0 +1,110 @@
+//! Loading: the runs table and every completed replica's time series, as the fits use them.
+
+use crate::store::dataset::{column_f64, column_str, read_all};
+use std::path::Path;
+
+/// A grid point: the parameters fits group replicas by. A row that is not grouped by one of
+/// them (φ_c per κ, the β collapse over the sweep) has NaN there.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GridKey {
+    pub phi: f64,
+    pub kappa: f64,
+    pub n: f64,
+    pub eps_k: f64,
+}
+
+impl GridKey {
+    /// No grouping key at all.
+    pub const NONE: GridKey = GridKey {
+        phi: f64::NAN,
+        kappa: f64::NAN,
+        n: f64::NAN,
+        eps_k: f64::NAN,
+    };
+
+    /// Grouped by κ only.
+    pub fn kappa(kappa: f64) -> GridKey {
+        GridKey { kappa, ..GridKey::NONE }
+    }
+
+    /// The exact bits, as an ordered map key: the values are read back bit for bit.
+    pub fn bits(&self) -> [u64; 4] {
+        [self.phi, self.kappa, self.n, self.eps_k].map(f64::to_bits)
+    }
+
+    pub fn from_bits(b: [u64; 4]) -> GridKey {
+        let [phi, kappa, n, eps_k] = b.map(f64::from_bits);
+        GridKey { phi, kappa, n, eps_k }
+    }
+}
+
+pub(super) struct Series {
+    pub run_id: String,
+    pub key: GridKey,
+    pub t_end: f64,
+    pub n_min: f64,
+    /// The replica's last t* and why it ended.
+    pub t_final: f64,
+    pub end_reason: String,
+    pub t: Vec<f64>,
+    pub r: Vec<f64>,
+    pub r_nr: Vec<f64>,
+    pub n: Vec<f64>,
+    pub z: Vec<f64>,
+}
+
+/// Read the runs table and every replica's time series.
+pub(super) fn load(dir: &Path) -> Result<Vec<Series>, String> {
+    let runs = read_all(&dir.join("runs.parquet")).map_err(|e| e.to_string())?;
+    let ids = column_str(&runs, "run_id")?;
+    let status = column_str(&runs, "status")?;
+    let cols = ["phi", "kappa", "n", "eps_k", "t_end", "n_min", "t_star_final"].map(|c| column_f64(&runs, c));
+    let [phi, kappa, n, eps, t_end, n_min, t_final] = cols;
+    let (phi, kappa, n, eps, t_end, n_min, t_final) = (phi?, kappa?, n?, eps?, t_end?, n_min?, t_final?);
+    let end_reason = column_str(&runs, "end_reason")?;
+    let parts = dir.join("timeseries");
+    let mut out = vec![];
+    // in a sweep directory a replica is complete while its completion record exists: a row
+    // of runs.parquet whose record has been removed since (to rerun it) is stale
+    let records = dir.join("runs");
+    for (k, id) in ids.iter().enumerate() {
+        if status[k] != "done" || (records.is_dir() && !records.join(format!("{id}.parquet")).exists()) {
+            continue;
+        }
+        let path = if parts.is_dir() {
+            parts.join(format!("{id}.parquet"))
+        } else {
+            dir.join("timeseries.parquet")
+        };
+        let ts = read_all(&path).map_err(|e| e.to_string())?;
+        let rid = column_str(&ts, "run_id")?;
+        let sel: Vec<usize> = (0..rid.len()).filter(|&i| &rid[i] == id).collect();
+        let pick = |name: &str| -> Result<Vec<f64>, String> {
+            let c = column_f64(&ts, name)?;
+            Ok(sel.iter().map(|&i| c[i]).collect())
+        };
+        out.push(Series {
+            run_id: id.clone(),
+            key: GridKey {
+                phi: phi[k],
+                kappa: kappa[k],
+                n: n[k],
+                eps_k: eps[k],
+            },
+            t_end: t_end[k],
+            n_min: n_min[k],
+            t_final: t_final[k],
+            end_reason: end_reason[k].clone(),
+            t: pick("t_star")?,
+            r: pick("mean_r")?,
+            r_nr: pick("mean_r_nr")?,
+            n: pick("n")?,
+            z: pick("z")?,
+        });
+    }
+    if out.is_empty() {
+        return Err(format!("{}: no completed replica to fit", dir.display()));
+    }
+    Ok(out)
+}
+

@@ -1,0 +1,140 @@
+//! Per-grid-point summaries: each quantity over the point's replicas, the jamming class, and
+//! the scaling-state test between successive size distributions.
+
+use super::censoring::Obs;
+use super::directory::Censoring;
+use super::load::{GridKey, Series};
+use super::rows::{km_summary, row, summarise};
+use super::scaling::{ks_distance, ks_p_value};
+use crate::store::dataset::{column_f64, column_str, read_all};
+use crate::store::fits::FitRow;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// The replicas of one grid point: their count, the replica values of each quantity, and the
+/// event times with their censoring.
+#[derive(Debug, Default)]
+pub(super) struct Group {
+    pub total: usize,
+    pub values: BTreeMap<&'static str, Vec<f64>>,
+    pub events: BTreeMap<&'static str, Vec<Obs>>,
+}
+
+impl Group {
+    pub fn value(&mut self, q: &'static str, v: f64) {
+        self.values.entry(q).or_default().push(v);
+    }
+
+    pub fn event(&mut self, q: &'static str, o: Obs) {
+        self.events.entry(q).or_default().push(o);
+    }
+
+    fn values_of(&self, q: &str) -> Vec<f64> {
+        self.values.get(q).cloned().unwrap_or_default()
+    }
+
+    pub fn events_of(&self, q: &str) -> Vec<Obs> {
+        self.events.get(q).cloned().unwrap_or_default()
+    }
+}
+
+/// The event quantities, whose replica values may be bounds.
+const EVENTS: [(&str, &str); 4] = [
+    ("tau_c", "<R> reaching 1.5 <R>(0)"),
+    ("tau_c_nr", "<R>_nr reaching 1.5 <R>_nr(0)"),
+    ("tau_c_n", "N falling to N(0)/1.5^2"),
+    ("z_cross", "z dropping below 4"),
+];
+
+/// The summary rows of one grid point, and its jamming class (stays_jammed | unjams |
+/// fluctuates). `seed` seeds the point's bootstrap.
+pub(super) fn summarise_point(key: GridKey, g: &Group, censoring: Censoring, seed: u64) -> (Vec<FitRow>, &'static str) {
+    let mut rows = vec![];
+    for q in [
+        "tau_c",
+        "tau_c_nr",
+        "tau_c_n",
+        "alpha",
+        "nu",
+        "alpha_plus_nu_over_d",
+        "z_cross",
+        "z_below_fraction",
+    ] {
+        if censoring == Censoring::Bounds
+            && let Some((_, event)) = EVENTS.iter().find(|e| e.0 == q)
+        {
+            rows.push(km_summary(q, key, &g.events_of(q), event, seed));
+            continue;
+        }
+        rows.push(summarise(q, key, &g.values_of(q), g.total, "mean over replicas, 95% t interval"));
+    }
+    let crossed = g.values_of("crossed");
+    let frac = g.values_of("z_below_fraction");
+    let arrested = g.values_of("arrested");
+    let class = if crossed.iter().all(|&c| c == 0.0) {
+        "stays_jammed"
+    } else if crossed.iter().all(|&c| c == 1.0) && frac.iter().zip(&arrested).all(|(&f, &a)| f > 0.5 || a == 1.0) {
+        "unjams"
+    } else {
+        "fluctuates"
+    };
+    let mut r = row(
+        "jamming",
+        key,
+        "",
+        crossed.iter().sum::<f64>() / crossed.len() as f64,
+        "fraction of replicas with z < 4 at some t*",
+    );
+    r.n_replicas = g.total as u64;
+    r.note = class.into();
+    rows.push(r);
+    (rows, class)
+}
+
+/// The scaling-state test per grid point: the distance between the pooled distributions of
+/// R/⟨R⟩ at successive distribution times.
+pub(super) fn scaling_rows(dir: &Path, series: &[Series]) -> Result<Vec<FitRow>, String> {
+    let mut by_point: BTreeMap<[u64; 4], Vec<&Series>> = BTreeMap::new();
+    for s in series {
+        by_point.entry(s.key.bits()).or_default().push(s);
+    }
+    let method = "Kolmogorov-Smirnov distance of R/<R> pooled over replicas between successive distribution times (window_lo, window_hi); gof: asymptotic p-value assuming independent samples";
+    let mut rows = vec![];
+    for (gk, reps) in by_point {
+        let mut at: BTreeMap<u64, Vec<f64>> = BTreeMap::new();
+        for s in &reps {
+            let part = dir.join("distributions").join(format!("{}.parquet", s.run_id));
+            let path = if part.exists() {
+                part
+            } else {
+                dir.join("distributions.parquet")
+            };
+            let Ok(b) = read_all(&path) else { continue };
+            let (ids, t, v) = (
+                column_str(&b, "run_id")?,
+                column_f64(&b, "t_star")?,
+                column_f64(&b, "r_over_mean")?,
+            );
+            for i in (0..t.len()).filter(|&i| ids[i] == s.run_id) {
+                at.entry(t[i].to_bits()).or_default().push(v[i]);
+            }
+        }
+        let times: Vec<(f64, Vec<f64>)> = at.into_iter().map(|(t, v)| (f64::from_bits(t), v)).collect();
+        for w in times.windows(2) {
+            let ((t1, a), (t2, b)) = (&w[0], &w[1]);
+            let d = ks_distance(a, b);
+            let mut r = row("ks_successive", GridKey::from_bits(gk), "", d, method);
+            (r.window_lo, r.window_hi, r.gof) = (*t1, *t2, ks_p_value(d, a.len(), b.len()));
+            r.n_replicas = reps.len() as u64;
+            r.note = format!(
+                "t* {t1} -> {t2}: {} and {} bubbles, p = {:.2e}",
+                a.len(),
+                b.len(),
+                r.gof
+            );
+            rows.push(r);
+        }
+    }
+    Ok(rows)
+}
+

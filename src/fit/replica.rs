@@ -1,0 +1,91 @@
+//! Per-replica fits: event times (τ_c from ⟨R⟩, ⟨R⟩_nr and N; the z = 4 crossing), the
+//! late-time exponents α and ν, and the local slopes.
+
+use super::coarsening::{
+    TAU_C_FACTOR, coarsening_time, coarsening_time_from_count, exponents, late_window, local_slope, z_crossing,
+};
+use super::load::Series;
+use super::lsq::t95;
+use super::point::Group;
+use super::rows::{event_row, obs_of, row};
+use crate::store::fits::{FitRow, LocalSlope};
+
+/// Fit one replica: its rows go to `rows`, its local slopes to `slopes`, and the values its
+/// grid point summarises to `g`.
+pub(super) fn fit_replica(s: &Series, g: &mut Group, rows: &mut Vec<FitRow>, slopes: &mut Vec<LocalSlope>) {
+    g.total += 1;
+    let tc = coarsening_time(&s.t, &s.r);
+    let tc_nr = coarsening_time(&s.t, &s.r_nr);
+    let tc_n = coarsening_time_from_count(&s.t, &s.n);
+    let m_tc = format!("first t* with <R> >= {TAU_C_FACTOR} <R>(0), interpolated in ln t*");
+    let m_tc_n = format!("first t* with N <= N(0)/{TAU_C_FACTOR}^2, interpolated in ln t* (tau_c from the count)");
+    for (q, v) in [("tau_c", tc), ("tau_c_nr", tc_nr), ("tau_c_n", tc_n)] {
+        let r = event_row(q, s, v, if q == "tau_c_n" { &m_tc_n } else { &m_tc });
+        if let Some(v) = v {
+            g.value(q, v);
+        }
+        g.event(q, obs_of(v, s));
+        rows.push(r);
+    }
+    let lo = late_window(tc, s.t_end);
+    match exponents(&s.t, &s.r, &s.n, s.n_min, lo) {
+        Ok(e) => {
+            let method = "OLS of ln y on ln t* over t* >= max(3 tau_c, t_end/10), N >= n_min";
+            for (q, f) in [("alpha", e.alpha), ("nu", e.nu)] {
+                let mut r = row(q, s.key, &s.run_id, f.slope, method);
+                r.stderr = f.se_slope;
+                let h = t95(f.points - 2) * f.se_slope;
+                (r.ci_low, r.ci_high) = (f.slope - h, f.slope + h);
+                (r.window_lo, r.window_hi, r.gof) = (e.t_lo, e.t_hi, f.r2);
+                if tc.is_none() {
+                    r.note = "tau_c not reached: window from t_end/10".into();
+                }
+                g.value(q, f.slope);
+                rows.push(r);
+            }
+            let c = e.alpha.slope + e.nu.slope / 2.0;
+            let mut r = row(
+                "alpha_plus_nu_over_d",
+                s.key,
+                &s.run_id,
+                c,
+                "alpha + nu/D (0 in a scaling state)",
+            );
+            r.stderr = (e.alpha.se_slope.powi(2) + (e.nu.se_slope / 2.0).powi(2)).sqrt();
+            (r.window_lo, r.window_hi) = (e.t_lo, e.t_hi);
+            g.value("alpha_plus_nu_over_d", c);
+            rows.push(r);
+        }
+        Err(e) => {
+            let mut r = row("alpha", s.key, &s.run_id, f64::NAN, "OLS of ln <R> on ln t*");
+            r.note = e;
+            rows.push(r);
+        }
+    }
+    let (zc, below) = z_crossing(&s.t, &s.z);
+    rows.push(event_row("z_cross", s, zc, "first t* with z < 4, linear in t*"));
+    g.event("z_cross", obs_of(zc, s));
+    rows.push(row(
+        "z_below_fraction",
+        s.key,
+        &s.run_id,
+        below,
+        "fraction of the t* span with z < 4",
+    ));
+    g.value("z_below_fraction", below);
+    g.value("crossed", if zc.is_some() { 1.0 } else { 0.0 });
+    // an arrested replica (quasistatic, κ = 0) has unjammed for good, however little of
+    // its run was left after the crossing
+    g.value("arrested", if s.end_reason == "arrested" { 1.0 } else { 0.0 });
+    if let Some(v) = zc {
+        g.value("z_cross", v);
+    }
+    for (t, sr, sn) in local_slope(&s.t, &s.r, &s.n) {
+        slopes.push(LocalSlope {
+            run_id: s.run_id.clone(),
+            t_star: t,
+            slope_r: sr,
+            slope_n: sn,
+        });
+    }
+}

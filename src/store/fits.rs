@@ -1,0 +1,105 @@
+//! The fits and local-slopes tables. The fit layer fills these records; they are declared
+//! here, with every other table, so that the schema has one home and data flows one way.
+
+use super::table::Table;
+
+/// One fitted number. Grid-point rows have an empty `run_id` (null in the table); NaN is
+/// written as null.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FitRow {
+    pub quantity: String,
+    pub run_id: String,
+    pub phi: f64,
+    pub kappa: f64,
+    pub n: f64,
+    pub eps_k: f64,
+    pub value: f64,
+    pub stderr: f64,
+    pub ci_low: f64,
+    pub ci_high: f64,
+    pub n_replicas: u64,
+    pub method: String,
+    pub window_lo: f64,
+    pub window_hi: f64,
+    /// R² of a line fit, or the bootstrap size, as the method says (NaN when none).
+    pub gof: f64,
+    pub note: String,
+    /// `value`, or `lower_bound` when the event (τ_c, a z crossing) was not seen: for a
+    /// replica the t* it ended at, for a grid point the bound on the median.
+    pub estimate: &'static str,
+    /// Why a replica's event time is only a bound (its end_reason), or for a grid point the
+    /// number of its replicas that are bounds ("" when none).
+    pub censored_by: String,
+    /// Largest change of the value when one gas fraction is left out of the fit (NaN when
+    /// not computed).
+    pub loo_shift: f64,
+}
+
+
+/// One centred local slope of one replica at one output time.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LocalSlope {
+    pub run_id: String,
+    pub t_star: f64,
+    pub slope_r: f64,
+    pub slope_n: f64,
+}
+
+/// Local slopes per replica and time (results-schema/local_slopes.md).
+pub fn local_slopes(slopes: &[LocalSlope]) -> Table {
+    Table::new(
+        "local_slopes",
+        "Local slopes d ln<R>/d ln t* and d ln N/d ln t* per replica and time: has a scaling state been reached?",
+    )
+    .str("run_id", "", "replica identity", slopes.iter().map(|s| s.run_id.as_str()))
+    .f64("t_star", "t*", "coarsening time", slopes.iter().map(|s| s.t_star))
+    .f64("slope_r", "", "d ln<R> / d ln t* (centred)", slopes.iter().map(|s| s.slope_r))
+    .f64("slope_n", "", "d ln N / d ln t* (centred)", slopes.iter().map(|s| s.slope_n))
+}
+
+/// The fits as a table (results-schema/fits.md).
+pub fn fits(rows: &[FitRow]) -> Table {
+    Table::new(
+        "fits",
+        "Fitted quantities in long form: per replica (run_id set) and per grid point (run_id null). Missing numbers are null.",
+    )
+    .str(
+        "quantity",
+        "",
+        "what was fitted (see src/fit/mod.rs)",
+        rows.iter().map(|r| r.quantity.as_str()),
+    )
+    .str_or_null("run_id", "", "replica, or null for a grid-point summary", rows.iter().map(|r| r.run_id.as_str()))
+    .f64_or_null("phi", "", "target gas fraction (null when not a grouping key)", rows.iter().map(|r| r.phi))
+    .f64_or_null("kappa", "", "κ (null when not a grouping key)", rows.iter().map(|r| r.kappa))
+    .f64_or_null("n", "", "initial bubble count (null when not a grouping key)", rows.iter().map(|r| r.n))
+    .f64_or_null("eps_k", "", "ε_K (null when not a grouping key)", rows.iter().map(|r| r.eps_k))
+    .f64_or_null("value", "quantity's", "the estimate (null when the fit failed; note says why)", rows.iter().map(|r| r.value))
+    .f64_or_null("stderr", "quantity's", "standard error (null when none)", rows.iter().map(|r| r.stderr))
+    .f64_or_null("ci_low", "quantity's", "95% interval, low end (null when none)", rows.iter().map(|r| r.ci_low))
+    .f64_or_null("ci_high", "quantity's", "95% interval, high end (null when none)", rows.iter().map(|r| r.ci_high))
+    .count(
+        "n_replicas",
+        "",
+        "replicas behind the value",
+        rows.iter().map(|r| r.n_replicas),
+    )
+    .str(
+        "method",
+        "",
+        "how it was computed",
+        rows.iter().map(|r| r.method.as_str()),
+    )
+    .f64_or_null("window_lo", "t*", "fit window start (null when none)", rows.iter().map(|r| r.window_lo))
+    .f64_or_null("window_hi", "t*", "fit window end (null when none)", rows.iter().map(|r| r.window_hi))
+    .f64_or_null("gof", "", "R² of a line fit or bootstrap size, per method (null when none)", rows.iter().map(|r| r.gof))
+    .str_or_null("note", "", "caveats: never reached, no window, classification (null when none)", rows.iter().map(|r| r.note.as_str()))
+    .str(
+        "estimate",
+        "",
+        "value, or lower_bound: the event (tau_c, tau_c_nr, tau_c_n, z_cross) was not seen; a replica's value is then the t* it ended at, a grid point's the bound on its median",
+        rows.iter().map(|r| r.estimate),
+    )
+    .str_or_null("censored_by", "", "a replica's bound: why it ended first (t_end | n_min | arrested); a grid point or fit: how many of its replicas are bounds; null when none", rows.iter().map(|r| r.censored_by.as_str()))
+    .f64_or_null("loo_shift", "quantity's", "phi_c and beta: the largest change when one gas fraction is left out (null otherwise)", rows.iter().map(|r| r.loo_shift))
+}
