@@ -24,7 +24,8 @@ pub enum Exit {
 #[command(
     name = "wetfoam",
     version,
-    about = "Durian's bubble model of wet foams with gas-diffusion coarsening"
+    about = "Durian's bubble model of wet foams with gas-diffusion coarsening",
+    after_help = "The model as implemented, its units (length, F0, mechanical time, t*) and defaults: docs/model.md.\nThe tables: results-schema/ (or `wetfoam schema`). Exit statuses: see `wetfoam sweep --help` and README."
 )]
 struct Cli {
     #[command(subcommand)]
@@ -109,7 +110,10 @@ mod tests {
             if sub.get_about().is_none() {
                 missing.push(format!("wetfoam {}", sub.get_name()));
             }
-            for arg in sub.get_arguments().filter(|a| !matches!(a.get_id().as_str(), "help" | "version")) {
+            for arg in sub
+                .get_arguments()
+                .filter(|a| !matches!(a.get_id().as_str(), "help" | "version"))
+            {
                 if arg.get_help().is_none() && arg.get_long_help().is_none() {
                     missing.push(format!("wetfoam {} {}", sub.get_name(), arg.get_id()));
                 }

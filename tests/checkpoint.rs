@@ -2,6 +2,8 @@
 //! checkpoint file, read back and resumed (possibly many times) ends bit-identical to the
 //! uninterrupted run; damaged checkpoint files are refused.
 
+mod common;
+
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::path::PathBuf;
@@ -35,10 +37,11 @@ fn schedule() -> Schedule {
     }
 }
 
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("wetfoam-ckpt-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d.join("state.ckpt")
+/// A checkpoint path in a fresh scratch directory (kept alive by the first value).
+fn tmp(name: &str) -> (common::Scratch, PathBuf) {
+    let d = common::scratch(&format!("ckpt-{name}"));
+    let p = d.join("state.ckpt");
+    (d, p)
 }
 
 fn header() -> Header {
@@ -110,7 +113,7 @@ fn resumed_runs_are_bit_identical_to_uninterrupted_ones() {
         assert!(reference.removed > 0, "{name}: the run must exercise removals");
         let steps = reference.steps.accepted;
         assert!(steps > 200, "{name}: too short a run to test ({steps} steps)");
-        let path = tmp(&name.replace(' ', "-"));
+        let (_dir, path) = tmp(&name.replace(' ', "-"));
         // many short gaps (some at every step), then a few long ones
         for (seed, max_gap) in [(1, 5), (2, (steps / 10) as u32), (3, (steps / 2) as u32)] {
             let (out, suspensions) = interrupted(&p, seed, max_gap, &path);
@@ -126,7 +129,7 @@ fn resumed_runs_are_bit_identical_to_uninterrupted_ones() {
 #[test]
 fn damaged_checkpoints_are_refused() {
     let p = params(0.1, MeanField::Harmonic, true);
-    let path = tmp("damaged");
+    let (_dir, path) = tmp("damaged");
     let Outcome::Suspended(state) = run_resumable(&p, &schedule(), None, &mut |_| {}, &mut |_| Control::Suspend) else {
         panic!("the hook suspends at the first step")
     };

@@ -9,10 +9,8 @@ mod common;
 
 const BIN: &str = env!("CARGO_BIN_EXE_wetfoam");
 
-fn tmpdir(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("wetfoam-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
+fn tmpdir(name: &str) -> common::Scratch {
+    let d = common::scratch(&format!("test-{name}"));
     d
 }
 

@@ -8,13 +8,12 @@ mod common;
 
 const BIN: &str = env!("CARGO_BIN_EXE_wetfoam");
 
-fn setup(name: &str, manifest: &str) -> (PathBuf, PathBuf) {
-    let d = std::env::temp_dir().join(format!("wetfoam-conv-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
+fn setup(name: &str, manifest: &str) -> (common::Scratch, PathBuf, PathBuf) {
+    let d = common::scratch(&format!("conv-{name}"));
     let m = d.join("tiny.toml");
     std::fs::write(&m, manifest).unwrap();
-    (m, d.join("out"))
+    let out = d.join("out");
+    (d, m, out)
 }
 
 fn sweep(m: &Path, out: &Path, extra: &[&str]) -> (Output, String) {
@@ -40,7 +39,7 @@ fn records(out: &Path) -> usize {
 
 #[test]
 fn set_where_run_id_and_dry_run() {
-    let (m, out) = setup("subset", common::TINY_SWEEP);
+    let (_dir_out, m, out) = setup("subset", common::TINY_SWEEP);
     // a dry run writes nothing and lists all 8 replicas with a time
     let (o, text) = sweep(&m, &out, &["--dry-run"]);
     assert!(o.status.success(), "{text}");
@@ -90,7 +89,7 @@ fn set_where_run_id_and_dry_run() {
 
 #[test]
 fn set_is_recorded_in_the_effective_manifest() {
-    let (m, out) = setup("set", common::TINY_SWEEP);
+    let (_dir_out, m, out) = setup("set", common::TINY_SWEEP);
     let (o, text) = sweep(&m, &out, &["--set", "model.n=150", "--set", "grid.kappa=[0.2]"]);
     assert!(o.status.success(), "{text}");
     assert!(text.contains("4 planned"), "{text}");
@@ -134,7 +133,7 @@ fn skip_failed_leaves_failed_replicas_alone() {
         "{}[[override]]\nwhere = {{ kappa = 0.2 }}\nset = {{ wall_time_limit = 1e-9 }}\n",
         common::TINY_SWEEP
     );
-    let (m, out) = setup("skip", &src);
+    let (_dir_out, m, out) = setup("skip", &src);
     let (o, _) = sweep(&m, &out, &[]);
     assert_eq!(o.status.code(), Some(3));
     let (o, text) = sweep(&m, &out, &["--skip-failed"]);

@@ -40,13 +40,12 @@ distribution_times = [0.0, 2.0]
 snapshot_times = [1.0, 10.0]
 "#;
 
-fn setup(name: &str, manifest: &str) -> (PathBuf, PathBuf) {
-    let d = std::env::temp_dir().join(format!("wetfoam-crash-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
+fn setup(name: &str, manifest: &str) -> (common::Scratch, PathBuf, PathBuf) {
+    let d = common::scratch(&format!("crash-{name}"));
     let m = d.join("m.toml");
     std::fs::write(&m, manifest).unwrap();
-    (m, d.join("out"))
+    let out = d.join("out");
+    (d, m, out)
 }
 
 fn spawn(m: &Path, out: &Path, extra: &[&str]) -> Child {
@@ -125,10 +124,10 @@ fn timed_sweep(m: &Path, out: &Path, extra: &[&str]) -> Duration {
 fn kill_9_at_random_moments_during_a_sweep_loses_nothing() {
     // the tiny sweep with replicas of about a second each
     let manifest = SWEEP.replace("eps_k = 4e-3", "eps_k = 1e-3");
-    let (m, reference) = setup("sweep-ref", &manifest);
+    let (_dir_reference, m, reference) = setup("sweep-ref", &manifest);
     let extra = ["--jobs", "2", "--checkpoint-every", "0.05"];
     let t_ref = timed_sweep(&m, &reference, &extra).as_millis() as u64;
-    let (_, out) = setup("sweep-kill", &manifest);
+    let (_dir_out, _, out) = setup("sweep-kill", &manifest);
     // ten runs of at most t_ref/15 each cannot finish the sweep
     kill_chain(&m, &out, &extra, 7, 10, (t_ref / 50, t_ref / 15));
     let o = Command::new(BIN).arg("status").arg(&out).output().unwrap();
@@ -146,7 +145,7 @@ fn kill_9_at_random_moments_during_a_sweep_loses_nothing() {
 fn kill_9_at_random_moments_during_one_long_replica_resumes_from_checkpoints() {
     // the reference run also times the preparation (until the first checkpoint appears):
     // the kills are placed on that scale, whatever the machine's speed
-    let (m, reference) = setup("long-ref", LONG);
+    let (_dir_reference, m, reference) = setup("long-ref", LONG);
     let extra = ["--checkpoint-every", "0.1"];
     let ckpt = Dataset::open(&reference).checkpoint(&common::plan_ids(&m)[0]);
     let t0 = Instant::now();
@@ -163,7 +162,7 @@ fn kill_9_at_random_moments_during_one_long_replica_resumes_from_checkpoints() {
         t_ref > 30 * t_first,
         "the replica ({t_ref} ms) is too short against its preparation ({t_first} ms)"
     );
-    let (_, out) = setup("long-kill", LONG);
+    let (_dir_out, _, out) = setup("long-kill", LONG);
     let resumed = kill_chain(&m, &out, &extra, 11, 10, (t_first / 2, 5 * t_first / 2));
     assert!(
         resumed >= 5,
@@ -171,7 +170,7 @@ fn kill_9_at_random_moments_during_one_long_replica_resumes_from_checkpoints() {
     );
     common::sweep_ok(&m, &out, &extra);
     // periodic checkpoints do not change the results either: the reference wrote them too
-    let (_, plain) = setup("long-plain", LONG);
+    let (_dir_plain, _, plain) = setup("long-plain", LONG);
     common::sweep_ok(&m, &plain, &["--checkpoint-every", "0"]);
     assert_same_as(&out, &reference, 1);
     assert_same_as(&plain, &reference, 1);
@@ -179,9 +178,9 @@ fn kill_9_at_random_moments_during_one_long_replica_resumes_from_checkpoints() {
 
 #[test]
 fn sigterm_checkpoints_exits_75_and_resumes_bit_identically() {
-    let (m, reference) = setup("term-ref", LONG);
+    let (_dir_reference, m, reference) = setup("term-ref", LONG);
     common::sweep_ok(&m, &reference, &[]);
-    let (_, out) = setup("term", LONG);
+    let (_dir_out, _, out) = setup("term", LONG);
     let ids = common::plan_ids(&m);
     let ds = Dataset::open(&out);
     let ckpt = ds.checkpoint(&ids[0]);
@@ -221,9 +220,9 @@ fn sigterm_checkpoints_exits_75_and_resumes_bit_identically() {
 
 #[test]
 fn a_damaged_checkpoint_is_discarded_and_the_replica_rerun() {
-    let (m, reference) = setup("bad-ref", SWEEP);
+    let (_dir_reference, m, reference) = setup("bad-ref", SWEEP);
     common::sweep_ok(&m, &reference, &[]);
-    let (_, out) = setup("bad", SWEEP);
+    let (_dir_out, _, out) = setup("bad", SWEEP);
     let ids = common::plan_ids(&m);
     let ds = Dataset::create(&out).unwrap();
     std::fs::write(ds.checkpoint(&ids[0]), b"WETFOAM-CKPT but torn").unwrap();
@@ -300,7 +299,7 @@ fn snapshot_tree(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
 
 #[test]
 fn a_read_only_output_directory_is_a_clear_error_and_earlier_results_stay() {
-    let (m, _) = setup("ro", SWEEP);
+    let (_dir__, m, _) = setup("ro", SWEEP);
     let mnt = m.parent().unwrap().join("mnt");
     let Some(fs) = Tmpfs::mount(&mnt, "16m") else { return };
     let out = mnt.join("out");
@@ -337,7 +336,7 @@ fn a_read_only_output_directory_is_a_clear_error_and_earlier_results_stay() {
 
 #[test]
 fn a_full_disk_is_a_clear_error_and_the_sweep_resumes_once_there_is_room() {
-    let (m, reference) = setup("full-ref", SWEEP);
+    let (_dir_reference, m, reference) = setup("full-ref", SWEEP);
     common::sweep_ok(&m, &reference, &["--jobs", "1"]);
     let mnt = m.parent().unwrap().join("mnt");
     let Some(fs) = Tmpfs::mount(&mnt, "160k") else { return };
@@ -377,8 +376,7 @@ fn a_full_disk_is_a_clear_error_and_the_sweep_resumes_once_there_is_room() {
 
 #[test]
 fn wetfoam_run_checkpoints_on_sigterm_and_resumes_bit_identically() {
-    let d = std::env::temp_dir().join(format!("wetfoam-crash-{}-run", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
+    let d = common::scratch("crash-run");
     let args = |out: &Path| {
         let mut v: Vec<String> =
             "run --phi 0.9 --kappa 0.1 --n 400 --t-end 40 --n-min 10 --eps-k 5e-5 --seed 3 --quiet --out"
@@ -424,7 +422,7 @@ fn a_full_disk_stops_a_long_running_replica_too() {
     // of a second; the short ones fill the disk
     let manifest = SWEEP.replace("replicas = 2", "replicas = 1")
         + "[[override]]\nwhere = { phi = 0.9, kappa = 0.2 }\nset = { eps_k = 2e-6 }\n";
-    let (m, _) = setup("full-long", &manifest);
+    let (_dir__, m, _) = setup("full-long", &manifest);
     let mnt = m.parent().unwrap().join("mnt");
     let Some(_fs) = Tmpfs::mount(&mnt, "100k") else { return };
     let out = mnt.join("out");

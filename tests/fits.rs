@@ -107,7 +107,7 @@ fn degenerate_input_gives_messages_not_numbers() {
 #[test]
 fn check_passes_unchanged_and_fails_edited_reference() {
     let bin = env!("CARGO_BIN_EXE_wetfoam");
-    let out = tiny_sweep("f", 8.0, 2);
+    let (_dir, out) = tiny_sweep("f", 8.0, 2);
     let d = out.parent().unwrap();
     let reference = d.join("ref.toml");
     let o = Command::new(bin)
@@ -140,7 +140,7 @@ fn check_passes_unchanged_and_fails_edited_reference() {
 #[test]
 fn replicas_that_end_before_tau_c_are_bounds_and_empty_references_are_refused() {
     // t_end far below τ_c: every replica ends (by t_end) before <R> reaches 1.5 <R>(0)
-    let out = tiny_sweep("c", 1.5, 3);
+    let (_dir, out) = tiny_sweep("c", 1.5, 3);
     let d = out.parent().unwrap();
     fit_ok(&out);
     let fits = wetfoam::store::dataset::read_all(&out.join("fits.parquet")).unwrap();
@@ -179,7 +179,7 @@ fn replicas_that_end_before_tau_c_are_bounds_and_empty_references_are_refused() 
 
 #[test]
 fn fit_skips_a_replica_whose_completion_record_was_removed() {
-    let out = tiny_sweep("s", 1.5, 2);
+    let (_dir, out) = tiny_sweep("s", 1.5, 2);
     let replicas = |out: &std::path::Path| {
         fit_ok(out);
         let fits = wetfoam::store::dataset::read_all(&out.join("fits.parquet")).unwrap();
@@ -200,11 +200,10 @@ fn fit_skips_a_replica_whose_completion_record_was_removed() {
 }
 
 /// A one-point sweep of `replicas` small replicas at φ = 0.9, κ = 0.3 to `t_end`, run in a
-/// fresh directory named after the test; returns the results directory.
-fn tiny_sweep(name: &str, t_end: f64, replicas: usize) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("wetfoam-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
+/// fresh directory named after the test; returns that directory (removed on drop) and the
+/// results directory inside it.
+fn tiny_sweep(name: &str, t_end: f64, replicas: usize) -> (common::Scratch, std::path::PathBuf) {
+    let d = common::scratch(name);
     let m = d.join("m.toml");
     std::fs::write(
         &m,
@@ -215,7 +214,7 @@ fn tiny_sweep(name: &str, t_end: f64, replicas: usize) -> std::path::PathBuf {
     .unwrap();
     let out = d.join("out");
     common::sweep_ok(&m, &out, &[]);
-    out
+    (d, out)
 }
 
 /// `wetfoam fit --quiet DIR`, which must succeed.

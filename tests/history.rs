@@ -12,13 +12,12 @@ mod common;
 
 const BIN: &str = env!("CARGO_BIN_EXE_wetfoam");
 
-fn setup(name: &str) -> (PathBuf, PathBuf) {
-    let d = std::env::temp_dir().join(format!("wetfoam-history-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
+fn setup(name: &str) -> (common::Scratch, PathBuf, PathBuf) {
+    let d = common::scratch(&format!("history-{name}"));
     let m = d.join("tiny.toml");
     std::fs::write(&m, common::TINY_SWEEP).unwrap();
-    (m, d.join("out"))
+    let out = d.join("out");
+    (d, m, out)
 }
 
 fn wetfoam(args: &[&str], dir: &Path) -> Output {
@@ -64,7 +63,7 @@ fn timeseries_ids(out: &Path) -> BTreeSet<String> {
 
 #[test]
 fn an_edited_manifest_makes_new_replicas_and_its_orphans_are_left_out_then_cleaned() {
-    let (m, out) = setup("edit");
+    let (_dir_out, m, out) = setup("edit");
     common::sweep_ok(&m, &out, &[]);
     let first = plan(&m);
     assert_eq!(loaded_ids(&out), first);
@@ -141,7 +140,7 @@ fn an_edited_manifest_makes_new_replicas_and_its_orphans_are_left_out_then_clean
 
 #[test]
 fn clean_failed_removes_failed_replicas_so_that_the_next_sweep_reruns_them() {
-    let (m, out) = setup("failed");
+    let (_dir_out, m, out) = setup("failed");
     // a wall-time budget nobody meets: the κ = 0.2 replicas fail, deterministically
     let src = format!(
         "{}[[override]]\nwhere = {{ kappa = 0.2 }}\nset = {{ wall_time_limit = 1e-9 }}\n",
@@ -180,7 +179,7 @@ fn clean_failed_removes_failed_replicas_so_that_the_next_sweep_reruns_them() {
 
 #[test]
 fn status_works_on_a_slurm_sweep_before_merge_and_percent_in_paths_is_refused() {
-    let (m, out) = setup("slurm");
+    let (_dir_out, m, out) = setup("slurm");
     let o = Command::new(BIN)
         .args(["slurm", m.to_str().unwrap(), "--tasks", "2", "--time", "10", "--out"])
         .arg(&out)

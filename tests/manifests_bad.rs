@@ -2,6 +2,8 @@
 //! say the error it must produce (`# expect: …`) and the line it must name (`# line: N`).
 //! Each must be refused by `plan` with that message, naming the file and line.
 
+mod common;
+
 use std::path::Path;
 use std::process::Command;
 use wetfoam::sweep::{expand, manifest};
@@ -39,7 +41,8 @@ fn every_malformed_manifest_gives_its_error() {
 #[test]
 fn the_binary_refuses_them_and_writes_nothing() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/manifests/bad");
-    let out = std::env::temp_dir().join(format!("wetfoam-bad-{}", std::process::id()));
+    let scratch = common::scratch("bad");
+    let out = scratch.join("out");
     for f in std::fs::read_dir(&dir).unwrap() {
         let f = f.unwrap().path();
         let o = Command::new(env!("CARGO_BIN_EXE_wetfoam"))

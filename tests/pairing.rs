@@ -59,13 +59,12 @@ n_log = 4
 snapshot_times = [0.0]
 "#;
 
-fn setup(name: &str, manifest: &str) -> (PathBuf, PathBuf) {
-    let d = std::env::temp_dir().join(format!("wetfoam-pairing-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
+fn setup(name: &str, manifest: &str) -> (common::Scratch, PathBuf, PathBuf) {
+    let d = common::scratch(&format!("pairing-{name}"));
     let m = d.join("m.toml");
     std::fs::write(&m, manifest).unwrap();
-    (m, d.join("out"))
+    let out = d.join("out");
+    (d, m, out)
 }
 
 /// The t* = 0 snapshot of every replica as bits, keyed by (replica index, κ).
@@ -103,7 +102,7 @@ fn prep_files(out: &Path) -> Vec<PathBuf> {
 
 #[test]
 fn a_kappa_axis_prepares_each_packing_once_and_shares_its_initial_snapshot() {
-    let (m, out) = setup("axis", KAPPA_AXIS);
+    let (_dir_out, m, out) = setup("axis", KAPPA_AXIS);
     let o = Command::new(BIN)
         .args(["sweep", "--jobs", "2"])
         .arg(&m)
@@ -131,7 +130,7 @@ fn a_kappa_axis_prepares_each_packing_once_and_shares_its_initial_snapshot() {
     assert_ne!(snaps.values().next(), snaps.values().last(), "replica indices differ");
 
     // unpaired: every replica prepares its own packing, and there is no cache
-    let (m2, out2) = setup(
+    let (_dir_out2, m2, out2) = setup(
         "unpaired",
         &KAPPA_AXIS.replace("seed = 11\n", "seed = 11\npairing = \"none\"\n"),
     );
@@ -146,8 +145,7 @@ fn a_kappa_axis_prepares_each_packing_once_and_shares_its_initial_snapshot() {
 
 #[test]
 fn a_cached_packing_runs_exactly_as_one_prepared_on_the_spot_and_a_damaged_file_is_rebuilt() {
-    let dir = std::env::temp_dir().join(format!("wetfoam-pairing-{}-cache", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
+    let dir = common::scratch("pairing-cache");
     let cache = PreparationCache::new(&dir).unwrap();
     let p = ModelParams {
         n: 150,
@@ -225,10 +223,10 @@ fn assert_same_tables(out: &Path, reference: &Path) {
 
 #[test]
 fn kill_9_and_sigterm_during_preparations_lose_nothing_and_resume_bit_identically() {
-    let (m, reference) = setup("kill-ref", PREPARING);
+    let (_dir_reference, m, reference) = setup("kill-ref", PREPARING);
     common::sweep_ok(&m, &reference, &["--jobs", "2"]);
 
-    let (_, out) = setup("kill", PREPARING);
+    let (_dir_out, _, out) = setup("kill", PREPARING);
     let mut rng = ChaCha8Rng::seed_from_u64(8);
     for _ in 0..4 {
         let mut child = spawn(&m, &out);
@@ -245,7 +243,7 @@ fn kill_9_and_sigterm_during_preparations_lose_nothing_and_resume_bit_identicall
 
     // SIGTERM while packings are being prepared: the preparation ends, the replicas
     // checkpoint at once, exit 75; the rerun finishes to the same tables
-    let (_, out) = setup("term", PREPARING);
+    let (_dir_out, _, out) = setup("term", PREPARING);
     let child = spawn(&m, &out);
     std::thread::sleep(Duration::from_millis(200));
     common::term(&child);

@@ -12,10 +12,8 @@ mod common;
 
 const BIN: &str = env!("CARGO_BIN_EXE_wetfoam");
 
-fn sweep_fit_report(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("wetfoam-report-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
+fn sweep_fit_report(name: &str) -> (common::Scratch, PathBuf) {
+    let d = common::scratch(&format!("report-{name}"));
     let m = d.join("tiny.toml");
     std::fs::write(&m, common::TINY_SWEEP).unwrap();
     let out = d.join("out");
@@ -24,7 +22,7 @@ fn sweep_fit_report(name: &str) -> PathBuf {
         let o = Command::new(BIN).args(&args).arg(&out).output().unwrap();
         assert!(o.status.success(), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
     }
-    out
+    (d, out)
 }
 
 struct Fig {
@@ -102,7 +100,7 @@ fn point_fits(out: &Path) -> BTreeMap<(String, u64, u64), f64> {
 
 #[test]
 fn every_figure_draws_its_data_and_the_fitted_lines_are_the_stored_fits() {
-    let out = sweep_fit_report("figures");
+    let (_dir, out) = sweep_fit_report("figures");
     let html = std::fs::read_to_string(out.join("report/index.html")).unwrap();
     let md = std::fs::read_to_string(out.join("report/summary.md")).unwrap();
     for fetch in ["src=\"http", "href=\"http", "<link", "url(http", "<script src"] {
@@ -288,7 +286,7 @@ fn headless_chromium_renders_the_page_without_errors() {
         eprintln!("SKIPPED: no chromium on this machine");
         return;
     };
-    let out = sweep_fit_report("chromium");
+    let (_dir, out) = sweep_fit_report("chromium");
     let page = std::fs::canonicalize(out.join("report/index.html")).unwrap();
     let (size, log) = screenshot(&browser, &page, &out.join("page.png"));
     // the control: an empty page of the same size
@@ -327,9 +325,7 @@ fn headless_chromium_renders_the_page_without_errors() {
 /// from the moduli and mechanics tables, point for point.
 #[test]
 fn mechanics_figures_draw_the_moduli_and_relaxation_times() {
-    let d = std::env::temp_dir().join(format!("wetfoam-report-{}-mech", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
+    let d = common::scratch("report-mech");
     let m = d.join("m.toml");
     let manifest = r#"
 schema_version = 1

@@ -11,10 +11,8 @@ mod common;
 
 const BIN: &str = env!("CARGO_BIN_EXE_wetfoam");
 
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("wetfoam-slurm-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
+fn tmp(name: &str) -> common::Scratch {
+    let d = common::scratch(&format!("slurm-{name}"));
     d
 }
 

@@ -13,13 +13,12 @@ const BIN: &str = env!("CARGO_BIN_EXE_wetfoam");
 
 const MANIFEST: &str = common::TINY_SWEEP;
 
-fn setup(name: &str) -> (PathBuf, PathBuf) {
-    let d = std::env::temp_dir().join(format!("wetfoam-sweep-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
+fn setup(name: &str) -> (common::Scratch, PathBuf, PathBuf) {
+    let d = common::scratch(&format!("sweep-{name}"));
     let m = d.join("tiny.toml");
     std::fs::write(&m, MANIFEST).unwrap();
-    (m, d.join("out"))
+    let out = d.join("out");
+    (d, m, out)
 }
 
 fn sweep(m: &Path, out: &Path, jobs: &str) {
@@ -42,8 +41,8 @@ fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
 
 #[test]
 fn jobs_1_and_2_give_identical_tables() {
-    let (m, a) = setup("j1");
-    let (_, b) = setup("j2");
+    let (_dir_a, m, a) = setup("j1");
+    let (_dir_b, _, b) = setup("j2");
     sweep(&m, &a, "1");
     sweep(&m, &b, "2");
     let (fa, fb) = (files(&a), files(&b));
@@ -55,9 +54,9 @@ fn jobs_1_and_2_give_identical_tables() {
 
 #[test]
 fn a_killed_sweep_resumes_to_the_same_tables() {
-    let (m, reference) = setup("ref");
+    let (_dir_reference, m, reference) = setup("ref");
     sweep(&m, &reference, "1");
-    let (_, out) = setup("kill");
+    let (_dir_out, _, out) = setup("kill");
     let mut child = Command::new(BIN)
         .args(["sweep", "--quiet", "--jobs", "1"])
         .arg(&m)
@@ -113,9 +112,9 @@ fn a_killed_sweep_resumes_to_the_same_tables() {
 
 #[test]
 fn shards_cover_every_replica_once_and_merge_to_the_same_tables() {
-    let (m, reference) = setup("unsharded");
+    let (_dir_reference, m, reference) = setup("unsharded");
     sweep(&m, &reference, "2");
-    let (_, out) = setup("sharded");
+    let (_dir_out, _, out) = setup("sharded");
     for i in 0..3 {
         let o = Command::new(BIN)
             .args(["sweep", "--quiet", "--jobs", "1", "--shard", &format!("{i}/3")])
@@ -164,7 +163,7 @@ fn shard_partitions_are_exact_for_any_count() {
 
 #[test]
 fn a_held_lock_stops_a_second_orchestrator_and_merge_and_a_dead_holders_file_is_no_lock() {
-    let (m, out) = setup("lock");
+    let (_dir_out, m, out) = setup("lock");
     std::fs::create_dir_all(&out).unwrap();
     let host = wetfoam::store::lock::hostname();
     // held by a live process (this test)
@@ -198,7 +197,7 @@ fn a_held_lock_stops_a_second_orchestrator_and_merge_and_a_dead_holders_file_is_
 
 #[test]
 fn a_truncated_part_file_is_detected_and_rerun() {
-    let (m, out) = setup("corrupt");
+    let (_dir_out, m, out) = setup("corrupt");
     sweep(&m, &out, "2");
     let before = files(&out);
     let victim = std::fs::read_dir(out.join("timeseries"))
@@ -219,7 +218,7 @@ fn a_truncated_part_file_is_detected_and_rerun() {
 
 #[test]
 fn a_directory_of_another_sweep_or_with_foreign_files_is_refused_and_never_cleaned() {
-    let (m, out) = setup("owner");
+    let (_dir_out, m, out) = setup("owner");
     // another sweep's results
     std::fs::create_dir_all(&out).unwrap();
     let theirs = "schema_version = 1\n[sweep]\nname = \"someone-else\"\nseed = 1\n[grid]\nreplicas = 1\n";
@@ -254,7 +253,7 @@ fn a_directory_of_another_sweep_or_with_foreign_files_is_refused_and_never_clean
 
 #[test]
 fn run_refuses_a_finished_run_without_force_and_a_sweep_always() {
-    let (m, out) = setup("runout");
+    let (_dir_out, m, out) = setup("runout");
     let run = |dir: &Path, extra: &[&str]| {
         Command::new(BIN)
             .args(["run", "--phi", "0.9", "--n", "120", "--n-min", "30", "--t-end", "0.5"])

@@ -275,7 +275,13 @@ fn mechanics(sizes: &[usize]) -> Result<Exit> {
             ..ModelParams::default()
         };
         let (foam, _) = prepare(&p)?;
-        let (bb, _) = Backbone::of(&foam, p.mean_radius, p.skin_length(), p.contact_tol, wetfoam::engine::minimize::FIRE_FTOL)?;
+        let (bb, _) = Backbone::of(
+            &foam,
+            p.mean_radius,
+            p.skin_length(),
+            p.contact_tol,
+            wetfoam::engine::minimize::FIRE_FTOL,
+        )?;
         let t = Instant::now();
         let kk = stiffness(&bb);
         let d = Damping::contact(1.0);

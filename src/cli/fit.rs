@@ -5,8 +5,8 @@ use anyhow::{Context, Result};
 use clap::Args;
 use std::path::PathBuf;
 use wetfoam::fit::Censoring;
-use wetfoam::store::fits;
 use wetfoam::fit::{fit_directory, reference};
+use wetfoam::store::fits;
 use wetfoam::store::{self, tables::SCHEMA_VERSION};
 
 #[derive(Args, Debug)]

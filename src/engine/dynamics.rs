@@ -140,4 +140,3 @@ pub struct RatesScratch {
     inv_r: Vec<f64>,
     free_perimeter: Vec<f64>,
 }
-

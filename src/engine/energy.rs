@@ -44,7 +44,13 @@ impl Overlap {
     #[inline(always)]
     fn from_d2(d2: f64, sum_r: f64) -> Overlap {
         let d = d2.sqrt();
-        Overlap { d2, d, inv_d: 1.0 / d, sum_r, eps: 1.0 - d / sum_r }
+        Overlap {
+            d2,
+            d,
+            inv_d: 1.0 / d,
+            sum_r,
+            eps: 1.0 - d / sum_r,
+        }
     }
 
     /// |F_ij| = F0 ε_ij.

@@ -41,7 +41,10 @@ pub fn fit_directory(
         let key = GridKey::from_bits(*bits);
         let (point_rows, class) = summarise_point(key, g, censoring, seed.wrapping_add(gi as u64));
         rows.extend(point_rows);
-        classes_by_kappa.entry(key.kappa.to_bits()).or_default().push((key.phi, class));
+        classes_by_kappa
+            .entry(key.kappa.to_bits())
+            .or_default()
+            .push((key.phi, class));
         if key.kappa == 0.0 {
             let e = kappa0.entry(key.phi.to_bits()).or_insert((key.phi, vec![], vec![]));
             e.1.extend(g.events_of("tau_c"));

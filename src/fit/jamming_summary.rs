@@ -119,13 +119,7 @@ pub(super) fn divergence_rows(
 /// The collapse exponent β of τ_r(t*) curves, one per φ (means over replicas).
 pub(super) fn beta_collapse(dir: &Path, mech: &Path, phi_c: Option<f64>, series: &[Series]) -> Result<FitRow, String> {
     let method = "minimise the pairwise log-log dispersion of (t* dphi^beta, tau_r dphi^beta); width where it doubles";
-    let mut r = row(
-        "beta_collapse",
-        GridKey::NONE,
-        "",
-        f64::NAN,
-        method,
-    );
+    let mut r = row("beta_collapse", GridKey::NONE, "", f64::NAN, method);
     r.n_replicas = 0;
     let Some(phi_c) = phi_c else {
         r.note = "no phi_c: fit the kappa = 0 divergence first or pass --phi-c".into();
@@ -189,4 +183,3 @@ pub(super) fn beta_collapse(dir: &Path, mech: &Path, phi_c: Option<f64>, series:
     }
     Ok(r)
 }
-

@@ -107,4 +107,3 @@ pub(super) fn load(dir: &Path) -> Result<Vec<Series>, String> {
     }
     Ok(out)
 }
-

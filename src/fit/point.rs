@@ -66,7 +66,13 @@ pub(super) fn summarise_point(key: GridKey, g: &Group, censoring: Censoring, see
             rows.push(km_summary(q, key, &g.events_of(q), event, seed));
             continue;
         }
-        rows.push(summarise(q, key, &g.values_of(q), g.total, "mean over replicas, 95% t interval"));
+        rows.push(summarise(
+            q,
+            key,
+            &g.values_of(q),
+            g.total,
+            "mean over replicas, 95% t interval",
+        ));
     }
     let crossed = g.values_of("crossed");
     let frac = g.values_of("z_below_fraction");
@@ -137,4 +143,3 @@ pub(super) fn scaling_rows(dir: &Path, series: &[Series]) -> Result<Vec<FitRow>,
     }
     Ok(rows)
 }
-

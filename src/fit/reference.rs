@@ -5,6 +5,14 @@
 //! writes tolerances of 1e-9 |value| + 1e-12, a regression tolerance: any change of the
 //! computed physics is noticed, and the diff table shows it in units of the standard error
 //! so that a reviewer can tell noise from a real shift before updating the reference.
+//!
+//! `check_statistical` is the second, physics tolerance (as LAMMPS's reference tests keep
+//! regression and physics tolerances apart): a quantity passes when it lies within `k`
+//! combined standard errors of the reference, √(se_ref² + se_now²), so that a change which
+//! alters the bits (a new kernel, an integrator) can be shown to keep the physics. The
+//! standard error is the fit's, or for an interval without one (Kaplan–Meier medians) the
+//! 95% half-width / 1.96. Quantities without any uncertainty on either side (φ_c brackets,
+//! jamming fractions, KS distances) are shown but not gated.
 
 use crate::store::fits::FitRow;
 use serde::{Deserialize, Serialize};
@@ -35,6 +43,25 @@ pub struct RefEntry {
     /// Leave-one-φ-out shift of φ_c and β when the fit reported one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub loo_shift: Option<f64>,
+    /// The 95% interval when the fit gave one (the statistical check reads it when there is
+    /// no standard error).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ci_low: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ci_high: Option<f64>,
+}
+
+impl RefEntry {
+    /// The standard error, or one read off a finite 95% interval.
+    pub fn uncertainty(&self) -> Option<f64> {
+        if let Some(se) = self.stderr.filter(|se| se.is_finite() && *se > 0.0) {
+            return Some(se);
+        }
+        match (self.ci_low, self.ci_high) {
+            (Some(lo), Some(hi)) if lo.is_finite() && hi.is_finite() && hi > lo => Some((hi - lo) / (2.0 * 1.96)),
+            _ => None,
+        }
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -73,6 +100,8 @@ pub fn from_rows(rows: &[FitRow], description: &str) -> Reference {
             tol: 1e-9 * r.value.abs() + 1e-12,
             estimate: (r.estimate != "value").then(|| r.estimate.to_string()),
             loo_shift: opt(r.loo_shift),
+            ci_low: opt(r.ci_low),
+            ci_high: opt(r.ci_high),
         })
         .collect();
     Reference {
@@ -87,6 +116,41 @@ pub struct Diff {
     pub entry: RefEntry,
     pub new: Option<f64>,
     pub ok: bool,
+    /// Statistical check: |now − ref| / √(se_ref² + se_now²), when both are known.
+    pub z: Option<f64>,
+    /// Statistical check: false for a quantity without an uncertainty (shown, not gated).
+    pub gated: bool,
+}
+
+/// The default gate of the statistical check, in combined standard errors. Replica means of
+/// two or three replicas have heavy-tailed t statistics, so the gate is wider than 3.
+pub const STATISTICAL_SIGMAS: f64 = 4.0;
+
+/// Compare with the physics tolerance: within `k` combined standard errors.
+pub fn check_statistical(reference: &Reference, rows: &[FitRow], k: f64) -> Vec<Diff> {
+    let now = from_rows(rows, "");
+    reference
+        .quantity
+        .iter()
+        .map(|e| {
+            let found = now.quantity.iter().find(|n| key(n) == key(e));
+            let new = found.map(|n| n.value);
+            let z = found.and_then(|n| {
+                let (a, b) = (e.uncertainty()?, n.uncertainty()?);
+                Some((n.value - e.value).abs() / (a * a + b * b).sqrt())
+            });
+            let equal = found.is_some_and(|n| n.value == e.value);
+            let gated = found.is_none() || z.is_some();
+            let ok = equal || found.is_some() && z.is_none_or(|z| z <= k);
+            Diff {
+                entry: e.clone(),
+                new,
+                ok,
+                z: if equal { Some(0.0) } else { z },
+                gated: gated || equal,
+            }
+        })
+        .collect()
 }
 
 pub fn check(reference: &Reference, rows: &[FitRow]) -> Vec<Diff> {
@@ -102,6 +166,8 @@ pub fn check(reference: &Reference, rows: &[FitRow]) -> Vec<Diff> {
                 entry: e.clone(),
                 new,
                 ok,
+                z: None,
+                gated: true,
             }
         })
         .collect()
@@ -111,7 +177,16 @@ pub fn check(reference: &Reference, rows: &[FitRow]) -> Vec<Diff> {
 pub fn render(diffs: &[Diff]) -> String {
     let mut s = format!(
         "{:<22} {:<34} {:>14} {:>14} {:>11} {:>9}  status\n",
-        "quantity", "group", "reference", "now", "diff", "diff/se"
+        "quantity",
+        "group",
+        "reference",
+        "now",
+        "diff",
+        if diffs.iter().any(|d| d.z.is_some()) {
+            "z"
+        } else {
+            "diff/se"
+        }
     );
     for d in diffs {
         let e = &d.entry;
@@ -130,7 +205,10 @@ pub fn render(diffs: &[Diff]) -> String {
             Some(v) => (
                 format!("{v:.6e}"),
                 format!("{:.2e}", v - e.value),
-                e.stderr.map_or("–".into(), |se| format!("{:.2}", (v - e.value) / se)),
+                match d.z {
+                    Some(z) => format!("{z:.2}"),
+                    None => e.stderr.map_or("–".into(), |se| format!("{:.2}", (v - e.value) / se)),
+                },
             ),
             None => ("missing".into(), "–".into(), "–".into()),
         };
@@ -142,8 +220,83 @@ pub fn render(diffs: &[Diff]) -> String {
             now,
             diff,
             rel,
-            if d.ok { "ok" } else { "MOVED" }
+            if !d.gated {
+                "no se"
+            } else if d.ok {
+                "ok"
+            } else {
+                "MOVED"
+            }
         );
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn point(q: &str, value: f64, stderr: f64) -> FitRow {
+        FitRow {
+            quantity: q.into(),
+            run_id: String::new(),
+            phi: 0.9,
+            kappa: 0.1,
+            n: 800.0,
+            eps_k: 1e-4,
+            value,
+            stderr,
+            ci_low: f64::NAN,
+            ci_high: f64::NAN,
+            n_replicas: 3,
+            method: String::new(),
+            window_lo: f64::NAN,
+            window_hi: f64::NAN,
+            gof: f64::NAN,
+            note: String::new(),
+            estimate: "value",
+            censored_by: String::new(),
+            loo_shift: f64::NAN,
+        }
+    }
+
+    /// The physics tolerance passes a shift of 3.9 combined standard errors and fails one of
+    /// 4.1 (se 0.03 and 0.04 combine to 0.05); a quantity without any uncertainty is shown
+    /// but not gated; the regression tolerance fails all three shifts.
+    #[test]
+    fn statistical_check_gates_on_combined_standard_errors() {
+        let reference = from_rows(
+            &[
+                point("alpha", 0.30, 0.03),
+                point("beta", 1.0, 0.03),
+                point("bracket", 0.88, f64::NAN),
+            ],
+            "",
+        );
+        let now = [
+            point("alpha", 0.30 + 3.9 * 0.05, 0.04),
+            point("beta", 1.0 - 4.1 * 0.05, 0.04),
+            point("bracket", 0.86, f64::NAN),
+        ];
+        let d = check_statistical(&reference, &now, STATISTICAL_SIGMAS);
+        assert!(
+            d[0].ok && d[0].gated && (d[0].z.unwrap() - 3.9).abs() < 1e-9,
+            "{:?}",
+            d[0]
+        );
+        assert!(
+            !d[1].ok && d[1].gated && (d[1].z.unwrap() - 4.1).abs() < 1e-9,
+            "{:?}",
+            d[1]
+        );
+        assert!(d[2].ok && !d[2].gated && d[2].z.is_none(), "{:?}", d[2]);
+        assert!(check(&reference, &now).iter().all(|d| !d.ok));
+        // an interval stands in for a missing standard error: (hi − lo) / (2 · 1.96)
+        let mut km = point("tau_c", 10.0, f64::NAN);
+        (km.ci_low, km.ci_high) = (10.0 - 1.96, 10.0 + 1.96);
+        let r = from_rows(&[km.clone()], "");
+        assert!((r.quantity[0].uncertainty().unwrap() - 1.0).abs() < 1e-12);
+        km.value = 10.0 + 4.0 * 2f64.sqrt() + 1e-6;
+        assert!(!check_statistical(&r, &[km], STATISTICAL_SIGMAS)[0].ok);
+    }
 }

@@ -135,4 +135,3 @@ pub(super) fn event_row(q: &str, s: &Series, v: Option<f64>, method: &str) -> Fi
     }
     r
 }
-

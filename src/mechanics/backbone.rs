@@ -1,10 +1,10 @@
 //! The backbone of a frozen packing (MECHANICS.md §1): brought to force balance, rattlers
 //! removed (MODEL.md §7), contacts listed with the separations r_ij = r_j − r_i.
 
+use crate::engine::energy::Overlap;
 use crate::engine::foam::Foam;
 use crate::engine::minimize::{Fire, RelaxReport};
 use crate::engine::partition::{BoxTooSmall, NeighbourList};
-use crate::engine::energy::Overlap;
 use crate::engine::structure::{RattlerRule, contacts, edges};
 
 /// One backbone contact in backbone numbering.

@@ -35,7 +35,6 @@ pub struct FitRow {
     pub loo_shift: f64,
 }
 
-
 /// One centred local slope of one replica at one output time.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LocalSlope {
@@ -51,10 +50,25 @@ pub fn local_slopes(slopes: &[LocalSlope]) -> Table {
         "local_slopes",
         "Local slopes d ln<R>/d ln t* and d ln N/d ln t* per replica and time: has a scaling state been reached?",
     )
-    .str("run_id", "", "replica identity", slopes.iter().map(|s| s.run_id.as_str()))
+    .str(
+        "run_id",
+        "",
+        "replica identity",
+        slopes.iter().map(|s| s.run_id.as_str()),
+    )
     .f64("t_star", "t*", "coarsening time", slopes.iter().map(|s| s.t_star))
-    .f64("slope_r", "", "d ln<R> / d ln t* (centred)", slopes.iter().map(|s| s.slope_r))
-    .f64("slope_n", "", "d ln N / d ln t* (centred)", slopes.iter().map(|s| s.slope_n))
+    .f64(
+        "slope_r",
+        "",
+        "d ln<R> / d ln t* (centred)",
+        slopes.iter().map(|s| s.slope_r),
+    )
+    .f64(
+        "slope_n",
+        "",
+        "d ln N / d ln t* (centred)",
+        slopes.iter().map(|s| s.slope_n),
+    )
 }
 
 /// The fits as a table (results-schema/fits.md).

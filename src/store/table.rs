@@ -156,7 +156,9 @@ impl Table {
         doc: &'static str,
         v: impl IntoIterator<Item = S>,
     ) -> Self {
-        let v = v.into_iter().map(|s| Some(s.as_ref().to_string()).filter(|s| !s.is_empty()));
+        let v = v
+            .into_iter()
+            .map(|s| Some(s.as_ref().to_string()).filter(|s| !s.is_empty()));
         self.opt_str(name, unit, doc, v)
     }
 

@@ -1,5 +1,5 @@
 //! The tables of one replica (schema version in `SCHEMA_VERSION`): how engine output maps
-//! to columns. Units: lengths in the units of MODEL.md §6 (R̄ = 0.006 by default), time as
+//! to columns. Units (docs/model.md): lengths in the units of R̄ (0.006 by default), time as
 //! the coarsening clock t* = K t / R̄².
 
 use super::table::Table;
@@ -108,10 +108,10 @@ pub fn timeseries(id: &str, o: &RunOutput) -> Table {
             s.iter().map(|x| x.z),
         )
         .f64("z_minus_zc", "", "z − 4", s.iter().map(|x| x.z_minus_zc))
-        .f64(
+        .f64_or_null(
             "z_iso",
             "",
-            "finite-size isostatic value 4 − 2/N'",
+            "finite-size isostatic value 4 − 2/N' (null without non-rattlers)",
             s.iter().map(|x| x.z_iso),
         )
         .f64(
@@ -145,16 +145,16 @@ pub fn timeseries(id: &str, o: &RunOutput) -> Table {
             "max_i |Σ_j F_ij| (quasistatic diagnostic)",
             s.iter().map(|x| x.max_residual_force),
         )
-        .f64(
+        .f64_or_null(
             "residual_rel",
             "",
-            "max residual force / mean contact force",
+            "max residual force / mean contact force (null without contacts)",
             s.iter().map(|x| x.residual_rel),
         )
-        .f64(
+        .f64_or_null(
             "mean_residual_rel",
             "",
-            "mean residual force / mean contact force",
+            "mean residual force / mean contact force (null without contacts)",
             s.iter().map(|x| x.mean_residual_rel),
         )
         .count(
@@ -487,15 +487,28 @@ pub const PARAMETER_COLUMNS: &[(&str, &str, &str)] = &[
     ("relax_dt", "mechanical time", "step of compression and relaxation"),
     ("relax", "", "relaxation method: paper | fire"),
     ("skin", "R̄", "Verlet skin"),
-    ("dynamics", "", "overdamped (positions and volumes coupled by eps_k) | quasistatic (positions at force balance, eps_k plays no role)"),
-    ("force_tol", "", "quasistatic: force balance when max|F| <= force_tol × mean contact force"),
+    (
+        "dynamics",
+        "",
+        "overdamped (positions and volumes coupled by eps_k) | quasistatic (positions at force balance, eps_k plays no role)",
+    ),
+    (
+        "force_tol",
+        "",
+        "quasistatic: force balance when max|F| <= force_tol × mean contact force",
+    ),
     ("wall_time_limit", "s", "wall-time budget of the replica (0 = none)"),
     ("relax_max_iter", "", "cap on the preparation's relaxation iterations"),
 ];
 
-/// The parameters as (key, value) maps, seed left out.
+/// The parameters as (key, value) maps, seed left out (TOML integers are signed, seeds are
+/// not: it is zeroed before serialising and removed after).
 fn parameter_values(params: &ModelParams) -> toml::Table {
-    let mut t = toml::Table::try_from(params).unwrap_or_else(|e| panic!("parameters serialise: {e}"));
+    let canon = ModelParams {
+        seed: 0,
+        ..params.clone()
+    };
+    let mut t = toml::Table::try_from(canon).unwrap_or_else(|e| panic!("parameters serialise: {e}"));
     t.remove("seed");
     t
 }
@@ -506,7 +519,10 @@ impl Table {
     fn parameters(mut self, rows: &[(RunInfo<'_>, &RunOutput)]) -> Table {
         let values: Vec<toml::Table> = rows.iter().map(|(i, _)| parameter_values(i.params)).collect();
         let shape = parameter_values(&ModelParams::default());
-        if let Some(key) = shape.keys().find(|k| !PARAMETER_COLUMNS.iter().any(|c| c.0 == k.as_str())) {
+        if let Some(key) = shape
+            .keys()
+            .find(|k| !PARAMETER_COLUMNS.iter().any(|c| c.0 == k.as_str()))
+        {
             panic!("ModelParams field `{key}` has no entry in store::tables::PARAMETER_COLUMNS");
         }
         for &(name, unit, doc) in PARAMETER_COLUMNS {
@@ -522,10 +538,16 @@ impl Table {
                     self.count(name, unit, doc, column.map(|v| v.as_integer().map_or(0, |x| x as u64)))
                 }
                 toml::Value::Boolean(_) => self.bool(name, unit, doc, column.map(|v| v.as_bool().unwrap_or(false))),
-                toml::Value::String(_) => {
-                    self.str(name, unit, doc, column.map(|v| v.as_str().unwrap_or_default().to_string()))
-                }
-                other => panic!("parameter `{name}` serialises as {}, which has no column type", other.type_str()),
+                toml::Value::String(_) => self.str(
+                    name,
+                    unit,
+                    doc,
+                    column.map(|v| v.as_str().unwrap_or_default().to_string()),
+                ),
+                other => panic!(
+                    "parameter `{name}` serialises as {}, which has no column type",
+                    other.type_str()
+                ),
             };
         }
         self
@@ -770,7 +792,8 @@ pub fn schema_pages() -> Vec<(&'static str, String)> {
          and the writer disagree.\n\n\
          - Lengths are in the units of the preparation (mean initial radius R̄ = 0.006 by default);\n\
            F0 = R̄ and μ0 = 1; time is the coarsening clock t* = K t / R̄² (ε_K = K/R̄² per unit of\n\
-           mechanical time, column `eps_k` of `runs`).\n\
+           mechanical time, column `eps_k` of `runs`). The model, its symbols and units, and every\n\
+           default: docs/model.md.\n\
          - Identities and seeds (id scheme v2). A replica's `seed` is the first 8 bytes (little\n\
            endian) of BLAKE3(\"wetfoam-seed-v2\\n\" + pairing + \"\\n\" + sweep seed + \"\\n\" + key +\n\
            \"\\nreplica=\" + its index). With `[sweep] pairing = \"preparation\"` (the default) the key\n\
@@ -836,5 +859,11 @@ mod tests {
         sorted.sort();
         assert_eq!(sorted, cols);
         assert!(keys.iter().any(|k| k == "relax_max_iter") && keys.iter().any(|k| k == "wall_time_limit"));
+        // seeds use the whole u64 range, which TOML integers do not
+        let p = ModelParams {
+            seed: u64::MAX,
+            ..ModelParams::default()
+        };
+        assert_eq!(parameter_values(&p).len(), keys.len());
     }
 }

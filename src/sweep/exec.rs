@@ -20,7 +20,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 use std::io::IsTerminal;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -121,8 +121,8 @@ struct Shared<'a> {
 }
 
 /// Run one replica (from its checkpoint if it has one) and write it; Err only when the
-/// store fails.
-fn run_one(cx: &Shared<'_>, r: &Replica) -> Result<Turn, StoreError> {
+/// store fails. `progress` sees the fraction t*/t_end reached at every output time.
+fn run_one(cx: &Shared<'_>, r: &Replica, progress: &dyn Fn(f64)) -> Result<Turn, StoreError> {
     let Shared {
         m,
         ds,
@@ -159,7 +159,8 @@ fn run_one(cx: &Shared<'_>, r: &Replica) -> Result<Turn, StoreError> {
             s
         }))
     };
-    let ended = run_checkpointed(&r.params, &m.schedule, &c, &mut fresh, &mut |_| {}, log, &mut |why| {
+    let mut seen = |s: &crate::engine::observe::Sample| progress((s.t_star / r.params.t_end).clamp(0.0, 1.0));
+    let ended = run_checkpointed(&r.params, &m.schedule, &c, &mut fresh, &mut seen, log, &mut |why| {
         log(format!(
             "  checkpoint of {} discarded, replica restarts: {why}",
             r.run_id
@@ -321,7 +322,7 @@ pub fn run_sweep(m: &Manifest, src: &str, plan: &[Replica], o: &Options) -> Resu
         pb.set_draw_target(ProgressDrawTarget::hidden());
     }
     pb.set_style(
-        ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {msg} · ETA {eta} (by cost)")
+        ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {msg} · ETA {eta} (by cost and t*/t_end)")
             .expect("valid template")
             .progress_chars("=> "),
     );
@@ -336,9 +337,19 @@ pub fn run_sweep(m: &Manifest, src: &str, plan: &[Replica], o: &Options) -> Resu
         )
     };
     let msg = |pb: &ProgressBar| pb.set_message(counts());
-    // remaining time from the cost done so far (unknown before the first replica ends)
+    // the cost done so far: that of ended replicas, plus each running replica's cost times
+    // the fraction t*/t_end it has reached (stored as f64 bits, one slot per replica)
+    let partial: Vec<AtomicU64> = (0..todo.len()).map(|_| AtomicU64::new(0)).collect();
+    let cost_done = || {
+        *done_cost.lock().expect("lock")
+            + partial
+                .iter()
+                .map(|c| f64::from_bits(c.load(Ordering::Relaxed)))
+                .sum::<f64>()
+    };
+    // remaining time from the cost done so far (unknown before any replica has progressed)
     let eta = || {
-        let f = *done_cost.lock().expect("lock") / total_cost;
+        let f = cost_done() / total_cost;
         if f <= 0.0 {
             "unknown".to_string()
         } else {
@@ -399,7 +410,7 @@ pub fn run_sweep(m: &Manifest, src: &str, plan: &[Replica], o: &Options) -> Resu
             });
         }
         pool.install(|| {
-            todo.par_iter().for_each(|r| {
+            todo.par_iter().enumerate().for_each(|(k, r)| {
                 if stop.load(Ordering::Relaxed) {
                     not_started.fetch_add(1, Ordering::Relaxed);
                     return;
@@ -407,13 +418,14 @@ pub fn run_sweep(m: &Manifest, src: &str, plan: &[Replica], o: &Options) -> Resu
                 running.fetch_add(1, Ordering::Relaxed);
                 msg(&pb);
                 let t0 = Instant::now();
-                let res = run_one(&shared, r);
-                running.fetch_sub(1, Ordering::Relaxed);
-                let frac = {
-                    let mut c = done_cost.lock().expect("lock");
-                    *c += r.cost();
-                    *c / total_cost
+                let progress = |f: f64| {
+                    partial[k].store((r.cost() * f).to_bits(), Ordering::Relaxed);
+                    pb.set_position((cost_done() / total_cost * UNITS as f64) as u64);
                 };
+                let res = run_one(&shared, r, &progress);
+                partial[k].store(0, Ordering::Relaxed);
+                running.fetch_sub(1, Ordering::Relaxed);
+                *done_cost.lock().expect("lock") += r.cost();
                 match res {
                     Ok(Turn::Done) => {
                         done.fetch_add(1, Ordering::Relaxed);
@@ -453,7 +465,7 @@ pub fn run_sweep(m: &Manifest, src: &str, plan: &[Replica], o: &Options) -> Resu
                         store_error.lock().expect("lock").get_or_insert(e);
                     }
                 }
-                pb.set_position((frac * UNITS as f64) as u64);
+                pb.set_position((cost_done() / total_cost * UNITS as f64) as u64);
                 msg(&pb);
             })
         });

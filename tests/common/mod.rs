@@ -3,6 +3,56 @@
 
 use std::path::Path;
 
+/// A fresh scratch directory for one test, removed when the value is dropped, also when the
+/// test panics (set WETFOAM_KEEP_TEST_DIRS=1 to keep them for a post-mortem). Derefs to its
+/// path.
+pub struct Scratch(Option<tempfile::TempDir>, std::path::PathBuf);
+
+impl Scratch {
+    pub fn path(&self) -> &Path {
+        &self.1
+    }
+}
+
+impl std::ops::Deref for Scratch {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.1
+    }
+}
+
+impl AsRef<Path> for Scratch {
+    fn as_ref(&self) -> &Path {
+        &self.1
+    }
+}
+
+impl AsRef<std::ffi::OsStr> for Scratch {
+    fn as_ref(&self) -> &std::ffi::OsStr {
+        self.1.as_os_str()
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        if std::env::var_os("WETFOAM_KEEP_TEST_DIRS").is_some()
+            && let Some(t) = self.0.take()
+        {
+            eprintln!("kept {}", t.keep().display());
+        }
+    }
+}
+
+/// A scratch directory named after its test (the name shows in a kept directory's path).
+pub fn scratch(name: &str) -> Scratch {
+    let t = tempfile::Builder::new()
+        .prefix(&format!("wetfoam-{name}-"))
+        .tempdir()
+        .expect("a scratch directory");
+    let p = t.path().to_path_buf();
+    Scratch(Some(t), p)
+}
+
 /// Eight short replicas (2 φ × 2 κ × 2), a second or two in all.
 pub const TINY_SWEEP: &str = r#"
 schema_version = 1
