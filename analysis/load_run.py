@@ -1,5 +1,6 @@
 """Load one `wetfoam run` output directory with pandas/pyarrow and with polars, join the
-time series to the runs table on run_id, and print a short summary.
+time series to the runs table on run_id, and print a short summary. A run writes the layout
+of a sweep (a one-point dataset): the same globs read both.
 
 Usage: python3 analysis/load_run.py DIR
 Fails (non-zero exit) when a table is missing, empty, or the two libraries disagree.
@@ -12,13 +13,15 @@ import polars as pl
 import pyarrow.parquet as pq
 
 d = Path(sys.argv[1])
-md = pq.read_metadata(d / "timeseries.parquet").metadata
-assert md[b"wetfoam.schema_version"] == b"2", md
+parts = sorted((d / "timeseries").glob("*.parquet"))
+assert len(parts) == 1, f"{d}: expected one run's time series, found {len(parts)}"
+md = pq.read_metadata(parts[0]).metadata
+assert md[b"wetfoam.schema_version"] == b"3", md
 
-ts = pd.read_parquet(d / "timeseries.parquet")
+ts = pd.read_parquet(d / "timeseries")
 runs = pd.read_parquet(d / "runs.parquet")
-dist = pd.read_parquet(d / "distributions.parquet")
-snap = pd.read_parquet(d / "snapshots.parquet")
+dist = pd.read_parquet(d / "distributions")
+snap = pd.read_parquet(d / "snapshots")
 for name, t in [("timeseries", ts), ("runs", runs), ("distributions", dist), ("snapshots", snap)]:
     assert len(t) > 0, f"{name} is empty"
 j = ts.merge(runs[["run_id", "phi", "kappa", "end_reason"]], on="run_id")
@@ -26,7 +29,7 @@ assert len(j) == len(ts)
 last = j.sort_values("t_star").groupby(["phi", "kappa"]).tail(1)
 
 pts = (
-    pl.scan_parquet(d / "timeseries.parquet")
+    pl.scan_parquet(d / "timeseries" / "*.parquet")
     .join(pl.scan_parquet(d / "runs.parquet").select("run_id", "phi", "kappa"), on="run_id")
     .sort("t_star")
     .group_by("phi", "kappa")

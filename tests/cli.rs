@@ -10,8 +10,7 @@ mod common;
 const BIN: &str = env!("CARGO_BIN_EXE_wetfoam");
 
 fn tmpdir(name: &str) -> common::Scratch {
-    let d = common::scratch(&format!("test-{name}"));
-    d
+    common::scratch(&format!("test-{name}"))
 }
 
 fn small_run(out: &Path, threads: &str) {
@@ -40,15 +39,55 @@ fn same_seed_gives_bit_identical_tables_with_1_and_2_threads() {
     let (a, b) = (tmpdir("det1"), tmpdir("det2"));
     small_run(&a, "1");
     small_run(&b, "2");
-    for t in ["timeseries", "distributions", "histograms", "snapshots"] {
-        let x = std::fs::read(a.join(format!("{t}.parquet"))).unwrap();
-        let y = std::fs::read(b.join(format!("{t}.parquet"))).unwrap();
-        assert!(x.len() > 100);
-        assert!(x == y, "{t}.parquet differs between thread counts");
-    }
+    let (x, y) = (common::part_files(&a), common::part_files(&b));
+    assert_eq!(
+        x.len(),
+        4,
+        "one part per table: {:?}",
+        x.iter().map(|f| &f.0).collect::<Vec<_>>()
+    );
+    assert!(x.iter().all(|f| f.1.len() > 100));
+    assert!(x == y, "the tables differ between thread counts");
 }
 
-fn mechanics_sweep(name: &str) -> std::path::PathBuf {
+/// A single run is a one-point dataset: a sweep's folders, one part per table named by the
+/// run id, runs.parquet assembled, and the readers of sweeps (fit) read it as they are.
+/// Replacing it with --force and other parameters leaves only the new run.
+#[test]
+fn a_run_writes_the_layout_of_a_sweep_and_force_replaces_it_whole() {
+    let d = tmpdir("layout");
+    small_run(&d, "1");
+    let ids: Vec<String> = std::fs::read_dir(d.join("runs"))
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().trim_end_matches(".parquet").to_string())
+        .collect();
+    assert_eq!(ids.len(), 1);
+    for t in ["timeseries", "distributions", "histograms", "snapshots"] {
+        assert!(d.join(t).join(format!("{}.parquet", ids[0])).exists(), "{t}");
+    }
+    assert!(d.join("runs.parquet").exists() && d.join("params.toml").exists());
+    assert!(!d.join("timeseries.parquet").exists(), "no flat layout any more");
+    let o = Command::new(BIN).args(["fit", "--quiet"]).arg(&*d).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = Command::new(BIN)
+        .args([
+            "run", "--phi", "0.9", "--kappa", "0", "--n", "150", "--t-end", "1", "--n-min", "30",
+        ])
+        .args(["--eps-k", "4e-3", "--quiet", "--force", "--out"])
+        .arg(&*d)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let after: Vec<String> = common::part_files(&d).into_iter().map(|f| f.0).collect();
+    assert_eq!(after.len(), 4, "{after:?}");
+    assert!(
+        after.iter().all(|f| !f.contains(&ids[0])),
+        "the earlier run's parts are gone: {after:?}"
+    );
+}
+
+fn mechanics_sweep(name: &str) -> (common::Scratch, std::path::PathBuf) {
     let d = tmpdir(name);
     let m = d.join("m.toml");
     std::fs::write(
@@ -58,7 +97,7 @@ fn mechanics_sweep(name: &str) -> std::path::PathBuf {
     .unwrap();
     let out = d.join("out");
     common::sweep_ok(&m, &out, &[]);
-    out
+    (d, out)
 }
 
 #[test]
@@ -72,15 +111,22 @@ fn written_tables_conform_to_the_published_schema() {
         if *name == "README" {
             continue;
         }
-        let file = if ["moduli", "mechanics"].contains(name) {
-            // written by sweeps with a [mechanics] section
-            let dir = mechanics_sweep("mech-schema").join(name);
-            std::fs::read_dir(&dir)
+        let first_part = |dir: &Path| {
+            std::fs::read_dir(dir)
                 .unwrap()
                 .next()
                 .expect("a part file")
                 .unwrap()
                 .path()
+        };
+        // moduli and mechanics are written by sweeps with a [mechanics] section
+        let mech = ["moduli", "mechanics"]
+            .contains(name)
+            .then(|| mechanics_sweep("mech-schema"));
+        let file = if let Some((_scratch, out)) = &mech {
+            first_part(&out.join(name))
+        } else if d.join(name).is_dir() && *name != "runs" {
+            first_part(&d.join(name))
         } else {
             d.join(format!("{name}.parquet"))
         };
@@ -154,7 +200,7 @@ fn bad_parameters_are_clear_errors_and_write_nothing() {
 
 #[test]
 fn damaged_or_missing_mechanics_parts_make_a_replica_incomplete_and_are_rerun() {
-    let out = mechanics_sweep("mech-damaged");
+    let (_scratch, out) = mechanics_sweep("mech-damaged");
     let m = out.parent().unwrap().join("m.toml");
     let part = std::fs::read_dir(out.join("mechanics"))
         .unwrap()

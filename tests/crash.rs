@@ -398,20 +398,30 @@ fn wetfoam_run_checkpoints_on_sigterm_and_resumes_bit_identically() {
     common::term(&child);
     let o = common::wait_output(child, Duration::from_secs(30));
     assert_eq!(o.status.code(), Some(75), "{}", String::from_utf8_lossy(&o.stdout));
-    assert!(out.join("checkpoint.ckpt").exists());
-    assert!(!out.join("timeseries.parquet").exists(), "no result before the end");
+    // one file per table folder, named by the run id (a run has a sweep's layout)
+    let only = |dir: &Path, sub: &str| -> Vec<PathBuf> {
+        std::fs::read_dir(dir.join(sub))
+            .map(|rd| rd.flatten().map(|e| e.path()).collect())
+            .unwrap_or_default()
+    };
+    assert_eq!(only(&out, "checkpoints").len(), 1, "a checkpoint is written");
+    assert!(only(&out, "timeseries").is_empty(), "no result before the end");
     let o = Command::new(BIN).args(args(&out)).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stderr).contains("resume"), "it resumed");
     for t in ["timeseries", "distributions", "histograms", "snapshots"] {
-        let f = format!("{t}.parquet");
+        let (a, b) = (only(&out, t), only(&reference, t));
         assert!(
-            std::fs::read(out.join(&f)).unwrap() == std::fs::read(reference.join(&f)).unwrap(),
-            "{f} differs from the uninterrupted run"
+            a.len() == 1 && b.len() == 1 && a[0].file_name() == b[0].file_name(),
+            "{t}: {a:?} {b:?}"
+        );
+        assert!(
+            std::fs::read(&a[0]).unwrap() == std::fs::read(&b[0]).unwrap(),
+            "{t} differs from the uninterrupted run"
         );
     }
     assert!(
-        !out.join("checkpoint.ckpt").exists(),
+        only(&out, "checkpoints").is_empty(),
         "the checkpoint is removed at the end"
     );
 }

@@ -12,8 +12,7 @@ mod common;
 const BIN: &str = env!("CARGO_BIN_EXE_wetfoam");
 
 fn tmp(name: &str) -> common::Scratch {
-    let d = common::scratch(&format!("slurm-{name}"));
-    d
+    common::scratch(&format!("slurm-{name}"))
 }
 
 fn spec(bin: &Path, manifest: &Path, out: &Path) -> SlurmSpec {

@@ -159,10 +159,32 @@ fn coarsening(n: usize, steps: usize, time_preparation: bool) -> Result<()> {
     }
     let s = t.elapsed().as_secs_f64();
     let rej = heun.stats.rejected_error + heun.stats.rejected_volume - a0.rejected_error - a0.rejected_volume;
+    let mean_dt = (heun.stats.dt_sum - a0.dt_sum) / steps as f64;
     println!(
-        "N = {n:>6}  coarsening step (Heun, films+CP):  {:>8.1} ns/bubble-step   ({rej} rejections in {steps} accepted, mean dt {:.3})",
+        "N = {n:>6}  coarsening step (Heun, films+CP):  {:>8.1} ns/bubble-step   ({rej} rejections in {steps} accepted, mean dt {mean_dt:.3})",
         s * 1e9 / (steps * n) as f64,
-        (heun.stats.dt_sum - a0.dt_sum) / steps as f64
+    );
+    // what bounds the step: Heun's real stability interval is [−2, 0] in dt·λ, so a step
+    // near 2/λ_max of the stiffest mechanical mode is stability-bound, one well below it
+    // accuracy-bound
+    list.build(&foam.pos, &foam.radius, &foam.bx)?;
+    let (lambda, it) =
+        wetfoam::engine::energy::largest_curvature(&foam.pos, &foam.radius, &foam.bx, &list.pairs, dy.f0, 5000);
+    let limit = wetfoam::engine::integrate::HEUN_REAL_STABILITY / lambda;
+    println!(
+        "N = {n:>6}  step bound: mean dt / Heun stability limit 2/λ_max = {mean_dt:.3} / {limit:.3} = {:.2} ({}; λ_max = {lambda:.3} after {it} power iterations)",
+        mean_dt / limit,
+        if mean_dt > 0.5 * limit {
+            "stability-bound: a stabilised method would take longer steps"
+        } else {
+            "accuracy-bound"
+        }
+    );
+    println!(
+        "N = {n:>6}  steps per unit t*:                 {:>8.0} at ε_K = {:.3e} (seconds per unit t*: {:.3})",
+        1.0 / (mean_dt * p.eps_k),
+        p.eps_k,
+        s / steps as f64 / (mean_dt * p.eps_k)
     );
     Ok(())
 }

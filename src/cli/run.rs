@@ -90,7 +90,7 @@ pub struct RunArgs {
     /// Quasistatic mode: force balance means max |F_i| ≤ this × the mean contact force.
     #[arg(long, default_value_t = wetfoam::engine::params::DEFAULT_FORCE_TOL)]
     pub force_tol: f64,
-    /// Seconds between checkpoints (OUT/checkpoint.ckpt; 0: only on SIGTERM/SIGINT, which
+    /// Seconds between checkpoints (OUT/checkpoints/<run_id>.ckpt; 0: only on SIGTERM/SIGINT, which
     /// stop the run with exit code 75). Running the same command again resumes, bit-identically.
     #[arg(long, default_value_t = 300.0, value_name = "SECONDS")]
     pub checkpoint_every: f64,
@@ -102,15 +102,20 @@ pub struct RunArgs {
     pub quiet: bool,
 }
 
-/// What `wetfoam run` writes into its directory.
-const RUN_FILES: [&str; 7] = [
-    "timeseries.parquet",
-    "distributions.parquet",
-    "histograms.parquet",
-    "snapshots.parquet",
+/// What `wetfoam run` writes into its directory: the layout of a sweep's (a single run is a
+/// one-point dataset), with params.toml in place of the manifest.
+const RUN_FILES: [&str; 11] = [
+    "runs",
+    "timeseries",
+    "distributions",
+    "histograms",
+    "snapshots",
+    "checkpoints",
     "runs.parquet",
     "params.toml",
-    "checkpoint.ckpt",
+    "fits.parquet",
+    "local_slopes.parquet",
+    "report",
 ];
 
 /// Why OUT must not take this run's results: it holds a finished run (unless `force`), a
@@ -121,7 +126,7 @@ fn refuse_out(out: &std::path::Path, force: bool) -> Option<String> {
         .flatten()
         .map(|e| e.file_name().to_string_lossy().into_owned())
         .collect();
-    if names.iter().any(|n| n == "manifest.toml" || n == "runs") {
+    if names.iter().any(|n| n == "manifest.toml" || n == "manifests") {
         return Some(format!("{} holds a sweep's results", out.display()));
     }
     let foreign: Vec<&String> = names
@@ -131,7 +136,8 @@ fn refuse_out(out: &std::path::Path, force: bool) -> Option<String> {
     if let Some(f) = foreign.first() {
         return Some(format!("{} holds files wetfoam does not write ({f}…)", out.display()));
     }
-    if !force && names.iter().any(|n| n == "runs.parquet") {
+    let records = std::fs::read_dir(out.join("runs")).is_ok_and(|mut rd| rd.next().is_some());
+    if !force && (names.iter().any(|n| n == "runs.parquet") || records) {
         return Some(format!(
             "{} holds the results of an earlier run; pass --force to replace them",
             out.display()
@@ -230,8 +236,29 @@ pub fn main(a: RunArgs) -> Result<Exit> {
         bail!("{why}; choose another --out");
     }
     std::fs::create_dir_all(&a.out).with_context(|| format!("cannot create output directory {}", a.out.display()))?;
-    // a single run is replica 0 of its own one-point sweep: the sweep's id scheme
+    // a single run is replica 0 of its own one-point sweep: the sweep's id scheme and layout
     let id = wetfoam::sweep::expand::run_id(&p, &sched, None, 0);
+    let ds = store::dataset::Dataset::create(&a.out)?;
+    // one run per directory: with --force an earlier one is replaced; without it only an
+    // unfinished one of other parameters can be here (its checkpoint or parts), and it goes,
+    // so that two runs never mix in one directory
+    for other in ds.stored_ids().into_iter().filter(|o| a.force || *o != id) {
+        if ds.remove_replica(&other)? > 0 && other != id {
+            eprintln!("  removed the files of run {other} (other parameters): this directory now holds run {id}");
+        }
+    }
+    if a.force {
+        // and what was derived from it
+        for f in [
+            "runs.parquet",
+            "fits.parquet",
+            "local_slopes.parquet",
+            "report/index.html",
+            "report/summary.md",
+        ] {
+            store::atomic::remove_if_present(&a.out.join(f))?;
+        }
+    }
     eprintln!(
         "wetfoam run {id}: N = {}, φ = {}, κ = {}, ε_K = {}, t_end = {}",
         p.n, p.phi, p.kappa, p.eps_k, p.t_end
@@ -257,7 +284,7 @@ pub fn main(a: RunArgs) -> Result<Exit> {
             );
         }
     };
-    let ckpt = a.out.join("checkpoint.ckpt");
+    let ckpt = ds.checkpoint(&id);
     let c = Checkpointing {
         path: &ckpt,
         run_id: &id,
@@ -294,19 +321,17 @@ pub fn main(a: RunArgs) -> Result<Exit> {
         manifest_hash: "",
         provenance: &provenance,
     };
-    for t in [
+    let parts = [
         tables::timeseries(&id, &out),
         tables::distributions(&id, &out),
         tables::histograms(&id, &out),
         tables::snapshots(&id, &out),
-        tables::runs(&[(info, &out)]),
-    ] {
-        let path = a.out.join(format!("{}.parquet", t.name));
-        store::write_table(&t, &path, &md)?;
-    }
+    ];
     std::fs::write(a.out.join("params.toml"), toml::to_string(&p)?)?;
+    ds.write_replica(&id, &parts, &tables::runs(&[(info, &out)]), &md)?;
+    ds.assemble_runs(std::slice::from_ref(&id), &md)?;
     // the results are written: the checkpoint has served
-    store::checkpoint::remove(&ckpt)?;
+    ds.remove_checkpoint(&id)?;
     let (first, last) = (out.samples.first(), out.samples.last());
     println!(
         "run {id} ended by {} at t* = {:.4} after {:.1} s",

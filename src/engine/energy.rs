@@ -156,3 +156,83 @@ pub fn forces<const SUMS: bool>(
     }
     s
 }
+
+/// The largest eigenvalue of the Hessian ∂²U/∂r∂r of the listed pairs, by power iteration
+/// with matrix-free products (one pass over pairs each), from a fixed start vector. With
+/// μ0 = 1 the linearised overdamped dynamics is dr/dt = −H r, so an explicit method whose
+/// real stability interval is [−s, 0] is stable for steps dt ≤ s / λ_max (Heun: s = 2).
+/// Also returns the iterations used (at most `max_iter`; stops when the Rayleigh quotient
+/// changes by less than 1e-6, relative).
+pub fn largest_curvature(
+    pos: &[[f64; 2]],
+    radius: &[f64],
+    bx: &PeriodicBox,
+    pairs: &[Pair],
+    f0: f64,
+    max_iter: usize,
+) -> (f64, usize) {
+    let n = pos.len();
+    // a deterministic start with components along every mode
+    let mut v: Vec<[f64; 2]> = (0..n)
+        .map(|k| {
+            let a = (k as f64 * 0.618_033_988_749_895).fract() * std::f64::consts::TAU;
+            [a.cos(), (1.7 * a).sin()]
+        })
+        .collect();
+    let norm = |v: &[[f64; 2]]| v.iter().map(|x| x[0] * x[0] + x[1] * x[1]).sum::<f64>().sqrt();
+    let mut hv = vec![[0.0; 2]; n];
+    let (mut lambda, mut it) = (0.0, 0);
+    while it < max_iter {
+        it += 1;
+        let s = norm(&v);
+        v.iter_mut().for_each(|x| *x = [x[0] / s, x[1] / s]);
+        hv.iter_mut().for_each(|x| *x = [0.0, 0.0]);
+        for p in pairs {
+            let (i, j) = (p.i as usize, p.j as usize);
+            let [dx, dy] = p.separation(pos, bx);
+            let Some(o) = Overlap::of(dx, dy, radius[i] + radius[j]) else {
+                continue;
+            };
+            let m = o.stiffness(f0, dx, dy);
+            let d = [v[i][0] - v[j][0], v[i][1] - v[j][1]];
+            let f = [m[0][0] * d[0] + m[0][1] * d[1], m[1][0] * d[0] + m[1][1] * d[1]];
+            hv[i] = [hv[i][0] + f[0], hv[i][1] + f[1]];
+            hv[j] = [hv[j][0] - f[0], hv[j][1] - f[1]];
+        }
+        let rq: f64 = v.iter().zip(&hv).map(|(a, b)| a[0] * b[0] + a[1] * b[1]).sum();
+        std::mem::swap(&mut v, &mut hv);
+        let converged = (rq - lambda).abs() <= 1e-6 * rq.abs();
+        lambda = rq;
+        if converged {
+            break;
+        }
+    }
+    (lambda, it)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two overlapping bubbles: the stiffest mode is their relative motion along the line of
+    /// centres, with curvature 2 F0/(R_i + R_j); the transverse mode has −2 f/d < 0.
+    #[test]
+    fn largest_curvature_of_a_pair_is_twice_its_stiffness() {
+        let bx = PeriodicBox::square(10.0);
+        let (ri, rj) = (1.0, 0.7);
+        let pos = [[2.0, 2.0], [2.0 + 1.5, 2.3]];
+        let pairs = [Pair {
+            i: 0,
+            j: 1,
+            sx: 0.0,
+            sy: 0.0,
+        }];
+        let f0 = 0.37;
+        let (l, it) = largest_curvature(&pos, &[ri, rj], &bx, &pairs, f0, 10_000);
+        let expect = 2.0 * f0 / (ri + rj);
+        assert!(
+            (l - expect).abs() < 1e-5 * expect,
+            "{l} vs {expect} after {it} iterations"
+        );
+    }
+}

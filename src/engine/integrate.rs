@@ -112,6 +112,11 @@ pub fn step_factor(tol: f64, err: f64) -> f64 {
 /// Smallest step (mechanical time) before the run is declared stuck.
 pub const DT_FLOOR: f64 = 1e-12;
 
+/// Heun's real stability interval is [−HEUN_REAL_STABILITY, 0] in dt·λ: its amplification
+/// 1 + z + z²/2 stays within [−1, 1] there. For overdamped dynamics dt·λ_max (the stiffest
+/// curvature, `energy::largest_curvature`) beyond it makes the step diverge.
+pub const HEUN_REAL_STABILITY: f64 = 2.0;
+
 /// The Heun integrator with its workspace; no allocation once sized. Serialized without the
 /// workspace, which every step overwrites before reading.
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]

@@ -816,7 +816,9 @@ pub fn schema_pages() -> Vec<(&'static str, String)> {
            (every manifest that has run there), runs.parquet (assembled: one row per replica of the\n\
            current manifest), and one part file per replica in runs/, timeseries/, distributions/, histograms/,\n\
            snapshots/ (<run_id>.parquet; moduli/ and mechanics/ with a [mechanics] section); a\n\
-           replica is complete when its runs/ part exists (written last). Replicas of an earlier\n\
+           replica is complete when its runs/ part exists (written last). `wetfoam run` writes the\n\
+           same layout for its one replica (params.toml instead of the manifests), so one glob\n\
+           reads both. Replicas of an earlier\n\
            manifest stay in the part folders as *orphans* until `wetfoam clean DIR --orphans`:\n\
            load by joining the parts with runs.parquet, which only holds current replicas, e.g.\n\
            `polars.scan_parquet(\"results/smoke/timeseries/*.parquet\").join(polars.scan_parquet(\"results/smoke/runs.parquet\"), on=\"run_id\")`.\n\
