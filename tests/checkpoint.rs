@@ -8,7 +8,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::path::PathBuf;
 use wetfoam::engine::observe::Schedule;
-use wetfoam::engine::params::{DynamicsMode, MeanField, ModelParams};
+use wetfoam::engine::params::{DynamicsMode, Integrator, MeanField, ModelParams};
 use wetfoam::engine::run::{Coarsening, Control, Outcome, RunOutput, run, run_resumable};
 use wetfoam::store::checkpoint::{self, CheckpointError, Header};
 
@@ -98,6 +98,13 @@ fn resumed_runs_are_bit_identical_to_uninterrupted_ones() {
         ("harmonic", params(0.1, MeanField::Harmonic, true)),
         ("free perimeter", params(0.1, MeanField::FreePerimeter, true)),
         ("continuous only", params(0.3, MeanField::Harmonic, false)),
+        (
+            "chebyshev",
+            ModelParams {
+                integrator: Integrator::Rkc,
+                ..params(0.1, MeanField::Harmonic, true)
+            },
+        ),
         (
             "quasistatic",
             ModelParams {

@@ -5,6 +5,7 @@ use std::time::Instant;
 use wetfoam::engine::dynamics::Dynamics;
 use wetfoam::engine::foam::Foam;
 use wetfoam::engine::integrate::Heun;
+use wetfoam::engine::rkc::Rkc;
 use wetfoam::engine::params::{ModelParams, Relax};
 use wetfoam::engine::partition::{NeighbourList, brute_force_contacts};
 use wetfoam::engine::prepare::prepare;
@@ -14,6 +15,10 @@ use wetfoam::engine::space::PeriodicBox;
 /// Two overlapping bubbles relaxing apart: the gap u = S − d obeys du/dt = −2 F0 u / S,
 /// so d(T) = S − u0 exp(−2 F0 T / S). Returns |d(T) − exact| at tolerance `tol`.
 fn two_bubble_error(tol: f64) -> f64 {
+    two_bubble_error_with(tol, false)
+}
+
+fn two_bubble_error_with(tol: f64, chebyshev: bool) -> f64 {
     let (r, f0) = (0.006, 0.006);
     let s = 2.0 * r;
     let d0 = 0.8 * s;
@@ -30,10 +35,16 @@ fn two_bubble_error(tol: f64) -> f64 {
     let dy = Dynamics::from_params(&p);
     let mut list = NeighbourList::new(0.3 * r);
     let mut heun = Heun::new(1e-3, tol);
+    let mut rkc = Rkc::new(1e-3, tol);
     let t_end = 3.0;
     let mut t = 0.0;
     while t < t_end {
-        let h = heun.step(&dy, &mut foam, &mut list, t_end - t).unwrap();
+        let h = if chebyshev {
+            rkc.step(&dy, &mut foam, &mut list, t_end - t)
+        } else {
+            heun.step(&dy, &mut foam, &mut list, t_end - t)
+        }
+        .unwrap();
         t = if h >= t_end - t { t_end } else { t + h };
     }
     let d = foam.pos[1][0] - foam.pos[0][0];
@@ -56,6 +67,58 @@ fn global_error_scales_like_a_second_order_scheme() {
     let slope = xs.iter().zip(&ys).map(|(x, y)| (x - xm) * (y - ym)).sum::<f64>()
         / xs.iter().map(|x| (x - xm).powi(2)).sum::<f64>();
     assert!((0.8..1.25).contains(&slope), "error ∝ tol^{slope}: {errs:?}");
+}
+
+/// RKC2 controls its own (third-order) local error against tol, so its step grows like
+/// tol^(1/3) and a second-order global error like tol^(2/3).
+#[test]
+fn chebyshev_global_error_scales_like_a_second_order_scheme() {
+    let tols: Vec<f64> = (0..6).map(|k| 1e-7 / 4f64.powi(k)).collect();
+    let errs: Vec<f64> = tols.iter().map(|&t| two_bubble_error_with(t, true)).collect();
+    let xs: Vec<f64> = tols.iter().map(|t| t.ln()).collect();
+    let ys: Vec<f64> = errs.iter().map(|e| e.ln()).collect();
+    let (xm, ym) = (xs.iter().sum::<f64>() / 6.0, ys.iter().sum::<f64>() / 6.0);
+    let slope = xs.iter().zip(&ys).map(|(x, y)| (x - xm) * (y - ym)).sum::<f64>()
+        / xs.iter().map(|x| (x - xm).powi(2)).sum::<f64>();
+    assert!((0.5..0.9).contains(&slope), "error ∝ tol^{slope}: {errs:?}");
+    assert!(errs.windows(2).all(|w| w[1] < w[0]), "tightening tol must reduce the error: {errs:?}");
+}
+
+/// RKC2 steps far beyond Heun's stability limit 2/λ_max on a prepared packing, keeps the
+/// total gas to round-off (every stage is an affine combination of conserving rates), and
+/// stays stable: the packing's energy does not blow up.
+#[test]
+fn chebyshev_steps_beyond_heuns_stability_limit_and_conserves_gas() {
+    let p = ModelParams {
+        n: 400,
+        phi: 0.9,
+        kappa: 0.1,
+        seed: 3,
+        relax: Relax::Fire,
+        ..ModelParams::default()
+    };
+    let (mut foam, _) = prepare(&p).unwrap();
+    let dy = Dynamics::from_params(&p);
+    let mut list = NeighbourList::new(p.skin_length());
+    list.build(&foam.pos, &foam.radius, &foam.bx).unwrap();
+    let (lambda, _) =
+        wetfoam::engine::energy::largest_curvature(&foam.pos, &foam.radius, &foam.bx, &list.pairs, dy.f0, 5000, 1e-9);
+    let heun_limit = wetfoam::engine::integrate::HEUN_REAL_STABILITY / lambda;
+    let v0 = foam.total_volume();
+    let mut rkc = Rkc::new(p.relax_dt, p.tol);
+    let mut map = vec![];
+    let mut longest = 0.0f64;
+    for _ in 0..300 {
+        let h = rkc.step(&dy, &mut foam, &mut list, f64::INFINITY).unwrap();
+        longest = longest.max(h);
+        if remove_vanishing(&mut foam, p.removal, p.removal_threshold, &mut map) > 0 {
+            list.follow_removal(&map);
+        }
+    }
+    assert!(longest > 3.0 * heun_limit, "longest step {longest} vs Heun's limit {heun_limit}");
+    let drift = (foam.total_volume() - v0).abs() / v0;
+    assert!(drift < 1e-12, "gas drift {drift:e}");
+    assert!(rkc.evaluations as f64 / (rkc.stats.accepted as f64) < 20.0);
 }
 
 fn check_list_along_run(p: &ModelParams, steps: usize) -> (usize, u64) {

@@ -15,7 +15,9 @@ use wetfoam::engine::prepare::{draw_radii, prepare, random_foam};
 use wetfoam::engine::removal::remove_vanishing;
 
 #[derive(Args, Debug)]
-#[command(after_help = "EXAMPLES:\n  wetfoam bench\n  wetfoam bench --sizes 3000 --skip-preparation")]
+#[command(
+    after_help = "EXAMPLES:\n  wetfoam bench\n  wetfoam bench --sizes 3000 --skip-preparation\n  wetfoam bench --sizes 100000,1000000 --only-euler --euler-steps 200"
+)]
 pub struct BenchArgs {
     /// Bubble counts to measure.
     #[arg(long, value_delimiter = ',', default_value = "3000,10000")]
@@ -35,6 +37,9 @@ pub struct BenchArgs {
     /// Measure only the coarsening step (for profilers).
     #[arg(long)]
     pub only_coarsening: bool,
+    /// Measure only the Euler step and the rebuild (no preparation: cheap at 10⁶ bubbles).
+    #[arg(long, conflicts_with = "only_coarsening")]
+    pub only_euler: bool,
     /// Instead: the cost of one unit of coarsening time t* in both dynamics modes
     /// (overdamped at the default ε_K, quasistatic) at φ = 0.90, κ = 0.1 and φ = 0.875,
     /// κ = 0, for these bubble counts, timed over `--span` after a warm-up of t* = 0.05.
@@ -58,9 +63,25 @@ pub fn main(a: BenchArgs) -> Result<Exit> {
             euler(n, a.euler_steps)?;
             rebuild(n)?;
         }
-        coarsening(n, a.coarsening_steps, !a.skip_preparation && !a.only_coarsening)?;
+        if !a.only_euler {
+            coarsening(n, a.coarsening_steps, !a.skip_preparation && !a.only_coarsening)?;
+        }
+        if let Some(kb) = peak_resident_kb() {
+            println!(
+                "N = {n:>6}  peak resident memory so far:       {:>8.1} MB ({:.0} bytes per bubble of this size; sizes run in the order given)",
+                kb as f64 / 1024.0,
+                kb as f64 * 1024.0 / n as f64
+            );
+        }
     }
     Ok(Exit::Success)
+}
+
+/// The process's peak resident set (VmHWM of /proc/self/status, Linux), in kB.
+fn peak_resident_kb() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+    line.split_whitespace().nth(1)?.parse().ok()
 }
 
 /// The reference workload: Gaussian radii mean 1 sd 0.21, random positions at φ = 0.90,
@@ -139,6 +160,7 @@ fn coarsening(n: usize, steps: usize, time_preparation: bool) -> Result<()> {
         fire_s, prep.relax.iterations
     );
     let dy = Dynamics::from_params(&p);
+    let prepared = foam.clone();
     let mut list = NeighbourList::new(p.skin_length());
     let mut heun = Heun::new(p.relax_dt, p.tol);
     let mut map = Vec::new();
@@ -169,7 +191,7 @@ fn coarsening(n: usize, steps: usize, time_preparation: bool) -> Result<()> {
     // accuracy-bound
     list.build(&foam.pos, &foam.radius, &foam.bx)?;
     let (lambda, it) =
-        wetfoam::engine::energy::largest_curvature(&foam.pos, &foam.radius, &foam.bx, &list.pairs, dy.f0, 5000);
+        wetfoam::engine::energy::largest_curvature(&foam.pos, &foam.radius, &foam.bx, &list.pairs, dy.f0, 5000, 1e-6);
     let limit = wetfoam::engine::integrate::HEUN_REAL_STABILITY / lambda;
     println!(
         "N = {n:>6}  step bound: mean dt / Heun stability limit 2/λ_max = {mean_dt:.3} / {limit:.3} = {:.2} ({}; λ_max = {lambda:.3} after {it} power iterations)",
@@ -185,6 +207,44 @@ fn coarsening(n: usize, steps: usize, time_preparation: bool) -> Result<()> {
         1.0 / (mean_dt * p.eps_k),
         p.eps_k,
         s / steps as f64 / (mean_dt * p.eps_k)
+    );
+    let heun_per_t = s / steps as f64 / (mean_dt * p.eps_k);
+    // the same packing and steps by the stabilised RKC2 (`integrator = "rkc"`)
+    let mut foam = prepared;
+    let mut list = NeighbourList::new(p.skin_length());
+    let mut rkc = wetfoam::engine::rkc::Rkc::new(p.relax_dt, p.tol);
+    let mut map = Vec::new();
+    let mut step = |foam: &mut wetfoam::engine::foam::Foam, rkc: &mut wetfoam::engine::rkc::Rkc, list: &mut NeighbourList| -> Result<()> {
+        rkc.step(&dy, foam, list, f64::INFINITY)?;
+        if remove_vanishing(foam, p.removal, p.removal_threshold, &mut map) > 0 {
+            list.follow_removal(&map);
+        }
+        Ok(())
+    };
+    let rkc_steps = (steps / 10).max(20);
+    for _ in 0..(rkc_steps / 10).max(5) {
+        step(&mut foam, &mut rkc, &mut list)?;
+    }
+    let (a0, e0, b0) = (rkc.stats, rkc.evaluations, list.builds);
+    let t = Instant::now();
+    for _ in 0..rkc_steps {
+        step(&mut foam, &mut rkc, &mut list)?;
+    }
+    let s = t.elapsed().as_secs_f64();
+    let rej = rkc.stats.rejected() - a0.rejected();
+    let mean_dt = (rkc.stats.dt_sum - a0.dt_sum) / rkc_steps as f64;
+    let per_t = s / rkc_steps as f64 / (mean_dt * p.eps_k);
+    println!(
+        "N = {n:>6}  coarsening step (RKC2, films+CP):  {:>8.1} ns/bubble-step   ({rej} rejections in {rkc_steps} accepted, mean dt {mean_dt:.3}, {:.1} rate evaluations per step, {} list rebuilds)",
+        s * 1e9 / (rkc_steps * n) as f64,
+        (rkc.evaluations - e0) as f64 / rkc_steps as f64,
+        list.builds - b0
+    );
+    println!(
+        "N = {n:>6}  steps per unit t* (RKC2):          {:>8.0} at ε_K = {:.3e} (seconds per unit t*: {per_t:.3}, {:.2}× fewer than Heun)",
+        1.0 / (mean_dt * p.eps_k),
+        p.eps_k,
+        heun_per_t / per_t
     );
     Ok(())
 }

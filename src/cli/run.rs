@@ -87,6 +87,10 @@ pub struct RunArgs {
     /// quasistatic: the ε_K → 0 limit, positions kept at force balance (ε_K is ignored).
     #[arg(long, value_enum, default_value_t = DynamicsArg::Overdamped)]
     pub dynamics: DynamicsArg,
+    /// Overdamped mode: heun (the model's adaptive Heun, default) or rkc (stabilised
+    /// Runge–Kutta–Chebyshev: steps beyond Heun's stability limit, same tolerance).
+    #[arg(long, value_enum, default_value_t = IntegratorArg::Heun)]
+    pub integrator: IntegratorArg,
     /// Quasistatic mode: force balance means max |F_i| ≤ this × the mean contact force.
     #[arg(long, default_value_t = wetfoam::engine::params::DEFAULT_FORCE_TOL)]
     pub force_tol: f64,
@@ -165,6 +169,11 @@ pub enum DynamicsArg {
     Quasistatic,
 }
 #[derive(clap::ValueEnum, Clone, Copy, Debug)]
+pub enum IntegratorArg {
+    Heun,
+    Rkc,
+}
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
 pub enum RelaxArg {
     Paper,
     Fire,
@@ -206,6 +215,10 @@ impl RunArgs {
                 DynamicsArg::Quasistatic => DynamicsMode::Quasistatic,
             },
             force_tol: self.force_tol,
+            integrator: match self.integrator {
+                IntegratorArg::Heun => wetfoam::engine::params::Integrator::Heun,
+                IntegratorArg::Rkc => wetfoam::engine::params::Integrator::Rkc,
+            },
             ..ModelParams::default()
         }
     }

@@ -162,7 +162,7 @@ pub fn forces<const SUMS: bool>(
 /// μ0 = 1 the linearised overdamped dynamics is dr/dt = −H r, so an explicit method whose
 /// real stability interval is [−s, 0] is stable for steps dt ≤ s / λ_max (Heun: s = 2).
 /// Also returns the iterations used (at most `max_iter`; stops when the Rayleigh quotient
-/// changes by less than 1e-6, relative).
+/// changes by less than `rel_tol`, relative).
 pub fn largest_curvature(
     pos: &[[f64; 2]],
     radius: &[f64],
@@ -170,6 +170,7 @@ pub fn largest_curvature(
     pairs: &[Pair],
     f0: f64,
     max_iter: usize,
+    rel_tol: f64,
 ) -> (f64, usize) {
     let n = pos.len();
     // a deterministic start with components along every mode
@@ -201,7 +202,7 @@ pub fn largest_curvature(
         }
         let rq: f64 = v.iter().zip(&hv).map(|(a, b)| a[0] * b[0] + a[1] * b[1]).sum();
         std::mem::swap(&mut v, &mut hv);
-        let converged = (rq - lambda).abs() <= 1e-6 * rq.abs();
+        let converged = (rq - lambda).abs() <= rel_tol * rq.abs();
         lambda = rq;
         if converged {
             break;
@@ -228,7 +229,7 @@ mod tests {
             sy: 0.0,
         }];
         let f0 = 0.37;
-        let (l, it) = largest_curvature(&pos, &[ri, rj], &bx, &pairs, f0, 10_000);
+        let (l, it) = largest_curvature(&pos, &[ri, rj], &bx, &pairs, f0, 10_000, 1e-9);
         let expect = 2.0 * f0 / (ri + rj);
         assert!(
             (l - expect).abs() < 1e-5 * expect,

@@ -32,6 +32,7 @@ pub mod partition;
 pub mod prepare;
 pub mod quasistatic;
 pub mod removal;
+pub mod rkc;
 pub mod run;
 pub mod space;
 pub mod structure;

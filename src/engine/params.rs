@@ -47,6 +47,27 @@ pub enum Relax {
     Fire,
 }
 
+/// The integrator of the overdamped dynamics (MODEL.md §5).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Integrator {
+    /// Adaptive Heun, the model's integrator (default).
+    #[default]
+    Heun,
+    /// Runge–Kutta–Chebyshev (RKC2), stabilised: steps beyond Heun's stability limit
+    /// (`engine::rkc`), with the same absolute tolerance.
+    Rkc,
+}
+
+impl Integrator {
+    pub fn name(self) -> &'static str {
+        match self {
+            Integrator::Heun => "heun",
+            Integrator::Rkc => "rkc",
+        }
+    }
+}
+
 /// How positions follow the gas (MODEL.md §5, §5a).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
@@ -120,6 +141,8 @@ pub struct ModelParams {
     pub wall_time_limit: f64,
     /// Overdamped coupled integration, or the quasistatic limit.
     pub dynamics: DynamicsMode,
+    /// Overdamped mode: Heun (default) or the stabilised RKC2 (no role in the quasistatic mode).
+    pub integrator: Integrator,
     /// Quasistatic mode: positions count as at force balance when max_i |F_i| is at most
     /// this fraction of the mean contact force (docs/quasistatic.md).
     pub force_tol: f64,
@@ -152,6 +175,7 @@ impl Default for ModelParams {
             skin: 0.3,
             wall_time_limit: 0.0,
             dynamics: DynamicsMode::Overdamped,
+            integrator: Integrator::Heun,
             force_tol: DEFAULT_FORCE_TOL,
         }
     }
@@ -309,13 +333,16 @@ impl ModelParams {
         };
         if canon.dynamics == DynamicsMode::Quasistatic {
             canon.eps_k = DEFAULT_EPS_K;
+            canon.integrator = Integrator::Heun;
         }
         let text = toml::to_string(&canon).expect("parameters serialise");
+        // a flat table: one `key = value` line per field; Heun's replicas keep the ids of
+        // builds that had one integrator
+        let lines = text.lines().filter(|l| !l.starts_with("integrator = \"heun\""));
         if canon.dynamics == DynamicsMode::Quasistatic {
-            return text;
+            return lines.map(|l| format!("{l}\n")).collect();
         }
-        // a flat table: one `key = value` line per field
-        text.lines()
+        lines
             .filter(|l| !l.starts_with("dynamics =") && !l.starts_with("force_tol ="))
             .map(|l| format!("{l}\n"))
             .collect()

@@ -5,8 +5,9 @@
 use super::dynamics::Dynamics;
 use super::foam::Foam;
 use super::integrate::{DT_FLOOR, Heun, StepError, StepStats};
+use super::rkc::Rkc;
 use super::observe::{Distribution, Sample, Schedule, Snapshot, distribution, exchange, sample, snapshot};
-use super::params::DynamicsMode;
+use super::params::{DynamicsMode, Integrator};
 use super::params::ModelParams;
 use super::partition::{BoxTooSmall, NeighbourList};
 use super::prepare::{Preparation, prepare};
@@ -77,6 +78,8 @@ pub struct RunOutput {
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 enum Stepper {
     Overdamped(Heun),
+    /// The overdamped dynamics by the stabilised RKC2 (`integrator = "rkc"`).
+    Chebyshev(Rkc),
     Quasistatic(Quasistatic),
 }
 
@@ -84,6 +87,7 @@ impl Stepper {
     fn stats(&mut self) -> &mut StepStats {
         match self {
             Stepper::Overdamped(h) => &mut h.stats,
+            Stepper::Chebyshev(r) => &mut r.stats,
             Stepper::Quasistatic(q) => &mut q.stats,
         }
     }
@@ -91,7 +95,7 @@ impl Stepper {
     /// The quasistatic state must be at force balance before it is observed or stepped.
     fn balance(&mut self, f0: f64, foam: &mut Foam, list: &mut NeighbourList) -> Result<(), StepError> {
         match self {
-            Stepper::Overdamped(_) => Ok(()),
+            Stepper::Overdamped(_) | Stepper::Chebyshev(_) => Ok(()),
             Stepper::Quasistatic(q) => q.balance(f0, foam, list),
         }
     }
@@ -106,7 +110,7 @@ impl Stepper {
     /// When coarsening arrested (the quasistatic mode only can tell), as of clock `t`.
     fn arrested(&self, t: f64) -> Option<f64> {
         match self {
-            Stepper::Overdamped(_) => None,
+            Stepper::Overdamped(_) | Stepper::Chebyshev(_) => None,
             Stepper::Quasistatic(q) => q.arrested(t),
         }
     }
@@ -171,7 +175,10 @@ impl Coarsening {
             foam,
             list: NeighbourList::new(p.skin_length()),
             stepper: match p.dynamics {
-                DynamicsMode::Overdamped => Stepper::Overdamped(Heun::new(p.relax_dt, p.tol)),
+                DynamicsMode::Overdamped => match p.integrator {
+                    Integrator::Heun => Stepper::Overdamped(Heun::new(p.relax_dt, p.tol)),
+                    Integrator::Rkc => Stepper::Chebyshev(Rkc::new(p.relax_dt, p.tol)),
+                },
                 DynamicsMode::Quasistatic => Stepper::Quasistatic(Quasistatic::new(p)),
             },
             t: 0.0,
@@ -254,6 +261,7 @@ impl Coarsening {
             let t_next = stops[self.next].t_star * to_clock;
             let stepped = match &mut self.stepper {
                 Stepper::Overdamped(heun) => heun.step(&dy, &mut self.foam, &mut self.list, t_next - self.t),
+                Stepper::Chebyshev(rkc) => rkc.step(&dy, &mut self.foam, &mut self.list, t_next - self.t),
                 // the quasistatic clock is t*
                 Stepper::Quasistatic(q) => q.step(&dy, f0, &mut self.foam, &mut self.list, self.t, t_next - self.t),
             };

@@ -1,0 +1,352 @@
+//! Simulate: a stabilised explicit second-order integrator for the overdamped dynamics,
+//! Runge–Kutta–Chebyshev (RKC2: Sommeijer, Shampine and Verwer 1997, damping ε = 2/13).
+//!
+//! Why: overdamped dynamics is a gradient flow whose Jacobian has a real spectrum down to
+//! −λ_max, the stiffest curvature of the packing. Heun's real stability interval is
+//! [−2, 0], so its step sits at 2/λ_max (`wetfoam bench` prints the ratio: 1.00 on the
+//! benchmark packing) whatever the tolerance. An s-stage RKC2 step is stable for
+//! h λ_max ≤ β(s) ≈ 0.65 (s² − 1): s evaluations buy a step ~s²/3 times longer than Heun's
+//! two, so the cost per unit time falls as ~1/s until accuracy, not stability, bounds h.
+//!
+//! The step: Y0 = y, Y1 = Y0 + μ̃1 h F(Y0), Y_j = (1 − μ_j − ν_j) Y0 + μ_j Y_{j−1} +
+//! ν_j Y_{j−2} + μ̃_j h F(Y_{j−1}) + γ̃_j h F(Y0) for j = 2..s, y_next = Y_s, with the
+//! coefficients of the shifted Chebyshev polynomials (`Coefficients`). Every stage is an
+//! affine combination of states and rates, so the total volume stays a linear invariant.
+//! Error estimate (ibid.): E = (12 (y − y_next) + 6 h (F(y) + F(y_next))) / 15, its
+//! max-norm over every position component and every radius (as R = √(V/π) moves with V:
+//! E_R = E_V / (2πR)) against `tol`, the same absolute tolerance as Heun's. A step whose
+//! stage makes a volume ≤ 0 is rejected and halved. λ_max is re-estimated by power
+//! iteration (`energy::largest_curvature`, from a fixed start: deterministic, and the same
+//! after a resume) every `RESTIMATE` accepted steps and whenever bubbles were removed.
+
+use super::dynamics::{Dynamics, RatesScratch};
+use super::energy::largest_curvature;
+use super::foam::{Foam, radius_of};
+use super::integrate::{DT_FLOOR, StepError, StepStats};
+use super::partition::NeighbourList;
+
+/// Damping of the Chebyshev polynomial: widens the strip of damped modes around the real
+/// axis at a small cost in stability length (the published choice).
+const EPS: f64 = 2.0 / 13.0;
+/// Safety factor on λ_max (the estimate is a lower bound that converges from below).
+const SAFETY: f64 = 1.25;
+/// The most stages a step may use (β(64) ≈ 2650).
+pub const MAX_STAGES: usize = 64;
+/// Accepted steps between two estimates of λ_max, and the estimate's relative tolerance
+/// (SAFETY covers far more than it leaves).
+const RESTIMATE: u64 = 100;
+const LAMBDA_TOL: f64 = 1e-3;
+
+/// The recurrence coefficients of an s-stage RKC2 step and its stability length β(s).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Coefficients {
+    pub s: usize,
+    pub mu_t1: f64,
+    /// (μ_j, ν_j, μ̃_j, γ̃_j) for j = 2..=s, at index j − 2.
+    pub stages: Vec<(f64, f64, f64, f64)>,
+    pub beta: f64,
+}
+
+impl Coefficients {
+    pub fn new(s: usize) -> Coefficients {
+        assert!(s >= 2, "RKC2 needs at least two stages");
+        let w0 = 1.0 + EPS / (s * s) as f64;
+        // T_j(w0), T_j'(w0), T_j''(w0)
+        let (mut t, mut dt, mut ddt) = (vec![1.0, w0], vec![0.0, 1.0], vec![0.0, 0.0]);
+        for j in 2..=s {
+            t.push(2.0 * w0 * t[j - 1] - t[j - 2]);
+            dt.push(2.0 * t[j - 1] + 2.0 * w0 * dt[j - 1] - dt[j - 2]);
+            ddt.push(4.0 * dt[j - 1] + 2.0 * w0 * ddt[j - 1] - ddt[j - 2]);
+        }
+        let w1 = dt[s] / ddt[s];
+        let b = |j: usize| {
+            let j = j.max(2);
+            ddt[j] / (dt[j] * dt[j])
+        };
+        let a = |j: usize| 1.0 - b(j) * t[j];
+        let stages = (2..=s)
+            .map(|j| {
+                let mu = 2.0 * w0 * b(j) / b(j - 1);
+                let nu = -b(j) / b(j - 2);
+                let mu_t = 2.0 * w1 * b(j) / b(j - 1);
+                (mu, nu, mu_t, -a(j - 1) * mu_t)
+            })
+            .collect();
+        Coefficients {
+            s,
+            mu_t1: b(1) * w1,
+            stages,
+            beta: (w0 + 1.0) * ddt[s] / dt[s],
+        }
+    }
+
+    /// The fewest stages whose stability length covers h λ.
+    pub fn stages_for(h_lambda: f64) -> usize {
+        (2..=MAX_STAGES)
+            .find(|&s| Coefficients::new(s).beta >= h_lambda)
+            .unwrap_or(MAX_STAGES)
+    }
+}
+
+/// The RKC2 integrator with its workspace; no allocation once sized. Serialized without the
+/// workspace (every step overwrites it before reading) but with λ_max's schedule, so that a
+/// resumed run steps exactly as an uninterrupted one.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct Rkc {
+    /// Proposed next step (mechanical time).
+    pub dt: f64,
+    pub tol: f64,
+    pub stats: StepStats,
+    /// Rate evaluations of all steps, accepted or not.
+    pub evaluations: u64,
+    /// λ_max × SAFETY as last estimated, and the bubble count and accepted-step count then.
+    lambda: f64,
+    lambda_n: usize,
+    lambda_at: u64,
+    #[serde(skip)]
+    coefficients: Vec<Coefficients>,
+    /// The rates at the state, left by the last accepted step (first same as last), for a
+    /// state of this many bubbles. Not serialized: a resumed run evaluates them afresh, with
+    /// the same list and state, so to the same bits.
+    #[serde(skip)]
+    fsal: Option<usize>,
+    #[serde(skip)]
+    w: Work,
+}
+
+#[derive(Clone, Debug, Default)]
+struct Work {
+    f0_vel: Vec<[f64; 2]>,
+    f0_dvol: Vec<f64>,
+    /// Y_{j−2}, Y_{j−1}, Y_j: positions, volumes, radii.
+    pos: [Vec<[f64; 2]>; 3],
+    vol: [Vec<f64>; 3],
+    rad: Vec<f64>,
+    vel: Vec<[f64; 2]>,
+    dvol: Vec<f64>,
+    scratch: RatesScratch,
+}
+
+impl Rkc {
+    pub fn new(dt: f64, tol: f64) -> Self {
+        Rkc {
+            dt,
+            tol,
+            stats: StepStats::default(),
+            evaluations: 0,
+            lambda: 0.0,
+            lambda_n: 0,
+            lambda_at: 0,
+            coefficients: vec![],
+            fsal: None,
+            w: Work::default(),
+        }
+    }
+
+    fn coefficients(&mut self, s: usize) -> &Coefficients {
+        if self.coefficients.len() < s + 1 {
+            self.coefficients = (0..=MAX_STAGES.max(s)).map(|k| Coefficients::new(k.max(2))).collect();
+        }
+        &self.coefficients[s]
+    }
+
+    /// Take one accepted step of at most `h_cap`; returns the step taken.
+    pub fn step(
+        &mut self,
+        dy: &Dynamics,
+        foam: &mut Foam,
+        list: &mut NeighbourList,
+        h_cap: f64,
+    ) -> Result<f64, StepError> {
+        let n = foam.len();
+        list.ensure(&foam.pos, &foam.radius, &foam.bx)?;
+        if self.lambda == 0.0 || self.lambda_n != n || self.stats.accepted >= self.lambda_at + RESTIMATE {
+            let (l, _) = largest_curvature(&foam.pos, &foam.radius, &foam.bx, &list.pairs, dy.f0, 200, LAMBDA_TOL);
+            self.lambda = SAFETY * l.max(f64::MIN_POSITIVE);
+            (self.lambda_n, self.lambda_at) = (n, self.stats.accepted);
+        }
+        let w = &mut self.w;
+        for v in [&mut w.f0_vel, &mut w.vel] {
+            v.resize(n, [0.0; 2]);
+        }
+        for v in [&mut w.f0_dvol, &mut w.dvol, &mut w.rad] {
+            v.resize(n, 0.0);
+        }
+        for k in 0..3 {
+            w.pos[k].resize(n, [0.0; 2]);
+            w.vol[k].resize(n, 0.0);
+        }
+        // bubbles are only ever removed between steps, so an unchanged count means the
+        // state the last step left
+        if self.fsal != Some(n) {
+            dy.rates(
+                &foam.pos,
+                &foam.radius,
+                &foam.bx,
+                &list.pairs,
+                &mut w.f0_vel,
+                &mut w.f0_dvol,
+                &mut w.scratch,
+            );
+            self.evaluations += 1;
+        }
+        self.fsal = None;
+        loop {
+            let capped = self.dt >= h_cap;
+            let h = if capped { h_cap } else { self.dt };
+            if h.is_nan() || h < DT_FLOOR {
+                return Err(StepError::Underflow(h, DT_FLOOR));
+            }
+            let s = Coefficients::stages_for(h * self.lambda);
+            let c = self.coefficients(s).clone();
+            let h = h.min(c.beta / self.lambda);
+            match self.stages(dy, foam, list, h, &c)? {
+                None => {
+                    self.stats.rejected_volume += 1;
+                    self.dt = h * 0.5;
+                }
+                Some(err) => {
+                    let factor = if err == 0.0 {
+                        5.0
+                    } else {
+                        (0.8 * (self.tol / err).cbrt()).clamp(0.2, 2.0)
+                    };
+                    if err > self.tol {
+                        self.stats.rejected_error += 1;
+                        self.dt = h * factor.min(1.0);
+                        continue;
+                    }
+                    let w = &mut self.w;
+                    let last = s % 3;
+                    foam.pos.copy_from_slice(&w.pos[last]);
+                    foam.vol.copy_from_slice(&w.vol[last]);
+                    foam.sync_radii();
+                    // the estimate's rates at y_next are the next step's F(Y0)
+                    std::mem::swap(&mut w.vel, &mut w.f0_vel);
+                    std::mem::swap(&mut w.dvol, &mut w.f0_dvol);
+                    self.fsal = Some(n);
+                    let next = h * factor;
+                    self.dt = if capped { self.dt.max(next) } else { next };
+                    self.stats.accept(h);
+                    return Ok(h);
+                }
+            }
+        }
+    }
+
+    /// The stages of one step of size h; the state is left untouched. Returns the error
+    /// estimate, or None when a stage made a volume ≤ 0. Y_j lives in slot j mod 3.
+    fn stages(
+        &mut self,
+        dy: &Dynamics,
+        foam: &Foam,
+        list: &mut NeighbourList,
+        h: f64,
+        c: &Coefficients,
+    ) -> Result<Option<f64>, StepError> {
+        let n = foam.len();
+        let w = &mut self.w;
+        w.pos[0][..n].copy_from_slice(&foam.pos);
+        w.vol[0][..n].copy_from_slice(&foam.vol);
+        {
+            let [p0, p1, _] = &mut w.pos;
+            let [v0, v1, _] = &mut w.vol;
+            for k in 0..n {
+                p1[k] = [p0[k][0] + c.mu_t1 * h * w.f0_vel[k][0], p0[k][1] + c.mu_t1 * h * w.f0_vel[k][1]];
+                v1[k] = v0[k] + c.mu_t1 * h * w.f0_dvol[k];
+            }
+        }
+        for j in 2..=c.s {
+            let (before, prev, cur) = ((j - 2) % 3, (j - 1) % 3, j % 3);
+            // rates at Y_{j−1}
+            let mut positive = true;
+            for (r, &v) in w.rad.iter_mut().zip(&w.vol[prev]) {
+                positive &= v > 0.0;
+                *r = radius_of(v.max(0.0));
+            }
+            if !positive {
+                return Ok(None);
+            }
+            list.ensure(&w.pos[prev], &w.rad, &foam.bx)?;
+            dy.rates(&w.pos[prev], &w.rad, &foam.bx, &list.pairs, &mut w.vel, &mut w.dvol, &mut w.scratch);
+            self.evaluations += 1;
+            let (mu, nu, mu_t, gamma_t) = c.stages[j - 2];
+            let keep = 1.0 - mu - nu;
+            // Y_j = keep Y0 + μ Y_{j−1} + ν Y_{j−2} + h (μ̃ F_{j−1} + γ̃ F0), into the slot of
+            // Y_{j−3}; Y0 is read from the state itself (slot 0 is overwritten at j = 3)
+            for k in 0..n {
+                let (y1, y2) = (w.pos[prev][k], w.pos[before][k]);
+                let y0 = foam.pos[k];
+                w.pos[cur][k] = [
+                    keep * y0[0] + mu * y1[0] + nu * y2[0] + h * (mu_t * w.vel[k][0] + gamma_t * w.f0_vel[k][0]),
+                    keep * y0[1] + mu * y1[1] + nu * y2[1] + h * (mu_t * w.vel[k][1] + gamma_t * w.f0_vel[k][1]),
+                ];
+                let (v1, v2) = (w.vol[prev][k], w.vol[before][k]);
+                w.vol[cur][k] =
+                    keep * foam.vol[k] + mu * v1 + nu * v2 + h * (mu_t * w.dvol[k] + gamma_t * w.f0_dvol[k]);
+            }
+        }
+        // F(y_next) for the error estimate
+        let last = c.s % 3;
+        let mut positive = true;
+        for (r, &v) in w.rad.iter_mut().zip(&w.vol[last]) {
+            positive &= v > 0.0;
+            *r = radius_of(v.max(0.0));
+        }
+        if !positive {
+            return Ok(None);
+        }
+        list.ensure(&w.pos[last], &w.rad, &foam.bx)?;
+        dy.rates(&w.pos[last], &w.rad, &foam.bx, &list.pairs, &mut w.vel, &mut w.dvol, &mut w.scratch);
+        self.evaluations += 1;
+        let mut err = 0.0f64;
+        let mut finite = true;
+        for k in 0..n {
+            let (y, y1) = (foam.pos[k], w.pos[last][k]);
+            let e = |a: f64, b: f64, fa: f64, fb: f64| ((12.0 * (a - b) + 6.0 * h * (fa + fb)) / 15.0).abs();
+            let ex = e(y[0], y1[0], w.f0_vel[k][0], w.vel[k][0]);
+            let ey = e(y[1], y1[1], w.f0_vel[k][1], w.vel[k][1]);
+            let ev = e(foam.vol[k], w.vol[last][k], w.f0_dvol[k], w.dvol[k]);
+            let er = ev / (2.0 * std::f64::consts::PI * w.rad[k]);
+            finite &= (ex + ey + er).is_finite();
+            let m = if ex > ey { ex } else { ey };
+            let m = if er > m { er } else { m };
+            err = if m > err { m } else { err };
+        }
+        if !finite {
+            return Err(StepError::NonFinite(f64::NAN));
+        }
+        Ok(Some(err))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The stability polynomial P_s(z) of the recurrence, applied to y' = λ y: bounded by 1
+    /// on [−β(s), 0] and exceeding 1 just beyond; β(s) ≈ (2/3)(1 − 2ε/15)(s² − 1).
+    #[test]
+    fn stability_length_grows_with_the_square_of_the_stages() {
+        for s in [2usize, 5, 10, 30] {
+            let c = Coefficients::new(s);
+            let amp = |z: f64| {
+                let (mut y2, mut y1) = (1.0, 1.0 + c.mu_t1 * z);
+                for &(mu, nu, mu_t, gamma_t) in &c.stages {
+                    let y = (1.0 - mu - nu) + mu * y1 + nu * y2 + mu_t * z * y1 + gamma_t * z;
+                    (y2, y1) = (y1, y);
+                }
+                y1
+            };
+            let inside = (1..=400).map(|k| -c.beta * k as f64 / 400.0).all(|z| amp(z).abs() <= 1.0 + 1e-9);
+            assert!(inside, "s = {s}: |P| > 1 inside [−β, 0]");
+            let beyond = (1..=40).any(|k| amp(-c.beta * (1.0 + k as f64 / 200.0)).abs() > 1.0);
+            assert!(beyond, "s = {s}: stable beyond 1.2 β");
+            let approx = 2.0 / 3.0 * (1.0 - 2.0 * EPS / 15.0) * ((s * s) as f64 - 1.0);
+            assert!((c.beta / approx - 1.0).abs() < 0.05, "s = {s}: β = {} vs {approx}", c.beta);
+            // second order: P(z) = 1 + z + z²/2 + O(z³)
+            let z = 1e-3;
+            assert!((amp(z) - (1.0 + z + z * z / 2.0)).abs() < 1e-8, "s = {s}");
+        }
+    }
+}
