@@ -5,11 +5,11 @@ use std::time::Instant;
 use wetfoam::engine::dynamics::Dynamics;
 use wetfoam::engine::foam::Foam;
 use wetfoam::engine::integrate::Heun;
-use wetfoam::engine::rkc::Rkc;
 use wetfoam::engine::params::{ModelParams, Relax};
 use wetfoam::engine::partition::{NeighbourList, brute_force_contacts};
 use wetfoam::engine::prepare::prepare;
 use wetfoam::engine::removal::remove_vanishing;
+use wetfoam::engine::rkc::Rkc;
 use wetfoam::engine::space::PeriodicBox;
 
 /// Two overlapping bubbles relaxing apart: the gap u = S − d obeys du/dt = −2 F0 u / S,
@@ -81,7 +81,10 @@ fn chebyshev_global_error_scales_like_a_second_order_scheme() {
     let slope = xs.iter().zip(&ys).map(|(x, y)| (x - xm) * (y - ym)).sum::<f64>()
         / xs.iter().map(|x| (x - xm).powi(2)).sum::<f64>();
     assert!((0.5..0.9).contains(&slope), "error ∝ tol^{slope}: {errs:?}");
-    assert!(errs.windows(2).all(|w| w[1] < w[0]), "tightening tol must reduce the error: {errs:?}");
+    assert!(
+        errs.windows(2).all(|w| w[1] < w[0]),
+        "tightening tol must reduce the error: {errs:?}"
+    );
 }
 
 /// RKC2 steps far beyond Heun's stability limit 2/λ_max on a prepared packing, keeps the
@@ -115,7 +118,10 @@ fn chebyshev_steps_beyond_heuns_stability_limit_and_conserves_gas() {
             list.follow_removal(&map);
         }
     }
-    assert!(longest > 3.0 * heun_limit, "longest step {longest} vs Heun's limit {heun_limit}");
+    assert!(
+        longest > 3.0 * heun_limit,
+        "longest step {longest} vs Heun's limit {heun_limit}"
+    );
     let drift = (foam.total_volume() - v0).abs() / v0;
     assert!(drift < 1e-12, "gas drift {drift:e}");
     assert!(rkc.evaluations as f64 / (rkc.stats.accepted as f64) < 20.0);

@@ -214,7 +214,10 @@ fn coarsening(n: usize, steps: usize, time_preparation: bool) -> Result<()> {
     let mut list = NeighbourList::new(p.skin_length());
     let mut rkc = wetfoam::engine::rkc::Rkc::new(p.relax_dt, p.tol);
     let mut map = Vec::new();
-    let mut step = |foam: &mut wetfoam::engine::foam::Foam, rkc: &mut wetfoam::engine::rkc::Rkc, list: &mut NeighbourList| -> Result<()> {
+    let mut step = |foam: &mut wetfoam::engine::foam::Foam,
+                    rkc: &mut wetfoam::engine::rkc::Rkc,
+                    list: &mut NeighbourList|
+     -> Result<()> {
         rkc.step(&dy, foam, list, f64::INFINITY)?;
         if remove_vanishing(foam, p.removal, p.removal_threshold, &mut map) > 0 {
             list.follow_removal(&map);

@@ -29,10 +29,15 @@ pub fn draw_radii(rng: &mut ChaCha8Rng, n: usize, mean: f64, polydispersity: f64
 pub fn random_foam(rng: &mut ChaCha8Rng, radius: Vec<f64>, phi: f64) -> Foam {
     let total: f64 = radius.iter().map(|&r| volume_of(r)).sum();
     let l = (total / phi).sqrt();
-    let pos = (0..radius.len())
+    let bx = PeriodicBox::square(l);
+    let mut pos: Vec<[f64; 2]> = (0..radius.len())
         .map(|_| [rng.random_range(0.0..l), rng.random_range(0.0..l)])
         .collect();
-    Foam::new(PeriodicBox::square(l), pos, radius)
+    // the points in Morton order: bubbles close in space are close in memory for the whole
+    // run (a jammed foam hardly rearranges), which keeps the pair loops in cache at large N.
+    // The radii are iid draws, so which point takes which radius changes no distribution.
+    pos.sort_by_key(|&p| bx.morton_key(p));
+    Foam::new(bx, pos, radius)
 }
 
 /// Shrink the box from its size to the one of gas fraction `phi` at constant velocity over

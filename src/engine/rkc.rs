@@ -252,7 +252,10 @@ impl Rkc {
             let [p0, p1, _] = &mut w.pos;
             let [v0, v1, _] = &mut w.vol;
             for k in 0..n {
-                p1[k] = [p0[k][0] + c.mu_t1 * h * w.f0_vel[k][0], p0[k][1] + c.mu_t1 * h * w.f0_vel[k][1]];
+                p1[k] = [
+                    p0[k][0] + c.mu_t1 * h * w.f0_vel[k][0],
+                    p0[k][1] + c.mu_t1 * h * w.f0_vel[k][1],
+                ];
                 v1[k] = v0[k] + c.mu_t1 * h * w.f0_dvol[k];
             }
         }
@@ -268,7 +271,15 @@ impl Rkc {
                 return Ok(None);
             }
             list.ensure(&w.pos[prev], &w.rad, &foam.bx)?;
-            dy.rates(&w.pos[prev], &w.rad, &foam.bx, &list.pairs, &mut w.vel, &mut w.dvol, &mut w.scratch);
+            dy.rates(
+                &w.pos[prev],
+                &w.rad,
+                &foam.bx,
+                &list.pairs,
+                &mut w.vel,
+                &mut w.dvol,
+                &mut w.scratch,
+            );
             self.evaluations += 1;
             let (mu, nu, mu_t, gamma_t) = c.stages[j - 2];
             let keep = 1.0 - mu - nu;
@@ -297,7 +308,15 @@ impl Rkc {
             return Ok(None);
         }
         list.ensure(&w.pos[last], &w.rad, &foam.bx)?;
-        dy.rates(&w.pos[last], &w.rad, &foam.bx, &list.pairs, &mut w.vel, &mut w.dvol, &mut w.scratch);
+        dy.rates(
+            &w.pos[last],
+            &w.rad,
+            &foam.bx,
+            &list.pairs,
+            &mut w.vel,
+            &mut w.dvol,
+            &mut w.scratch,
+        );
         self.evaluations += 1;
         let mut err = 0.0f64;
         let mut finite = true;
@@ -338,12 +357,18 @@ mod tests {
                 }
                 y1
             };
-            let inside = (1..=400).map(|k| -c.beta * k as f64 / 400.0).all(|z| amp(z).abs() <= 1.0 + 1e-9);
+            let inside = (1..=400)
+                .map(|k| -c.beta * k as f64 / 400.0)
+                .all(|z| amp(z).abs() <= 1.0 + 1e-9);
             assert!(inside, "s = {s}: |P| > 1 inside [−β, 0]");
             let beyond = (1..=40).any(|k| amp(-c.beta * (1.0 + k as f64 / 200.0)).abs() > 1.0);
             assert!(beyond, "s = {s}: stable beyond 1.2 β");
             let approx = 2.0 / 3.0 * (1.0 - 2.0 * EPS / 15.0) * ((s * s) as f64 - 1.0);
-            assert!((c.beta / approx - 1.0).abs() < 0.05, "s = {s}: β = {} vs {approx}", c.beta);
+            assert!(
+                (c.beta / approx - 1.0).abs() < 0.05,
+                "s = {s}: β = {} vs {approx}",
+                c.beta
+            );
             // second order: P(z) = 1 + z + z²/2 + O(z³)
             let z = 1e-3;
             assert!((amp(z) - (1.0 + z + z * z / 2.0)).abs() < 1e-8, "s = {s}");

@@ -5,14 +5,14 @@
 use super::dynamics::Dynamics;
 use super::foam::Foam;
 use super::integrate::{DT_FLOOR, Heun, StepError, StepStats};
-use super::rkc::Rkc;
 use super::observe::{Distribution, Sample, Schedule, Snapshot, distribution, exchange, sample, snapshot};
-use super::params::{DynamicsMode, Integrator};
 use super::params::ModelParams;
+use super::params::{DynamicsMode, Integrator};
 use super::partition::{BoxTooSmall, NeighbourList};
 use super::prepare::{Preparation, prepare};
 use super::quasistatic::{Quasistatic, gas_rates};
 use super::removal::remove_vanishing;
+use super::rkc::Rkc;
 use std::time::Instant;
 
 /// Why a run stopped.

@@ -49,13 +49,21 @@ pub struct RefEntry {
     pub ci_low: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ci_high: Option<f64>,
+    /// Replicas behind the value (the interval of fewer than three says nothing of the spread).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub n_replicas: Option<u64>,
 }
 
 impl RefEntry {
-    /// The standard error, or one read off a finite 95% interval.
+    /// The standard error, or one read off a finite 95% interval of at least three
+    /// replicas (a bootstrap over two replicas only spans the two: measured on the smoke
+    /// sweep, new packings moved such a Kaplan–Meier median by 4.9 of these "errors").
     pub fn uncertainty(&self) -> Option<f64> {
         if let Some(se) = self.stderr.filter(|se| se.is_finite() && *se > 0.0) {
             return Some(se);
+        }
+        if self.n_replicas.is_some_and(|k| k < 3) {
+            return None;
         }
         match (self.ci_low, self.ci_high) {
             (Some(lo), Some(hi)) if lo.is_finite() && hi.is_finite() && hi > lo => Some((hi - lo) / (2.0 * 1.96)),
@@ -102,6 +110,7 @@ pub fn from_rows(rows: &[FitRow], description: &str) -> Reference {
             loo_shift: opt(r.loo_shift),
             ci_low: opt(r.ci_low),
             ci_high: opt(r.ci_high),
+            n_replicas: Some(r.n_replicas),
         })
         .collect();
     Reference {
@@ -297,6 +306,9 @@ mod tests {
         let r = from_rows(&[km.clone()], "");
         assert!((r.quantity[0].uncertainty().unwrap() - 1.0).abs() < 1e-12);
         km.value = 10.0 + 4.0 * 2f64.sqrt() + 1e-6;
-        assert!(!check_statistical(&r, &[km], STATISTICAL_SIGMAS)[0].ok);
+        assert!(!check_statistical(&r, &[km.clone()], STATISTICAL_SIGMAS)[0].ok);
+        // ... but not the interval of two replicas
+        km.n_replicas = 2;
+        assert_eq!(from_rows(&[km], "").quantity[0].uncertainty(), None);
     }
 }

@@ -492,7 +492,11 @@ pub const PARAMETER_COLUMNS: &[(&str, &str, &str)] = &[
         "",
         "overdamped (positions and volumes coupled by eps_k) | quasistatic (positions at force balance, eps_k plays no role)",
     ),
-    ("integrator", "", "overdamped: heun (the model's) | rkc (stabilised Runge–Kutta–Chebyshev); no role when quasistatic"),
+    (
+        "integrator",
+        "",
+        "overdamped: heun (the model's) | rkc (stabilised Runge–Kutta–Chebyshev); no role when quasistatic",
+    ),
     (
         "force_tol",
         "",
