@@ -38,6 +38,7 @@ fn changed(key: &str, v: &toml::Value) -> toml::Value {
                 ("mean_field", _) => "arithmetic",
                 ("removal", _) => "radius",
                 ("dynamics", _) => "quasistatic",
+                ("integrator", _) => "rkc",
                 ("relax", "paper") => "fire",
                 ("relax", _) => "paper",
                 _ => panic!("no alternative value known for `{key}` = {s:?}: add one here"),

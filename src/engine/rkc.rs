@@ -127,6 +127,38 @@ struct Work {
     scratch: RatesScratch,
 }
 
+impl Work {
+    /// The rates at the stage in `slot` into `vel`, `dvol` (radii from its volumes, the list
+    /// kept valid for it); false when one of its volumes is ≤ 0.
+    fn rates_at(
+        &mut self,
+        slot: usize,
+        dy: &Dynamics,
+        foam: &Foam,
+        list: &mut NeighbourList,
+    ) -> Result<bool, StepError> {
+        let mut positive = true;
+        for (r, &v) in self.rad.iter_mut().zip(&self.vol[slot]) {
+            positive &= v > 0.0;
+            *r = radius_of(v.max(0.0));
+        }
+        if !positive {
+            return Ok(false);
+        }
+        list.ensure(&self.pos[slot], &self.rad, &foam.bx)?;
+        dy.rates(
+            &self.pos[slot],
+            &self.rad,
+            &foam.bx,
+            &list.pairs,
+            &mut self.vel,
+            &mut self.dvol,
+            &mut self.scratch,
+        );
+        Ok(true)
+    }
+}
+
 impl Rkc {
     pub fn new(dt: f64, tol: f64) -> Self {
         Rkc {
@@ -261,25 +293,9 @@ impl Rkc {
         }
         for j in 2..=c.s {
             let (before, prev, cur) = ((j - 2) % 3, (j - 1) % 3, j % 3);
-            // rates at Y_{j−1}
-            let mut positive = true;
-            for (r, &v) in w.rad.iter_mut().zip(&w.vol[prev]) {
-                positive &= v > 0.0;
-                *r = radius_of(v.max(0.0));
-            }
-            if !positive {
+            if !w.rates_at(prev, dy, foam, list)? {
                 return Ok(None);
             }
-            list.ensure(&w.pos[prev], &w.rad, &foam.bx)?;
-            dy.rates(
-                &w.pos[prev],
-                &w.rad,
-                &foam.bx,
-                &list.pairs,
-                &mut w.vel,
-                &mut w.dvol,
-                &mut w.scratch,
-            );
             self.evaluations += 1;
             let (mu, nu, mu_t, gamma_t) = c.stages[j - 2];
             let keep = 1.0 - mu - nu;
@@ -299,24 +315,9 @@ impl Rkc {
         }
         // F(y_next) for the error estimate
         let last = c.s % 3;
-        let mut positive = true;
-        for (r, &v) in w.rad.iter_mut().zip(&w.vol[last]) {
-            positive &= v > 0.0;
-            *r = radius_of(v.max(0.0));
-        }
-        if !positive {
+        if !w.rates_at(last, dy, foam, list)? {
             return Ok(None);
         }
-        list.ensure(&w.pos[last], &w.rad, &foam.bx)?;
-        dy.rates(
-            &w.pos[last],
-            &w.rad,
-            &foam.bx,
-            &list.pairs,
-            &mut w.vel,
-            &mut w.dvol,
-            &mut w.scratch,
-        );
         self.evaluations += 1;
         let mut err = 0.0f64;
         let mut finite = true;
