@@ -25,10 +25,11 @@ REFERENCE_TOL = "qs-ftol1e-4"
 
 def load(variant_dir: Path) -> pd.DataFrame:
     frames = []
-    for ts in sorted(variant_dir.glob("seed*/timeseries.parquet")):
-        df = pd.read_parquet(ts)
-        runs = pd.read_parquet(ts.parent / "runs.parquet")
-        df["seed"] = int(ts.parent.name[4:])
+    # each seed*/ directory is one `wetfoam run`: a one-point dataset (timeseries/<run_id>.parquet)
+    for run in sorted(variant_dir.glob("seed*/runs.parquet")):
+        df = pd.read_parquet(run.parent / "timeseries")
+        runs = pd.read_parquet(run)
+        df["seed"] = int(run.parent.name[4:])
         df["r_rel"] = df["mean_r"] / df["mean_r"].iloc[0]
         df["n_rel"] = df["n"] / df["n"].iloc[0]
         df["seconds"] = runs["wall_seconds"].iloc[0]
