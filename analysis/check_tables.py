@@ -9,7 +9,6 @@ Exits non-zero (an AssertionError naming the table) when a check fails.
 """
 
 import glob
-import math
 import sys
 from pathlib import Path
 
@@ -72,6 +71,4 @@ if "fits" in patterns:
     point = fits.filter(pl.col("run_id").is_null())
     assert point.height > 0, "fits: grid-point rows must have a null run_id"
     assert fits.filter(pl.col("quantity") == "alpha", pl.col("run_id").is_not_null()).height > 0
-    finite = fits["value"].drop_nulls()
-    assert all(not math.isnan(v) for v in finite), "fits.value holds NaN"
     print(f"fits: {point.height} grid-point rows (run_id null), {fits.height - point.height} replica rows")

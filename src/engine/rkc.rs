@@ -79,13 +79,6 @@ impl Coefficients {
             beta: (w0 + 1.0) * ddt[s] / dt[s],
         }
     }
-
-    /// The fewest stages whose stability length covers h λ.
-    pub fn stages_for(h_lambda: f64) -> usize {
-        (2..=MAX_STAGES)
-            .find(|&s| Coefficients::new(s).beta >= h_lambda)
-            .unwrap_or(MAX_STAGES)
-    }
 }
 
 /// The RKC2 integrator with its workspace; no allocation once sized. Serialized without the
@@ -175,13 +168,6 @@ impl Rkc {
         }
     }
 
-    fn coefficients(&mut self, s: usize) -> &Coefficients {
-        if self.coefficients.len() < s + 1 {
-            self.coefficients = (0..=MAX_STAGES.max(s)).map(|k| Coefficients::new(k.max(2))).collect();
-        }
-        &self.coefficients[s]
-    }
-
     /// Take one accepted step of at most `h_cap`; returns the step taken.
     pub fn step(
         &mut self,
@@ -229,10 +215,19 @@ impl Rkc {
             if h.is_nan() || h < DT_FLOOR {
                 return Err(StepError::Underflow(h, DT_FLOOR));
             }
-            let s = Coefficients::stages_for(h * self.lambda);
-            let c = self.coefficients(s).clone();
-            let h = h.min(c.beta / self.lambda);
-            match self.stages(dy, foam, list, h, &c)? {
+            if self.coefficients.is_empty() {
+                // built once per process: every stage count's recurrence, 2..=MAX_STAGES
+                self.coefficients = (2..=MAX_STAGES).map(Coefficients::new).collect();
+            }
+            // the fewest stages whose stability length covers h λ
+            let hl = h * self.lambda;
+            let c = self
+                .coefficients
+                .iter()
+                .find(|c| c.beta >= hl)
+                .unwrap_or(&self.coefficients[MAX_STAGES - 2]);
+            let (s, h) = (c.s, h.min(c.beta / self.lambda));
+            match stages(&mut self.w, &mut self.evaluations, dy, foam, list, h, c)? {
                 None => {
                     self.stats.rejected_volume += 1;
                     self.dt = h * 0.5;
@@ -265,79 +260,78 @@ impl Rkc {
             }
         }
     }
+}
 
-    /// The stages of one step of size h; the state is left untouched. Returns the error
-    /// estimate, or None when a stage made a volume ≤ 0. Y_j lives in slot j mod 3.
-    fn stages(
-        &mut self,
-        dy: &Dynamics,
-        foam: &Foam,
-        list: &mut NeighbourList,
-        h: f64,
-        c: &Coefficients,
-    ) -> Result<Option<f64>, StepError> {
-        let n = foam.len();
-        let w = &mut self.w;
-        w.pos[0][..n].copy_from_slice(&foam.pos);
-        w.vol[0][..n].copy_from_slice(&foam.vol);
-        {
-            let [p0, p1, _] = &mut w.pos;
-            let [v0, v1, _] = &mut w.vol;
-            for k in 0..n {
-                p1[k] = [
-                    p0[k][0] + c.mu_t1 * h * w.f0_vel[k][0],
-                    p0[k][1] + c.mu_t1 * h * w.f0_vel[k][1],
-                ];
-                v1[k] = v0[k] + c.mu_t1 * h * w.f0_dvol[k];
-            }
+/// The stages of one step of size h; the state is left untouched. Returns the error
+/// estimate, or None when a stage made a volume ≤ 0. Y_j lives in slot j mod 3.
+fn stages(
+    w: &mut Work,
+    evaluations: &mut u64,
+    dy: &Dynamics,
+    foam: &Foam,
+    list: &mut NeighbourList,
+    h: f64,
+    c: &Coefficients,
+) -> Result<Option<f64>, StepError> {
+    let n = foam.len();
+    w.pos[0][..n].copy_from_slice(&foam.pos);
+    w.vol[0][..n].copy_from_slice(&foam.vol);
+    {
+        let [p0, p1, _] = &mut w.pos;
+        let [v0, v1, _] = &mut w.vol;
+        for k in 0..n {
+            p1[k] = [
+                p0[k][0] + c.mu_t1 * h * w.f0_vel[k][0],
+                p0[k][1] + c.mu_t1 * h * w.f0_vel[k][1],
+            ];
+            v1[k] = v0[k] + c.mu_t1 * h * w.f0_dvol[k];
         }
-        for j in 2..=c.s {
-            let (before, prev, cur) = ((j - 2) % 3, (j - 1) % 3, j % 3);
-            if !w.rates_at(prev, dy, foam, list)? {
-                return Ok(None);
-            }
-            self.evaluations += 1;
-            let (mu, nu, mu_t, gamma_t) = c.stages[j - 2];
-            let keep = 1.0 - mu - nu;
-            // Y_j = keep Y0 + μ Y_{j−1} + ν Y_{j−2} + h (μ̃ F_{j−1} + γ̃ F0), into the slot of
-            // Y_{j−3}; Y0 is read from the state itself (slot 0 is overwritten at j = 3)
-            for k in 0..n {
-                let (y1, y2) = (w.pos[prev][k], w.pos[before][k]);
-                let y0 = foam.pos[k];
-                w.pos[cur][k] = [
-                    keep * y0[0] + mu * y1[0] + nu * y2[0] + h * (mu_t * w.vel[k][0] + gamma_t * w.f0_vel[k][0]),
-                    keep * y0[1] + mu * y1[1] + nu * y2[1] + h * (mu_t * w.vel[k][1] + gamma_t * w.f0_vel[k][1]),
-                ];
-                let (v1, v2) = (w.vol[prev][k], w.vol[before][k]);
-                w.vol[cur][k] =
-                    keep * foam.vol[k] + mu * v1 + nu * v2 + h * (mu_t * w.dvol[k] + gamma_t * w.f0_dvol[k]);
-            }
-        }
-        // F(y_next) for the error estimate
-        let last = c.s % 3;
-        if !w.rates_at(last, dy, foam, list)? {
+    }
+    for j in 2..=c.s {
+        let (before, prev, cur) = ((j - 2) % 3, (j - 1) % 3, j % 3);
+        if !w.rates_at(prev, dy, foam, list)? {
             return Ok(None);
         }
-        self.evaluations += 1;
-        let mut err = 0.0f64;
-        let mut finite = true;
+        *evaluations += 1;
+        let (mu, nu, mu_t, gamma_t) = c.stages[j - 2];
+        let keep = 1.0 - mu - nu;
+        // Y_j = keep Y0 + μ Y_{j−1} + ν Y_{j−2} + h (μ̃ F_{j−1} + γ̃ F0), into the slot of
+        // Y_{j−3}; Y0 is read from the state itself (slot 0 is overwritten at j = 3)
         for k in 0..n {
-            let (y, y1) = (foam.pos[k], w.pos[last][k]);
-            let e = |a: f64, b: f64, fa: f64, fb: f64| ((12.0 * (a - b) + 6.0 * h * (fa + fb)) / 15.0).abs();
-            let ex = e(y[0], y1[0], w.f0_vel[k][0], w.vel[k][0]);
-            let ey = e(y[1], y1[1], w.f0_vel[k][1], w.vel[k][1]);
-            let ev = e(foam.vol[k], w.vol[last][k], w.f0_dvol[k], w.dvol[k]);
-            let er = ev / (2.0 * std::f64::consts::PI * w.rad[k]);
-            finite &= (ex + ey + er).is_finite();
-            let m = if ex > ey { ex } else { ey };
-            let m = if er > m { er } else { m };
-            err = if m > err { m } else { err };
+            let (y1, y2) = (w.pos[prev][k], w.pos[before][k]);
+            let y0 = foam.pos[k];
+            w.pos[cur][k] = [
+                keep * y0[0] + mu * y1[0] + nu * y2[0] + h * (mu_t * w.vel[k][0] + gamma_t * w.f0_vel[k][0]),
+                keep * y0[1] + mu * y1[1] + nu * y2[1] + h * (mu_t * w.vel[k][1] + gamma_t * w.f0_vel[k][1]),
+            ];
+            let (v1, v2) = (w.vol[prev][k], w.vol[before][k]);
+            w.vol[cur][k] = keep * foam.vol[k] + mu * v1 + nu * v2 + h * (mu_t * w.dvol[k] + gamma_t * w.f0_dvol[k]);
         }
-        if !finite {
-            return Err(StepError::NonFinite(f64::NAN));
-        }
-        Ok(Some(err))
     }
+    // F(y_next) for the error estimate
+    let last = c.s % 3;
+    if !w.rates_at(last, dy, foam, list)? {
+        return Ok(None);
+    }
+    *evaluations += 1;
+    let mut err = 0.0f64;
+    let mut finite = true;
+    for k in 0..n {
+        let (y, y1) = (foam.pos[k], w.pos[last][k]);
+        let e = |a: f64, b: f64, fa: f64, fb: f64| ((12.0 * (a - b) + 6.0 * h * (fa + fb)) / 15.0).abs();
+        let ex = e(y[0], y1[0], w.f0_vel[k][0], w.vel[k][0]);
+        let ey = e(y[1], y1[1], w.f0_vel[k][1], w.vel[k][1]);
+        let ev = e(foam.vol[k], w.vol[last][k], w.f0_dvol[k], w.dvol[k]);
+        let er = ev / (2.0 * std::f64::consts::PI * w.rad[k]);
+        finite &= (ex + ey + er).is_finite();
+        let m = if ex > ey { ex } else { ey };
+        let m = if er > m { er } else { m };
+        err = if m > err { m } else { err };
+    }
+    if !finite {
+        return Err(StepError::NonFinite(f64::NAN));
+    }
+    Ok(Some(err))
 }
 
 #[cfg(test)]

@@ -246,27 +246,15 @@ mod tests {
     use super::*;
 
     fn point(q: &str, value: f64, stderr: f64) -> FitRow {
-        FitRow {
-            quantity: q.into(),
-            run_id: String::new(),
+        let key = crate::fit::load::GridKey {
             phi: 0.9,
             kappa: 0.1,
             n: 800.0,
             eps_k: 1e-4,
-            value,
-            stderr,
-            ci_low: f64::NAN,
-            ci_high: f64::NAN,
-            n_replicas: 3,
-            method: String::new(),
-            window_lo: f64::NAN,
-            window_hi: f64::NAN,
-            gof: f64::NAN,
-            note: String::new(),
-            estimate: "value",
-            censored_by: String::new(),
-            loo_shift: f64::NAN,
-        }
+        };
+        let mut r = crate::fit::rows::row(q, key, "", value, "");
+        (r.stderr, r.n_replicas) = (stderr, 3);
+        r
     }
 
     /// The physics tolerance passes a shift of 3.9 combined standard errors and fails one of
