@@ -19,7 +19,7 @@ fn rates(p: &ModelParams, foam: &Foam) -> Vec<f64> {
     list.build(&foam.pos, &foam.radius, &foam.bx).unwrap();
     let n = foam.len();
     let (mut v, mut dv, mut sc) = (vec![[0.0; 2]; n], vec![0.0; n], Default::default());
-    dy.rates(&foam.pos, &foam.radius, &foam.bx, &list.pairs, &mut v, &mut dv, &mut sc);
+    dy.rates(&foam.pos, &foam.radius, &foam.bx, &list, &mut v, &mut dv, &mut sc);
     dv
 }
 

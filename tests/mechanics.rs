@@ -5,7 +5,8 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use wetfoam::engine::energy::forces;
 use wetfoam::engine::foam::Foam;
-use wetfoam::engine::minimize::{Fire, overdamped_step};
+use wetfoam::engine::gather::Exec;
+use wetfoam::engine::minimize::{EulerScratch, Fire, overdamped_step};
 use wetfoam::engine::partition::NeighbourList;
 use wetfoam::engine::prepare::{compress, draw_radii, random_foam};
 
@@ -67,11 +68,11 @@ fn overdamped_relaxation_lowers_the_energy_monotonically() {
     let f0 = 0.006;
     let mut foam = packing(500, 0.45, 3);
     let mut list = NeighbourList::new(0.3 * 0.006);
-    compress(f0, &mut foam, &mut list, 0.88, 50.0, 0.1).unwrap();
-    let mut force = Vec::new();
+    compress(f0, &mut foam, &mut list, 0.88, 50.0, 0.1, Exec::with_threads(1)).unwrap();
+    let mut scratch = EulerScratch::default();
     let mut prev = f64::INFINITY;
     for k in 0..3000 {
-        let e = overdamped_step::<true>(f0, &mut foam, &mut list, &mut force, 0.1)
+        let e = overdamped_step::<true>(f0, &mut foam, &mut list, &mut scratch, 0.1, Exec::with_threads(1))
             .unwrap()
             .energy;
         assert!(e <= prev, "energy rose at step {k}: {prev:e} -> {e:e}");
@@ -79,9 +80,18 @@ fn overdamped_relaxation_lowers_the_energy_monotonically() {
     }
     // and the paper criterion's relaxation sees a non-increasing energy at every check
     let mut seen = vec![];
-    let rep =
-        wetfoam::engine::minimize::relax_paper(f0, &mut foam, &mut list, 0.1, 1e-6, 1000, 2_000_000, |e| seen.push(e))
-            .unwrap();
+    let rep = wetfoam::engine::minimize::relax_paper(
+        f0,
+        &mut foam,
+        &mut list,
+        0.1,
+        1e-6,
+        1000,
+        2_000_000,
+        Exec::with_threads(1),
+        |e| seen.push(e),
+    )
+    .unwrap();
     assert!(rep.converged);
     assert!(seen.windows(2).all(|w| w[1] <= w[0]), "{seen:?}");
 }
@@ -91,7 +101,7 @@ fn fire_reaches_a_tight_force_balance() {
     let f0 = 0.006;
     let mut foam = packing(400, 0.45, 4);
     let mut list = NeighbourList::new(0.3 * 0.006);
-    compress(f0, &mut foam, &mut list, 0.90, 20.0, 0.1).unwrap();
+    compress(f0, &mut foam, &mut list, 0.90, 20.0, 0.1, Exec::with_threads(1)).unwrap();
     let rep = Fire::default().minimize(f0, &mut foam, &mut list).unwrap();
     assert!(rep.converged, "{rep:?}");
     // independent evaluation of the residual

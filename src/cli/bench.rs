@@ -7,8 +7,9 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::time::Instant;
 use wetfoam::engine::dynamics::Dynamics;
+use wetfoam::engine::gather::Exec;
 use wetfoam::engine::integrate::Heun;
-use wetfoam::engine::minimize::overdamped_step;
+use wetfoam::engine::minimize::{EulerScratch, overdamped_step};
 use wetfoam::engine::params::ModelParams;
 use wetfoam::engine::partition::NeighbourList;
 use wetfoam::engine::prepare::{draw_radii, prepare, random_foam};
@@ -48,6 +49,11 @@ pub struct BenchArgs {
     /// Coarsening time timed per mode and state with `--per-t-star`.
     #[arg(long, default_value_t = 0.2)]
     pub span: f64,
+    /// Instead: the pair-force kernel alone on a fixed configuration of these sizes: the
+    /// serial scatter over the half list against the gathered kernel on every instruction
+    /// set this machine has, in interleaved rounds (best of 7, ratios from one run).
+    #[arg(long, value_delimiter = ',', value_name = "SIZES")]
+    pub kernels: Option<Vec<usize>>,
 }
 
 pub fn main(a: BenchArgs) -> Result<Exit> {
@@ -56,6 +62,9 @@ pub fn main(a: BenchArgs) -> Result<Exit> {
     }
     if let Some(sizes) = &a.per_t_star {
         return per_t_star(sizes, a.span);
+    }
+    if let Some(sizes) = &a.kernels {
+        return kernels(sizes);
     }
     println!("wetfoam bench (one core; φ = 0.90)");
     for &n in &a.sizes {
@@ -91,14 +100,15 @@ fn euler(n: usize, steps: usize) -> Result<()> {
     let radius = draw_radii(&mut rng, n, 1.0, 0.21);
     let mut foam = random_foam(&mut rng, radius, 0.90);
     let mut list = NeighbourList::new(0.3);
-    let mut force = Vec::new();
+    let mut scratch = EulerScratch::default();
+    let exec = Exec::with_threads(1);
     for _ in 0..200 {
-        overdamped_step::<false>(1.0, &mut foam, &mut list, &mut force, 0.05)?;
+        overdamped_step::<false>(1.0, &mut foam, &mut list, &mut scratch, 0.05, exec)?;
     }
     let b0 = list.builds;
     let t = Instant::now();
     for _ in 0..steps {
-        overdamped_step::<false>(1.0, &mut foam, &mut list, &mut force, 0.05)?;
+        overdamped_step::<false>(1.0, &mut foam, &mut list, &mut scratch, 0.05, exec)?;
     }
     let s = t.elapsed().as_secs_f64();
     println!(
@@ -108,6 +118,84 @@ fn euler(n: usize, steps: usize) -> Result<()> {
         list.pairs.len() as f64 / n as f64
     );
     Ok(())
+}
+
+/// The force kernels alone, interleaved so that a noisy machine slows them alike.
+fn kernels(sizes: &[usize]) -> Result<Exit> {
+    use wetfoam::engine::energy::forces;
+    use wetfoam::engine::gather::{self, PairTerms, Path};
+    println!("wetfoam bench --kernels (pair forces on a fixed configuration, φ = 0.90; best of 7 rounds)");
+    for &n in sizes {
+        let mut rng = ChaCha8Rng::seed_from_u64(42);
+        let radius = draw_radii(&mut rng, n, 1.0, 0.21);
+        let mut foam = random_foam(&mut rng, radius, 0.90);
+        let mut list = NeighbourList::new(0.3);
+        let mut scratch = EulerScratch::default();
+        for _ in 0..200 {
+            overdamped_step::<false>(1.0, &mut foam, &mut list, &mut scratch, 0.05, Exec::with_threads(1))?;
+        }
+        list.build(&foam.pos, &foam.radius, &foam.bx)?;
+        let reps = (20_000_000 / n).clamp(5, 2000);
+        let mut force = vec![[0.0; 2]; n];
+        let mut terms = PairTerms::default();
+        let mut kinds: Vec<(String, Option<Exec>)> = vec![("scatter, half list (serial reference)".into(), None)];
+        for path in Path::available() {
+            kinds.push((
+                format!("gathered, {}", path.name()),
+                Some(Exec { path, parallel: false }),
+            ));
+        }
+        let best = Path::available().last().copied().unwrap_or(Path::Scalar);
+        kinds.push((
+            format!("gathered, {}, 2 threads", best.name()),
+            Some(Exec {
+                path: best,
+                parallel: true,
+            }),
+        ));
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build()?;
+        let mut t_best = vec![f64::INFINITY; kinds.len()];
+        for _ in 0..7 {
+            for (k, (_, exec)) in kinds.iter().enumerate() {
+                let t = Instant::now();
+                pool.install(|| {
+                    for _ in 0..reps {
+                        match exec {
+                            None => {
+                                forces::<false>(&foam.pos, &foam.radius, &foam.bx, &list.pairs, 1.0, &mut force);
+                            }
+                            Some(e) => gather::forces(
+                                list.gathered(),
+                                *e,
+                                &foam.pos,
+                                &foam.radius,
+                                &foam.bx,
+                                &list.pairs,
+                                1.0,
+                                &mut terms,
+                                &mut force,
+                            ),
+                        }
+                    }
+                });
+                t_best[k] = t_best[k].min(t.elapsed().as_secs_f64());
+            }
+        }
+        for ((name, _), t) in kinds.iter().zip(&t_best) {
+            println!(
+                "N = {n:>7}  force kernel, {name:<40} {:>7.2} ns/bubble   ({:.2}× the scatter)",
+                t * 1e9 / (reps * n) as f64,
+                t_best[0] / t
+            );
+        }
+        println!(
+            "N = {n:>7}  gathered table: {:.2} slots per bubble ({:.2} listed pairs; padding {:.0}%)",
+            list.gathered().slots() as f64 / n as f64,
+            list.pairs.len() as f64 / n as f64,
+            100.0 * (1.0 - 2.0 * list.pairs.len() as f64 / list.gathered().slots() as f64)
+        );
+    }
+    Ok(Exit::Success)
 }
 
 fn rebuild(n: usize) -> Result<()> {

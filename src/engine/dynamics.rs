@@ -1,11 +1,10 @@
 //! The equations of motion of the coarsening foam: overdamped mechanics (MODEL.md §2) and
 //! gas exchange (§3) evaluated in one pass over the listed pairs.
 
-use super::chord::chord_with_inverse;
-use super::energy::Overlap;
-use super::gas::{ContinuousPhase, film_flux, free_perimeter};
+use super::gas::{ContinuousPhase, free_perimeter};
+use super::gather::{self, Exec, PairTerms, RateTerms};
 use super::params::{MeanField, ModelParams};
-use super::partition::Pair;
+use super::partition::NeighbourList;
 use super::space::PeriodicBox;
 
 /// Constants of the equations of motion, derived once from the parameters.
@@ -16,6 +15,8 @@ pub struct Dynamics {
     pub films: bool,
     pub mobile: bool,
     pub continuous: ContinuousPhase,
+    /// How the pair sums run (instruction set, threads); never what they give.
+    pub exec: Exec,
 }
 
 impl Dynamics {
@@ -30,6 +31,7 @@ impl Dynamics {
                 kappa: p.kappa,
                 mean_radius: p.mean_radius,
             },
+            exec: Exec::with_threads(p.threads),
         }
     }
 
@@ -40,7 +42,7 @@ impl Dynamics {
         pos: &[[f64; 2]],
         radius: &[f64],
         bx: &PeriodicBox,
-        pairs: &[Pair],
+        list: &NeighbourList,
         vel: &mut [[f64; 2]],
         dvol: &mut [f64],
         scratch: &mut RatesScratch,
@@ -57,19 +59,17 @@ impl Dynamics {
                 .zip(&scratch.inv_r)
                 .map(|((p, &r), &ir)| [p[0], p[1], r, ir]),
         );
-        scratch.acc.clear();
         scratch.acc.resize(radius.len(), [0.0; 4]);
-        let (st, acc) = (&scratch.state[..], &mut scratch.acc[..]);
-        match (self.mobile, self.films, need_cover) {
-            (false, false, false) => {}
-            (true, false, false) => self.pair_loop::<true, false, false>(st, bx, pairs, acc),
-            (false, true, false) => self.pair_loop::<false, true, false>(st, bx, pairs, acc),
-            (true, true, false) => self.pair_loop::<true, true, false>(st, bx, pairs, acc),
-            (false, false, true) => self.pair_loop::<false, false, true>(st, bx, pairs, acc),
-            (true, false, true) => self.pair_loop::<true, false, true>(st, bx, pairs, acc),
-            (false, true, true) => self.pair_loop::<false, true, true>(st, bx, pairs, acc),
-            (true, true, true) => self.pair_loop::<true, true, true>(st, bx, pairs, acc),
-        }
+        let terms = RateTerms {
+            f0: self.f0,
+            k: self.continuous.k,
+            mobile: self.mobile,
+            films: self.films,
+            cover: need_cover,
+        };
+        let acc = &mut scratch.acc[..];
+        let (g, pairs) = (list.gathered(), &list.pairs[..]);
+        gather::rates(g, self.exec, &scratch.state, bx, pairs, terms, &mut scratch.terms, acc);
         let free = &mut scratch.free_perimeter;
         free.clear();
         if need_cover {
@@ -83,53 +83,6 @@ impl Dynamics {
         let phi = super::foam::Foam::phi_of(radius, bx);
         self.continuous.add(radius, &scratch.inv_r, phi, free, dvol);
     }
-
-    /// The pair loop, specialised on what it computes: the mechanics (`M`), the thin-film
-    /// term (`F`) and the covered perimeter (`C`).
-    #[inline]
-    fn pair_loop<const M: bool, const F: bool, const C: bool>(
-        &self,
-        st: &[[f64; 4]],
-        bx: &PeriodicBox,
-        pairs: &[Pair],
-        acc: &mut [[f64; 4]],
-    ) {
-        let (f0, k) = (self.f0, self.continuous.k);
-        for p in pairs {
-            let (i, j) = (p.i as usize, p.j as usize);
-            let (a, b) = (st[i], st[j]);
-            let dx = a[0] - b[0] + p.sx as f64 * bx.lx;
-            let dy = a[1] - b[1] + p.sy as f64 * bx.ly;
-            let (ri, rj) = (a[2], b[2]);
-            let Some(ct) = Overlap::of(dx, dy, ri + rj) else {
-                continue;
-            };
-            let (mut fx, mut fy, mut q, mut chord) = (0.0, 0.0, 0.0, 0.0);
-            if M {
-                // F0 ε n (MODEL.md §2)
-                let c = ct.force_over_d(f0);
-                fx = c * dx;
-                fy = c * dy;
-            }
-            if F || C {
-                chord = chord_with_inverse(ct.d2, ct.inv_d, ri, rj);
-                if F {
-                    // thin-film term, once per pair (antisymmetric)
-                    q = film_flux(k, chord, a[3], b[3]);
-                }
-            }
-            let ai = &mut acc[i];
-            ai[0] += fx;
-            ai[1] += fy;
-            ai[2] += q;
-            ai[3] += chord;
-            let aj = &mut acc[j];
-            aj[0] -= fx;
-            aj[1] -= fy;
-            aj[2] -= q;
-            aj[3] += chord;
-        }
-    }
 }
 
 /// Per-bubble scratch of `Dynamics::rates` (reused; no allocation once sized).
@@ -139,4 +92,5 @@ pub struct RatesScratch {
     acc: Vec<[f64; 4]>,
     inv_r: Vec<f64>,
     free_perimeter: Vec<f64>,
+    terms: PairTerms,
 }

@@ -5,23 +5,50 @@
 
 use super::energy::{ContactSums, forces, max_force};
 use super::foam::Foam;
+use super::gather::{self, Exec, PairTerms};
 use super::partition::{BoxTooSmall, NeighbourList};
 
 /// Energy per bubble (in units of F0 R̄) below which a packing counts as fully relaxed
 /// with no overlaps left (an unjammed packing never meets a relative criterion).
 pub const ZERO_ENERGY_PER_BUBBLE: f64 = 1e-20;
 
-/// One overdamped Euler step dr = dt F / μ0 (μ0 = 1); `force` is scratch.
+/// Scratch of `overdamped_step`: the forces of the last step and the per-pair terms.
+#[derive(Clone, Debug, Default)]
+pub struct EulerScratch {
+    pub force: Vec<[f64; 2]>,
+    terms: PairTerms,
+}
+
+/// One overdamped Euler step dr = dt F / μ0 (μ0 = 1). Without `SUMS` the forces come from
+/// the gathered kernel (the same bits, vectorised, on `exec`).
 pub fn overdamped_step<const SUMS: bool>(
     f0: f64,
     foam: &mut Foam,
     list: &mut NeighbourList,
-    force: &mut Vec<[f64; 2]>,
+    scratch: &mut EulerScratch,
     dt: f64,
+    exec: Exec,
 ) -> Result<ContactSums, BoxTooSmall> {
+    let force = &mut scratch.force;
     force.resize(foam.len(), [0.0; 2]);
     list.ensure(&foam.pos, &foam.radius, &foam.bx)?;
-    let s = forces::<SUMS>(&foam.pos, &foam.radius, &foam.bx, &list.pairs, f0, force);
+    let s = if SUMS {
+        forces::<true>(&foam.pos, &foam.radius, &foam.bx, &list.pairs, f0, force)
+    } else {
+        let (pos, radius, bx) = (&foam.pos, &foam.radius, &foam.bx);
+        gather::forces(
+            list.gathered(),
+            exec,
+            pos,
+            radius,
+            bx,
+            &list.pairs,
+            f0,
+            &mut scratch.terms,
+            force,
+        );
+        ContactSums::default()
+    };
     for (p, f) in foam.pos.iter_mut().zip(force.iter()) {
         p[0] += dt * f[0];
         p[1] += dt * f[1];
@@ -64,14 +91,15 @@ pub fn relax_paper(
     rel: f64,
     window: usize,
     max_iter: usize,
+    exec: Exec,
     mut on_check: impl FnMut(f64),
 ) -> Result<RelaxReport, BoxTooSmall> {
-    let mut force = Vec::new();
+    let mut scratch = EulerScratch::default();
     let floor = ZERO_ENERGY_PER_BUBBLE * f0 * f0 * foam.len() as f64;
     let mut prev = f64::INFINITY;
     let mut it = 0;
     let converged = loop {
-        let e = overdamped_step::<true>(f0, foam, list, &mut force, dt)?.energy;
+        let e = overdamped_step::<true>(f0, foam, list, &mut scratch, dt, exec)?.energy;
         it += 1;
         on_check(e);
         if e <= floor || (prev - e).abs() < rel * e {
@@ -82,11 +110,11 @@ pub fn relax_paper(
         }
         prev = e;
         for _ in 1..window {
-            overdamped_step::<false>(f0, foam, list, &mut force, dt)?;
+            overdamped_step::<false>(f0, foam, list, &mut scratch, dt, exec)?;
             it += 1;
         }
     };
-    let (res, s) = residual(f0, foam, list, &mut force)?;
+    let (res, s) = residual(f0, foam, list, &mut scratch.force)?;
     Ok(RelaxReport {
         iterations: it,
         converged,

@@ -8,6 +8,7 @@
 //! | periodic box, minimum image §1  | `space`                        |
 //! | neighbour (Verlet) list         | `partition`                    |
 //! | pair force, energy, stress §2   | `energy`                       |
+//! | the pair kernel, vectorised     | `gather`                       |
 //! | chord A_ij §3                   | `chord`                        |
 //! | thin-film term, R_c forms §3    | `gas`                          |
 //! | equations of motion §2–3        | `dynamics`                     |
@@ -24,6 +25,7 @@ pub mod dynamics;
 pub mod energy;
 pub mod foam;
 pub mod gas;
+pub mod gather;
 pub mod integrate;
 pub mod minimize;
 pub mod observe;

@@ -146,6 +146,9 @@ pub struct ModelParams {
     /// Quasistatic mode: positions count as at force balance when max_i |F_i| is at most
     /// this fraction of the mean contact force (docs/quasistatic.md).
     pub force_tol: f64,
+    /// Threads of one replica's pair sums (1 = serial; a sweep runs one replica per job).
+    /// Results are bit-identical for any value, so it is not part of the run's identity.
+    pub threads: usize,
 }
 
 impl Default for ModelParams {
@@ -177,6 +180,7 @@ impl Default for ModelParams {
             dynamics: DynamicsMode::Overdamped,
             integrator: Integrator::Heun,
             force_tol: DEFAULT_FORCE_TOL,
+            threads: 1,
         }
     }
 }
@@ -234,6 +238,12 @@ impl ModelParams {
             "a finite number >= 0",
         )?;
         check(self.n >= 2, "n", self.n as f64, "an integer >= 2")?;
+        check(
+            (1..=1024).contains(&self.threads),
+            "threads",
+            self.threads as f64,
+            "an integer in [1, 1024]",
+        )?;
         check(
             self.n <= MAX_BUBBLES,
             "n",
@@ -337,8 +347,10 @@ impl ModelParams {
         }
         let text = toml::to_string(&canon).expect("parameters serialise");
         // a flat table: one `key = value` line per field; Heun's replicas keep the ids of
-        // builds that had one integrator
-        let lines = text.lines().filter(|l| !l.starts_with("integrator = \"heun\""));
+        // builds that had one integrator; the thread count changes no result
+        let lines = text
+            .lines()
+            .filter(|l| !l.starts_with("integrator = \"heun\"") && !l.starts_with("threads ="));
         if canon.dynamics == DynamicsMode::Quasistatic {
             return lines.map(|l| format!("{l}\n")).collect();
         }

@@ -8,6 +8,7 @@
 //! Cells follow the largest bubble: their size is ≥ 2 R_max + skin at every build.
 //! Allocation (`new`) is separate from update (`ensure`); updates reuse the buffers.
 
+use super::gather::Gathered;
 use super::space::PeriodicBox;
 
 /// One listed pair with the periodic image that joins them at build time:
@@ -54,6 +55,10 @@ pub struct NeighbourList {
     wrapped: Vec<[f64; 2]>,
     #[serde(skip)]
     image: Vec<[f64; 2]>,
+    /// The same pairs gathered per bubble for the vectorised kernels (derived, rebuilt with
+    /// the list and after a resume).
+    #[serde(skip)]
+    gathered: Gathered,
     pub builds: u64,
 }
 
@@ -105,6 +110,12 @@ impl NeighbourList {
         }
         self.ref_pos.truncate(keep);
         self.ref_radius.truncate(keep);
+        self.gathered.build(keep, &self.pairs);
+    }
+
+    /// The pairs gathered per bubble (valid after `ensure` or `build`).
+    pub fn gathered(&self) -> &Gathered {
+        &self.gathered
     }
 
     /// Whether the list is exact for this configuration (without rebuilding).
@@ -129,6 +140,10 @@ impl NeighbourList {
     /// Rebuild when needed; returns whether it rebuilt.
     pub fn ensure(&mut self, pos: &[[f64; 2]], radius: &[f64], bx: &PeriodicBox) -> Result<bool, BoxTooSmall> {
         if self.is_valid(pos, radius, bx) {
+            if self.gathered.bubbles() != pos.len() {
+                // a list read from a checkpoint: its gathered form was not stored
+                self.gathered.build(pos.len(), &self.pairs);
+            }
             return Ok(false);
         }
         self.build(pos, radius, bx)?;
@@ -181,6 +196,7 @@ impl NeighbourList {
         self.ref_radius.extend_from_slice(radius);
         self.ref_box = Some(*bx);
         self.ref_cut = cut;
+        self.gathered.build(pos.len(), &self.pairs);
         self.builds += 1;
         Ok(())
     }

@@ -2,7 +2,8 @@
 //! constant velocity with radii fixed, relaxation to mechanical equilibrium.
 
 use super::foam::{Foam, volume_of};
-use super::minimize::{Fire, RelaxReport, overdamped_step, relax_paper};
+use super::gather::Exec;
+use super::minimize::{EulerScratch, Fire, RelaxReport, overdamped_step, relax_paper};
 use super::params::{ModelParams, Relax};
 use super::partition::{BoxTooSmall, NeighbourList};
 use super::space::PeriodicBox;
@@ -50,6 +51,7 @@ pub fn compress(
     phi: f64,
     duration: f64,
     dt: f64,
+    exec: Exec,
 ) -> Result<usize, BoxTooSmall> {
     let l0 = foam.bx.lx;
     let l1 = (foam.total_volume() / phi).sqrt();
@@ -63,10 +65,10 @@ pub fn compress(
         rescale(foam, l1);
         return Ok(0);
     }
-    let mut force = Vec::new();
+    let mut scratch = EulerScratch::default();
     for k in 1..=steps {
         rescale(foam, l0 + (l1 - l0) * (k as f64 / steps as f64));
-        overdamped_step::<false>(f0, foam, list, &mut force, dt)?;
+        overdamped_step::<false>(f0, foam, list, &mut scratch, dt, exec)?;
     }
     Ok(steps)
 }
@@ -115,7 +117,8 @@ pub fn prepare(p: &ModelParams) -> Result<(Foam, Preparation), BoxTooSmall> {
     let mut foam = random_foam(&mut rng, radius, p.phi_initial);
     let mut list = NeighbourList::new(p.skin_length());
     let f0 = p.mean_radius;
-    let compress_steps = compress(f0, &mut foam, &mut list, p.phi, p.compress_time, p.relax_dt)?;
+    let exec = Exec::with_threads(p.threads);
+    let compress_steps = compress(f0, &mut foam, &mut list, p.phi, p.compress_time, p.relax_dt, exec)?;
     let relax = match p.relax {
         Relax::Paper => relax_paper(
             f0,
@@ -125,6 +128,7 @@ pub fn prepare(p: &ModelParams) -> Result<(Foam, Preparation), BoxTooSmall> {
             1e-6,
             1000,
             p.relax_max_iter,
+            exec,
             |_| {},
         )?,
         // FIRE stops at max|F| ≤ 1e-10 · mean contact force here: tighter targets approach

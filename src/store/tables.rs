@@ -504,6 +504,11 @@ pub const PARAMETER_COLUMNS: &[(&str, &str, &str)] = &[
     ),
     ("wall_time_limit", "s", "wall-time budget of the replica (0 = none)"),
     ("relax_max_iter", "", "cap on the preparation's relaxation iterations"),
+    (
+        "threads",
+        "",
+        "threads of the replica's pair sums (results are identical for any count)",
+    ),
 ];
 
 /// The parameters as (key, value) maps, seed left out (TOML integers are signed, seeds are
