@@ -54,6 +54,10 @@ pub struct BenchArgs {
     /// set this machine has, in interleaved rounds (best of 7, ratios from one run).
     #[arg(long, value_delimiter = ',', value_name = "SIZES")]
     pub kernels: Option<Vec<usize>>,
+    /// Also time the Euler and coarsening steps with the replica on this many threads
+    /// (the `threads` parameter; 1 = skip).
+    #[arg(long, default_value_t = 2)]
+    pub threads: usize,
 }
 
 pub fn main(a: BenchArgs) -> Result<Exit> {
@@ -69,11 +73,19 @@ pub fn main(a: BenchArgs) -> Result<Exit> {
     println!("wetfoam bench (one core; φ = 0.90)");
     for &n in &a.sizes {
         if !a.only_coarsening {
-            euler(n, a.euler_steps)?;
+            euler(n, a.euler_steps, 1)?;
+            if a.threads > 1 {
+                euler(n, a.euler_steps, a.threads)?;
+            }
             rebuild(n)?;
         }
         if !a.only_euler {
-            coarsening(n, a.coarsening_steps, !a.skip_preparation && !a.only_coarsening)?;
+            coarsening(
+                n,
+                a.coarsening_steps,
+                !a.skip_preparation && !a.only_coarsening,
+                a.threads,
+            )?;
         }
         if let Some(kb) = peak_resident_kb() {
             println!(
@@ -95,13 +107,13 @@ fn peak_resident_kb() -> Option<u64> {
 
 /// The reference workload: Gaussian radii mean 1 sd 0.21, random positions at φ = 0.90,
 /// overdamped Euler steps of dt = 0.05 of the harmonic force (F0 = 1).
-fn euler(n: usize, steps: usize) -> Result<()> {
+fn euler(n: usize, steps: usize, threads: usize) -> Result<()> {
     let mut rng = ChaCha8Rng::seed_from_u64(42);
     let radius = draw_radii(&mut rng, n, 1.0, 0.21);
     let mut foam = random_foam(&mut rng, radius, 0.90);
     let mut list = NeighbourList::new(0.3);
     let mut scratch = EulerScratch::default();
-    let exec = Exec::with_threads(1);
+    let exec = Exec::with_threads(threads);
     for _ in 0..200 {
         overdamped_step::<false>(1.0, &mut foam, &mut list, &mut scratch, 0.05, exec)?;
     }
@@ -111,6 +123,15 @@ fn euler(n: usize, steps: usize) -> Result<()> {
         overdamped_step::<false>(1.0, &mut foam, &mut list, &mut scratch, 0.05, exec)?;
     }
     let s = t.elapsed().as_secs_f64();
+    if threads > 1 {
+        // a label without "Euler step": scripts that read the one-core line keep finding one
+        println!(
+            "N = {n:>6}  Euler, {threads} threads (vectorised):   {:>8.1} ns/bubble-step   ({} path)",
+            s * 1e9 / (steps as f64 * n as f64),
+            exec.path.name()
+        );
+        return Ok(());
+    }
     println!(
         "N = {n:>6}  Euler step (harmonic, dt 0.05):   {:>8.1} ns/bubble-step   ({} rebuilds in {steps} steps, {:.1} pairs/bubble listed)",
         s * 1e9 / (steps as f64 * n as f64),
@@ -123,7 +144,7 @@ fn euler(n: usize, steps: usize) -> Result<()> {
 /// The force kernels alone, interleaved so that a noisy machine slows them alike.
 fn kernels(sizes: &[usize]) -> Result<Exit> {
     use wetfoam::engine::energy::forces;
-    use wetfoam::engine::gather::{self, PairTerms, Path};
+    use wetfoam::engine::gather::{self, Path};
     println!("wetfoam bench --kernels (pair forces on a fixed configuration, φ = 0.90; best of 7 rounds)");
     for &n in sizes {
         let mut rng = ChaCha8Rng::seed_from_u64(42);
@@ -137,12 +158,15 @@ fn kernels(sizes: &[usize]) -> Result<Exit> {
         list.build(&foam.pos, &foam.radius, &foam.bx)?;
         let reps = (20_000_000 / n).clamp(5, 2000);
         let mut force = vec![[0.0; 2]; n];
-        let mut terms = PairTerms::default();
         let mut kinds: Vec<(String, Option<Exec>)> = vec![("scatter, half list (serial reference)".into(), None)];
         for path in Path::available() {
             kinds.push((
                 format!("gathered, {}", path.name()),
-                Some(Exec { path, parallel: false }),
+                Some(Exec {
+                    vectorised: true,
+                    path,
+                    ..Exec::with_threads(1)
+                }),
             ));
         }
         let best = Path::available().last().copied().unwrap_or(Path::Scalar);
@@ -150,15 +174,14 @@ fn kernels(sizes: &[usize]) -> Result<Exit> {
             format!("gathered, {}, 2 threads", best.name()),
             Some(Exec {
                 path: best,
-                parallel: true,
+                ..Exec::with_threads(2)
             }),
         ));
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build()?;
         let mut t_best = vec![f64::INFINITY; kinds.len()];
         for _ in 0..7 {
             for (k, (_, exec)) in kinds.iter().enumerate() {
                 let t = Instant::now();
-                pool.install(|| {
+                {
                     for _ in 0..reps {
                         match exec {
                             None => {
@@ -172,12 +195,11 @@ fn kernels(sizes: &[usize]) -> Result<Exit> {
                                 &foam.bx,
                                 &list.pairs,
                                 1.0,
-                                &mut terms,
                                 &mut force,
                             ),
                         }
                     }
-                });
+                }
                 t_best[k] = t_best[k].min(t.elapsed().as_secs_f64());
             }
         }
@@ -218,7 +240,7 @@ fn rebuild(n: usize) -> Result<()> {
 }
 
 /// Accepted coarsening steps (films + continuous phase, Heun) on a prepared packing.
-fn coarsening(n: usize, steps: usize, time_preparation: bool) -> Result<()> {
+fn coarsening(n: usize, steps: usize, time_preparation: bool, threads: usize) -> Result<()> {
     let p = ModelParams {
         n,
         phi: 0.90,
@@ -274,6 +296,40 @@ fn coarsening(n: usize, steps: usize, time_preparation: bool) -> Result<()> {
         "N = {n:>6}  coarsening step (Heun, films+CP):  {:>8.1} ns/bubble-step   ({rej} rejections in {steps} accepted, mean dt {mean_dt:.3})",
         s * 1e9 / (steps * n) as f64,
     );
+    if threads > 1 {
+        // the same steps from the same packing with the replica on several threads: the
+        // same bits, so the same steps
+        let dy_t = Dynamics {
+            exec: Exec::with_threads(threads),
+            ..dy
+        };
+        let (mut foam_t, mut list_t) = (prepared.clone(), NeighbourList::new(p.skin_length()));
+        let mut heun_t = Heun::new(p.relax_dt, p.tol);
+        let mut map_t = Vec::new();
+        let mut step_t =
+            |foam: &mut wetfoam::engine::foam::Foam, heun: &mut Heun, list: &mut NeighbourList| -> Result<()> {
+                heun.step(&dy_t, foam, list, f64::INFINITY)?;
+                if remove_vanishing(foam, p.removal, p.removal_threshold, &mut map_t) > 0 {
+                    list.follow_removal(&map_t);
+                }
+                Ok(())
+            };
+        for _ in 0..100 {
+            step_t(&mut foam_t, &mut heun_t, &mut list_t)?;
+        }
+        let t = Instant::now();
+        for _ in 0..steps {
+            step_t(&mut foam_t, &mut heun_t, &mut list_t)?;
+        }
+        let s_t = t.elapsed().as_secs_f64();
+        let same = foam_t.pos == foam.pos && foam_t.radius == foam.radius;
+        println!(
+            "N = {n:>6}  coarsening, {threads} threads (vectorised): {:>8.1} ns/bubble-step   ({:.2}× one core; final state {} one core's)",
+            s_t * 1e9 / (steps * n) as f64,
+            s / s_t,
+            if same { "bit-identical to" } else { "DIFFERENT from" }
+        );
+    }
     // what bounds the step: Heun's real stability interval is [−2, 0] in dt·λ, so a step
     // near 2/λ_max of the stiffest mechanical mode is stability-bound, one well below it
     // accuracy-bound

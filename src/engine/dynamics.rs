@@ -2,7 +2,7 @@
 //! gas exchange (§3) evaluated in one pass over the listed pairs.
 
 use super::gas::{ContinuousPhase, free_perimeter};
-use super::gather::{self, Exec, PairTerms, RateTerms};
+use super::gather::{self, Exec, RateTerms};
 use super::params::{MeanField, ModelParams};
 use super::partition::NeighbourList;
 use super::space::PeriodicBox;
@@ -69,7 +69,7 @@ impl Dynamics {
         };
         let acc = &mut scratch.acc[..];
         let (g, pairs) = (list.gathered(), &list.pairs[..]);
-        gather::rates(g, self.exec, &scratch.state, bx, pairs, terms, &mut scratch.terms, acc);
+        gather::rates(g, self.exec, &scratch.state, bx, pairs, terms, acc);
         let free = &mut scratch.free_perimeter;
         free.clear();
         if need_cover {
@@ -92,5 +92,4 @@ pub struct RatesScratch {
     acc: Vec<[f64; 4]>,
     inv_r: Vec<f64>,
     free_perimeter: Vec<f64>,
-    terms: PairTerms,
 }

@@ -1,24 +1,31 @@
-//! Gathered pair sums: the pair kernel of the hot loops (Euler forces, the coarsening rates)
-//! evaluated per bubble over all its listed neighbours, vectorised across bubbles.
+//! The pair sums of the hot loops (Euler forces, the coarsening rates), on one thread or
+//! several, with the same bits.
 //!
-//! *Why two passes.* The half pair list (each pair once, its force added to i and
-//! subtracted from j) is a scatter, which neither vectorises nor parallelises without an
-//! order that depends on the machine. Here the pair law is evaluated once per pair, eight
-//! pairs to a vector, into per-pair arrays (square roots and divisions bound this pass, so
-//! each pair is computed once, not once from each side); then every bubble *gathers* its
-//! pairs' terms: bubbles are taken [`LANES`] at a time (one lane each, consecutive in the
-//! spatially sorted order) and lane ℓ visits its pairs slot after slot (a "sliced ELLPACK"
-//! table, padded to the longest list of the group). Each pass writes only its own entries,
-//! so chunks run in any order, on any number of threads.
+//! *On one thread* the fused loop over the half pair list runs: each pair once, its terms
+//! added to i and subtracted from j. It skips non-overlapping pairs before any square root
+//! and is bound by square roots and divisions (docs/performance.md).
 //!
-//! *Why the bits do not change.* Each bubble's pairs are visited in the order of the half
-//! list, the j side adds the negated term (x − y and x + (−y) are the same IEEE sum), and a
+//! *On several threads (`threads` > 1)* that loop, a scatter, cannot be split without an
+//! order that depends on the machine. Instead every bubble *gathers*: bubbles are taken
+//! [`LANES`] at a time (one SIMD lane each, consecutive in the spatially sorted order) and
+//! lane ℓ visits its neighbours slot after slot (a "sliced ELLPACK" table, padded to the
+//! longest list of the group), evaluating the pair law itself. Each pair is evaluated from
+//! both sides, twice the arithmetic of the half list, but nothing is written except each
+//! bubble's own sums, so groups run in any order on any number of threads in one pass.
+//!
+//! *Why the bits do not change.* Each bubble's neighbours are visited in the order of the
+//! half list's pairs; seen from j the separation is the exact negation of the one seen from
+//! i (IEEE subtraction and the shift ±L are symmetric), the overlap, force magnitude and
+//! chord are symmetric in (R_i, R_j) and the thin-film flux is antisymmetric, so each term
+//! is the negation the scatter subtracts (x − y and x + (−y) are the same IEEE sum). A
 //! padding slot or a listed pair that does not overlap adds +0.0, which changes no sum that
-//! starts at +0.0: each sum is, term by term, the sum the scatter makes. The lanes use the
-//! same operations in the same order on every instruction set (Rust never fuses a multiply
-//! and an add unasked), so the scalar, AVX2 and AVX-512 paths agree bit for bit; the tests
-//! compare each with the scatter.
+//! starts at +0.0. The lanes use the same operations in the same order on every instruction
+//! set (Rust never fuses a multiply and an add unasked), so the scalar, AVX2 and AVX-512
+//! paths agree bit for bit with each other and with the fused loop; the tests compare them.
 
+use super::chord::chord_with_inverse;
+use super::energy::Overlap;
+use super::gas::film_flux;
 use super::partition::Pair;
 use super::space::PeriodicBox;
 use rayon::prelude::*;
@@ -27,34 +34,30 @@ use rayon::prelude::*;
 /// so that the table, and with it every result, is the same everywhere.
 pub const LANES: usize = 8;
 
-/// Tasks per thread of the current pool when a replica runs on several threads (a few, so
-/// that a thread slowed by the machine's other work is balanced by the others).
+/// Tasks per thread of the pool (a few, so that a thread slowed by the machine's other work
+/// is balanced by the others).
 const TASKS_PER_THREAD: usize = 3;
 
-/// The smallest task, in pairs or bubbles: below this the hand-over costs more than it saves.
+/// The smallest task, in bubbles: below this the hand-over costs more than it saves.
 const MIN_TASK: usize = 2048;
 
-/// Items per task for `len` items in units of `unit`, or `None` to run serially.
-fn task_size(len: usize, unit: usize) -> Option<usize> {
-    let tasks = rayon::current_num_threads() * TASKS_PER_THREAD;
-    if tasks <= TASKS_PER_THREAD || len < 2 * MIN_TASK {
-        return None;
-    }
-    let per = len.div_ceil(tasks).max(MIN_TASK);
-    Some(per.div_ceil(unit) * unit)
-}
+/// A padding slot: the bubble itself shifted by half a box in both directions, at distance
+/// √(Lx² + Ly²)/2, farther than any contact since the box is at least twice the list's cutoff.
+const PAD_SHIFT: f32 = 0.5;
 
-/// The gathered incidence table of a half pair list (rebuilt with the list).
+/// The gathered neighbour table of a half pair list (rebuilt with the list).
 #[derive(Clone, Debug, Default)]
 pub struct Gathered {
     bubbles: usize,
     pairs: usize,
     /// Slots of group g are `start[g]..start[g + 1]`, k-major: slot `start[g] + k LANES + ℓ`
-    /// is the k-th pair of bubble `g LANES + ℓ`.
+    /// is the k-th neighbour of bubble `g LANES + ℓ`.
     start: Vec<u32>,
-    /// The entry of `PairTerms` the slot reads: k for pair k seen from its i, P + k seen
-    /// from its j (P pairs); a padding slot names the zero entry 2P.
-    slot: Vec<u32>,
+    nbr: Vec<u32>,
+    /// Image shift of the neighbour in box lengths: the separation from it is
+    /// `pos[b] − pos[nbr] + (sx Lx, sy Ly)`.
+    sx: Vec<f32>,
+    sy: Vec<f32>,
     degree: Vec<u32>,
 }
 
@@ -66,13 +69,13 @@ impl Gathered {
 
     /// Slots including padding (twice the listed pairs without padding).
     pub fn slots(&self) -> usize {
-        self.slot.len()
+        self.nbr.len()
     }
 
-    /// Build from a half pair list over `n` bubbles; each bubble's pairs keep the order of
-    /// `pairs`.
+    /// Build from a half pair list over `n` bubbles; each bubble's neighbours keep the
+    /// order of `pairs`.
     pub fn build(&mut self, n: usize, pairs: &[Pair]) {
-        assert!(2 * pairs.len() < u32::MAX as usize, "term entries fit in 32 bits");
+        assert!(2 * pairs.len() < u32::MAX as usize, "slots fit in 32 bits");
         self.bubbles = n;
         self.pairs = pairs.len();
         let groups = n.div_ceil(LANES);
@@ -94,22 +97,35 @@ impl Gathered {
             total += longest * LANES as u32;
             self.start.push(total);
         }
-        self.slot.clear();
-        let np = pairs.len() as u32;
-        self.slot.resize(total as usize, 2 * np);
+        let total = total as usize;
+        self.nbr.clear();
+        self.nbr.resize(total, 0);
+        self.sx.clear();
+        self.sx.resize(total, PAD_SHIFT);
+        self.sy.clear();
+        self.sy.resize(total, PAD_SHIFT);
+        for g in 0..groups {
+            let slots = self.start[g] as usize..self.start[g + 1] as usize;
+            for (s, nb) in slots.clone().zip(&mut self.nbr[slots]) {
+                *nb = (g * LANES + s % LANES).min(n.saturating_sub(1)) as u32;
+            }
+        }
         // the degree array becomes each bubble's fill cursor
         self.degree.iter_mut().for_each(|d| *d = 0);
-        for (k, p) in pairs.iter().enumerate() {
-            self.place(p.i as usize, k as u32);
-            self.place(p.j as usize, np + k as u32);
+        for p in pairs {
+            self.place(p.i as usize, p.j, p.sx, p.sy);
+            self.place(p.j as usize, p.i, -p.sx, -p.sy);
         }
     }
 
     #[inline]
-    fn place(&mut self, b: usize, entry: u32) {
+    fn place(&mut self, b: usize, other: u32, sx: f32, sy: f32) {
         let k = self.degree[b] as usize;
         self.degree[b] += 1;
-        self.slot[self.start[b / LANES] as usize + k * LANES + b % LANES] = entry;
+        let s = self.start[b / LANES] as usize + k * LANES + b % LANES;
+        self.nbr[s] = other;
+        self.sx[s] = sx;
+        self.sy[s] = sy;
     }
 
     fn groups(&self) -> usize {
@@ -182,207 +198,143 @@ impl Path {
     }
 }
 
-/// How the gathered kernels run: the instruction set and whether groups are spread over
-/// the current rayon pool (results are the same either way).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// How the gathered kernels run: the instruction set, and the pool whose threads share the
+/// work (none: the calling thread alone). Results are the same either way.
+#[derive(Clone, Copy, Debug)]
 pub struct Exec {
+    /// Evaluate pairs eight to a vector in two passes; otherwise the fused serial loop over
+    /// the half list (faster on one thread: see docs/performance.md).
+    pub vectorised: bool,
     pub path: Path,
-    pub parallel: bool,
+    pub pool: Option<&'static rayon::ThreadPool>,
+}
+
+impl PartialEq for Exec {
+    fn eq(&self, other: &Exec) -> bool {
+        self.vectorised == other.vectorised && self.path == other.path && self.threads() == other.threads()
+    }
 }
 
 impl Exec {
-    /// The chosen path, on one thread (`threads` = 1) or on the current pool.
+    /// The chosen path on `threads` threads: the calling thread alone for 1, else a pool of
+    /// that size kept for the process (replicas of one size share it; a sweep's jobs are
+    /// the way to run replicas side by side).
     pub fn with_threads(threads: usize) -> Exec {
         Exec {
+            vectorised: threads > 1,
             path: Path::chosen(),
-            parallel: threads > 1,
+            pool: (threads > 1).then(|| pool_of(threads)),
         }
+    }
+
+    /// Threads the kernels use.
+    pub fn threads(&self) -> usize {
+        self.pool.map_or(1, |p| p.current_num_threads())
     }
 }
 
-/// Per-pair terms of one evaluation, one array per term (structure of arrays): entry k is
-/// pair k's term as bubble i sees it, entry P + k (P pairs) as bubble j sees it (negated for
-/// the antisymmetric terms), and entry 2P stays zero, the target of padding slots. Scratch,
-/// reused.
-#[derive(Clone, Debug, Default)]
-pub struct PairTerms {
-    t: [Vec<f64>; 4],
-}
-
-/// The pair law on eight pairs, `T` terms each.
-trait EightPairs<const T: usize>: Sync {
-    /// Whether term t changes sign from bubble i's side to bubble j's.
-    const ANTISYMMETRIC: [bool; T];
-    fn eval<S: pulp::Simd>(&self, simd: S, chunk: &[Pair; LANES]) -> [[f64; LANES]; T];
-}
-
-/// Evaluate `law` on every pair (eight at a time; a short last chunk is padded with copies
-/// of its first pair whose extra terms are not stored) and store both sides' terms.
-fn pair_pass<L: EightPairs<T>, const T: usize>(exec: Exec, pairs: &[Pair], law: &L, terms: &mut PairTerms) {
-    let np = pairs.len();
-    let mut plus: Vec<&mut [f64]> = Vec::with_capacity(T);
-    let mut minus: Vec<&mut [f64]> = Vec::with_capacity(T);
-    for v in &mut terms.t[..T] {
-        // every entry but the last is written below
-        v.resize(2 * np + 1, 0.0);
-        v[2 * np] = 0.0;
-        let (p, m) = v.split_at_mut(np);
-        plus.push(p);
-        minus.push(&mut m[..np]);
+/// One pool per thread count, built on first use and kept (pools are not cheap to start).
+fn pool_of(threads: usize) -> &'static rayon::ThreadPool {
+    static POOLS: std::sync::Mutex<Vec<(usize, &'static rayon::ThreadPool)>> = std::sync::Mutex::new(Vec::new());
+    let mut pools = POOLS.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some(&(_, p)) = pools.iter().find(|(t, _)| *t == threads) {
+        return p;
     }
-    let plus: [&mut [f64]; T] = plus.try_into().unwrap_or_else(|_| unreachable!("T arrays"));
-    let minus: [&mut [f64]; T] = minus.try_into().unwrap_or_else(|_| unreachable!("T arrays"));
-    let per = match task_size(np, LANES) {
-        Some(per) if exec.parallel => per,
-        _ => {
-            exec.path.run(PairPass {
-                law,
-                pairs,
-                plus,
-                minus,
-            });
-            return;
-        }
-    };
-    // the same chunks of pairs and of every term array, one task each
-    fn chunked<const T: usize>(a: [&mut [f64]; T], np: usize, per: usize) -> Vec<[&mut [f64]; T]> {
-        let mut it: Vec<_> = a.into_iter().map(|v| v.chunks_mut(per)).collect();
-        (0..np.div_ceil(per))
-            .map(|_| {
-                let row: Vec<&mut [f64]> = it.iter_mut().map(|c| c.next().expect("equal chunks")).collect();
-                row.try_into().unwrap_or_else(|_| unreachable!("T arrays"))
-            })
-            .collect()
-    }
-    let (pc, mc) = (chunked(plus, np, per), chunked(minus, np, per));
-    pairs
-        .par_chunks(per)
-        .zip(pc)
-        .zip(mc)
-        .for_each(|((pairs, plus), minus)| {
-            exec.path.run(PairPass {
-                law,
-                pairs,
-                plus,
-                minus,
-            })
-        });
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .thread_name(|k| format!("wetfoam-pairs-{k}"))
+        .build()
+        .expect("a thread pool of the requested size");
+    let pool: &'static rayon::ThreadPool = Box::leak(Box::new(pool));
+    pools.push((threads, pool));
+    pool
 }
 
-struct PairPass<'a, L, const T: usize> {
-    law: &'a L,
-    pairs: &'a [Pair],
-    plus: [&'a mut [f64]; T],
-    minus: [&'a mut [f64]; T],
+/// The pair law seen from one bubble of each lane, `T` sums per bubble.
+trait Law<const T: usize>: Sync {
+    /// Bubble b's own data (position, radius, …), gathered for its lane.
+    type Own: Copy + Default;
+    fn own(&self, b: usize) -> Self::Own;
+    /// Add the terms of slot row `s` (one neighbour per lane) to the lanes' sums.
+    fn add<S: pulp::Simd>(
+        &self,
+        simd: S,
+        g: &Gathered,
+        s: usize,
+        own: &[Self::Own; LANES],
+        acc: &mut [[f64; LANES]; T],
+    );
 }
 
-impl<L: EightPairs<T>, const T: usize> pulp::WithSimd for PairPass<'_, L, T> {
-    type Output = ();
-
-    #[inline(always)]
-    fn with_simd<S: pulp::Simd>(self, simd: S) {
-        let PairPass {
-            law,
-            pairs,
-            plus,
-            minus,
-        } = self;
-        let whole = pairs.len() / LANES * LANES;
-        for (c, chunk) in pairs[..whole].chunks_exact(LANES).enumerate() {
-            let v = law.eval(simd, chunk.try_into().expect("eight pairs"));
-            let at = c * LANES..(c + 1) * LANES;
-            for t in 0..T {
-                let p: &mut [f64; LANES] = (&mut plus[t][at.clone()]).try_into().expect("eight");
-                *p = v[t];
-                let m: &mut [f64; LANES] = (&mut minus[t][at.clone()]).try_into().expect("eight");
-                // exact negation: x + (−y) is the IEEE x − y the scatter computes
-                *m = if L::ANTISYMMETRIC[t] { v[t].map(|x| -x) } else { v[t] };
-            }
-        }
-        let rest = &pairs[whole..];
-        if let Some(&first) = rest.first() {
-            let mut pad = [first; LANES];
-            pad[..rest.len()].copy_from_slice(rest);
-            let v = law.eval(simd, &pad);
-            for t in 0..T {
-                for (l, x) in v[t][..rest.len()].iter().enumerate() {
-                    plus[t][whole + l] = *x;
-                    minus[t][whole + l] = if L::ANTISYMMETRIC[t] { -x } else { *x };
-                }
-            }
-        }
-    }
-}
-
-/// Run the gather pass: each bubble sums its slots' terms, in pair order.
-fn sum_pass<const T: usize>(g: &Gathered, exec: Exec, terms: &PairTerms, out: &mut [[f64; T]]) {
-    let terms: [&[f64]; T] = std::array::from_fn(|t| &terms.t[t][..2 * g.pairs + 1]);
+/// Run `law` over every group of the table, in tasks on the pool when there is one.
+fn gather_sums<L: Law<T>, const T: usize>(g: &Gathered, exec: Exec, law: &L, out: &mut [[f64; T]]) {
     let groups = g.groups();
-    let per = match task_size(out.len(), LANES) {
-        Some(per) if exec.parallel => per,
-        _ => {
-            exec.path.run(SumGroups {
-                g,
-                terms,
-                groups: 0..groups,
-                out,
-            });
-            return;
-        }
+    let split = exec.pool.and_then(|pool| {
+        let tasks = pool.current_num_threads() * TASKS_PER_THREAD;
+        (tasks > TASKS_PER_THREAD && out.len() >= 2 * MIN_TASK)
+            .then(|| (pool, out.len().div_ceil(tasks).max(MIN_TASK).div_ceil(LANES) * LANES))
+    });
+    let Some((pool, per)) = split else {
+        exec.path.run(GroupPass {
+            g,
+            law,
+            groups: 0..groups,
+            out,
+        });
+        return;
     };
     let per_groups = per / LANES;
-    out.par_chunks_mut(per).enumerate().for_each(|(c, out)| {
-        let first = c * per_groups;
-        exec.path.run(SumGroups {
-            g,
-            terms,
-            groups: first..(first + per_groups).min(groups),
-            out,
+    pool.install(|| {
+        out.par_chunks_mut(per).enumerate().for_each(|(c, out)| {
+            let first = c * per_groups;
+            exec.path.run(GroupPass {
+                g,
+                law,
+                groups: first..(first + per_groups).min(groups),
+                out,
+            })
         })
     });
 }
 
-/// Per bubble, the sum over its slots of the pair terms: the scatter's sums, term by term
-/// in pair order.
-struct SumGroups<'a, const T: usize> {
+struct GroupPass<'a, L, const T: usize> {
     g: &'a Gathered,
-    terms: [&'a [f64]; T],
+    law: &'a L,
     groups: std::ops::Range<usize>,
     /// The outputs of `groups`, from the first group's first bubble.
     out: &'a mut [[f64; T]],
 }
 
-impl<const T: usize> pulp::WithSimd for SumGroups<'_, T> {
+impl<L: Law<T>, const T: usize> pulp::WithSimd for GroupPass<'_, L, T> {
     type Output = ();
 
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, simd: S) {
-        let SumGroups { g, terms, groups, out } = self;
-        let zero_entry = 2 * g.pairs;
+        let GroupPass { g, law, groups, out } = self;
+        let last = g.bubbles - 1;
         let first_bubble = groups.start * LANES;
         for grp in groups {
+            let own: [L::Own; LANES] = std::array::from_fn(|l| law.own((grp * LANES + l).min(last)));
             let mut acc = [[0.0f64; LANES]; T];
-            let (s0, s1) = (g.start[grp] as usize, g.start[grp + 1] as usize);
-            for s in (s0..s1).step_by(LANES) {
-                let sl: &[u32; LANES] = g.slot[s..s + LANES].try_into().expect("whole slots");
-                for t in 0..T {
-                    let mut v = [0.0f64; LANES];
-                    for l in 0..LANES {
-                        v[l] = terms[t][(sl[l] as usize).min(zero_entry)];
-                    }
-                    let (a, _) = S::as_mut_simd_f64s(&mut acc[t]);
-                    let (x, _) = S::as_simd_f64s(&v);
-                    for e in 0..a.len() {
-                        a[e] = simd.add_f64s(a[e], x[e]);
-                    }
-                }
+            for s in (g.start[grp] as usize..g.start[grp + 1] as usize).step_by(LANES) {
+                law.add(simd, g, s, &own, &mut acc);
             }
-            let own = grp * LANES - first_bubble;
-            for (l, o) in out.iter_mut().skip(own).take(LANES).enumerate() {
+            let at = grp * LANES - first_bubble;
+            for (l, o) in out.iter_mut().skip(at).take(LANES).enumerate() {
                 *o = std::array::from_fn(|t| acc[t][l]);
             }
         }
     }
+}
+
+/// One slot row's neighbours: index (clamped into the table's bubbles) and image shift.
+#[inline(always)]
+fn row(g: &Gathered, s: usize) -> (&[u32; LANES], &[f32; LANES], &[f32; LANES]) {
+    (
+        g.nbr[s..s + LANES].try_into().expect("whole slot rows"),
+        g.sx[s..s + LANES].try_into().expect("whole slot rows"),
+        g.sy[s..s + LANES].try_into().expect("whole slot rows"),
+    )
 }
 
 /// Harmonic forces F_i = Σ_j F0 ε_ij n_ij (MODEL.md §2) on every bubble; `force` is
@@ -396,7 +348,6 @@ pub fn forces(
     bx: &PeriodicBox,
     pairs: &[Pair],
     f0: f64,
-    terms: &mut PairTerms,
     force: &mut [[f64; 2]],
 ) {
     let n = pos.len();
@@ -407,6 +358,10 @@ pub fn forces(
     if n == 0 {
         return;
     }
+    if !exec.vectorised {
+        crate::engine::energy::forces::<false>(pos, radius, bx, pairs, f0, force);
+        return;
+    }
     let law = ForceLaw {
         pos,
         radius,
@@ -414,32 +369,7 @@ pub fn forces(
         ly: bx.ly,
         f0,
     };
-    pair_pass(exec, pairs, &law, terms);
-    sums(g, exec, pairs, terms, force);
-}
-
-/// Each bubble's sums of the pair terms: gathered per bubble on several threads, scattered
-/// pair by pair on one (the same bits; the scatter is the faster of the two serially).
-fn sums<const T: usize>(g: &Gathered, exec: Exec, pairs: &[Pair], terms: &PairTerms, out: &mut [[f64; T]]) {
-    if exec.parallel && rayon::current_num_threads() > 1 {
-        sum_pass(g, exec, terms, out);
-    } else {
-        scatter(pairs, terms, out);
-    }
-}
-
-/// The serial sums: pair after pair, i's term then j's, as the half-list loop adds them.
-fn scatter<const T: usize>(pairs: &[Pair], terms: &PairTerms, out: &mut [[f64; T]]) {
-    let np = pairs.len();
-    out.iter_mut().for_each(|o| *o = [0.0; T]);
-    let t: [(&[f64], &[f64]); T] = std::array::from_fn(|t| (&terms.t[t][..np], &terms.t[t][np..2 * np]));
-    for (k, p) in pairs.iter().enumerate() {
-        let (i, j) = (p.i as usize, p.j as usize);
-        for (m, (plus, minus)) in t.iter().enumerate() {
-            out[i][m] += plus[k];
-            out[j][m] += minus[k];
-        }
-    }
+    gather_sums(g, exec, &law, force);
 }
 
 struct ForceLaw<'a> {
@@ -450,37 +380,47 @@ struct ForceLaw<'a> {
     f0: f64,
 }
 
-impl EightPairs<2> for ForceLaw<'_> {
-    const ANTISYMMETRIC: [bool; 2] = [true, true];
+impl Law<2> for ForceLaw<'_> {
+    type Own = [f64; 3];
+
+    #[inline(always)]
+    fn own(&self, b: usize) -> [f64; 3] {
+        [self.pos[b][0], self.pos[b][1], self.radius[b]]
+    }
 
     /// Gathered into arrays, then evaluated `S::F64_LANES` lanes at a time with the
     /// operations of `energy::Overlap`, in its order.
     #[inline(always)]
-    fn eval<S: pulp::Simd>(&self, simd: S, chunk: &[Pair; LANES]) -> [[f64; LANES]; 2] {
+    fn add<S: pulp::Simd>(
+        &self,
+        simd: S,
+        g: &Gathered,
+        s: usize,
+        own: &[[f64; 3]; LANES],
+        acc: &mut [[f64; LANES]; 2],
+    ) {
         let n = self.pos.len();
         let last = n - 1;
         let (pos, radius) = (&self.pos[..n], &self.radius[..n]);
+        let (nb, sx, sy) = row(g, s);
         let (mut dx, mut dy, mut sr) = ([0.0f64; LANES], [0.0f64; LANES], [0.0f64; LANES]);
         for l in 0..LANES {
-            let p = chunk[l];
-            let (i, j) = ((p.i as usize).min(last), (p.j as usize).min(last));
-            dx[l] = pos[i][0] - pos[j][0] + p.sx as f64 * self.lx;
-            dy[l] = pos[i][1] - pos[j][1] + p.sy as f64 * self.ly;
-            sr[l] = radius[i] + radius[j];
+            let j = (nb[l] as usize).min(last);
+            dx[l] = own[l][0] - pos[j][0] + sx[l] as f64 * self.lx;
+            dy[l] = own[l][1] - pos[j][1] + sy[l] as f64 * self.ly;
+            sr[l] = own[l][2] + radius[j];
         }
-        let mut out = [[0.0f64; LANES]; 2];
-        let [ox, oy] = &mut out;
-        let (wx, _) = S::as_mut_simd_f64s(ox);
-        let (wy, _) = S::as_mut_simd_f64s(oy);
+        let [ax, ay] = acc;
+        let (ax, _) = S::as_mut_simd_f64s(ax);
+        let (ay, _) = S::as_mut_simd_f64s(ay);
         let (vx, vy, vs) = (S::as_simd_f64s(&dx).0, S::as_simd_f64s(&dy).0, S::as_simd_f64s(&sr).0);
         let (f0, zero) = (simd.splat_f64s(self.f0), simd.splat_f64s(0.0));
         for k in 0..vx.len() {
             let v = VOverlap::at(simd, vx[k], vy[k], vs[k]);
             let c = simd.select_f64s(v.on, v.force_over_d(simd, f0), zero);
-            wx[k] = simd.mul_f64s(c, vx[k]);
-            wy[k] = simd.mul_f64s(c, vy[k]);
+            ax[k] = simd.add_f64s(ax[k], simd.mul_f64s(c, vx[k]));
+            ay[k] = simd.add_f64s(ay[k], simd.mul_f64s(c, vy[k]));
         }
-        out
     }
 }
 
@@ -549,7 +489,7 @@ pub struct RateTerms {
 
 /// Per bubble, from the packed state (x, y, R, 1/R): (Σ F0 ε n, Σ thin-film flux, Σ chord),
 /// as `[v_x, v_y, dV/dt, Σ A_ij]` (MODEL.md §2–3); `acc` is overwritten. Bit-identical to
-/// the scatter of the same terms over the half list.
+/// the fused loop over the half list.
 #[allow(clippy::too_many_arguments)]
 pub fn rates(
     g: &Gathered,
@@ -558,7 +498,6 @@ pub fn rates(
     bx: &PeriodicBox,
     pairs: &[Pair],
     t: RateTerms,
-    terms: &mut PairTerms,
     acc: &mut [[f64; 4]],
 ) {
     let n = st.len();
@@ -569,27 +508,26 @@ pub fn rates(
     if n == 0 {
         return;
     }
+    type Fused = fn(&[[f64; 4]], &PeriodicBox, &[Pair], f64, f64, &mut [[f64; 4]]);
     macro_rules! go {
-        ($m:literal, $f:literal, $c:literal) => {
-            pair_pass(
-                exec,
-                pairs,
-                &RateLaw::<$m, $f, $c> {
+        ($m:literal, $f:literal, $c:literal) => {{
+            if !exec.vectorised {
+                let fused: Fused = fused_rates::<$m, $f, $c>;
+                fused(st, bx, pairs, t.f0, t.k, acc);
+            } else {
+                let law = RateLaw::<$m, $f, $c> {
                     st,
                     lx: bx.lx,
                     ly: bx.ly,
                     f0: t.f0,
                     k: t.k,
-                },
-                terms,
-            )
-        };
+                };
+                gather_sums(g, exec, &law, acc);
+            }
+        }};
     }
     match (t.mobile, t.films, t.cover) {
-        (false, false, false) => {
-            acc.iter_mut().for_each(|a| *a = [0.0; 4]);
-            return;
-        }
+        (false, false, false) => acc.iter_mut().for_each(|a| *a = [0.0; 4]),
         (true, false, false) => go!(true, false, false),
         (false, true, false) => go!(false, true, false),
         (true, true, false) => go!(true, true, false),
@@ -598,7 +536,6 @@ pub fn rates(
         (false, true, true) => go!(false, true, true),
         (true, true, true) => go!(true, true, true),
     }
-    sums(g, exec, pairs, terms, acc);
 }
 
 struct RateLaw<'a, const M: bool, const F: bool, const C: bool> {
@@ -609,31 +546,41 @@ struct RateLaw<'a, const M: bool, const F: bool, const C: bool> {
     k: f64,
 }
 
-impl<const M: bool, const F: bool, const C: bool> EightPairs<4> for RateLaw<'_, M, F, C> {
-    /// Force and thin-film flux change sign with the side; the chord does not.
-    const ANTISYMMETRIC: [bool; 4] = [true, true, true, false];
+impl<const M: bool, const F: bool, const C: bool> Law<4> for RateLaw<'_, M, F, C> {
+    type Own = [f64; 4];
 
     #[inline(always)]
-    fn eval<S: pulp::Simd>(&self, simd: S, chunk: &[Pair; LANES]) -> [[f64; LANES]; 4] {
+    fn own(&self, b: usize) -> [f64; 4] {
+        self.st[b]
+    }
+
+    #[inline(always)]
+    fn add<S: pulp::Simd>(
+        &self,
+        simd: S,
+        g: &Gathered,
+        s: usize,
+        own: &[[f64; 4]; LANES],
+        acc: &mut [[f64; LANES]; 4],
+    ) {
         let n = self.st.len();
         let last = n - 1;
         let st = &self.st[..n];
+        let (nb, sx, sy) = row(g, s);
         let (mut dx, mut dy) = ([0.0f64; LANES], [0.0f64; LANES]);
         let (mut ri, mut rj) = ([0.0f64; LANES], [0.0f64; LANES]);
         let (mut ii, mut ij) = ([0.0f64; LANES], [0.0f64; LANES]);
         for l in 0..LANES {
-            let p = chunk[l];
-            let (a, b) = (st[(p.i as usize).min(last)], st[(p.j as usize).min(last)]);
-            dx[l] = a[0] - b[0] + p.sx as f64 * self.lx;
-            dy[l] = a[1] - b[1] + p.sy as f64 * self.ly;
+            let (a, b) = (own[l], st[(nb[l] as usize).min(last)]);
+            dx[l] = a[0] - b[0] + sx[l] as f64 * self.lx;
+            dy[l] = a[1] - b[1] + sy[l] as f64 * self.ly;
             (ri[l], rj[l], ii[l], ij[l]) = (a[2], b[2], a[3], b[3]);
         }
-        let mut out = [[0.0f64; LANES]; 4];
-        let [o0, o1, o2, o3] = &mut out;
-        let (w0, _) = S::as_mut_simd_f64s(o0);
-        let (w1, _) = S::as_mut_simd_f64s(o1);
-        let (w2, _) = S::as_mut_simd_f64s(o2);
-        let (w3, _) = S::as_mut_simd_f64s(o3);
+        let [a0, a1, a2, a3] = acc;
+        let (w0, _) = S::as_mut_simd_f64s(a0);
+        let (w1, _) = S::as_mut_simd_f64s(a1);
+        let (w2, _) = S::as_mut_simd_f64s(a2);
+        let (w3, _) = S::as_mut_simd_f64s(a3);
         let (vx, vy) = (S::as_simd_f64s(&dx).0, S::as_simd_f64s(&dy).0);
         let (vri, vrj) = (S::as_simd_f64s(&ri).0, S::as_simd_f64s(&rj).0);
         let (vii, vij) = (S::as_simd_f64s(&ii).0, S::as_simd_f64s(&ij).0);
@@ -654,70 +601,70 @@ impl<const M: bool, const F: bool, const C: bool> EightPairs<4> for RateLaw<'_, 
                     q = simd.mul_f64s(simd.mul_f64s(k, chord), simd.sub_f64s(vij[e], vii[e]));
                 }
             }
-            w0[e] = simd.select_f64s(o.on, fx, zero);
-            w1[e] = simd.select_f64s(o.on, fy, zero);
-            w2[e] = simd.select_f64s(o.on, q, zero);
-            w3[e] = simd.select_f64s(o.on, chord, zero);
+            w0[e] = simd.add_f64s(w0[e], simd.select_f64s(o.on, fx, zero));
+            w1[e] = simd.add_f64s(w1[e], simd.select_f64s(o.on, fy, zero));
+            w2[e] = simd.add_f64s(w2[e], simd.select_f64s(o.on, q, zero));
+            w3[e] = simd.add_f64s(w3[e], simd.select_f64s(o.on, chord, zero));
         }
-        out
+    }
+}
+
+/// The rate terms summed in one serial pass over the half list, each pair added to i and
+/// subtracted from j (the engine's loop before the vectorised kernel, and the reference the
+/// tests hold it to).
+fn fused_rates<const M: bool, const F: bool, const C: bool>(
+    st: &[[f64; 4]],
+    bx: &PeriodicBox,
+    pairs: &[Pair],
+    f0: f64,
+    k: f64,
+    acc: &mut [[f64; 4]],
+) {
+    acc.iter_mut().for_each(|a| *a = [0.0; 4]);
+    for p in pairs {
+        let (i, j) = (p.i as usize, p.j as usize);
+        let (a, b) = (st[i], st[j]);
+        let dx = a[0] - b[0] + p.sx as f64 * bx.lx;
+        let dy = a[1] - b[1] + p.sy as f64 * bx.ly;
+        let (ri, rj) = (a[2], b[2]);
+        let Some(ct) = Overlap::of(dx, dy, ri + rj) else {
+            continue;
+        };
+        let (mut fx, mut fy, mut q, mut chord) = (0.0, 0.0, 0.0, 0.0);
+        if M {
+            // F0 ε n (MODEL.md §2)
+            let c = ct.force_over_d(f0);
+            fx = c * dx;
+            fy = c * dy;
+        }
+        if F || C {
+            chord = chord_with_inverse(ct.d2, ct.inv_d, ri, rj);
+            if F {
+                // thin-film term, once per pair (antisymmetric, MODEL.md §3)
+                q = film_flux(k, chord, a[3], b[3]);
+            }
+        }
+        let ai = &mut acc[i];
+        ai[0] += fx;
+        ai[1] += fy;
+        ai[2] += q;
+        ai[3] += chord;
+        let aj = &mut acc[j];
+        aj[0] -= fx;
+        aj[1] -= fy;
+        aj[2] -= q;
+        aj[3] += chord;
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::engine::chord::chord_with_inverse;
-    use crate::engine::energy::{Overlap, forces as scatter_forces};
-    use crate::engine::gas::film_flux;
+    use crate::engine::energy::forces as scatter_forces;
     use crate::engine::partition::NeighbourList;
     use crate::engine::prepare::{draw_radii, random_foam};
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
-
-    /// The half-list scatter of the rate terms: the loop the engine ran before the gathered
-    /// kernel, kept as the reference the kernel must equal bit for bit.
-    fn scatter_rates<const M: bool, const F: bool, const C: bool>(
-        st: &[[f64; 4]],
-        bx: &PeriodicBox,
-        pairs: &[Pair],
-        f0: f64,
-        k: f64,
-    ) -> Vec<[f64; 4]> {
-        let mut acc = vec![[0.0f64; 4]; st.len()];
-        for p in pairs {
-            let (i, j) = (p.i as usize, p.j as usize);
-            let (a, b) = (st[i], st[j]);
-            let dx = a[0] - b[0] + p.sx as f64 * bx.lx;
-            let dy = a[1] - b[1] + p.sy as f64 * bx.ly;
-            let (ri, rj) = (a[2], b[2]);
-            let Some(ct) = Overlap::of(dx, dy, ri + rj) else {
-                continue;
-            };
-            let (mut fx, mut fy, mut q, mut chord) = (0.0, 0.0, 0.0, 0.0);
-            if M {
-                let c = ct.force_over_d(f0);
-                fx = c * dx;
-                fy = c * dy;
-            }
-            if F || C {
-                chord = chord_with_inverse(ct.d2, ct.inv_d, ri, rj);
-                if F {
-                    q = film_flux(k, chord, a[3], b[3]);
-                }
-            }
-            let ai = &mut acc[i];
-            ai[0] += fx;
-            ai[1] += fy;
-            ai[2] += q;
-            ai[3] += chord;
-            let aj = &mut acc[j];
-            aj[0] -= fx;
-            aj[1] -= fy;
-            aj[2] -= q;
-            aj[3] += chord;
-        }
-        acc
-    }
 
     /// Random placements (deep overlaps, capped chords, bubbles without contacts) of sizes
     /// that are and are not multiples of the lane count, with their lists.
@@ -747,9 +694,16 @@ mod tests {
     fn execs() -> Vec<(Exec, usize)> {
         let mut v = vec![];
         for path in Path::available() {
-            v.push((Exec { path, parallel: false }, 1));
-            v.push((Exec { path, parallel: true }, 2));
-            v.push((Exec { path, parallel: true }, 3));
+            for threads in [1, 2, 3] {
+                v.push((
+                    Exec {
+                        vectorised: true,
+                        path,
+                        ..Exec::with_threads(threads)
+                    },
+                    threads,
+                ));
+            }
         }
         v
     }
@@ -762,25 +716,9 @@ mod tests {
             let mut reference = vec![[0.0; 2]; n];
             scatter_forces::<false>(&pos, &radius, &bx, &list.pairs, 0.7, &mut reference);
             for (exec, threads) in execs() {
-                let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+                assert_eq!(exec.threads(), threads);
                 let mut got = vec![[f64::NAN; 2]; n];
-                let mut terms = PairTerms::default();
-                pool.install(|| {
-                    // twice: the reused scratch must not leak the first evaluation
-                    for _ in 0..2 {
-                        forces(
-                            list.gathered(),
-                            exec,
-                            &pos,
-                            &radius,
-                            &bx,
-                            &list.pairs,
-                            0.7,
-                            &mut terms,
-                            &mut got,
-                        )
-                    }
-                });
+                forces(list.gathered(), exec, &pos, &radius, &bx, &list.pairs, 0.7, &mut got);
                 assert_eq!(bits(&got), bits(&reference), "n = {n}, {exec:?} on {threads} threads");
             }
         }
@@ -796,18 +734,19 @@ mod tests {
                 .map(|(p, &r)| [p[0], p[1], r, 1.0 / r])
                 .collect();
             let (f0, k) = (0.6, 0.013);
-            type Reference = fn(&[[f64; 4]], &PeriodicBox, &[Pair], f64, f64) -> Vec<[f64; 4]>;
+            type Reference = fn(&[[f64; 4]], &PeriodicBox, &[Pair], f64, f64, &mut [[f64; 4]]);
             let variants: [((bool, bool, bool), Reference); 7] = [
-                ((true, false, false), scatter_rates::<true, false, false>),
-                ((false, true, false), scatter_rates::<false, true, false>),
-                ((true, true, false), scatter_rates::<true, true, false>),
-                ((false, false, true), scatter_rates::<false, false, true>),
-                ((true, false, true), scatter_rates::<true, false, true>),
-                ((false, true, true), scatter_rates::<false, true, true>),
-                ((true, true, true), scatter_rates::<true, true, true>),
+                ((true, false, false), fused_rates::<true, false, false>),
+                ((false, true, false), fused_rates::<false, true, false>),
+                ((true, true, false), fused_rates::<true, true, false>),
+                ((false, false, true), fused_rates::<false, false, true>),
+                ((true, false, true), fused_rates::<true, false, true>),
+                ((false, true, true), fused_rates::<false, true, true>),
+                ((true, true, true), fused_rates::<true, true, true>),
             ];
             for ((mobile, films, cover), reference) in variants {
-                let want = reference(&st, &bx, &list.pairs, f0, k);
+                let mut want = vec![[0.0; 4]; n];
+                reference(&st, &bx, &list.pairs, f0, k, &mut want);
                 let terms = RateTerms {
                     f0,
                     k,
@@ -816,21 +755,8 @@ mod tests {
                     cover,
                 };
                 for (exec, threads) in execs() {
-                    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
                     let mut got = vec![[f64::NAN; 4]; n];
-                    let mut scratch = PairTerms::default();
-                    pool.install(|| {
-                        rates(
-                            list.gathered(),
-                            exec,
-                            &st,
-                            &bx,
-                            &list.pairs,
-                            terms,
-                            &mut scratch,
-                            &mut got,
-                        )
-                    });
+                    rates(list.gathered(), exec, &st, &bx, &list.pairs, terms, &mut got);
                     assert_eq!(
                         bits(&got),
                         bits(&want),
@@ -841,36 +767,41 @@ mod tests {
         }
     }
 
-    /// The gathered table lists each pair once from each side, in pair order, and pads with
-    /// the zero entry only.
+    /// The gathered table lists each pair once from each side, in pair order, with the
+    /// shift negated on the j side, and pads with far images of the bubble itself.
     #[test]
     fn the_table_holds_every_pair_from_both_sides_in_order() {
         for (pos, _, _, list) in cases() {
-            let g = list.gathered();
-            let np = list.pairs.len();
-            let mut seen = vec![0u32; 2 * np + 1];
+            let (g, pairs) = (list.gathered(), &list.pairs);
+            let n = pos.len();
+            let mut seen = vec![0u32; pairs.len()];
             for grp in 0..g.groups() {
                 for lane in 0..LANES {
                     let b = grp * LANES + lane;
-                    let mut last = None;
+                    let mut from = 0;
                     for s in (g.start[grp] as usize + lane..g.start[grp + 1] as usize).step_by(LANES) {
-                        let e = g.slot[s] as usize;
-                        seen[e] += 1;
-                        if e == 2 * np {
+                        let (nb, sx, sy) = (g.nbr[s] as usize, g.sx[s], g.sy[s]);
+                        if (sx, sy) == (PAD_SHIFT, PAD_SHIFT) {
+                            assert_eq!(nb, b.min(n - 1), "padding names its own bubble");
                             continue;
                         }
-                        let (k, own) = if e < np {
-                            (e, list.pairs[e].i)
+                        // the next pair of b in list order
+                        let k = (from..pairs.len())
+                            .find(|&k| pairs[k].i as usize == b || pairs[k].j as usize == b)
+                            .expect("a pair of this bubble");
+                        let p = pairs[k];
+                        let want = if p.i as usize == b {
+                            (p.j, p.sx, p.sy)
                         } else {
-                            (e - np, list.pairs[e - np].j)
+                            (p.i, -p.sx, -p.sy)
                         };
-                        assert_eq!(own as usize, b, "slot of bubble {b} names pair {k} of another bubble");
-                        assert!(last.is_none_or(|l| l < k), "pairs of bubble {b} out of order");
-                        last = Some(k);
+                        assert_eq!((nb as u32, sx, sy), want, "slot {s} of bubble {b}");
+                        seen[k] += 1;
+                        from = k + 1;
                     }
                 }
             }
-            assert!(seen[..2 * np].iter().all(|&c| c == 1), "n = {}", pos.len());
+            assert!(seen.iter().all(|&c| c == 2), "n = {n}: every pair seen from both sides");
         }
     }
 }

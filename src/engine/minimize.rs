@@ -5,7 +5,7 @@
 
 use super::energy::{ContactSums, forces, max_force};
 use super::foam::Foam;
-use super::gather::{self, Exec, PairTerms};
+use super::gather::{self, Exec};
 use super::partition::{BoxTooSmall, NeighbourList};
 
 /// Energy per bubble (in units of F0 R̄) below which a packing counts as fully relaxed
@@ -16,7 +16,6 @@ pub const ZERO_ENERGY_PER_BUBBLE: f64 = 1e-20;
 #[derive(Clone, Debug, Default)]
 pub struct EulerScratch {
     pub force: Vec<[f64; 2]>,
-    terms: PairTerms,
 }
 
 /// One overdamped Euler step dr = dt F / μ0 (μ0 = 1). Without `SUMS` the forces come from
@@ -36,17 +35,7 @@ pub fn overdamped_step<const SUMS: bool>(
         forces::<true>(&foam.pos, &foam.radius, &foam.bx, &list.pairs, f0, force)
     } else {
         let (pos, radius, bx) = (&foam.pos, &foam.radius, &foam.bx);
-        gather::forces(
-            list.gathered(),
-            exec,
-            pos,
-            radius,
-            bx,
-            &list.pairs,
-            f0,
-            &mut scratch.terms,
-            force,
-        );
+        gather::forces(list.gathered(), exec, pos, radius, bx, &list.pairs, f0, force);
         ContactSums::default()
     };
     for (p, f) in foam.pos.iter_mut().zip(force.iter()) {
