@@ -91,6 +91,10 @@ pub struct RunArgs {
     /// Runge–Kutta–Chebyshev: steps beyond Heun's stability limit, same tolerance).
     #[arg(long, value_enum, default_value_t = IntegratorArg::Heun)]
     pub integrator: IntegratorArg,
+    /// Threads of this replica's pair sums (results are bit-identical for any count; pays
+    /// from about 10⁵ bubbles, see docs/performance.md).
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
     /// Quasistatic mode: force balance means max |F_i| ≤ this × the mean contact force.
     #[arg(long, default_value_t = wetfoam::engine::params::DEFAULT_FORCE_TOL)]
     pub force_tol: f64,
@@ -219,6 +223,7 @@ impl RunArgs {
                 IntegratorArg::Heun => wetfoam::engine::params::Integrator::Heun,
                 IntegratorArg::Rkc => wetfoam::engine::params::Integrator::Rkc,
             },
+            threads: self.threads,
             ..ModelParams::default()
         }
     }

@@ -1,0 +1,97 @@
+//! A replica on several threads, and on each instruction set the machine offers
+//! (`WETFOAM_SIMD`), writes the same data as on one thread, bit for bit.
+
+use std::path::Path;
+use std::process::Command;
+use wetfoam::store::dataset::read_all;
+
+mod common;
+
+/// One replica large enough (4800 bubbles) that the pair sums are split into tasks.
+const MANIFEST: &str = r#"
+schema_version = 1
+[sweep]
+name = "threads"
+seed = 5
+[model]
+n = 4800
+t_end = 0.3
+n_min = 40
+eps_k = 4e-3
+compress_time = 20.0
+relax = "fire"
+[grid]
+phi = [0.9]
+kappa = [0.1]
+replicas = 1
+[output]
+n_log = 6
+distribution_times = [0.0, 0.3]
+snapshot_times = [0.3]
+"#;
+
+/// Every value of every part file (timeseries, distributions, histograms, snapshots), as
+/// printable rows: the data, without the file's metadata (which records the manifest as
+/// given, `threads` included).
+fn data(dir: &Path) -> Vec<(String, Vec<String>)> {
+    common::part_files(dir)
+        .into_iter()
+        .map(|(name, _)| {
+            let b = read_all(&dir.join(&name)).unwrap();
+            let rows = (0..b.num_rows())
+                .map(|r| {
+                    b.columns()
+                        .iter()
+                        .map(|c| format!("{:?}", c.slice(r, 1)))
+                        .collect::<Vec<_>>()
+                        .join("|")
+                })
+                .collect();
+            (name, rows)
+        })
+        .collect()
+}
+
+fn run(dir: &Path, name: &str, threads: usize, simd: Option<&str>) -> Vec<(String, Vec<String>)> {
+    let m = dir.join("m.toml");
+    std::fs::write(&m, MANIFEST).unwrap();
+    let out = dir.join(name);
+    let mut c = Command::new(env!("CARGO_BIN_EXE_wetfoam"));
+    c.args([
+        "sweep",
+        "--quiet",
+        "--jobs",
+        "1",
+        "--set",
+        &format!("model.threads={threads}"),
+    ])
+    .arg(&m)
+    .arg("--out")
+    .arg(&out);
+    if let Some(s) = simd {
+        c.env("WETFOAM_SIMD", s);
+    }
+    let o = c.output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    data(&out)
+}
+
+#[test]
+fn threads_and_instruction_sets_change_no_bit_of_the_data() {
+    let d = common::scratch("threads");
+    let reference = run(d.path(), "one", 1, None);
+    assert_eq!(reference.len(), 4, "one part per long table");
+    assert!(reference.iter().all(|(_, rows)| !rows.is_empty()));
+    let mut variants = vec![("three", 3, None), ("two-scalar", 2, Some("scalar"))];
+    let paths = wetfoam::engine::gather::Path::available();
+    if paths.contains(&wetfoam::engine::gather::Path::Avx2) {
+        variants.push(("two-avx2", 2, Some("avx2")));
+    }
+    if paths.contains(&wetfoam::engine::gather::Path::Avx512) {
+        variants.push(("two-avx512", 2, Some("avx512")));
+    }
+    for (name, threads, simd) in variants {
+        let got = run(d.path(), name, threads, simd);
+        assert!(got == reference, "{name}: data differ from one thread's");
+    }
+}
