@@ -114,6 +114,7 @@ fn euler(n: usize, steps: usize, threads: usize) -> Result<()> {
     let mut list = NeighbourList::new(0.3);
     let mut scratch = EulerScratch::default();
     let exec = Exec::with_threads(threads);
+    list.set_gathered(exec.vectorised);
     for _ in 0..200 {
         overdamped_step::<false>(1.0, &mut foam, &mut list, &mut scratch, 0.05, exec)?;
     }
@@ -155,6 +156,7 @@ fn kernels(sizes: &[usize]) -> Result<Exit> {
         for _ in 0..200 {
             overdamped_step::<false>(1.0, &mut foam, &mut list, &mut scratch, 0.05, Exec::with_threads(1))?;
         }
+        list.set_gathered(true);
         list.build(&foam.pos, &foam.radius, &foam.bx)?;
         let reps = (20_000_000 / n).clamp(5, 2000);
         let mut force = vec![[0.0; 2]; n];
@@ -304,6 +306,7 @@ fn coarsening(n: usize, steps: usize, time_preparation: bool, threads: usize) ->
             ..dy
         };
         let (mut foam_t, mut list_t) = (prepared.clone(), NeighbourList::new(p.skin_length()));
+        list_t.set_gathered(true);
         let mut heun_t = Heun::new(p.relax_dt, p.tol);
         let mut map_t = Vec::new();
         let mut step_t =

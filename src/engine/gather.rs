@@ -169,9 +169,18 @@ impl Path {
                 "avx512" => Some(Path::Avx512),
                 _ => None,
             });
-            match forced {
-                Some(p) if avail.contains(&p) => p,
-                _ => *avail.last().expect("scalar is always available"),
+            let widest = *avail.last().expect("scalar is always available");
+            match (forced, std::env::var("WETFOAM_SIMD")) {
+                (Some(p), _) if avail.contains(&p) => p,
+                (_, Ok(asked)) => {
+                    eprintln!(
+                        "warning: WETFOAM_SIMD={asked} is not a path this machine runs (available: {}); using {}",
+                        avail.iter().map(|p| p.name()).collect::<Vec<_>>().join(", "),
+                        widest.name()
+                    );
+                    widest
+                }
+                _ => widest,
             }
         })
     }
@@ -202,8 +211,8 @@ impl Path {
 /// work (none: the calling thread alone). Results are the same either way.
 #[derive(Clone, Copy, Debug)]
 pub struct Exec {
-    /// Evaluate pairs eight to a vector in two passes; otherwise the fused serial loop over
-    /// the half list (faster on one thread: see docs/performance.md).
+    /// Each bubble gathers over the neighbour table, eight bubbles to a vector; otherwise
+    /// the fused serial loop over the half list (faster on one thread: docs/performance.md).
     pub vectorised: bool,
     pub path: Path,
     pub pool: Option<&'static rayon::ThreadPool>,
@@ -351,10 +360,7 @@ pub fn forces(
     force: &mut [[f64; 2]],
 ) {
     let n = pos.len();
-    assert!(
-        g.bubbles == n && g.pairs == pairs.len() && radius.len() == n && force.len() == n,
-        "table built for these bubbles and pairs"
-    );
+    assert!(radius.len() == n && force.len() == n, "one radius and force per bubble");
     if n == 0 {
         return;
     }
@@ -362,6 +368,10 @@ pub fn forces(
         crate::engine::energy::forces::<false>(pos, radius, bx, pairs, f0, force);
         return;
     }
+    assert!(
+        g.bubbles == n && g.pairs == pairs.len(),
+        "the neighbour list keeps no gathered table for these bubbles (NeighbourList::set_gathered)"
+    );
     let law = ForceLaw {
         pos,
         radius,
@@ -501,13 +511,14 @@ pub fn rates(
     acc: &mut [[f64; 4]],
 ) {
     let n = st.len();
-    assert!(
-        g.bubbles == n && g.pairs == pairs.len() && acc.len() == n,
-        "table built for these bubbles and pairs"
-    );
+    assert!(acc.len() == n, "one output per bubble");
     if n == 0 {
         return;
     }
+    assert!(
+        !exec.vectorised || (g.bubbles == n && g.pairs == pairs.len()),
+        "the neighbour list keeps no gathered table for these bubbles (NeighbourList::set_gathered)"
+    );
     type Fused = fn(&[[f64; 4]], &PeriodicBox, &[Pair], f64, f64, &mut [[f64; 4]]);
     macro_rules! go {
         ($m:literal, $f:literal, $c:literal) => {{
@@ -679,6 +690,7 @@ mod tests {
                 let radius = draw_radii(&mut rng, n, 1.0, 0.3);
                 let foam = random_foam(&mut rng, radius, phi);
                 let mut list = NeighbourList::new(0.3);
+                list.set_gathered(true);
                 list.build(&foam.pos, &foam.radius, &foam.bx).expect("box large enough");
                 (foam.pos, foam.radius, foam.bx, list)
             })

@@ -55,10 +55,12 @@ pub struct NeighbourList {
     wrapped: Vec<[f64; 2]>,
     #[serde(skip)]
     image: Vec<[f64; 2]>,
-    /// The same pairs gathered per bubble for the vectorised kernels (derived, rebuilt with
-    /// the list and after a resume).
+    /// The same pairs gathered per bubble for the vectorised kernels (derived: kept only
+    /// when asked for, rebuilt with the list and after a resume).
     #[serde(skip)]
     gathered: Gathered,
+    #[serde(skip)]
+    gathering: bool,
     pub builds: u64,
 }
 
@@ -110,10 +112,23 @@ impl NeighbourList {
         }
         self.ref_pos.truncate(keep);
         self.ref_radius.truncate(keep);
-        self.gathered.build(keep, &self.pairs);
+        if self.gathering {
+            self.gathered.build(keep, &self.pairs);
+        }
     }
 
-    /// The pairs gathered per bubble (valid after `ensure` or `build`).
+    /// Keep the pairs gathered per bubble as well (for `gather`'s vectorised kernels, whose
+    /// table costs about 100 bytes per bubble); off by default and after a resume.
+    pub fn set_gathered(&mut self, on: bool) {
+        self.gathering = on;
+        if !on {
+            self.gathered = Gathered::default();
+        } else if self.ref_box.is_some() {
+            self.gathered.build(self.ref_pos.len(), &self.pairs);
+        }
+    }
+
+    /// The pairs gathered per bubble (valid after `ensure` or `build` once `set_gathered`).
     pub fn gathered(&self) -> &Gathered {
         &self.gathered
     }
@@ -140,10 +155,6 @@ impl NeighbourList {
     /// Rebuild when needed; returns whether it rebuilt.
     pub fn ensure(&mut self, pos: &[[f64; 2]], radius: &[f64], bx: &PeriodicBox) -> Result<bool, BoxTooSmall> {
         if self.is_valid(pos, radius, bx) {
-            if self.gathered.bubbles() != pos.len() {
-                // a list read from a checkpoint: its gathered form was not stored
-                self.gathered.build(pos.len(), &self.pairs);
-            }
             return Ok(false);
         }
         self.build(pos, radius, bx)?;
@@ -196,7 +207,9 @@ impl NeighbourList {
         self.ref_radius.extend_from_slice(radius);
         self.ref_box = Some(*bx);
         self.ref_cut = cut;
-        self.gathered.build(pos.len(), &self.pairs);
+        if self.gathering {
+            self.gathered.build(pos.len(), &self.pairs);
+        }
         self.builds += 1;
         Ok(())
     }

@@ -216,6 +216,8 @@ impl Coarsening {
             DynamicsMode::Overdamped => Dynamics::from_params(p),
             DynamicsMode::Quasistatic => gas_rates(p),
         };
+        // the vectorised kernels of a replica on several threads read a gathered table
+        self.list.set_gathered(dy.exec.vectorised);
         let f0 = p.mean_radius;
         let mut force = Vec::new();
         let stops = schedule.stops(p.t_end);
