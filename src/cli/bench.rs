@@ -8,7 +8,7 @@ use rand_chacha::ChaCha8Rng;
 use std::time::Instant;
 use wetfoam::engine::dynamics::Dynamics;
 use wetfoam::engine::gather::Exec;
-use wetfoam::engine::integrate::Heun;
+use wetfoam::engine::integrate::{Heun, StepStats};
 use wetfoam::engine::minimize::{EulerScratch, overdamped_step};
 use wetfoam::engine::params::ModelParams;
 use wetfoam::engine::partition::NeighbourList;
@@ -58,6 +58,11 @@ pub struct BenchArgs {
     /// (the `threads` parameter; 1 = skip).
     #[arg(long, default_value_t = 2)]
     pub threads: usize,
+    /// Prepare the coarsening benchmark's packing cheaply (compression over 20 time units,
+    /// at most 2000 FIRE iterations): the step's cost hardly depends on how well the start
+    /// is relaxed, and a full preparation of 10⁶ bubbles takes tens of minutes.
+    #[arg(long)]
+    pub quick_preparation: bool,
 }
 
 pub fn main(a: BenchArgs) -> Result<Exit> {
@@ -80,12 +85,8 @@ pub fn main(a: BenchArgs) -> Result<Exit> {
             rebuild(n)?;
         }
         if !a.only_euler {
-            coarsening(
-                n,
-                a.coarsening_steps,
-                !a.skip_preparation && !a.only_coarsening,
-                a.threads,
-            )?;
+            let time_paper = !a.skip_preparation && !a.only_coarsening && !a.quick_preparation;
+            coarsening(n, a.coarsening_steps, time_paper, a.threads, a.quick_preparation)?;
         }
         if let Some(kb) = peak_resident_kb() {
             println!(
@@ -241,18 +242,57 @@ fn rebuild(n: usize) -> Result<()> {
     Ok(())
 }
 
+/// Seconds of `steps` accepted Heun steps after 100 untimed ones, with the stepper's counts
+/// over the timed steps only, the final state and its list.
+fn timed_heun(
+    p: &ModelParams,
+    dy: &Dynamics,
+    mut foam: wetfoam::engine::foam::Foam,
+    steps: usize,
+    gathered: bool,
+) -> Result<(f64, StepStats, wetfoam::engine::foam::Foam, NeighbourList)> {
+    let mut list = NeighbourList::new(p.skin_length());
+    list.set_gathered(gathered);
+    let mut heun = Heun::new(p.relax_dt, p.tol);
+    let mut map = Vec::new();
+    let mut step = |foam: &mut wetfoam::engine::foam::Foam, heun: &mut Heun, list: &mut NeighbourList| -> Result<()> {
+        heun.step(dy, foam, list, f64::INFINITY)?;
+        if remove_vanishing(foam, p.removal, p.removal_threshold, &mut map) > 0 {
+            list.follow_removal(&map);
+        }
+        Ok(())
+    };
+    for _ in 0..100 {
+        step(&mut foam, &mut heun, &mut list)?;
+    }
+    let a0 = heun.stats;
+    let t = Instant::now();
+    for _ in 0..steps {
+        step(&mut foam, &mut heun, &mut list)?;
+    }
+    let s = t.elapsed().as_secs_f64();
+    let mut stats = heun.stats;
+    stats.dt_sum -= a0.dt_sum;
+    stats.rejected_error -= a0.rejected_error;
+    stats.rejected_volume -= a0.rejected_volume;
+    Ok((s, stats, foam, list))
+}
+
 /// Accepted coarsening steps (films + continuous phase, Heun) on a prepared packing.
-fn coarsening(n: usize, steps: usize, time_preparation: bool, threads: usize) -> Result<()> {
+fn coarsening(n: usize, steps: usize, time_preparation: bool, threads: usize, quick: bool) -> Result<()> {
+    let full = ModelParams::default();
     let p = ModelParams {
         n,
         phi: 0.90,
         kappa: 0.1,
         seed: 5,
         relax: wetfoam::engine::params::Relax::Fire,
-        ..ModelParams::default()
+        compress_time: if quick { 20.0 } else { full.compress_time },
+        relax_max_iter: if quick { 2000 } else { full.relax_max_iter },
+        ..full
     };
     let t = Instant::now();
-    let (mut foam, prep) = prepare(&p)?;
+    let (foam, prep) = prepare(&p)?;
     let fire_s = t.elapsed().as_secs_f64();
     if time_preparation {
         let q = ModelParams {
@@ -268,32 +308,16 @@ fn coarsening(n: usize, steps: usize, time_preparation: bool, threads: usize) ->
         );
     }
     println!(
-        "N = {n:>6}  preparation with FIRE:             {:>8.2} s ({} FIRE iterations)",
-        fire_s, prep.relax.iterations
+        "N = {n:>6}  preparation with FIRE:             {:>8.2} s ({} FIRE iterations{})",
+        fire_s,
+        prep.relax.iterations,
+        if quick { ", --quick-preparation" } else { "" }
     );
     let dy = Dynamics::from_params(&p);
     let prepared = foam.clone();
-    let mut list = NeighbourList::new(p.skin_length());
-    let mut heun = Heun::new(p.relax_dt, p.tol);
-    let mut map = Vec::new();
-    let mut step = |foam: &mut wetfoam::engine::foam::Foam, heun: &mut Heun, list: &mut NeighbourList| -> Result<()> {
-        heun.step(&dy, foam, list, f64::INFINITY)?;
-        if remove_vanishing(foam, p.removal, p.removal_threshold, &mut map) > 0 {
-            list.follow_removal(&map);
-        }
-        Ok(())
-    };
-    for _ in 0..100 {
-        step(&mut foam, &mut heun, &mut list)?;
-    }
-    let a0 = heun.stats;
-    let t = Instant::now();
-    for _ in 0..steps {
-        step(&mut foam, &mut heun, &mut list)?;
-    }
-    let s = t.elapsed().as_secs_f64();
-    let rej = heun.stats.rejected_error + heun.stats.rejected_volume - a0.rejected_error - a0.rejected_volume;
-    let mean_dt = (heun.stats.dt_sum - a0.dt_sum) / steps as f64;
+    let (s, stats, foam_1, mut list) = timed_heun(&p, &dy, prepared.clone(), steps, false)?;
+    let rej = stats.rejected_error + stats.rejected_volume;
+    let mean_dt = stats.dt_sum / steps as f64;
     println!(
         "N = {n:>6}  coarsening step (Heun, films+CP):  {:>8.1} ns/bubble-step   ({rej} rejections in {steps} accepted, mean dt {mean_dt:.3})",
         s * 1e9 / (steps * n) as f64,
@@ -305,27 +329,8 @@ fn coarsening(n: usize, steps: usize, time_preparation: bool, threads: usize) ->
             exec: Exec::with_threads(threads),
             ..dy
         };
-        let (mut foam_t, mut list_t) = (prepared.clone(), NeighbourList::new(p.skin_length()));
-        list_t.set_gathered(true);
-        let mut heun_t = Heun::new(p.relax_dt, p.tol);
-        let mut map_t = Vec::new();
-        let mut step_t =
-            |foam: &mut wetfoam::engine::foam::Foam, heun: &mut Heun, list: &mut NeighbourList| -> Result<()> {
-                heun.step(&dy_t, foam, list, f64::INFINITY)?;
-                if remove_vanishing(foam, p.removal, p.removal_threshold, &mut map_t) > 0 {
-                    list.follow_removal(&map_t);
-                }
-                Ok(())
-            };
-        for _ in 0..100 {
-            step_t(&mut foam_t, &mut heun_t, &mut list_t)?;
-        }
-        let t = Instant::now();
-        for _ in 0..steps {
-            step_t(&mut foam_t, &mut heun_t, &mut list_t)?;
-        }
-        let s_t = t.elapsed().as_secs_f64();
-        let same = foam_t.pos == foam.pos && foam_t.radius == foam.radius;
+        let (s_t, _, foam_t, _) = timed_heun(&p, &dy_t, prepared.clone(), steps, true)?;
+        let same = foam_t.pos == foam_1.pos && foam_t.radius == foam_1.radius;
         println!(
             "N = {n:>6}  coarsening, {threads} threads (vectorised): {:>8.1} ns/bubble-step   ({:.2}× one core; final state {} one core's)",
             s_t * 1e9 / (steps * n) as f64,
@@ -333,6 +338,7 @@ fn coarsening(n: usize, steps: usize, time_preparation: bool, threads: usize) ->
             if same { "bit-identical to" } else { "DIFFERENT from" }
         );
     }
+    let foam = foam_1;
     // what bounds the step: Heun's real stability interval is [−2, 0] in dt·λ, so a step
     // near 2/λ_max of the stiffest mechanical mode is stability-bound, one well below it
     // accuracy-bound
