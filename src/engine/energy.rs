@@ -28,8 +28,12 @@ impl Overlap {
     /// The pair at separation (dx, dy) if it overlaps (d < R_i + R_j), else `None`.
     #[inline(always)]
     pub fn of(dx: f64, dy: f64, sum_r: f64) -> Option<Overlap> {
-        let o = Overlap::at(dx, dy, sum_r);
-        o.overlaps().then_some(o)
+        // the test before any square root: most listed pairs of a loop do not overlap
+        let d2 = dx * dx + dy * dy;
+        if d2 >= sum_r * sum_r {
+            return None;
+        }
+        Some(Overlap::from_d2(d2, sum_r))
     }
 
     /// The pair at separation (dx, dy) whether it overlaps or not (ε ≤ 0 if not).
