@@ -262,7 +262,7 @@ fn pool_of(threads: usize) -> &'static rayon::ThreadPool {
 /// The pair law seen from one bubble of each lane, `T` sums per bubble.
 trait Law<const T: usize>: Sync {
     /// Bubble b's own data (position, radius, …), gathered for its lane.
-    type Own: Copy + Default;
+    type Own: Copy;
     fn own(&self, b: usize) -> Self::Own;
     /// Add the terms of slot row `s` (one neighbour per lane) to the lanes' sums.
     fn add<S: pulp::Simd>(
@@ -336,7 +336,7 @@ impl<L: Law<T>, const T: usize> pulp::WithSimd for GroupPass<'_, L, T> {
     }
 }
 
-/// One slot row's neighbours: index (clamped into the table's bubbles) and image shift.
+/// One slot row's neighbours, one per lane: index and image shift.
 #[inline(always)]
 fn row(g: &Gathered, s: usize) -> (&[u32; LANES], &[f32; LANES], &[f32; LANES]) {
     (
