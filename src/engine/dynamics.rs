@@ -1,5 +1,6 @@
 //! The equations of motion of the coarsening foam: overdamped mechanics (MODEL.md §2) and
-//! gas exchange (§3) evaluated in one pass over the listed pairs.
+//! gas exchange (§3) evaluated in one pass over the listed pairs (the pass itself, on one
+//! thread or several: `gather::rates`; the thin-film term: `gas::film_flux`).
 
 use super::gas::{ContinuousPhase, free_perimeter};
 use super::gather::{self, Exec, RateTerms};
