@@ -6,7 +6,7 @@ use rand_chacha::ChaCha8Rng;
 use wetfoam::engine::energy::forces;
 use wetfoam::engine::foam::Foam;
 use wetfoam::engine::gather::Exec;
-use wetfoam::engine::minimize::{EulerScratch, Fire, overdamped_step};
+use wetfoam::engine::minimize::{Fire, overdamped_step};
 use wetfoam::engine::partition::NeighbourList;
 use wetfoam::engine::prepare::{compress, draw_radii, random_foam};
 
@@ -69,10 +69,10 @@ fn overdamped_relaxation_lowers_the_energy_monotonically() {
     let mut foam = packing(500, 0.45, 3);
     let mut list = NeighbourList::new(0.3 * 0.006);
     compress(f0, &mut foam, &mut list, 0.88, 50.0, 0.1, Exec::with_threads(1)).unwrap();
-    let mut scratch = EulerScratch::default();
+    let mut force = Vec::new();
     let mut prev = f64::INFINITY;
     for k in 0..3000 {
-        let e = overdamped_step::<true>(f0, &mut foam, &mut list, &mut scratch, 0.1, Exec::with_threads(1))
+        let e = overdamped_step::<true>(f0, &mut foam, &mut list, &mut force, 0.1, Exec::with_threads(1))
             .unwrap()
             .energy;
         assert!(e <= prev, "energy rose at step {k}: {prev:e} -> {e:e}");

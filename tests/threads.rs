@@ -37,16 +37,7 @@ fn data(dir: &Path) -> Vec<(String, Vec<String>)> {
     common::part_files(dir)
         .into_iter()
         .map(|(name, _)| {
-            let b = read_all(&dir.join(&name)).unwrap();
-            let rows = (0..b.num_rows())
-                .map(|r| {
-                    b.columns()
-                        .iter()
-                        .map(|c| format!("{:?}", c.slice(r, 1)))
-                        .collect::<Vec<_>>()
-                        .join("|")
-                })
-                .collect();
+            let rows = common::batch_rows(&read_all(&dir.join(&name)).unwrap());
             (name, rows)
         })
         .collect()
@@ -73,6 +64,13 @@ fn run(dir: &Path, name: &str, threads: usize, simd: Option<&str>) -> Vec<(Strin
     }
     let o = c.output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // the replica ran with the thread count asked for, not silently on one
+    let runs = read_all(&out.join("runs.parquet")).unwrap();
+    let col = runs.column_by_name("threads").expect("a threads column");
+    assert_eq!(
+        format!("{:?}", col.slice(0, 1)),
+        format!("{:?}", arrow_array::Int64Array::from(vec![threads as i64]))
+    );
     data(&out)
 }
 

@@ -9,7 +9,7 @@ use std::time::Instant;
 use wetfoam::engine::dynamics::Dynamics;
 use wetfoam::engine::gather::Exec;
 use wetfoam::engine::integrate::{Heun, StepStats};
-use wetfoam::engine::minimize::{EulerScratch, overdamped_step};
+use wetfoam::engine::minimize::overdamped_step;
 use wetfoam::engine::params::ModelParams;
 use wetfoam::engine::partition::NeighbourList;
 use wetfoam::engine::prepare::{draw_radii, prepare, random_foam};
@@ -113,16 +113,16 @@ fn euler(n: usize, steps: usize, threads: usize) -> Result<()> {
     let radius = draw_radii(&mut rng, n, 1.0, 0.21);
     let mut foam = random_foam(&mut rng, radius, 0.90);
     let mut list = NeighbourList::new(0.3);
-    let mut scratch = EulerScratch::default();
+    let mut force = Vec::new();
     let exec = Exec::with_threads(threads);
     list.set_gathered(exec.vectorised);
     for _ in 0..200 {
-        overdamped_step::<false>(1.0, &mut foam, &mut list, &mut scratch, 0.05, exec)?;
+        overdamped_step::<false>(1.0, &mut foam, &mut list, &mut force, 0.05, exec)?;
     }
     let b0 = list.builds;
     let t = Instant::now();
     for _ in 0..steps {
-        overdamped_step::<false>(1.0, &mut foam, &mut list, &mut scratch, 0.05, exec)?;
+        overdamped_step::<false>(1.0, &mut foam, &mut list, &mut force, 0.05, exec)?;
     }
     let s = t.elapsed().as_secs_f64();
     if threads > 1 {
@@ -153,14 +153,13 @@ fn kernels(sizes: &[usize]) -> Result<Exit> {
         let radius = draw_radii(&mut rng, n, 1.0, 0.21);
         let mut foam = random_foam(&mut rng, radius, 0.90);
         let mut list = NeighbourList::new(0.3);
-        let mut scratch = EulerScratch::default();
+        let mut force = Vec::new();
         for _ in 0..200 {
-            overdamped_step::<false>(1.0, &mut foam, &mut list, &mut scratch, 0.05, Exec::with_threads(1))?;
+            overdamped_step::<false>(1.0, &mut foam, &mut list, &mut force, 0.05, Exec::with_threads(1))?;
         }
         list.set_gathered(true);
         list.build(&foam.pos, &foam.radius, &foam.bx)?;
         let reps = (20_000_000 / n).clamp(5, 2000);
-        let mut force = vec![[0.0; 2]; n];
         let mut kinds: Vec<(String, Option<Exec>)> = vec![("scatter, half list (serial reference)".into(), None)];
         for path in Path::available() {
             kinds.push((

@@ -28,7 +28,6 @@ impl Overlap {
     /// The pair at separation (dx, dy) if it overlaps (d < R_i + R_j), else `None`.
     #[inline(always)]
     pub fn of(dx: f64, dy: f64, sum_r: f64) -> Option<Overlap> {
-        // the test before any square root: most listed pairs of a loop do not overlap
         let d2 = dx * dx + dy * dy;
         if d2 >= sum_r * sum_r {
             return None;
@@ -37,7 +36,7 @@ impl Overlap {
     }
 
     /// The pair at separation (dx, dy) whether it overlaps or not (ε ≤ 0 if not).
-    #[inline(always)]
+    #[inline]
     pub fn at(dx: f64, dy: f64, sum_r: f64) -> Overlap {
         Overlap::from_d2(dx * dx + dy * dy, sum_r)
     }
@@ -52,12 +51,6 @@ impl Overlap {
             sum_r,
             eps: 1.0 - d / sum_r,
         }
-    }
-
-    /// Whether the disks overlap (d < R_i + R_j): the test `of` makes.
-    #[inline(always)]
-    pub fn overlaps(&self) -> bool {
-        self.d2 < self.sum_r * self.sum_r
     }
 
     /// |F_ij| = F0 ε_ij.

@@ -12,23 +12,16 @@ use super::partition::{BoxTooSmall, NeighbourList};
 /// with no overlaps left (an unjammed packing never meets a relative criterion).
 pub const ZERO_ENERGY_PER_BUBBLE: f64 = 1e-20;
 
-/// Scratch of `overdamped_step`: the forces of the last step and the per-pair terms.
-#[derive(Clone, Debug, Default)]
-pub struct EulerScratch {
-    pub force: Vec<[f64; 2]>,
-}
-
-/// One overdamped Euler step dr = dt F / μ0 (μ0 = 1). Without `SUMS` the forces come from
-/// the gathered kernel (the same bits, vectorised, on `exec`).
+/// One overdamped Euler step dr = dt F / μ0 (μ0 = 1); `force` is scratch. Without `SUMS`
+/// the forces come from `gather::forces` on `exec` (the same bits on any thread count).
 pub fn overdamped_step<const SUMS: bool>(
     f0: f64,
     foam: &mut Foam,
     list: &mut NeighbourList,
-    scratch: &mut EulerScratch,
+    force: &mut Vec<[f64; 2]>,
     dt: f64,
     exec: Exec,
 ) -> Result<ContactSums, BoxTooSmall> {
-    let force = &mut scratch.force;
     force.resize(foam.len(), [0.0; 2]);
     list.ensure(&foam.pos, &foam.radius, &foam.bx)?;
     let s = if SUMS {
@@ -83,12 +76,12 @@ pub fn relax_paper(
     exec: Exec,
     mut on_check: impl FnMut(f64),
 ) -> Result<RelaxReport, BoxTooSmall> {
-    let mut scratch = EulerScratch::default();
+    let mut force = Vec::new();
     let floor = ZERO_ENERGY_PER_BUBBLE * f0 * f0 * foam.len() as f64;
     let mut prev = f64::INFINITY;
     let mut it = 0;
     let converged = loop {
-        let e = overdamped_step::<true>(f0, foam, list, &mut scratch, dt, exec)?.energy;
+        let e = overdamped_step::<true>(f0, foam, list, &mut force, dt, exec)?.energy;
         it += 1;
         on_check(e);
         if e <= floor || (prev - e).abs() < rel * e {
@@ -99,11 +92,11 @@ pub fn relax_paper(
         }
         prev = e;
         for _ in 1..window {
-            overdamped_step::<false>(f0, foam, list, &mut scratch, dt, exec)?;
+            overdamped_step::<false>(f0, foam, list, &mut force, dt, exec)?;
             it += 1;
         }
     };
-    let (res, s) = residual(f0, foam, list, &mut scratch.force)?;
+    let (res, s) = residual(f0, foam, list, &mut force)?;
     Ok(RelaxReport {
         iterations: it,
         converged,

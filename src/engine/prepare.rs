@@ -3,7 +3,7 @@
 
 use super::foam::{Foam, volume_of};
 use super::gather::Exec;
-use super::minimize::{EulerScratch, Fire, RelaxReport, overdamped_step, relax_paper};
+use super::minimize::{Fire, RelaxReport, overdamped_step, relax_paper};
 use super::params::{ModelParams, Relax};
 use super::partition::{BoxTooSmall, NeighbourList};
 use super::space::PeriodicBox;
@@ -65,10 +65,10 @@ pub fn compress(
         rescale(foam, l1);
         return Ok(0);
     }
-    let mut scratch = EulerScratch::default();
+    let mut force = Vec::new();
     for k in 1..=steps {
         rescale(foam, l0 + (l1 - l0) * (k as f64 / steps as f64));
-        overdamped_step::<false>(f0, foam, list, &mut scratch, dt, exec)?;
+        overdamped_step::<false>(f0, foam, list, &mut force, dt, exec)?;
     }
     Ok(steps)
 }

@@ -91,7 +91,11 @@ pub fn runs_rows(dir: &Path) -> Vec<String> {
     let keep: Vec<usize> = (0..b.num_columns())
         .filter(|&i| !PROVENANCE.contains(&b.schema().field(i).name().as_str()))
         .collect();
-    let b = b.project(&keep).unwrap();
+    batch_rows(&b.project(&keep).unwrap())
+}
+
+/// Every row of a table as printable text (exact: floats print their shortest round trip).
+pub fn batch_rows(b: &arrow_array::RecordBatch) -> Vec<String> {
     (0..b.num_rows())
         .map(|r| {
             b.columns()
