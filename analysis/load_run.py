@@ -16,7 +16,7 @@ d = Path(sys.argv[1])
 parts = sorted((d / "timeseries").glob("*.parquet"))
 assert len(parts) == 1, f"{d}: expected one run's time series, found {len(parts)}"
 md = pq.read_metadata(parts[0]).metadata
-assert md[b"wetfoam.schema_version"] == b"3", md
+assert md[b"wetfoam.schema_version"] == b"4", md
 
 ts = pd.read_parquet(d / "timeseries")
 runs = pd.read_parquet(d / "runs.parquet")

@@ -15,7 +15,7 @@ import pyarrow.parquet as pq
 d = Path(sys.argv[1] if len(sys.argv) > 1 else "results/smoke")
 runs_file = d / "runs.parquet"
 meta = pq.read_metadata(runs_file).metadata
-assert meta[b"wetfoam.schema_version"] == b"3", meta
+assert meta[b"wetfoam.schema_version"] == b"4", meta
 
 # polars: lazy scan over the per-replica part files
 ts = pl.scan_parquet(str(d / "timeseries" / "*.parquet"))

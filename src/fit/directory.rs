@@ -2,7 +2,7 @@
 //! fit each replica, summarise each grid point, then fit across grid points.
 
 use super::jamming_summary::{Divergence, beta_collapse, brackets, divergence_rows};
-use super::load::{GridKey, load};
+use super::load::{GridKey, GroupKey, load};
 use super::point::{Group, scaling_rows, summarise_point};
 use super::replica::fit_replica;
 use crate::store::fits::{FitRow, LocalSlope};
@@ -31,37 +31,42 @@ pub fn fit_directory(
     let series = load(dir)?;
     let mut rows = vec![];
     let mut slopes = vec![];
-    let mut groups: BTreeMap<[u64; 4], Group> = BTreeMap::new();
+    // one group per grid point: replicas of two points are never pooled
+    let mut groups: BTreeMap<GroupKey, Group> = BTreeMap::new();
     for s in &series {
-        fit_replica(s, groups.entry(s.key.bits()).or_default(), &mut rows, &mut slopes);
+        fit_replica(s, groups.entry(s.key.group()).or_default(), &mut rows, &mut slopes);
     }
-    let mut classes_by_kappa: BTreeMap<u64, Vec<(f64, &'static str)>> = BTreeMap::new();
-    let mut kappa0 = Divergence::new();
-    for (gi, (bits, g)) in groups.iter().enumerate() {
-        let key = GridKey::from_bits(*bits);
-        let (point_rows, class) = summarise_point(key, g, censoring, seed.wrapping_add(gi as u64));
+    // fits across φ run per family: the points that differ in φ alone, at one κ
+    let mut classes: BTreeMap<(String, u64), Vec<(f64, &'static str)>> = BTreeMap::new();
+    let mut kappa0: BTreeMap<String, Divergence> = BTreeMap::new();
+    for (gi, (gk, g)) in groups.iter().enumerate() {
+        let key = GridKey::from_group(gk);
+        let (point_rows, class) = summarise_point(&key, g, censoring, seed.wrapping_add(gi as u64));
         rows.extend(point_rows);
-        classes_by_kappa
-            .entry(key.kappa.to_bits())
+        let family = key.phi_family();
+        classes
+            .entry((family.clone(), key.kappa.to_bits()))
             .or_default()
             .push((key.phi, class));
         if key.kappa == 0.0 {
-            let e = kappa0.entry(key.phi.to_bits()).or_insert((key.phi, vec![], vec![]));
+            let d = kappa0.entry(family).or_default();
+            let e = d.entry(key.phi.to_bits()).or_insert((key.phi, vec![], vec![]));
             e.1.extend(g.events_of("tau_c"));
             e.2.extend(g.events_of("tau_c_nr"));
         }
     }
     rows.extend(scaling_rows(dir, &series)?);
-    for (kb, classes) in &classes_by_kappa {
-        rows.extend(brackets(f64::from_bits(*kb), classes));
+    for ((family, kb), classes) in &classes {
+        rows.extend(brackets(&GridKey::family(family, f64::from_bits(*kb)), classes));
     }
-    if kappa0.len() >= 4 {
+    for (family, d) in kappa0.iter().filter(|(_, d)| d.len() >= 4) {
         for (suffix, pick) in [("", 1usize), ("_nr", 2usize)] {
-            let samples: Vec<(f64, Vec<_>)> = kappa0
+            let samples: Vec<(f64, Vec<_>)> = d
                 .values()
                 .map(|(p, a, b)| (*p, if pick == 1 { a.clone() } else { b.clone() }))
                 .collect();
-            rows.extend(divergence_rows(&samples, suffix, bootstrap, seed, censoring));
+            let key = GridKey::family(family, 0.0);
+            rows.extend(divergence_rows(&key, &samples, suffix, bootstrap, seed, censoring));
         }
     }
     let mech = dir.join("mechanics");

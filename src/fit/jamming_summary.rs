@@ -11,9 +11,9 @@ use crate::store::fits::FitRow;
 use std::collections::BTreeMap;
 use std::path::Path;
 
-/// Per κ, the highest φ that unjams and the lowest that stays jammed (`classes`: φ and the
-/// jamming class of each grid point with that κ).
-pub(super) fn brackets(kappa: f64, classes: &[(f64, &str)]) -> Vec<FitRow> {
+/// Per family of points (the same κ and every axis but φ: `family`), the highest φ that
+/// unjams and the lowest that stays jammed (`classes`: φ and the jamming class of each).
+pub(super) fn brackets(family: &GridKey, classes: &[(f64, &str)]) -> Vec<FitRow> {
     let low = classes
         .iter()
         .filter(|(_, c)| *c == "unjams")
@@ -29,7 +29,7 @@ pub(super) fn brackets(kappa: f64, classes: &[(f64, &str)]) -> Vec<FitRow> {
         ("phi_c_bracket_low", low, "highest phi that unjams"),
         ("phi_c_bracket_high", high, "lowest phi that stays jammed"),
     ] {
-        let mut r = row(q, GridKey::kappa(kappa), "", v, what);
+        let mut r = row(q, family, "", v, what);
         r.n_replicas = 0;
         if v.is_nan() {
             r.note = "no such grid point".into();
@@ -44,13 +44,14 @@ pub(super) type Divergence = BTreeMap<u64, (f64, Vec<Obs>, Vec<Obs>)>;
 
 /// φ_c and β of the κ = 0 divergence (suffix "" for τ_c, "_nr" for τ_c^nr).
 pub(super) fn divergence_rows(
+    family: &GridKey,
     samples: &[(f64, Vec<Obs>)],
     suffix: &str,
     bootstrap: usize,
     seed: u64,
     censoring: Censoring,
 ) -> Vec<FitRow> {
-    let nan_key = GridKey::kappa(0.0);
+    let nan_key = family;
     let total: u64 = samples.iter().map(|s| s.1.len() as u64).sum();
     let failed = |method: &str, e: String| {
         let mut r = row(&format!("phi_c{suffix}"), nan_key, "", f64::NAN, method);
@@ -119,7 +120,7 @@ pub(super) fn divergence_rows(
 /// The collapse exponent β of τ_r(t*) curves, one per φ (means over replicas).
 pub(super) fn beta_collapse(dir: &Path, mech: &Path, phi_c: Option<f64>, series: &[Series]) -> Result<FitRow, String> {
     let method = "minimise the pairwise log-log dispersion of (t* dphi^beta, tau_r dphi^beta); width where it doubles";
-    let mut r = row("beta_collapse", GridKey::NONE, "", f64::NAN, method);
+    let mut r = row("beta_collapse", &GridKey::none(), "", f64::NAN, method);
     r.n_replicas = 0;
     let Some(phi_c) = phi_c else {
         r.note = "no phi_c: fit the kappa = 0 divergence first or pass --phi-c".into();

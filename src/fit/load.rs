@@ -3,38 +3,68 @@
 use crate::store::dataset::{column_f64, column_str, read_all};
 use std::path::Path;
 
-/// A grid point: the parameters fits group replicas by. A row that is not grouped by one of
-/// them (φ_c per κ, the β collapse over the sweep) has NaN there.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// A grid point: what fits group replicas by. `point` is the manifest's grid point (the
+/// runs table's `point_id`), so that two points differing in any axis (the dynamics, ε_K,
+/// N, …) are never pooled; φ, κ, N and ε_K are carried for the fit rows. A row that is not
+/// grouped by one of them (φ_c per family of points, the β collapse over the sweep) has NaN
+/// there.
+#[derive(Clone, Debug, PartialEq)]
 pub struct GridKey {
+    pub point: String,
     pub phi: f64,
     pub kappa: f64,
     pub n: f64,
     pub eps_k: f64,
 }
 
+/// An ordered map key of a `GridKey`: the point, then the exact bits of the numbers.
+pub type GroupKey = (String, [u64; 4]);
+
 impl GridKey {
     /// No grouping key at all.
-    pub const NONE: GridKey = GridKey {
-        phi: f64::NAN,
-        kappa: f64::NAN,
-        n: f64::NAN,
-        eps_k: f64::NAN,
-    };
-
-    /// Grouped by κ only.
-    pub fn kappa(kappa: f64) -> GridKey {
-        GridKey { kappa, ..GridKey::NONE }
+    pub fn none() -> GridKey {
+        GridKey {
+            point: String::new(),
+            phi: f64::NAN,
+            kappa: f64::NAN,
+            n: f64::NAN,
+            eps_k: f64::NAN,
+        }
     }
 
-    /// The exact bits, as an ordered map key: the values are read back bit for bit.
-    pub fn bits(&self) -> [u64; 4] {
-        [self.phi, self.kappa, self.n, self.eps_k].map(f64::to_bits)
+    /// A family of grid points that differ only in φ (a φ scan), at κ.
+    pub fn family(point: &str, kappa: f64) -> GridKey {
+        GridKey {
+            point: point.into(),
+            kappa,
+            ..GridKey::none()
+        }
     }
 
-    pub fn from_bits(b: [u64; 4]) -> GridKey {
+    /// The map key: the values are read back bit for bit.
+    pub fn group(&self) -> GroupKey {
+        (
+            self.point.clone(),
+            [self.phi, self.kappa, self.n, self.eps_k].map(f64::to_bits),
+        )
+    }
+
+    pub fn from_group((point, b): &GroupKey) -> GridKey {
         let [phi, kappa, n, eps_k] = b.map(f64::from_bits);
-        GridKey { phi, kappa, n, eps_k }
+        GridKey {
+            point: point.clone(),
+            phi,
+            kappa,
+            n,
+            eps_k,
+        }
+    }
+
+    /// The family of this point across φ: its label without the φ axis (`phi=…`), so that
+    /// φ_c and the jamming bracket are fitted per family and never across, say, two
+    /// dynamics modes.
+    pub fn phi_family(&self) -> String {
+        crate::store::tables::phi_family(&self.point)
     }
 }
 
@@ -62,6 +92,11 @@ pub(super) fn load(dir: &Path) -> Result<Vec<Series>, String> {
     let [phi, kappa, n, eps, t_end, n_min, t_final] = cols;
     let (phi, kappa, n, eps, t_end, n_min, t_final) = (phi?, kappa?, n?, eps?, t_end?, n_min?, t_final?);
     let end_reason = column_str(&runs, "end_reason")?;
+    let points = column_str(&runs, "point_id").unwrap_or_else(|_| {
+        (0..ids.len())
+            .map(|k| crate::store::tables::legacy_point_id(kappa[k], n[k], eps[k], phi[k]))
+            .collect()
+    });
     let parts = dir.join("timeseries");
     let mut out = vec![];
     // in a sweep directory a replica is complete while its completion record exists: a row
@@ -86,6 +121,7 @@ pub(super) fn load(dir: &Path) -> Result<Vec<Series>, String> {
         out.push(Series {
             run_id: id.clone(),
             key: GridKey {
+                point: points[k].clone(),
                 phi: phi[k],
                 kappa: kappa[k],
                 n: n[k],

@@ -3,7 +3,7 @@
 
 use super::censoring::Obs;
 use super::directory::Censoring;
-use super::load::{GridKey, Series};
+use super::load::{GridKey, GroupKey, Series};
 use super::rows::{km_summary, row, summarise};
 use super::scaling::{ks_distance, ks_p_value};
 use crate::store::dataset::{column_f64, column_str, read_all};
@@ -48,7 +48,12 @@ const EVENTS: [(&str, &str); 4] = [
 
 /// The summary rows of one grid point, and its jamming class (stays_jammed | unjams |
 /// fluctuates). `seed` seeds the point's bootstrap.
-pub(super) fn summarise_point(key: GridKey, g: &Group, censoring: Censoring, seed: u64) -> (Vec<FitRow>, &'static str) {
+pub(super) fn summarise_point(
+    key: &GridKey,
+    g: &Group,
+    censoring: Censoring,
+    seed: u64,
+) -> (Vec<FitRow>, &'static str) {
     let mut rows = vec![];
     for q in [
         "tau_c",
@@ -100,9 +105,9 @@ pub(super) fn summarise_point(key: GridKey, g: &Group, censoring: Censoring, see
 /// The scaling-state test per grid point: the distance between the pooled distributions of
 /// R/⟨R⟩ at successive distribution times.
 pub(super) fn scaling_rows(dir: &Path, series: &[Series]) -> Result<Vec<FitRow>, String> {
-    let mut by_point: BTreeMap<[u64; 4], Vec<&Series>> = BTreeMap::new();
+    let mut by_point: BTreeMap<GroupKey, Vec<&Series>> = BTreeMap::new();
     for s in series {
-        by_point.entry(s.key.bits()).or_default().push(s);
+        by_point.entry(s.key.group()).or_default().push(s);
     }
     let method = "Kolmogorov-Smirnov distance of R/<R> pooled over replicas between successive distribution times (window_lo, window_hi); gof: asymptotic p-value assuming independent samples";
     let mut rows = vec![];
@@ -129,7 +134,7 @@ pub(super) fn scaling_rows(dir: &Path, series: &[Series]) -> Result<Vec<FitRow>,
         for w in times.windows(2) {
             let ((t1, a), (t2, b)) = (&w[0], &w[1]);
             let d = ks_distance(a, b);
-            let mut r = row("ks_successive", GridKey::from_bits(gk), "", d, method);
+            let mut r = row("ks_successive", &GridKey::from_group(&gk), "", d, method);
             (r.window_lo, r.window_hi, r.gof) = (*t1, *t2, ks_p_value(d, a.len(), b.len()));
             r.n_replicas = reps.len() as u64;
             r.note = format!(

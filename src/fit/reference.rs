@@ -21,6 +21,10 @@ use serde::{Deserialize, Serialize};
 #[serde(deny_unknown_fields)]
 pub struct RefEntry {
     pub quantity: String,
+    /// The grid point (runs.point_id) or family of points the value belongs to; absent in
+    /// references written before points were recorded, which then match on the numbers.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub point: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub phi: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -83,6 +87,14 @@ fn opt(x: f64) -> Option<f64> {
     if x.is_nan() { None } else { Some(x) }
 }
 
+/// The row of `now` that a reference entry stands for: the same quantity, numbers and
+/// point (any point when the reference predates them).
+fn find<'a>(now: &'a Reference, e: &RefEntry) -> Option<&'a RefEntry> {
+    now.quantity
+        .iter()
+        .find(|n| key(n) == key(e) && (e.point.is_none() || n.point == e.point))
+}
+
 fn key(e: &RefEntry) -> (String, [Option<u64>; 5]) {
     (
         e.quantity.clone(),
@@ -97,6 +109,7 @@ pub fn from_rows(rows: &[FitRow], description: &str) -> Reference {
         .filter(|r| r.run_id.is_empty() && r.value.is_finite())
         .map(|r| RefEntry {
             quantity: r.quantity.clone(),
+            point: (!r.point_id.is_empty()).then(|| r.point_id.clone()),
             phi: opt(r.phi),
             kappa: opt(r.kappa),
             n: opt(r.n),
@@ -142,7 +155,7 @@ pub fn check_statistical(reference: &Reference, rows: &[FitRow], k: f64) -> Vec<
         .quantity
         .iter()
         .map(|e| {
-            let found = now.quantity.iter().find(|n| key(n) == key(e));
+            let found = find(&now, e);
             let new = found.map(|n| n.value);
             let z = found.and_then(|n| {
                 let (a, b) = (e.uncertainty()?, n.uncertainty()?);
@@ -168,7 +181,7 @@ pub fn check(reference: &Reference, rows: &[FitRow]) -> Vec<Diff> {
         .quantity
         .iter()
         .map(|e| {
-            let found = now.quantity.iter().find(|n| key(n) == key(e));
+            let found = find(&now, e);
             let new = found.map(|n| n.value);
             let ok = found.is_some_and(|n| (n.value - e.value).abs() <= e.tol && n.estimate == e.estimate);
             Diff {
@@ -247,12 +260,13 @@ mod tests {
 
     fn point(q: &str, value: f64, stderr: f64) -> FitRow {
         let key = crate::fit::load::GridKey {
+            point: "kappa=0.1 phi=0.9".into(),
             phi: 0.9,
             kappa: 0.1,
             n: 800.0,
             eps_k: 1e-4,
         };
-        let mut r = crate::fit::rows::row(q, key, "", value, "");
+        let mut r = crate::fit::rows::row(q, &key, "", value, "");
         (r.stderr, r.n_replicas) = (stderr, 3);
         r
     }

@@ -32,7 +32,7 @@ pub(super) fn fit_replica(s: &Series, g: &mut Group, rows: &mut Vec<FitRow>, slo
         Ok(e) => {
             let method = "OLS of ln y on ln t* over t* >= max(3 tau_c, t_end/10), N >= n_min";
             for (q, f) in [("alpha", e.alpha), ("nu", e.nu)] {
-                let mut r = row(q, s.key, &s.run_id, f.slope, method);
+                let mut r = row(q, &s.key, &s.run_id, f.slope, method);
                 r.stderr = f.se_slope;
                 let h = t95(f.points - 2) * f.se_slope;
                 (r.ci_low, r.ci_high) = (f.slope - h, f.slope + h);
@@ -46,7 +46,7 @@ pub(super) fn fit_replica(s: &Series, g: &mut Group, rows: &mut Vec<FitRow>, slo
             let c = e.alpha.slope + e.nu.slope / 2.0;
             let mut r = row(
                 "alpha_plus_nu_over_d",
-                s.key,
+                &s.key,
                 &s.run_id,
                 c,
                 "alpha + nu/D (0 in a scaling state)",
@@ -57,7 +57,7 @@ pub(super) fn fit_replica(s: &Series, g: &mut Group, rows: &mut Vec<FitRow>, slo
             rows.push(r);
         }
         Err(e) => {
-            let mut r = row("alpha", s.key, &s.run_id, f64::NAN, "OLS of ln <R> on ln t*");
+            let mut r = row("alpha", &s.key, &s.run_id, f64::NAN, "OLS of ln <R> on ln t*");
             r.note = e;
             rows.push(r);
         }
@@ -67,7 +67,7 @@ pub(super) fn fit_replica(s: &Series, g: &mut Group, rows: &mut Vec<FitRow>, slo
     g.event("z_cross", obs_of(zc, s));
     rows.push(row(
         "z_below_fraction",
-        s.key,
+        &s.key,
         &s.run_id,
         below,
         "fraction of the t* span with z < 4",

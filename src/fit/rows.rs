@@ -8,10 +8,11 @@ use crate::store::fits::FitRow;
 use rand::{RngExt, SeedableRng};
 
 /// A row with only its identity, value and method set.
-pub(super) fn row(q: &str, key: GridKey, run_id: &str, value: f64, method: &str) -> FitRow {
+pub(super) fn row(q: &str, key: &GridKey, run_id: &str, value: f64, method: &str) -> FitRow {
     FitRow {
         quantity: q.into(),
         run_id: run_id.into(),
+        point_id: key.point.clone(),
         phi: key.phi,
         kappa: key.kappa,
         n: key.n,
@@ -38,7 +39,7 @@ const KM_BOOTSTRAP: usize = 200;
 /// The Kaplan–Meier median of a grid point's replica event times, with a 95% bootstrap
 /// percentile interval (open above when more than 2.5% of the resampled medians are only
 /// bounds); a lower bound when fewer than half of the replicas saw the event.
-pub(super) fn km_summary(q: &str, key: GridKey, obs: &[Obs], event: &str, seed: u64) -> FitRow {
+pub(super) fn km_summary(q: &str, key: &GridKey, obs: &[Obs], event: &str, seed: u64) -> FitRow {
     let method = format!(
         "Kaplan–Meier median over replicas ({event}; a replica that ended first is a bound at its last t*), 95% bootstrap percentile interval"
     );
@@ -88,7 +89,7 @@ pub(super) fn km_summary(q: &str, key: GridKey, obs: &[Obs], event: &str, seed: 
 }
 
 /// Mean, standard error and 95% t interval of replica values.
-pub(super) fn summarise(q: &str, key: GridKey, vals: &[f64], total: usize, method: &str) -> FitRow {
+pub(super) fn summarise(q: &str, key: &GridKey, vals: &[f64], total: usize, method: &str) -> FitRow {
     let k = vals.len();
     let mut r = row(q, key, "", f64::NAN, method);
     r.n_replicas = k as u64;
@@ -124,7 +125,7 @@ pub(super) fn obs_of(v: Option<f64>, s: &Series) -> Obs {
 
 /// The per-replica row of an event time: its value, or the bound and why.
 pub(super) fn event_row(q: &str, s: &Series, v: Option<f64>, method: &str) -> FitRow {
-    let mut r = row(q, s.key, &s.run_id, v.unwrap_or(s.t_final), method);
+    let mut r = row(q, &s.key, &s.run_id, v.unwrap_or(s.t_final), method);
     if v.is_none() {
         r.estimate = "lower_bound";
         r.censored_by = s.end_reason.clone();

@@ -16,11 +16,54 @@ pub struct Point {
     pub eps_k: f64,
     pub n: f64,
     pub dynamics: String,
+    /// The runs table's `point_id`: every axis of the sweep with its value.
+    pub id: String,
 }
 
 impl Point {
+    /// Every axis of the sweep with its value (so that two curves that differ in any axis
+    /// are told apart); φ and κ for a single run.
     pub fn label(&self) -> String {
-        format!("φ = {} κ = {}", self.phi, self.kappa)
+        self.label_except(None)
+    }
+
+    /// The label of a curve in a figure of one κ: every axis but κ (φ for a single run).
+    pub fn label_within_kappa(&self) -> String {
+        self.label_except(Some("kappa"))
+    }
+
+    fn label_except(&self, skip: Option<&str>) -> String {
+        if self.id.is_empty() || self.id == crate::sweep::expand::SINGLE_POINT {
+            return match skip {
+                Some(_) => format!("φ = {}", self.phi),
+                None => format!("φ = {} κ = {}", self.phi, self.kappa),
+            };
+        }
+        let parts: Vec<String> = self
+            .id
+            .split(' ')
+            .filter(|a| skip.is_none_or(|k| a.split_once('=').is_none_or(|(axis, _)| axis != k)))
+            .map(|a| match a.split_once('=') {
+                Some((k, v)) => format!("{} = {v}", axis_symbol(k)),
+                None => a.to_string(),
+            })
+            .collect();
+        if parts.is_empty() {
+            format!("κ = {}", self.kappa)
+        } else {
+            parts.join(" ")
+        }
+    }
+}
+
+/// How an axis is written in a figure.
+fn axis_symbol(axis: &str) -> &str {
+    match axis {
+        "phi" => "φ",
+        "kappa" => "κ",
+        "eps_k" => "ε_K",
+        "n" => "N",
+        other => other,
     }
 }
 
@@ -68,6 +111,8 @@ pub struct Snapshot {
 pub struct Fit {
     pub quantity: String,
     pub run_id: String,
+    /// The grid point, or for a fit across φ its family (fits.point_id; "" when absent).
+    pub point_id: String,
     pub phi: f64,
     pub kappa: f64,
     pub value: f64,
@@ -158,6 +203,12 @@ pub fn load(dir: &Path) -> Result<Data, String> {
     let (phi, kappa, eps, n, rep, t_final, t_end, wall) = (phi?, kappa?, eps?, n?, rep?, t_final?, t_end?, wall?);
     let [status, error, end, dynamics] = ["status", "error", "end_reason", "dynamics"].map(|c| column_str(&runs, c));
     let (status, error, end, dynamics) = (status?, error?, end?, dynamics?);
+    // runs tables of schema 3 have no point_id: the numbers stand for the point
+    let point_ids = column_str(&runs, "point_id").unwrap_or_else(|_| {
+        (0..ids.len())
+            .map(|k| crate::store::tables::legacy_point_id(kappa[k], n[k], eps[k], phi[k]))
+            .collect()
+    });
     let records = dir.join("runs");
     let mut d = Data::default();
     for (k, id) in ids.iter().enumerate() {
@@ -173,6 +224,7 @@ pub fn load(dir: &Path) -> Result<Data, String> {
                 eps_k: eps[k],
                 n: n[k],
                 dynamics: dynamics[k].clone(),
+                id: point_ids[k].clone(),
             },
             replica: rep[k] as usize,
             status: status[k].clone(),
@@ -279,6 +331,7 @@ pub fn load(dir: &Path) -> Result<Data, String> {
         let b = read_all(&fits).map_err(|e| e.to_string())?;
         let [q, id, est, note] = ["quantity", "run_id", "estimate", "note"].map(|c| column_str(&b, c));
         let (q, id, est, note) = (q?, id?, est?, note?);
+        let point_ids = column_str(&b, "point_id").unwrap_or_else(|_| vec![String::new(); q.len()]);
         let [phi, kappa, v, lo, hi, wlo, whi, nr] = [
             "phi",
             "kappa",
@@ -295,6 +348,7 @@ pub fn load(dir: &Path) -> Result<Data, String> {
             d.fits.push(Fit {
                 quantity: q[i].clone(),
                 run_id: id[i].clone(),
+                point_id: point_ids[i].clone(),
                 phi: phi[i],
                 kappa: kappa[i],
                 value: v[i],
@@ -325,11 +379,18 @@ impl Data {
         out
     }
 
-    /// The per-point fit of `quantity` at (φ, κ), if any.
+    /// The per-point fit of `quantity` of grid point `p`, if any (by (φ, κ) in fits
+    /// written before points were recorded).
     pub fn point_fit(&self, quantity: &str, p: &Point) -> Option<&Fit> {
-        self.fits
-            .iter()
-            .find(|f| f.quantity == quantity && f.run_id.is_empty() && f.phi == p.phi && f.kappa == p.kappa)
+        self.fits.iter().find(|f| {
+            f.quantity == quantity
+                && f.run_id.is_empty()
+                && if f.point_id.is_empty() {
+                    f.phi == p.phi && f.kappa == p.kappa
+                } else {
+                    f.point_id == p.id
+                }
+        })
     }
 
     /// The per-replica fits of `quantity` of these replicas.
@@ -339,10 +400,27 @@ impl Data {
             .filter(move |f| f.quantity == quantity && ids.iter().any(|r| r.run_id == f.run_id))
     }
 
-    /// A sweep-level fit (no φ), e.g. `phi_c` at κ.
-    pub fn sweep_fit(&self, quantity: &str, kappa: f64) -> Option<&Fit> {
-        self.fits
-            .iter()
-            .find(|f| f.quantity == quantity && f.run_id.is_empty() && f.kappa == kappa && f.value.is_finite())
+    /// A fit across φ (no φ), e.g. `phi_c`, of the family of points `family` at κ.
+    pub fn sweep_fit(&self, quantity: &str, family: &str, kappa: f64) -> Option<&Fit> {
+        self.fits.iter().find(|f| {
+            f.quantity == quantity
+                && f.run_id.is_empty()
+                && f.point_id == family
+                && f.kappa == kappa
+                && f.value.is_finite()
+        })
+    }
+
+    /// The families of points across φ (`phi_family` of their point_id) with their κ, in
+    /// order.
+    pub fn phi_families(&self) -> Vec<(String, f64)> {
+        let mut out: Vec<(String, f64)> = vec![];
+        for (p, _) in self.points() {
+            let f = (crate::store::tables::phi_family(&p.id), p.kappa);
+            if !out.contains(&f) {
+                out.push(f);
+            }
+        }
+        out
     }
 }

@@ -6,6 +6,7 @@
 
 use super::data::{Data, Point, Replica};
 use super::plot::{self, Axis, Chart, Kind, Series, color};
+use crate::store::tables::phi_family;
 use serde_json::json;
 use std::collections::BTreeMap;
 
@@ -175,7 +176,7 @@ fn growth(d: &Data, which: &str) -> Vec<Outcome> {
         let mut series = vec![];
         let mut notes = vec![];
         for (i, p, reps, pts) in mean_curves(d, k, value) {
-            series.extend(curve(format!("φ = {}", p.phi), i, &pts));
+            series.extend(curve(p.label_within_kappa(), i, &pts));
             let xy: Vec<(f64, f64)> = pts.iter().map(|p| (p.0, p.1)).collect();
             if let (Some(f), Some((lo, hi))) = (d.point_fit(quantity, &p), window(d, quantity, &reps))
                 && let Some(line) = power_line(f.value, lo, hi, &xy)
@@ -183,7 +184,7 @@ fn growth(d: &Data, which: &str) -> Vec<Outcome> {
                 let sym = if quantity == "alpha" { "α" } else { "ν" };
                 series.push(Series::new(
                     Kind::Fit,
-                    Some(format!("{sym} = {:.3} (φ = {})", f.value, p.phi)),
+                    Some(format!("{sym} = {:.3} ({})", f.value, p.label_within_kappa())),
                     color(i),
                     line,
                 ));
@@ -249,7 +250,7 @@ fn local_slopes(d: &Data) -> Vec<Outcome> {
                 .into_iter()
                 .map(|(t, v)| (f64::from_bits(t), v.iter().sum::<f64>() / v.len() as f64))
                 .collect();
-            series.push(Series::new(Kind::Line, Some(format!("φ = {}", p.phi)), color(i), pts));
+            series.push(Series::new(Kind::Line, Some(p.label_within_kappa()), color(i), pts));
         }
         out.push(drawn(
             format!("slopes-kappa{ki}"),
@@ -448,14 +449,19 @@ fn against_phi(d: &Data, quantities: &[(&str, &str)], title: &str, ylabel: &str,
 
 fn divergence(d: &Data) -> Vec<Outcome> {
     let mut out = vec![];
-    for (ki, k) in kappas(d).into_iter().enumerate() {
+    for (ki, (family, k)) in d.phi_families().into_iter().enumerate() {
+        let of = if family.is_empty() || family == format!("kappa={k}") {
+            format!("κ = {k}")
+        } else {
+            family.clone()
+        };
         let (Some(pc), Some(beta), Some(amp)) = (
-            d.sweep_fit("phi_c", k),
-            d.sweep_fit("beta", k),
-            d.sweep_fit("tau_c_amplitude", k),
+            d.sweep_fit("phi_c", &family, k),
+            d.sweep_fit("beta", &family, k),
+            d.sweep_fit("tau_c_amplitude", &family, k),
         ) else {
             out.push(Outcome::Omitted {
-                title: format!("τ_c against φ − φ_c, κ = {k}"),
+                title: format!("τ_c against φ − φ_c, {of}"),
                 why: "no divergence fit in fits.parquet (it needs several φ above the jamming bracket at κ = 0)".into(),
             });
             continue;
@@ -467,6 +473,7 @@ fn divergence(d: &Data) -> Vec<Outcome> {
                 .fits
                 .iter()
                 .filter(|f| f.quantity == q && f.run_id.is_empty() && f.kappa == k && f.phi > pc.value)
+                .filter(|f| f.point_id.is_empty() || phi_family(&f.point_id) == family)
                 .filter(|f| f.value.is_finite())
                 .collect();
             let (vals, bounds): (Vec<_>, Vec<_>) = rows.into_iter().partition(|f| f.estimate != "lower_bound");
@@ -501,7 +508,7 @@ fn divergence(d: &Data) -> Vec<Outcome> {
         out.push(drawn(
             format!("divergence-kappa{ki}"),
             Chart {
-                title: format!("τ_c against φ − φ_c, κ = {k}"),
+                title: format!("τ_c against φ − φ_c, {of}"),
                 x: Axis::log("φ − φ_c"),
                 y: Axis::log("τ_c (t*)"),
                 series,
@@ -521,7 +528,7 @@ fn coordination(d: &Data) -> Vec<Outcome> {
     for (ki, k) in kappas(d).into_iter().enumerate() {
         let mut series = vec![];
         for (i, p, _, pts) in mean_curves(d, k, |s, i| s.z[i] - 4.0) {
-            series.extend(curve(format!("φ = {}", p.phi), i, &pts));
+            series.extend(curve(p.label_within_kappa(), i, &pts));
         }
         out.push(drawn(
             format!("z-kappa{ki}"),
@@ -544,7 +551,7 @@ fn channels(d: &Data) -> Vec<Outcome> {
     for (ki, k) in kappas(d).into_iter().enumerate().filter(|(_, k)| *k > 0.0) {
         let mut series = vec![];
         for (i, p, _, pts) in mean_curves(d, k, |s, i| s.continuous[i] / s.film[i]) {
-            series.extend(curve(format!("φ = {}", p.phi), i, &pts));
+            series.extend(curve(p.label_within_kappa(), i, &pts));
         }
         out.push(drawn(
             format!("channels-kappa{ki}"),
@@ -827,8 +834,13 @@ pub fn all(d: &Data) -> Vec<Outcome> {
 
 /// A grid point's parameters in full, for the summary's list of points.
 pub fn describe(p: &Point) -> String {
-    format!(
+    let all = format!(
         "φ = {}, κ = {}, N = {}, ε_K = {}, {}",
         p.phi, p.kappa, p.n, p.eps_k, p.dynamics
-    )
+    );
+    if p.id.is_empty() {
+        all
+    } else {
+        format!("{} ({all})", p.id)
+    }
 }

@@ -9,6 +9,8 @@ use super::table::Table;
 pub struct FitRow {
     pub quantity: String,
     pub run_id: String,
+    /// The grid point (runs.point_id); for a fit across φ the family's label without φ.
+    pub point_id: String,
     pub phi: f64,
     pub kappa: f64,
     pub n: f64,
@@ -84,6 +86,12 @@ pub fn fits(rows: &[FitRow]) -> Table {
         rows.iter().map(|r| r.quantity.as_str()),
     )
     .str_or_null("run_id", "", "replica, or null for a grid-point summary", rows.iter().map(|r| r.run_id.as_str()))
+    .str_or_null(
+        "point_id",
+        "",
+        "the grid point (runs.point_id); for a fit across phi (phi_c, beta, the bracket) the family of points it spans, the label without phi; null for a fit over the whole sweep",
+        rows.iter().map(|r| r.point_id.as_str()),
+    )
     .f64_or_null("phi", "", "target gas fraction (null when not a grouping key)", rows.iter().map(|r| r.phi))
     .f64_or_null("kappa", "", "κ (null when not a grouping key)", rows.iter().map(|r| r.kappa))
     .f64_or_null("n", "", "initial bubble count (null when not a grouping key)", rows.iter().map(|r| r.n))

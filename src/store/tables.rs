@@ -7,7 +7,7 @@ use crate::engine::params::ModelParams;
 use crate::engine::run::RunOutput;
 use crate::mechanics::response::Response;
 
-pub const SCHEMA_VERSION: &str = "3";
+pub const SCHEMA_VERSION: &str = "4";
 
 /// What identifies a replica and how it went, beside its output.
 pub struct RunInfo<'a> {
@@ -18,6 +18,8 @@ pub struct RunInfo<'a> {
     pub sweep: &'a str,
     /// Replica index within its grid point.
     pub replica: usize,
+    /// The grid point's label (`sweep::Replica::point_label`): fits group replicas by it.
+    pub point: &'a str,
     /// BLAKE3 of the manifest text ("" for a single run).
     pub manifest_hash: &'a str,
     /// Where and when it ran.
@@ -564,6 +566,20 @@ impl Table {
     }
 }
 
+/// The family of a grid point across φ: its `point_id` without the φ axis, e.g.
+/// `dynamics=quasistatic kappa=0 phi=0.9` → `dynamics=quasistatic kappa=0`. Fits across φ
+/// (φ_c, the jamming bracket) run per family, so two families are never pooled.
+pub fn phi_family(point_id: &str) -> String {
+    let rest: Vec<&str> = point_id.split(' ').filter(|a| !a.starts_with("phi=")).collect();
+    rest.join(" ")
+}
+
+/// The grid point of a runs table written before it recorded `point_id` (schema 3): the
+/// numbers replicas were grouped by then.
+pub fn legacy_point_id(kappa: f64, n: f64, eps_k: f64, phi: f64) -> String {
+    format!("kappa={kappa} n={n} eps_k={eps_k} phi={phi}")
+}
+
 /// One row per replica: parameters, provenance and outcome.
 pub fn runs(rows: &[(RunInfo<'_>, &RunOutput)]) -> Table {
     let first = |o: &RunOutput, f: fn(&crate::engine::observe::Sample) -> f64| o.samples.first().map_or(f64::NAN, f);
@@ -580,6 +596,12 @@ pub fn runs(rows: &[(RunInfo<'_>, &RunOutput)]) -> Table {
         "",
         "sweep name (null for a single run)",
         rows.iter().map(|(i, _)| i.sweep),
+    )
+    .str(
+        "point_id",
+        "",
+        "the grid point: its axes as axis=value in axis order, space-separated ('(single point)' for a single run or a sweep without axes); replicas of one point share it, and fits never pool two points",
+        rows.iter().map(|(i, _)| i.point),
     )
     .count(
         "replica",

@@ -172,8 +172,10 @@ fn run_one(cx: &Shared<'_>, r: &Replica, progress: &dyn Fn(f64)) -> Result<Turn,
         Ended::Suspended { t_star } => return Ok(Turn::Suspended(t_star)),
     };
     let provenance = tables::Provenance::here(turn_started);
+    let point = r.point_label();
     let info = tables::RunInfo {
         run_id: &r.run_id,
+        point: &point,
         params: &r.params,
         wall_seconds: seconds,
         sweep: &m.name,

@@ -23,6 +23,9 @@ fn quasistatic_cost_ratio(n: usize) -> f64 {
 use serde::Deserialize;
 use toml::Value;
 
+/// The label of the one grid point of a sweep without axes, or of a single `wetfoam run`.
+pub const SINGLE_POINT: &str = "(single point)";
+
 /// One replica to run.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Replica {
@@ -39,7 +42,7 @@ impl Replica {
     pub fn point_label(&self) -> String {
         let parts: Vec<String> = self.point.iter().map(|(k, v)| format!("{k}={v}")).collect();
         if parts.is_empty() {
-            "(single point)".into()
+            SINGLE_POINT.into()
         } else {
             parts.join(" ")
         }
