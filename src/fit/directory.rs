@@ -1,6 +1,7 @@
 //! `fit_directory`: every fit of a results directory, in four steps — load the tables,
 //! fit each replica, summarise each grid point, then fit across grid points.
 
+use super::arrest::{Tally, boundary_row, fraction_row};
 use super::jamming_summary::{Divergence, beta_collapse, brackets, divergence_rows};
 use super::load::{GridKey, GroupKey, load};
 use super::point::{Group, scaling_rows, summarise_point};
@@ -55,6 +56,7 @@ pub fn fit_directory(
             e.2.extend(g.events_of("tau_c_nr"));
         }
     }
+    rows.extend(arrest_rows(&series));
     rows.extend(scaling_rows(dir, &series)?);
     for ((family, kb), classes) in &classes {
         rows.extend(brackets(&GridKey::family(family, f64::from_bits(*kb)), classes));
@@ -78,4 +80,30 @@ pub fn fit_directory(
         rows.push(beta_collapse(dir, &mech, phi_c.or(fitted), &series)?);
     }
     Ok((rows, slopes))
+}
+
+/// Arrest (quasistatic replicas only): the fraction per grid point, and the boundary per
+/// family of points across φ.
+fn arrest_rows(series: &[super::load::Series]) -> Vec<FitRow> {
+    let mut points: BTreeMap<GroupKey, Tally> = BTreeMap::new();
+    for s in series.iter().filter(|s| s.quasistatic) {
+        let t = points.entry(s.key.group()).or_default();
+        t.total += 1;
+        t.arrested += usize::from(s.end_reason == "arrested");
+    }
+    let mut rows = vec![];
+    let mut families: BTreeMap<(String, u64), Vec<(f64, Tally)>> = BTreeMap::new();
+    for (gk, t) in &points {
+        let key = GridKey::from_group(gk);
+        rows.push(fraction_row(&key, *t));
+        families
+            .entry((key.phi_family(), key.kappa.to_bits()))
+            .or_default()
+            .push((key.phi, *t));
+    }
+    for ((family, kb), mut pts) in families {
+        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        rows.push(boundary_row(&GridKey::family(&family, f64::from_bits(kb)), &pts));
+    }
+    rows
 }

@@ -76,6 +76,8 @@ pub(super) struct Series {
     /// The replica's last t* and why it ended.
     pub t_final: f64,
     pub end_reason: String,
+    /// Whether the replica ran in the quasistatic mode, the one that can arrest.
+    pub quasistatic: bool,
     pub t: Vec<f64>,
     pub r: Vec<f64>,
     pub r_nr: Vec<f64>,
@@ -92,6 +94,7 @@ pub(super) fn load(dir: &Path) -> Result<Vec<Series>, String> {
     let [phi, kappa, n, eps, t_end, n_min, t_final] = cols;
     let (phi, kappa, n, eps, t_end, n_min, t_final) = (phi?, kappa?, n?, eps?, t_end?, n_min?, t_final?);
     let end_reason = column_str(&runs, "end_reason")?;
+    let dynamics = column_str(&runs, "dynamics")?;
     let points = column_str(&runs, "point_id").unwrap_or_else(|_| {
         (0..ids.len())
             .map(|k| crate::store::tables::legacy_point_id(kappa[k], n[k], eps[k], phi[k]))
@@ -131,6 +134,7 @@ pub(super) fn load(dir: &Path) -> Result<Vec<Series>, String> {
             n_min: n_min[k],
             t_final: t_final[k],
             end_reason: end_reason[k].clone(),
+            quasistatic: dynamics[k] == "quasistatic",
             t: pick("t_star")?,
             r: pick("mean_r")?,
             r_nr: pick("mean_r_nr")?,

@@ -13,12 +13,15 @@
 //! | `phi_c_bracket_low/high` | per κ | highest φ that unjams, lowest that stays jammed |
 //! | `phi_c`, `beta` (`_nr`) | κ = 0   | τ_c = A(φ−φ_c)^(−β), censored maximum likelihood profiled over φ_c, profile-likelihood intervals, seeded bootstrap, leave-one-φ-out (`jamming`) |
 //! | `tau_c_amplitude` (`_nr`) | κ = 0 | the prefactor A of that fit (for drawing the fitted curve; no interval) |
+//! | `arrest_fraction`   | grid point (quasistatic) | fraction of replicas that arrested, Clopper–Pearson interval (`arrest`) |
+//! | `arrest_boundary`   | family across φ (quasistatic) | φ_a where that fraction falls through ½: logistic maximum likelihood, profile-likelihood interval (`arrest`) |
 //! | `ks_successive`     | grid point, pair of distribution times | Kolmogorov–Smirnov distance of the pooled R/⟨R⟩ at two successive times (`window_lo`, `window_hi`), asymptotic p-value in `gof` (`scaling`) |
 //!
 //! `Censoring::Ignore` (`wetfoam fit --censoring ignore`) restores the earlier rules for the
 //! event times (replicas without the event dropped, means, least squares) for comparison.
 //! | `beta_collapse`     | sweep      | β collapsing τ_r(t*) curves of the mechanics tables (`collapse`) |
 
+pub mod arrest;
 pub mod censoring;
 pub mod coarsening;
 pub mod collapse;

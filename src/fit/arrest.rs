@@ -1,0 +1,263 @@
+//! Arrest of coarsening (docs/jamming.md): per grid point the fraction of replicas whose gas
+//! exchange stopped (`end_reason = arrested`, the quasistatic mode at κ = 0), and per family
+//! of points across φ the boundary φ_a where that fraction falls through one half.
+//!
+//! The fraction's interval is Clopper–Pearson's (exact, inside [0, 1]). The boundary is the
+//! maximum-likelihood φ_a of a logistic law p(φ) = 1 / (1 + exp((φ − φ_a)/w)) over the
+//! replicas (binomial), with w > 0 profiled out; its interval is the profile-likelihood
+//! region 2 (ℓ_max − ℓ(φ_a)) ≤ 3.84. When the replicas separate completely (every one
+//! below some φ arrests, none above) the likelihood is flat across the gap between the
+//! two grid points and the interval is that gap (widened by where the profile stays
+//! within 3.84), so it claims no more than the grid resolves.
+
+use super::load::GridKey;
+use super::rows::row;
+use crate::store::fits::FitRow;
+use statrs::distribution::{Beta, ContinuousCDF};
+
+/// χ²₁ 95% quantile: the profile-likelihood interval's height.
+const CHI2_95: f64 = 3.841_458_820_694_124;
+
+/// Replicas of one grid point: how many arrested, of how many.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Tally {
+    pub arrested: usize,
+    pub total: usize,
+}
+
+/// The exact (Clopper–Pearson) 95% interval of a binomial fraction.
+pub fn clopper_pearson(k: usize, n: usize) -> (f64, f64) {
+    if n == 0 {
+        return (f64::NAN, f64::NAN);
+    }
+    let (k, nf) = (k as f64, n as f64);
+    let lo = if k == 0.0 {
+        0.0
+    } else {
+        Beta::new(k, nf - k + 1.0).map_or(f64::NAN, |b| b.inverse_cdf(0.025))
+    };
+    let hi = if k == nf {
+        1.0
+    } else {
+        Beta::new(k + 1.0, nf - k).map_or(f64::NAN, |b| b.inverse_cdf(0.975))
+    };
+    (lo, hi)
+}
+
+/// The per-point row.
+pub(super) fn fraction_row(key: &GridKey, t: Tally) -> FitRow {
+    let mut r = row(
+        "arrest_fraction",
+        key,
+        "",
+        t.arrested as f64 / t.total as f64,
+        "fraction of replicas with end_reason arrested (gas exchange stopped); Clopper-Pearson 95% interval",
+    );
+    (r.ci_low, r.ci_high) = clopper_pearson(t.arrested, t.total);
+    r.n_replicas = t.total as u64;
+    r.note = format!("{} of {} arrested", t.arrested, t.total);
+    r
+}
+
+/// Binomial log-likelihood of the logistic law at (φ_a, w).
+fn log_likelihood(points: &[(f64, Tally)], phi_a: f64, w: f64) -> f64 {
+    points
+        .iter()
+        .map(|(phi, t)| {
+            let x = (phi - phi_a) / w;
+            // ln p = −ln(1 + e^x), ln(1 − p) = x − ln(1 + e^x), written without overflow
+            let softplus = if x > 0.0 {
+                x + (-x).exp().ln_1p()
+            } else {
+                x.exp().ln_1p()
+            };
+            let (k, n) = (t.arrested as f64, t.total as f64);
+            -k * softplus + (n - k) * (x - softplus)
+        })
+        .sum()
+}
+
+/// ℓ at φ_a, maximised over w > 0 (golden section in ln w over 1e-6 … 1).
+fn profile(points: &[(f64, Tally)], phi_a: f64) -> f64 {
+    let f = |lw: f64| log_likelihood(points, phi_a, lw.exp());
+    let (mut a, mut b) = ((1e-6f64).ln(), 0.0f64);
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    let (mut c, mut d) = (b - g * (b - a), a + g * (b - a));
+    let (mut fc, mut fd) = (f(c), f(d));
+    for _ in 0..80 {
+        if fc > fd {
+            b = d;
+            (d, fd) = (c, fc);
+            c = b - g * (b - a);
+            fc = f(c);
+        } else {
+            a = c;
+            (c, fc) = (d, fd);
+            d = a + g * (b - a);
+            fd = f(d);
+        }
+    }
+    // the ends too: a step (w → 0) is the maximum when the replicas separate
+    [fc, fd, f((1e-6f64).ln()), f(0.0)]
+        .into_iter()
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// Where the fraction falls through one half, or why there is no such φ.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Boundary {
+    Fitted {
+        phi_a: f64,
+        ci: (f64, f64),
+        /// The interval reaches the end of the profile's range (open there).
+        open_low: bool,
+        open_high: bool,
+    },
+    /// Every replica arrested, or none did: the boundary lies beyond the scan.
+    Beyond(&'static str),
+}
+
+/// Profile resolution in φ.
+const PROFILE_STEP: f64 = 1e-4;
+
+/// The logistic boundary of `points` (φ, tally), φ ascending.
+pub fn boundary(points: &[(f64, Tally)]) -> Boundary {
+    let k: usize = points.iter().map(|p| p.1.arrested).sum();
+    let n: usize = points.iter().map(|p| p.1.total).sum();
+    if k == 0 {
+        return Boundary::Beyond("no replica arrested: the boundary lies below the smallest phi");
+    }
+    if k == n {
+        return Boundary::Beyond("every replica arrested: the boundary lies above the largest phi");
+    }
+    let lo = points.first().map_or(0.0, |p| p.0) - 0.02;
+    let hi = points.last().map_or(0.0, |p| p.0) + 0.02;
+    let steps = ((hi - lo) / PROFILE_STEP).ceil() as usize;
+    let grid: Vec<(f64, f64)> = (0..=steps)
+        .map(|i| {
+            let phi = lo + i as f64 * PROFILE_STEP;
+            (phi, profile(points, phi))
+        })
+        .collect();
+    let best = grid.iter().map(|g| g.1).fold(f64::NEG_INFINITY, f64::max);
+    // the maximum (the middle of a flat top, as under complete separation)
+    let top: Vec<f64> = grid.iter().filter(|g| best - g.1 <= 1e-9).map(|g| g.0).collect();
+    let phi_a = 0.5 * (top[0] + top[top.len() - 1]);
+    let inside: Vec<f64> = grid
+        .iter()
+        .filter(|g| 2.0 * (best - g.1) <= CHI2_95)
+        .map(|g| g.0)
+        .collect();
+    let (a, b) = (inside[0], inside[inside.len() - 1]);
+    Boundary::Fitted {
+        phi_a,
+        ci: (a, b),
+        open_low: a <= lo,
+        open_high: b >= hi,
+    }
+}
+
+/// The family's boundary row (`family`: the family's key, κ set).
+pub(super) fn boundary_row(family: &GridKey, points: &[(f64, Tally)]) -> FitRow {
+    let method = "phi where the arrest fraction falls through 1/2: logistic law 1/(1+exp((phi-phi_a)/w)), binomial maximum likelihood with w profiled out, 95% profile-likelihood interval";
+    let total: usize = points.iter().map(|p| p.1.total).sum();
+    let mut r = row("arrest_boundary", family, "", f64::NAN, method);
+    r.n_replicas = total as u64;
+    match boundary(points) {
+        Boundary::Beyond(why) => r.note = why.into(),
+        Boundary::Fitted {
+            phi_a,
+            ci,
+            open_low,
+            open_high,
+        } => {
+            r.value = phi_a;
+            (r.ci_low, r.ci_high) = ci;
+            let mut notes = vec![format!("{} gas fractions, {total} replicas", points.len())];
+            if open_low || open_high {
+                notes.push("the interval reaches the edge of the profiled range: open there".into());
+            }
+            r.note = notes.join("; ");
+        }
+    }
+    r
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn t(arrested: usize, total: usize) -> Tally {
+        Tally { arrested, total }
+    }
+
+    #[test]
+    fn clopper_pearson_matches_the_closed_forms() {
+        // k = 0: upper end 1 − 0.025^(1/n); k = n: lower end 0.025^(1/n)
+        for n in [1usize, 4, 10] {
+            let (lo, hi) = clopper_pearson(0, n);
+            assert_eq!(lo, 0.0);
+            assert!(
+                (hi - (1.0 - 0.025f64.powf(1.0 / n as f64))).abs() < 1e-9,
+                "n = {n}: {hi}"
+            );
+            let (lo, hi) = clopper_pearson(n, n);
+            assert_eq!(hi, 1.0);
+            assert!((lo - 0.025f64.powf(1.0 / n as f64)).abs() < 1e-9, "n = {n}: {lo}");
+        }
+        // a tabulated value: k = 2 of n = 4 gives [0.0676, 0.9324]
+        let (lo, hi) = clopper_pearson(2, 4);
+        assert!((lo - 0.0676).abs() < 1e-4 && (hi - 0.9324).abs() < 1e-4, "{lo} {hi}");
+    }
+
+    #[test]
+    fn the_boundary_of_a_known_logistic_law_is_recovered_and_covered() {
+        use rand::{RngExt, SeedableRng};
+        let (phi_a, w) = (0.915, 0.006);
+        let phis: Vec<f64> = (0..9).map(|i| 0.88 + 0.01 * i as f64).collect();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+        let (mut covered, trials) = (0, 100);
+        for _ in 0..trials {
+            let points: Vec<(f64, Tally)> = phis
+                .iter()
+                .map(|&phi| {
+                    let p = 1.0 / (1.0 + ((phi - phi_a) / w).exp());
+                    let k = (0..12).filter(|_| rng.random::<f64>() < p).count();
+                    (phi, t(k, 12))
+                })
+                .collect();
+            if let Boundary::Fitted { ci, .. } = boundary(&points)
+                && ci.0 <= phi_a
+                && phi_a <= ci.1
+            {
+                covered += 1;
+            }
+        }
+        // a 95% interval, grid-limited: at least 88 of 100
+        assert!(covered >= 88, "covered {covered}/{trials}");
+    }
+
+    #[test]
+    fn complete_separation_gives_the_gap_between_the_grid_points() {
+        let points = [(0.90, t(4, 4)), (0.91, t(4, 4)), (0.92, t(0, 4)), (0.93, t(0, 4))];
+        let Boundary::Fitted { phi_a, ci, .. } = boundary(&points) else {
+            panic!("no fit")
+        };
+        assert!((phi_a - 0.915).abs() < 2e-4, "{phi_a}");
+        // the interval holds the whole gap and claims nothing beyond the next grid points
+        assert!(ci.0 <= 0.9101 && ci.1 >= 0.9199, "{ci:?}");
+        assert!(ci.0 > 0.90 && ci.1 < 0.93, "{ci:?}");
+    }
+
+    #[test]
+    fn all_or_none_arrested_has_no_boundary() {
+        assert!(matches!(
+            boundary(&[(0.9, t(3, 3)), (0.91, t(2, 2))]),
+            Boundary::Beyond(_)
+        ));
+        assert!(matches!(
+            boundary(&[(0.9, t(0, 3)), (0.91, t(0, 2))]),
+            Boundary::Beyond(_)
+        ));
+    }
+}
