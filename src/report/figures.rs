@@ -398,20 +398,34 @@ fn distributions(d: &Data) -> Vec<Outcome> {
 /// Per-point fits against φ, one series per κ and quantity (`quantities`: name and legend
 /// suffix): values with their 95% interval, lower bounds as triangles.
 fn against_phi(d: &Data, quantities: &[(&str, &str)], title: &str, ylabel: &str, log_y: bool) -> Outcome {
+    drawn(
+        format!("{}-phi", quantities[0].0),
+        against_phi_chart(d, quantities, title, ylabel, log_y),
+        "Per grid point, from fits.parquet: dots with their 95% interval; triangles are lower bounds (replicas ended before the event).".into(),
+    )
+}
+
+/// Per family of points across φ (one curve each), the grid-point rows of `quantities`.
+fn against_phi_chart(d: &Data, quantities: &[(&str, &str)], title: &str, ylabel: &str, log_y: bool) -> Chart {
     let mut series = vec![];
-    for (i, k) in kappas(d).into_iter().enumerate() {
+    let families = d.phi_families();
+    for (i, (family, k)) in families.iter().enumerate() {
         for (qi, (quantity, suffix)) in quantities.iter().enumerate() {
             let rows: Vec<_> = d
                 .fits
                 .iter()
-                .filter(|f| f.quantity == *quantity && f.run_id.is_empty() && f.kappa == k && f.phi.is_finite())
+                .filter(|f| f.quantity == *quantity && f.run_id.is_empty() && f.kappa == *k && f.phi.is_finite())
+                .filter(|f| f.point_id.is_empty() || phi_family(&f.point_id) == *family)
                 .filter(|f| f.value.is_finite())
                 .collect();
+            if rows.is_empty() {
+                continue;
+            }
             let (vals, bounds): (Vec<_>, Vec<_>) = rows.into_iter().partition(|f| f.estimate != "lower_bound");
-            let c = color(i + qi * kappas(d).len());
+            let c = color(i + qi * families.len());
             let mut s = Series::new(
                 Kind::ErrorBars,
-                Some(format!("κ = {k}{suffix}")),
+                Some(format!("{}{suffix}", family_label(family, *k))),
                 c,
                 vals.iter().map(|f| (f.phi, f.value)).collect(),
             );
@@ -434,17 +448,59 @@ fn against_phi(d: &Data, quantities: &[(&str, &str)], title: &str, ylabel: &str,
             }
         }
     }
-    drawn(
-        format!("{}-phi", quantities[0].0),
-        Chart {
-            title: title.into(),
-            x: Axis::lin("gas fraction φ"),
-            y: if log_y { Axis::log(ylabel) } else { Axis::lin(ylabel) },
-            series,
-            hlines: vec![],
-        },
-        "Per grid point, from fits.parquet: dots with their 95% interval; triangles are lower bounds (replicas ended before the event).".into(),
-    )
+    Chart {
+        title: title.into(),
+        x: Axis::lin("gas fraction φ"),
+        y: if log_y { Axis::log(ylabel) } else { Axis::lin(ylabel) },
+        series,
+        hlines: vec![],
+    }
+}
+
+/// A family of points across φ as a legend names it: its axes, or κ alone.
+fn family_label(family: &str, kappa: f64) -> String {
+    if family.is_empty() || family == format!("kappa={kappa}") || family == crate::sweep::expand::SINGLE_POINT {
+        return format!("κ = {kappa}");
+    }
+    let p = Point {
+        phi: f64::NAN,
+        kappa,
+        eps_k: f64::NAN,
+        n: f64::NAN,
+        dynamics: String::new(),
+        id: family.into(),
+    };
+    p.label()
+}
+
+/// The fraction of replicas that arrested against φ, one curve per family (e.g. per N), with
+/// each family's boundary in the caption; only for directories with quasistatic replicas.
+fn arrest(d: &Data) -> Option<Outcome> {
+    if !d.fits.iter().any(|f| f.quantity == "arrest_fraction") {
+        return None;
+    }
+    let mut caption = vec![
+        "Per grid point, from fits.parquet: the fraction of replicas whose gas exchange stopped (arrested), with its Clopper–Pearson 95% interval.".to_string(),
+    ];
+    for f in d.fits.iter().filter(|f| f.quantity == "arrest_boundary") {
+        let who = family_label(&f.point_id, f.kappa);
+        caption.push(if f.value.is_finite() {
+            format!(
+                "{who}: the fraction falls through ½ at φ_a = {:.4} [{:.4}, {:.4}] (logistic fit, 95% profile-likelihood interval).",
+                f.value, f.ci_low, f.ci_high
+            )
+        } else {
+            format!("{who}: no boundary ({}).", f.note)
+        });
+    }
+    let chart = against_phi_chart(
+        d,
+        &[("arrest_fraction", "")],
+        "fraction of replicas that arrest against φ",
+        "arrested fraction",
+        false,
+    );
+    Some(drawn("arrest-phi".into(), chart, caption.join(" ")))
 }
 
 fn divergence(d: &Data) -> Vec<Outcome> {
@@ -817,6 +873,7 @@ pub fn all(d: &Data) -> Vec<Outcome> {
             true,
         ));
         out.extend(divergence(d));
+        out.extend(arrest(d));
     } else {
         out.push(Outcome::Omitted {
             title: "fits against φ".into(),
