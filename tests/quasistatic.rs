@@ -6,9 +6,9 @@
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use wetfoam::engine::foam::Foam;
-use wetfoam::engine::minimize::Fire;
+use wetfoam::engine::minimize::{Fire, Lbfgs};
 use wetfoam::engine::observe::Schedule;
-use wetfoam::engine::params::{DynamicsMode, ModelParams};
+use wetfoam::engine::params::{Balance, DynamicsMode, ModelParams};
 use wetfoam::engine::partition::NeighbourList;
 use wetfoam::engine::prepare::{prepare, triangular_lattice};
 use wetfoam::engine::quasistatic::{Quasistatic, gas_rates};
@@ -68,8 +68,15 @@ fn eps_k_plays_no_role() {
 
 #[test]
 fn gas_is_conserved_and_every_state_is_balanced() {
+    for balance in [Balance::Fire, Balance::Lbfgs] {
+        conserved_and_balanced(balance);
+    }
+}
+
+fn conserved_and_balanced(balance: Balance) {
     let p = ModelParams {
         t_end: 4.0,
+        balance,
         ..params(0.9, 0.1)
     };
     let out = run(&p, &schedule(), &mut |_| {});
@@ -96,6 +103,68 @@ fn gas_is_conserved_and_every_state_is_balanced() {
         );
     }
     assert!(out.steps.relax_iterations > 0);
+}
+
+/// Two relaxations, FIRE and L-BFGS, from the same disordered, overlapping start reach the
+/// same balanced packing (both keep the centre of mass: the forces sum to zero).
+#[test]
+fn lbfgs_and_fire_reach_the_same_balanced_packing() {
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    let r0 = 0.006;
+    let lattice = triangular_lattice(10, 10, 1.8 * r0, r0);
+    let pos: Vec<[f64; 2]> = lattice
+        .pos
+        .iter()
+        .map(|x| {
+            [
+                x[0] + rng.random_range(-0.1..0.1) * r0,
+                x[1] + rng.random_range(-0.1..0.1) * r0,
+            ]
+        })
+        .collect();
+    let radius: Vec<f64> = lattice.radius.iter().map(|&r| r * rng.random_range(0.9..1.1)).collect();
+    let start = Foam::new(lattice.bx, pos, radius);
+    let skin = ModelParams::default().skin_length();
+    let ftol = 1e-10;
+    let (mut a, mut b) = (start.clone(), start.clone());
+    let ra = Fire {
+        ftol,
+        ..Fire::default()
+    }
+    .minimize(r0, &mut a, &mut NeighbourList::new(skin))
+    .unwrap();
+    let rb = Lbfgs {
+        ftol,
+        ..Lbfgs::default()
+    }
+    .minimize(r0, &mut b, &mut NeighbourList::new(skin))
+    .unwrap();
+    assert!(ra.converged && rb.converged, "{ra:?} {rb:?}");
+    assert!(ra.residual <= ftol && rb.residual <= ftol);
+    let moved = a
+        .pos
+        .iter()
+        .zip(&start.pos)
+        .map(|(x, y)| (x[0] - y[0]).hypot(x[1] - y[1]))
+        .fold(0.0, f64::max);
+    assert!(moved > 0.01 * r0, "the relaxation must move bubbles ({moved:.2e})");
+    let apart = a
+        .pos
+        .iter()
+        .zip(&b.pos)
+        .map(|(x, y)| (x[0] - y[0]).hypot(x[1] - y[1]))
+        .fold(0.0, f64::max);
+    eprintln!(
+        "FIRE {} and L-BFGS {} iterations; largest move {moved:.2e}, largest difference {apart:.2e}",
+        ra.iterations, rb.iterations
+    );
+    assert!(apart < 1e-6 * r0, "the two minima differ by {apart:.2e}");
+    assert!(
+        (ra.energy - rb.energy).abs() <= 1e-8 * ra.energy,
+        "{} {}",
+        ra.energy,
+        rb.energy
+    );
 }
 
 /// A smooth path: a compressed triangular crystal with slightly polydisperse radii has no

@@ -98,6 +98,10 @@ pub struct RunArgs {
     /// Quasistatic mode: force balance means max |F_i| ≤ this × the mean contact force.
     #[arg(long, default_value_t = wetfoam::engine::params::DEFAULT_FORCE_TOL)]
     pub force_tol: f64,
+    /// Quasistatic mode: the relaxation to force balance, FIRE (default) or L-BFGS (the
+    /// same criterion with fewer force evaluations; docs/quasistatic.md).
+    #[arg(long, value_enum, default_value_t = BalanceArg::Fire)]
+    pub balance: BalanceArg,
     /// Seconds between checkpoints (OUT/checkpoints/<run_id>.ckpt; 0: only on SIGTERM/SIGINT, which
     /// stop the run with exit code 75). Running the same command again resumes, bit-identically.
     #[arg(long, default_value_t = 300.0, value_name = "SECONDS")]
@@ -178,6 +182,11 @@ pub enum IntegratorArg {
     Rkc,
 }
 #[derive(clap::ValueEnum, Clone, Copy, Debug)]
+pub enum BalanceArg {
+    Fire,
+    Lbfgs,
+}
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
 pub enum RelaxArg {
     Paper,
     Fire,
@@ -219,6 +228,10 @@ impl RunArgs {
                 DynamicsArg::Quasistatic => DynamicsMode::Quasistatic,
             },
             force_tol: self.force_tol,
+            balance: match self.balance {
+                BalanceArg::Fire => wetfoam::engine::params::Balance::Fire,
+                BalanceArg::Lbfgs => wetfoam::engine::params::Balance::Lbfgs,
+            },
             integrator: match self.integrator {
                 IntegratorArg::Heun => wetfoam::engine::params::Integrator::Heun,
                 IntegratorArg::Rkc => wetfoam::engine::params::Integrator::Rkc,

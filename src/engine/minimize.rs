@@ -244,3 +244,173 @@ impl Fire {
         })
     }
 }
+
+/// Limited-memory BFGS (Nocedal & Wright, Numerical Optimization, Alg. 7.4 and 7.5) on the
+/// pair energy at fixed radii, with a backtracking Armijo line search. Stops at the same
+/// criterion as `Fire`; where the line search can no longer decrease the energy (round-off
+/// near the minimum) it hands over to FIRE from the point reached.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Lbfgs {
+    /// Stored correction pairs.
+    pub memory: usize,
+    /// Largest displacement of any bubble in one iteration, × R̄ (keeps a step on the
+    /// packing's own scale).
+    pub max_move: f64,
+    pub max_iter: usize,
+    /// Converged when max|F| ≤ ftol · mean contact force.
+    pub ftol: f64,
+}
+
+impl Default for Lbfgs {
+    fn default() -> Self {
+        Lbfgs {
+            // measured at N = 1000, φ = 0.90, κ = 0 (docs/quasistatic.md): memory 3 is
+            // cheaper than 5 or 10, whose two-loop passes cost more than they save
+            memory: 3,
+            max_move: 0.05,
+            max_iter: 2_000_000,
+            ftol: 1e-12,
+        }
+    }
+}
+
+impl Lbfgs {
+    pub fn minimize(&self, f0: f64, foam: &mut Foam, list: &mut NeighbourList) -> Result<RelaxReport, BoxTooSmall> {
+        self.minimize_until(f0, foam, list, &mut |_| false)
+    }
+
+    /// `Fire::minimize_until` with L-BFGS; iterations count force evaluations.
+    pub fn minimize_until(
+        &self,
+        f0: f64,
+        foam: &mut Foam,
+        list: &mut NeighbourList,
+        give_up: &mut dyn FnMut(&[[f64; 2]]) -> bool,
+    ) -> Result<RelaxReport, BoxTooSmall> {
+        let n = foam.len();
+        let floor = ZERO_ENERGY_PER_BUBBLE * f0 * f0 * n as f64;
+        let mut f = vec![[0.0f64; 2]; n];
+        let mut f_new = vec![[0.0f64; 2]; n];
+        let mut x_old = vec![[0.0f64; 2]; n];
+        let mut dir = vec![[0.0f64; 2]; n];
+        // correction pairs s = Δx, y = Δ∇E = −ΔF with 1/(y·s): a ring of `memory` slots,
+        // `len` of them filled, the newest at `head`
+        let m = self.memory.max(1);
+        let mut ring_s = vec![vec![[0.0f64; 2]; n]; m];
+        let mut ring_y = vec![vec![[0.0f64; 2]; n]; m];
+        let mut rho = vec![0.0f64; m];
+        let (mut head, mut len) = (0usize, 0usize);
+        let mut alpha = vec![0.0f64; m];
+        let eval = |foam: &Foam, list: &mut NeighbourList, f: &mut Vec<[f64; 2]>| -> Result<ContactSums, BoxTooSmall> {
+            list.ensure(&foam.pos, &foam.radius, &foam.bx)?;
+            Ok(forces::<true>(&foam.pos, &foam.radius, &foam.bx, &list.pairs, f0, f))
+        };
+        let converged_now = |f: &[[f64; 2]], s: &ContactSums| {
+            s.energy <= floor || s.contacts > 0 && max_force(f) <= self.ftol * s.mean_contact_force()
+        };
+        let dot = |a: &[[f64; 2]], b: &[[f64; 2]]| a.iter().zip(b).map(|(a, b)| a[0] * b[0] + a[1] * b[1]).sum::<f64>();
+        let mut s = eval(foam, list, &mut f)?;
+        let mut it = 1usize;
+        let mut converged = converged_now(&f, &s);
+        let mut stalled = false;
+        while !converged && it < self.max_iter {
+            // two-loop recursion: dir = H F, H the inverse-Hessian estimate
+            dir.copy_from_slice(&f);
+            let slot = |k: usize| (head + m - k) % m; // k = 0: the newest
+            for k in 0..len {
+                let j = slot(k);
+                alpha[j] = rho[j] * dot(&ring_s[j], &dir);
+                for (d, y) in dir.iter_mut().zip(&ring_y[j]) {
+                    d[0] -= alpha[j] * y[0];
+                    d[1] -= alpha[j] * y[1];
+                }
+            }
+            if len > 0 {
+                let j = slot(0);
+                let gamma = 1.0 / (rho[j] * dot(&ring_y[j], &ring_y[j]));
+                dir.iter_mut().for_each(|d| *d = [gamma * d[0], gamma * d[1]]);
+            }
+            for k in (0..len).rev() {
+                let j = slot(k);
+                let beta = rho[j] * dot(&ring_y[j], &dir);
+                for (d, s) in dir.iter_mut().zip(&ring_s[j]) {
+                    d[0] += (alpha[j] - beta) * s[0];
+                    d[1] += (alpha[j] - beta) * s[1];
+                }
+            }
+            let mut slope = dot(&f, &dir);
+            if slope <= 0.0 || len == 0 {
+                // not a descent direction (or the first step): steepest descent
+                len = 0;
+                dir.copy_from_slice(&f);
+                slope = dot(&f, &dir);
+            }
+            // cap the largest move
+            let longest = max_force(&dir);
+            let mut step = if longest > 0.0 {
+                (self.max_move * f0 / longest).min(1.0)
+            } else {
+                1.0
+            };
+            x_old.copy_from_slice(&foam.pos);
+            let e0 = s.energy;
+            let mut accepted = None;
+            for _ in 0..30 {
+                for ((p, x), d) in foam.pos.iter_mut().zip(&x_old).zip(&dir) {
+                    *p = [x[0] + step * d[0], x[1] + step * d[1]];
+                }
+                let s1 = eval(foam, list, &mut f_new)?;
+                it += 1;
+                if s1.energy <= e0 - 1e-4 * step * slope {
+                    accepted = Some(s1);
+                    break;
+                }
+                step *= 0.5;
+            }
+            let Some(s1) = accepted else {
+                // no decrease to round-off: back to the last point, FIRE finishes
+                foam.pos.copy_from_slice(&x_old);
+                stalled = true;
+                break;
+            };
+            // the correction pair, into the next slot
+            let j = (head + 1) % m;
+            let mut sy = 0.0;
+            for i in 0..n {
+                let sk = [foam.pos[i][0] - x_old[i][0], foam.pos[i][1] - x_old[i][1]];
+                let yk = [f[i][0] - f_new[i][0], f[i][1] - f_new[i][1]];
+                sy += sk[0] * yk[0] + sk[1] * yk[1];
+                ring_s[j][i] = sk;
+                ring_y[j][i] = yk;
+            }
+            if sy > 1e-300 {
+                (head, len, rho[j]) = (j, (len + 1).min(m), 1.0 / sy);
+            } else if len == m {
+                // slot j held the oldest pair, now overwritten: drop it
+                len -= 1;
+            }
+            std::mem::swap(&mut f, &mut f_new);
+            s = s1;
+            converged = converged_now(&f, &s);
+            if !converged && give_up(&foam.pos) {
+                break;
+            }
+        }
+        if stalled {
+            let fire = Fire {
+                ftol: self.ftol,
+                max_iter: self.max_iter.saturating_sub(it),
+                ..Fire::default()
+            };
+            let mut r = fire.minimize_until(f0, foam, list, give_up)?;
+            r.iterations += it;
+            return Ok(r);
+        }
+        Ok(RelaxReport {
+            iterations: it,
+            converged,
+            energy: s.energy,
+            residual: max_force(&f) / s.mean_contact_force(),
+        })
+    }
+}

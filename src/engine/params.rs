@@ -68,6 +68,20 @@ impl Integrator {
     }
 }
 
+/// How the quasistatic mode brings a packing to force balance at fixed radii
+/// (docs/quasistatic.md: both reach the same criterion; L-BFGS takes 2–2.5× fewer force
+/// evaluations).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Balance {
+    /// FIRE 2.0 with LAMMPS's defaults, warm-started.
+    #[default]
+    Fire,
+    /// L-BFGS (memory 3) with a backtracking line search; FIRE finishes where the line
+    /// search stalls at round-off.
+    Lbfgs,
+}
+
 /// How positions follow the gas (MODEL.md §5, §5a).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
@@ -146,6 +160,8 @@ pub struct ModelParams {
     /// Quasistatic mode: positions count as at force balance when max_i |F_i| is at most
     /// this fraction of the mean contact force (docs/quasistatic.md).
     pub force_tol: f64,
+    /// Quasistatic mode: the relaxation to force balance (no role when overdamped).
+    pub balance: Balance,
     /// Threads of one replica's pair sums (1 = serial; a sweep runs one replica per job).
     /// Results are bit-identical for any value, so it is not part of the run's identity.
     pub threads: usize,
@@ -180,6 +196,7 @@ impl Default for ModelParams {
             dynamics: DynamicsMode::Overdamped,
             integrator: Integrator::Heun,
             force_tol: DEFAULT_FORCE_TOL,
+            balance: Balance::Fire,
             threads: 1,
         }
     }
@@ -347,15 +364,18 @@ impl ModelParams {
         }
         let text = toml::to_string(&canon).expect("parameters serialise");
         // a flat table: one `key = value` line per field; Heun's replicas keep the ids of
-        // builds that had one integrator; the thread count changes no result
-        let lines = text
-            .lines()
-            .filter(|l| !l.starts_with("integrator = \"heun\"") && !l.starts_with("threads ="));
+        // builds that had one integrator, FIRE's those of builds that had one relaxation;
+        // the thread count changes no result
+        let lines = text.lines().filter(|l| {
+            !l.starts_with("integrator = \"heun\"")
+                && !l.starts_with("balance = \"fire\"")
+                && !l.starts_with("threads =")
+        });
         if canon.dynamics == DynamicsMode::Quasistatic {
             return lines.map(|l| format!("{l}\n")).collect();
         }
         lines
-            .filter(|l| !l.starts_with("dynamics =") && !l.starts_with("force_tol ="))
+            .filter(|l| !l.starts_with("dynamics =") && !l.starts_with("force_tol =") && !l.starts_with("balance ="))
             .map(|l| format!("{l}\n"))
             .collect()
     }

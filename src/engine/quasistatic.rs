@@ -23,8 +23,9 @@
 use super::dynamics::{Dynamics, RatesScratch};
 use super::foam::{Foam, radius_of};
 use super::integrate::{StepError, StepStats, step_factor};
-use super::minimize::Fire;
-use super::params::ModelParams;
+use super::minimize::{Fire, Lbfgs, RelaxReport};
+use super::params::{Balance, ModelParams};
+use super::partition::BoxTooSmall;
 use super::partition::NeighbourList;
 
 /// A relaxation that moves a bubble farther than this (× R̄) beyond the predicted
@@ -58,6 +59,9 @@ pub struct Quasistatic {
     pub h: f64,
     pub tol: f64,
     pub force_tol: f64,
+    /// Checkpoints written before the choice existed relaxed with FIRE.
+    #[serde(default)]
+    pub balance: Balance,
     pub stats: StepStats,
     /// Whether the foam's positions are at force balance for its radii.
     balanced: bool,
@@ -97,6 +101,7 @@ impl Quasistatic {
             h: INITIAL_STEP,
             tol: p.tol,
             force_tol: p.force_tol,
+            balance: p.balance,
             stats: StepStats::default(),
             balanced: false,
             prev: None,
@@ -108,6 +113,18 @@ impl Quasistatic {
             trial: None,
             rad2: vec![],
             scratch: RatesScratch::default(),
+        }
+    }
+
+    /// The relaxation to force balance the parameters chose.
+    fn relaxer(&self) -> Relaxer {
+        match self.balance {
+            Balance::Fire => Relaxer::Fire(self.fire()),
+            Balance::Lbfgs => Relaxer::Lbfgs(Lbfgs {
+                ftol: self.force_tol,
+                max_iter: RELAX_MAX_ITER,
+                ..Lbfgs::default()
+            }),
         }
     }
 
@@ -134,7 +151,7 @@ impl Quasistatic {
         if self.balanced {
             return Ok(());
         }
-        let r = self.fire().minimize(f0, foam, list)?;
+        let r = self.relaxer().minimize(f0, foam, list)?;
         self.stats.relax_iterations += r.iterations as u64;
         self.stats.residual_max = self.stats.residual_max.max(finite_or_zero(r.residual));
         self.balanced = true;
@@ -181,7 +198,7 @@ impl Quasistatic {
         } else {
             self.low_since = None;
         }
-        let fire = self.fire();
+        let relax = self.relaxer();
         let mut trial = self.trial.take().unwrap_or_else(|| foam.clone());
         let result = loop {
             let capped = self.h >= h_cap;
@@ -220,9 +237,9 @@ impl Quasistatic {
             let predicted = &self.predicted;
             let far = |x: &[[f64; 2]]| moved_beyond(predicted, x) > limit;
             let r = if h > EVENT_STEP {
-                fire.minimize_until(f0, &mut trial, list, &mut |x| far(x))?
+                relax.minimize_until(f0, &mut trial, list, &mut |x| far(x))?
             } else {
-                fire.minimize(f0, &mut trial, list)?
+                relax.minimize(f0, &mut trial, list)?
             };
             self.stats.relax_iterations += r.iterations as u64;
             let jumped = far(&trial.pos);
@@ -283,7 +300,7 @@ impl Quasistatic {
             if jumped {
                 self.stats.rearrangements += 1;
             }
-            let r = fire.minimize(f0, foam, list)?;
+            let r = relax.minimize(f0, foam, list)?;
             let s = &mut self.stats;
             s.relax_iterations += r.iterations as u64;
             s.residual_max = s.residual_max.max(finite_or_zero(r.residual));
@@ -296,6 +313,33 @@ impl Quasistatic {
         trial.pos.clear();
         self.trial = Some(trial);
         result
+    }
+}
+
+enum Relaxer {
+    Fire(Fire),
+    Lbfgs(Lbfgs),
+}
+
+impl Relaxer {
+    fn minimize(&self, f0: f64, foam: &mut Foam, list: &mut NeighbourList) -> Result<RelaxReport, BoxTooSmall> {
+        match self {
+            Relaxer::Fire(r) => r.minimize(f0, foam, list),
+            Relaxer::Lbfgs(r) => r.minimize(f0, foam, list),
+        }
+    }
+
+    fn minimize_until(
+        &self,
+        f0: f64,
+        foam: &mut Foam,
+        list: &mut NeighbourList,
+        give_up: &mut dyn FnMut(&[[f64; 2]]) -> bool,
+    ) -> Result<RelaxReport, BoxTooSmall> {
+        match self {
+            Relaxer::Fire(r) => r.minimize_until(f0, foam, list, give_up),
+            Relaxer::Lbfgs(r) => r.minimize_until(f0, foam, list, give_up),
+        }
     }
 }
 

@@ -495,6 +495,11 @@ pub const PARAMETER_COLUMNS: &[(&str, &str, &str)] = &[
         "overdamped (positions and volumes coupled by eps_k) | quasistatic (positions at force balance, eps_k plays no role)",
     ),
     (
+        "balance",
+        "",
+        "quasistatic: the relaxation to force balance, fire | lbfgs; no role when overdamped",
+    ),
+    (
         "integrator",
         "",
         "overdamped: heun (the model's) | rkc (stabilised Runge–Kutta–Chebyshev); no role when quasistatic",
