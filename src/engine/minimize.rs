@@ -245,6 +245,23 @@ impl Fire {
     }
 }
 
+/// Σ a·b over every component, with eight independent partial sums: a single running sum
+/// is a chain of dependent additions, and these dot products are most of L-BFGS's own work
+/// (measured with `perf record`: 29% of a quasistatic run before, against 49% for the
+/// forces). The order is fixed, so the bits are too.
+fn dot(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
+    let (a, b) = (a.as_flattened(), b.as_flattened());
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let tail: f64 = ca.remainder().iter().zip(cb.remainder()).map(|(x, y)| x * y).sum();
+    let mut acc = [0.0f64; 8];
+    for (x, y) in ca.zip(cb) {
+        for k in 0..8 {
+            acc[k] += x[k] * y[k];
+        }
+    }
+    acc.iter().sum::<f64>() + tail
+}
+
 /// Limited-memory BFGS (Nocedal & Wright, Numerical Optimization, Alg. 7.4 and 7.5) on the
 /// pair energy at fixed radii, with a backtracking Armijo line search. Stops at the same
 /// criterion as `Fire`; where the line search can no longer decrease the energy (round-off
@@ -308,7 +325,6 @@ impl Lbfgs {
         let converged_now = |f: &[[f64; 2]], s: &ContactSums| {
             s.energy <= floor || s.contacts > 0 && max_force(f) <= self.ftol * s.mean_contact_force()
         };
-        let dot = |a: &[[f64; 2]], b: &[[f64; 2]]| a.iter().zip(b).map(|(a, b)| a[0] * b[0] + a[1] * b[1]).sum::<f64>();
         let mut s = eval(foam, list, &mut f)?;
         let mut it = 1usize;
         let mut converged = converged_now(&f, &s);
