@@ -39,6 +39,7 @@ fn changed(key: &str, v: &toml::Value) -> toml::Value {
                 ("removal", _) => "radius",
                 ("dynamics", _) => "quasistatic",
                 ("integrator", _) => "rkc",
+                ("balance", _) => "lbfgs",
                 ("relax", "paper") => "fire",
                 ("relax", _) => "paper",
                 _ => panic!("no alternative value known for `{key}` = {s:?}: add one here"),
