@@ -53,7 +53,7 @@ def fmt(x, spec):
     return "–" if x is None else format(x, spec)
 
 
-cols = ["N", "φ", "replicas", "arrested", "n_min", "t_end", "failed", "t_arrest (median)",
+cols = ["N", "φ", "replicas", "arrested", "n_min", "t_end", "failed", "t_arrest (median of those arrested)",
         "⟨R⟩/⟨R⟩0 at end", "N at end", "z at end", "rattler fraction at end", "τ_c", "wall s per replica"]
 print("| " + " | ".join(cols) + " |")
 print("|" + "---|" * len(cols))

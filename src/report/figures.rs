@@ -473,6 +473,9 @@ fn family_label(family: &str, kappa: f64) -> String {
     p.label()
 }
 
+/// How far apart in φ the arrest fractions of the families are drawn at one φ.
+const ARREST_DODGE: f64 = 0.003;
+
 /// The fraction of replicas that arrested against φ, one curve per family (e.g. per N), with
 /// each family's boundary in the caption; only for directories with quasistatic replicas.
 fn arrest(d: &Data) -> Option<Outcome> {
@@ -493,13 +496,25 @@ fn arrest(d: &Data) -> Option<Outcome> {
             format!("{who}: no boundary ({}).", f.note)
         });
     }
-    let chart = against_phi_chart(
+    let mut chart = against_phi_chart(
         d,
         &[("arrest_fraction", "")],
         "fraction of replicas that arrest against φ",
         "arrested fraction",
         false,
     );
+    // families share their φ: set them side by side so that no bar hides another
+    let k = chart.series.len();
+    if k > 1 {
+        let gap = ARREST_DODGE / (k - 1) as f64;
+        for (i, s) in chart.series.iter_mut().enumerate() {
+            let dx = (i as f64 - 0.5 * (k - 1) as f64) * gap;
+            s.points.iter_mut().for_each(|p| p.0 += dx);
+        }
+        caption.push(format!(
+            "Curves are set side by side, spread over {ARREST_DODGE} in φ, so that their bars do not overlap."
+        ));
+    }
     Some(drawn("arrest-phi".into(), chart, caption.join(" ")))
 }
 
