@@ -345,7 +345,7 @@ pub fn main(a: RunArgs) -> Result<Exit> {
     let provenance = tables::Provenance::here(turn_started);
     let info = tables::RunInfo {
         run_id: &id,
-        point: wetfoam::sweep::expand::SINGLE_POINT,
+        point: tables::SINGLE_POINT,
         params: &p,
         wall_seconds: wall,
         sweep: "",

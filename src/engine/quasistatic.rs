@@ -5,8 +5,8 @@
 //!
 //! One step of size h (t*), from a balanced state (x0, V0) with rates G0:
 //! 1. predictor V1 = V0 + h G0; positions predicted along the previous step's path
-//!    (secant: x0 + (h/h_prev)(x0 − x_prev)), then relaxed to force balance at R1 (FIRE 2.0,
-//!    warm-started) — giving x1 = x*(R1);
+//!    (secant: x0 + (h/h_prev)(x0 − x_prev)), then relaxed to force balance at R1 (FIRE 2.0
+//!    or L-BFGS as `balance` chooses, warm-started) — giving x1 = x*(R1);
 //! 2. a relaxation that moved any bubble by more than `REARRANGEMENT_DISPLACEMENT` R̄ beyond
 //!    the prediction crossed a rearrangement (x* jumped): the step is rejected and cut by 4
 //!    until it is below `EVENT_STEP`, where the jump is accepted as the packing's own
@@ -25,8 +25,7 @@ use super::foam::{Foam, radius_of};
 use super::integrate::{StepError, StepStats, step_factor};
 use super::minimize::{Fire, Lbfgs, RelaxReport};
 use super::params::{Balance, ModelParams};
-use super::partition::BoxTooSmall;
-use super::partition::NeighbourList;
+use super::partition::{BoxTooSmall, NeighbourList};
 
 /// A relaxation that moves a bubble farther than this (× R̄) beyond the predicted
 /// positions crossed a rearrangement.

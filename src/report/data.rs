@@ -33,7 +33,7 @@ impl Point {
     }
 
     fn label_except(&self, skip: Option<&str>) -> String {
-        if self.id.is_empty() || self.id == crate::sweep::expand::SINGLE_POINT {
+        if self.id.is_empty() || self.id == crate::store::tables::SINGLE_POINT {
             return match skip {
                 Some(_) => format!("φ = {}", self.phi),
                 None => format!("φ = {} κ = {}", self.phi, self.kappa),

@@ -459,7 +459,7 @@ fn against_phi_chart(d: &Data, quantities: &[(&str, &str)], title: &str, ylabel:
 
 /// A family of points across φ as a legend names it: its axes, or κ alone.
 fn family_label(family: &str, kappa: f64) -> String {
-    if family.is_empty() || family == format!("kappa={kappa}") || family == crate::sweep::expand::SINGLE_POINT {
+    if family.is_empty() || family == format!("kappa={kappa}") || family == crate::store::tables::SINGLE_POINT {
         return format!("κ = {kappa}");
     }
     let p = Point {

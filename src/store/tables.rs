@@ -571,6 +571,9 @@ impl Table {
     }
 }
 
+/// The `point_id` of the one grid point of a sweep without axes, or of a single run.
+pub const SINGLE_POINT: &str = "(single point)";
+
 /// The family of a grid point across φ: its `point_id` without the φ axis, e.g.
 /// `dynamics=quasistatic kappa=0 phi=0.9` → `dynamics=quasistatic kappa=0`. Fits across φ
 /// (φ_c, the jamming bracket) run per family, so two families are never pooled.

@@ -20,11 +20,9 @@ use crate::engine::params::{DEFAULT_EPS_K, DynamicsMode, ModelParams};
 fn quasistatic_cost_ratio(n: usize) -> f64 {
     2.1 * (n as f64 / 500.0).powf(0.6)
 }
+use crate::store::tables::SINGLE_POINT;
 use serde::Deserialize;
 use toml::Value;
-
-/// The label of the one grid point of a sweep without axes, or of a single `wetfoam run`.
-pub const SINGLE_POINT: &str = "(single point)";
 
 /// One replica to run.
 #[derive(Clone, Debug, PartialEq)]
