@@ -1,4 +1,4 @@
-//! The film contact "area" A_ij: in 2D the chord of the overlap lens (MODEL.md §3).
+//! The film contact "area" A_ij: in 2D the chord of the overlap lens (docs/model.md, "Gas exchange").
 
 /// Chord length of two overlapping disks at centre distance d.
 ///

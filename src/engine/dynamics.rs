@@ -1,5 +1,5 @@
-//! The equations of motion of the coarsening foam: overdamped mechanics (MODEL.md §2) and
-//! gas exchange (§3) evaluated in one pass over the listed pairs (the pass itself, on one
+//! The equations of motion of the coarsening foam: overdamped mechanics (docs/model.md, "Repulsion") and
+//! gas exchange (docs/model.md, "Gas exchange") evaluated in one pass over the listed pairs (the pass itself, on one
 //! thread or several: `gather::rates`; the thin-film term: `gas::film_flux`).
 
 use super::gas::{ContinuousPhase, free_perimeter};

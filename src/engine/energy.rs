@@ -1,5 +1,5 @@
-//! Energy: Durian's harmonic pair repulsion (MODEL.md §2) and the stress it carries
-//! (MECHANICS.md §6).
+//! Energy: Durian's harmonic pair repulsion (docs/model.md, "Repulsion") and the stress it carries
+//! (docs/model.md, "Linear response").
 //!
 //! ε_ij = 1 − d_ij/(R_i + R_j), F_ij = F0 ε_ij n_ij (on i, away from j),
 //! U = Σ (F0/2)(R_i + R_j) ε_ij², so that F = −∂U/∂r.
@@ -72,7 +72,7 @@ impl Overlap {
     }
 
     /// The 2×2 stiffness block ∂²U/∂r_i∂r_i at r_ij = (dx, dy): k n nᵀ − (f/d) t tᵀ with
-    /// k = F0/(R_i + R_j), f = F0 ε the repulsive force and t ⊥ n (MECHANICS.md §2). The
+    /// k = F0/(R_i + R_j), f = F0 ε the repulsive force and t ⊥ n (docs/model.md, "Linear response"). The
     /// off-diagonal blocks are its negative.
     #[inline]
     pub fn stiffness(&self, f0: f64, dx: f64, dy: f64) -> [[f64; 2]; 2] {

@@ -1,4 +1,4 @@
-//! The state of a foam (MODEL.md §1): bubbles in a periodic box.
+//! The state of a foam (docs/model.md, "State"): bubbles in a periodic box.
 //! Volumes are the integrated variables; radii are derived from them and kept in sync.
 
 use super::space::PeriodicBox;
@@ -49,7 +49,7 @@ impl Foam {
         self.pos.is_empty()
     }
 
-    /// Total gas volume Σ V_i (the conserved quantity of MODEL.md §3).
+    /// Total gas volume Σ V_i (the conserved quantity of docs/model.md, "Gas exchange").
     pub fn total_volume(&self) -> f64 {
         self.vol.iter().sum()
     }

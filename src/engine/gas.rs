@@ -1,4 +1,4 @@
-//! Gas exchange between bubbles (MODEL.md §3): the thin-film term and the
+//! Gas exchange between bubbles (docs/model.md, "Gas exchange"): the thin-film term and the
 //! continuous-phase (mean-field) term with its reference radius R_c.
 
 use super::params::MeanField;

@@ -346,7 +346,7 @@ fn row(g: &Gathered, s: usize) -> (&[u32; LANES], &[f32; LANES], &[f32; LANES]) 
     )
 }
 
-/// Harmonic forces F_i = Σ_j F0 ε_ij n_ij (MODEL.md §2) on every bubble; `force` is
+/// Harmonic forces F_i = Σ_j F0 ε_ij n_ij (docs/model.md, "Repulsion") on every bubble; `force` is
 /// overwritten. Bit-identical to `energy::forces::<false>` on the same list.
 #[allow(clippy::too_many_arguments)]
 pub fn forces(
@@ -498,7 +498,7 @@ pub struct RateTerms {
 }
 
 /// Per bubble, from the packed state (x, y, R, 1/R): (Σ F0 ε n, Σ thin-film flux, Σ chord),
-/// as `[v_x, v_y, dV/dt, Σ A_ij]` (MODEL.md §2–3); `acc` is overwritten. Bit-identical to
+/// as `[v_x, v_y, dV/dt, Σ A_ij]` (docs/model.md, "Repulsion" and "Gas exchange"); `acc` is overwritten. Bit-identical to
 /// the fused loop over the half list.
 #[allow(clippy::too_many_arguments)]
 pub fn rates(
@@ -600,7 +600,7 @@ impl<const M: bool, const F: bool, const C: bool> Law<4> for RateLaw<'_, M, F, C
             let o = VOverlap::at(simd, vx[e], vy[e], simd.add_f64s(vri[e], vrj[e]));
             let (mut fx, mut fy, mut q, mut chord) = (zero, zero, zero, zero);
             if M {
-                // F0 ε n (MODEL.md §2)
+                // F0 ε n (docs/model.md, "Repulsion")
                 let c = o.force_over_d(simd, f0);
                 fx = simd.mul_f64s(c, vx[e]);
                 fy = simd.mul_f64s(c, vy[e]);
@@ -608,7 +608,7 @@ impl<const M: bool, const F: bool, const C: bool> Law<4> for RateLaw<'_, M, F, C
             if F || C {
                 chord = o.chord(simd, vri[e], vrj[e]);
                 if F {
-                    // thin-film term K A (1/R_j − 1/R_i), as gas::film_flux (MODEL.md §3)
+                    // thin-film term K A (1/R_j − 1/R_i), as gas::film_flux (docs/model.md, "Gas exchange")
                     q = simd.mul_f64s(simd.mul_f64s(k, chord), simd.sub_f64s(vij[e], vii[e]));
                 }
             }
@@ -643,7 +643,7 @@ fn fused_rates<const M: bool, const F: bool, const C: bool>(
         };
         let (mut fx, mut fy, mut q, mut chord) = (0.0, 0.0, 0.0, 0.0);
         if M {
-            // F0 ε n (MODEL.md §2)
+            // F0 ε n (docs/model.md, "Repulsion")
             let c = ct.force_over_d(f0);
             fx = c * dx;
             fy = c * dy;
@@ -651,7 +651,7 @@ fn fused_rates<const M: bool, const F: bool, const C: bool>(
         if F || C {
             chord = chord_with_inverse(ct.d2, ct.inv_d, ri, rj);
             if F {
-                // thin-film term, once per pair (antisymmetric, MODEL.md §3)
+                // thin-film term, once per pair (antisymmetric, docs/model.md, "Gas exchange")
                 q = film_flux(k, chord, a[3], b[3]);
             }
         }

@@ -1,9 +1,9 @@
-//! Simulate: the adaptive second-order predictor–corrector of MODEL.md §5.
+//! Simulate: the adaptive second-order predictor–corrector of docs/model.md, "Integration".
 //!
 //! Heun: Euler predictor y1 = y0 + h f(y0), trapezoidal corrector y2 = y0 + h/2 (f(y0) + f(y1)).
 //! The local error is the max-norm of y2 − y1 over every position component and every
 //! radius (radii from the volumes, which are what is integrated); a step is accepted when
-//! error ≤ tol (absolute, length units of §6) and every volume stays > 0. The next step is
+//! error ≤ tol (absolute, length units, docs/model.md "Units") and every volume stays > 0. The next step is
 //! h · clamp(0.9 sqrt(tol/err), 0.2, 5). The continued solution is the corrector y2.
 
 use super::dynamics::{Dynamics, RatesScratch};
@@ -99,7 +99,7 @@ pub enum StepError {
     BoxTooSmall(#[from] BoxTooSmall),
 }
 
-/// The step-size controller of MODEL.md §5: the next step is h · this, from the error
+/// The step-size controller of docs/model.md, "Integration": the next step is h · this, from the error
 /// estimate `err` of a step against the tolerance.
 pub fn step_factor(tol: f64, err: f64) -> f64 {
     if err == 0.0 {

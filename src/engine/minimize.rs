@@ -1,5 +1,5 @@
 //! Minimize: bringing a packing at fixed radii to mechanical equilibrium.
-//! Two methods: the literature's overdamped relaxation (MODEL.md §6 step 3) and FIRE 2.0
+//! Two methods: the literature's overdamped relaxation (docs/model.md, "Preparation" step 3) and FIRE 2.0
 //! (Guénolé et al., Comput. Mater. Sci. 175, 109584 (2020)) with LAMMPS's `min_style fire`
 //! defaults.
 

@@ -1,23 +1,23 @@
-//! The engine: Durian's bubble model with gas-diffusion coarsening (sections cited as MODEL.md §N).
+//! The engine: Durian's bubble model with gas-diffusion coarsening (sections cited by name from docs/model.md).
 //!
 //! A library of small pieces named after the model's notions; it opens no file and knows
 //! nothing of manifests. Data flows `prepare` → `run::coarsen` → `RunOutput`.
 //!
-//! | notion (MODEL.md)               | where                          |
+//! | notion (docs/model.md)          | where                          |
 //! |---------------------------------|--------------------------------|
-//! | periodic box, minimum image §1  | `space`                        |
+//! | periodic box, minimum image     | `space`                        |
 //! | neighbour (Verlet) list         | `partition`                    |
-//! | pair force, energy, stress §2   | `energy`                       |
+//! | pair force, energy, stress      | `energy`                       |
 //! | the pair kernel, vectorised     | `gather`                       |
-//! | chord A_ij §3                   | `chord`                        |
-//! | thin-film term, R_c forms §3    | `gas`                          |
-//! | equations of motion §2–3        | `dynamics`                     |
-//! | vanishing bubbles §4            | `removal`                      |
-//! | Heun integrator §5              | `integrate`                    |
-//! | quasistatic limit, arrest §5a   | `quasistatic`                  |
-//! | preparation §6, FIRE            | `prepare`, `minimize`          |
-//! | contacts, rattler rule, z §7    | `structure`                    |
-//! | observables §8                  | `observe`                      |
+//! | chord A_ij                      | `chord`                        |
+//! | thin-film term, R_c forms       | `gas`                          |
+//! | equations of motion             | `dynamics`                     |
+//! | vanishing bubbles               | `removal`                      |
+//! | Heun integrator                 | `integrate`                    |
+//! | quasistatic limit, arrest       | `quasistatic`                  |
+//! | preparation, FIRE               | `prepare`, `minimize`          |
+//! | contacts, rattler rule, z       | `structure`                    |
+//! | observables                     | `observe`                      |
 //! | one replica end to end          | `run`                          |
 
 pub mod chord;

@@ -1,4 +1,4 @@
-//! Observables (MODEL.md §8): one `Sample` per output time, the size distribution and
+//! Observables (docs/model.md, "Derived quantities"): one `Sample` per output time, the size distribution and
 //! configuration snapshots at selected times, and the output schedule.
 
 use super::chord::chord_with_inverse;
@@ -60,7 +60,7 @@ pub struct Exchange {
     pub mean_overlap: f64,
     /// Mean film chord A_ij of overlapping pairs (length; NaN without any).
     pub mean_chord: f64,
-    /// Films whose chord is at its cap 2 min(R_i, R_j) (MODEL.md §3 choice in `chord`).
+    /// Films whose chord is at its cap 2 min(R_i, R_j) (docs/model.md, "Gas exchange" choice in `chord`).
     pub capped_chords: usize,
 }
 
@@ -136,7 +136,7 @@ pub struct Snapshot {
     pub id: Vec<u32>,
     pub pos: Vec<[f64; 2]>,
     pub radius: Vec<f64>,
-    /// Rattlers by the rule of MODEL.md §7 (contacts with overlap above `contact_tol`).
+    /// Rattlers by the rule of docs/model.md, "Structure" (contacts with overlap above `contact_tol`).
     pub rattler: Vec<bool>,
 }
 

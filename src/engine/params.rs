@@ -1,8 +1,8 @@
-//! Engine parameters, named as in MODEL.md. Defaults are the literature's protocol (§6).
+//! Engine parameters, named as in docs/model.md. Defaults are the literature's protocol (docs/model.md, "Preparation").
 
 use serde::{Deserialize, Serialize};
 
-/// Reference radius R_c of the continuous-phase term (MODEL.md §3).
+/// Reference radius R_c of the continuous-phase term (docs/model.md, "Gas exchange").
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum MeanField {
@@ -25,7 +25,7 @@ impl MeanField {
     }
 }
 
-/// How the vanishing threshold of MODEL.md §4 is read.
+/// How the vanishing threshold of docs/model.md, "Vanishing bubbles" is read.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum RemovalBy {
@@ -36,7 +36,7 @@ pub enum RemovalBy {
     Radius,
 }
 
-/// Relaxation method of the preparation protocol (MODEL.md §6 step 3).
+/// Relaxation method of the preparation protocol (docs/model.md, "Preparation" step 3).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum Relax {
@@ -47,7 +47,7 @@ pub enum Relax {
     Fire,
 }
 
-/// The integrator of the overdamped dynamics (MODEL.md §5).
+/// The integrator of the overdamped dynamics (docs/model.md, "Integration").
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum Integrator {
@@ -82,7 +82,7 @@ pub enum Balance {
     Lbfgs,
 }
 
-/// How positions follow the gas (MODEL.md §5, §5a).
+/// How positions follow the gas (docs/model.md, "Integration").
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum DynamicsMode {
@@ -113,7 +113,7 @@ pub struct ModelParams {
     pub kappa: f64,
     /// Number of bubbles.
     pub n: usize,
-    /// Mean initial radius R̄ (also the force scale F0 = R̄, MODEL.md §2).
+    /// Mean initial radius R̄ (also the force scale F0 = R̄, docs/model.md, "Repulsion").
     pub mean_radius: f64,
     /// Standard deviation of the initial radii relative to R̄.
     pub polydispersity: f64,
@@ -123,7 +123,7 @@ pub struct ModelParams {
     pub t_end: f64,
     /// The run ends when fewer bubbles than this are left.
     pub n_min: usize,
-    /// Absolute local error tolerance of the Heun integrator (MODEL.md §5).
+    /// Absolute local error tolerance of the Heun integrator (docs/model.md, "Integration").
     pub tol: f64,
     /// Continuous-phase reference radius.
     pub mean_field: MeanField,
@@ -133,11 +133,11 @@ pub struct ModelParams {
     pub removal_threshold: f64,
     /// ε_K = K / R̄²: coarsening rate per unit of mechanical time (docs/eps_k-convergence.md).
     pub eps_k: f64,
-    /// Thin-film exchange on (off only for the mean-field limit, MODEL.md §10).
+    /// Thin-film exchange on (off only for the mean-field limit, docs/model.md, "Limits the tests hold").
     pub films: bool,
     /// Freeze positions during coarsening (tests of the gas term alone).
     pub frozen_positions: bool,
-    /// Overlap ε above which a pair counts as a contact in structure analysis (§7).
+    /// Overlap ε above which a pair counts as a contact in structure analysis (docs/model.md, "Structure").
     pub contact_tol: f64,
     /// Gas fraction of the random initial placement.
     pub phi_initial: f64,
@@ -212,7 +212,7 @@ pub const DEFAULT_FORCE_TOL: f64 = 1e-3;
 /// The largest bubble count accepted (a replica's state is then about 1 GB).
 pub const MAX_BUBBLES: usize = 10_000_000;
 
-/// The literature's bubble count: 3000 for κ = 0, 10000 otherwise (MODEL.md §6).
+/// The literature's bubble count: 3000 for κ = 0, 10000 otherwise (docs/model.md, "Preparation").
 pub fn protocol_n(kappa: f64) -> usize {
     if kappa == 0.0 { 3000 } else { 10_000 }
 }
@@ -399,7 +399,7 @@ impl ModelParams {
         self.skin * self.mean_radius
     }
 
-    /// Gas exchange constant K = ε_K R̄² (MODEL.md §3, mechanical time units).
+    /// Gas exchange constant K = ε_K R̄² (docs/model.md, "Gas exchange", mechanical time units).
     pub fn k_gas(&self) -> f64 {
         self.eps_k * self.mean_radius * self.mean_radius
     }

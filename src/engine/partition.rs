@@ -1,4 +1,4 @@
-//! Partition: a Verlet pair list built from a cell list (MODEL.md §1, O(N) per rebuild).
+//! Partition: a Verlet pair list built from a cell list (docs/model.md, "State", O(N) per rebuild).
 //!
 //! A pair (i, j) is listed when, at the build, |r_ij| < R_i + R_j + skin. Between builds each
 //! bubble's *drift* is bounded by s = max|r − r_build| + max(0, R − R_build) over bubbles
@@ -22,7 +22,7 @@ pub struct Pair {
 }
 
 impl Pair {
-    /// The separation r_i − r_j of this pair (MODEL.md §1) for positions as they are now.
+    /// The separation r_i − r_j of this pair (docs/model.md, "State") for positions as they are now.
     #[inline]
     pub fn separation(&self, pos: &[[f64; 2]], bx: &PeriodicBox) -> [f64; 2] {
         let (i, j) = (self.i as usize, self.j as usize);

@@ -1,4 +1,4 @@
-//! The preparation protocol (MODEL.md §6): random placement at φ = 0.45, compression at
+//! The preparation protocol (docs/model.md, "Preparation"): random placement at φ = 0.45, compression at
 //! constant velocity with radii fixed, relaxation to mechanical equilibrium.
 
 use super::foam::{Foam, volume_of};

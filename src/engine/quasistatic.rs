@@ -1,7 +1,7 @@
-//! Simulate, quasistatic limit (MODEL.md §5a): the state is the set of volumes; positions
+//! Simulate, quasistatic limit (docs/model.md, "Integration"): the state is the set of volumes; positions
 //! are a function of the radii, the force-balanced packing x*(R) reached from the previous
 //! one at fixed radii. Volumes advance in t* with the same adaptive Heun pair as the
-//! overdamped mode (§5), with rates G(x*(R), R) in units where K/R̄² = 1, so ε_K drops out.
+//! overdamped mode (docs/model.md, "Integration"), with rates G(x*(R), R) in units where K/R̄² = 1, so ε_K drops out.
 //!
 //! One step of size h (t*), from a balanced state (x0, V0) with rates G0:
 //! 1. predictor V1 = V0 + h G0; positions predicted along the previous step's path

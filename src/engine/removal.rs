@@ -1,4 +1,4 @@
-//! Vanishing bubbles (MODEL.md §4): removal below a threshold, with the removed gas
+//! Vanishing bubbles (docs/model.md, "Vanishing bubbles"): removal below a threshold, with the removed gas
 //! redistributed to the survivors in proportion to their radii so that Σ V is unchanged.
 
 use super::foam::{Foam, radius_of};

@@ -1,4 +1,4 @@
-//! One replica from t* = 0 to its end (MODEL.md §6 step 4): Heun steps of the coarsening
+//! One replica from t* = 0 to its end (docs/model.md, "Preparation" step 4): Heun steps of the coarsening
 //! dynamics, vanishing bubbles, observations on the schedule, and the reason the run ended.
 //! Failures end the run with an error value and keep everything observed so far.
 
@@ -22,7 +22,7 @@ pub enum End {
     TEnd,
     /// Fewer than n_min bubbles were left.
     NMin,
-    /// Quasistatic mode: gas exchange stopped (an unjammed packing at κ = 0, §5a).
+    /// Quasistatic mode: gas exchange stopped (an unjammed packing at κ = 0; docs/model.md, "Integration").
     Arrested,
     /// The run failed; the message says why.
     Failed(RunError),

@@ -1,4 +1,4 @@
-//! Space: the periodic rectangle and its minimum-image convention (MODEL.md §1).
+//! Space: the periodic rectangle and its minimum-image convention (docs/model.md, "State").
 
 /// A periodic Lx × Ly rectangle with origin at 0.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]

@@ -1,4 +1,4 @@
-//! Structure (MODEL.md §7): contacts, the rattler rule, mean coordination z.
+//! Structure (docs/model.md, "Structure"): contacts, the rattler rule, mean coordination z.
 
 use super::energy::Overlap;
 use super::partition::Pair;

@@ -1,4 +1,4 @@
-//! Censored observations (MODEL.md §8): a replica that ends (t_end, n_min, arrest) before
+//! Censored observations (docs/model.md, "Derived quantities"): a replica that ends (t_end, n_min, arrest) before
 //! an event such as τ_c only bounds its time from below, τ > its last t*. Dropping such
 //! replicas biases the times low exactly where they are longest — near φ_c.
 //!

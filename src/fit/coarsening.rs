@@ -1,10 +1,10 @@
-//! Coarsening observables of one replica (MODEL.md §8): the coarsening time τ_c, the growth
+//! Coarsening observables of one replica (docs/model.md, "Derived quantities"): the coarsening time τ_c, the growth
 //! exponent α over a late-time window, the bubble-number exponent, the local slope, and
 //! the moments the packing unjams (z below z_c = 4).
 
 use super::lsq::{LineFit, line};
 
-/// τ_c is when ⟨R⟩ first reaches this multiple of its value at t* = 0 (MODEL.md §8).
+/// τ_c is when ⟨R⟩ first reaches this multiple of its value at t* = 0 (docs/model.md, "Derived quantities").
 pub const TAU_C_FACTOR: f64 = 1.5;
 /// Isostatic coordination z_c = 2D.
 pub const Z_C: f64 = 4.0;

@@ -2,7 +2,7 @@
 //! fitted together.
 //!
 //! - `censored_divergence` (the default): every replica is a point (ln(φ − φ_c), ln τ_c);
-//!   a replica that ended before τ_c is a lower bound (MODEL.md §8). Maximum likelihood of
+//!   a replica that ended before τ_c is a lower bound (docs/model.md, "Derived quantities"). Maximum likelihood of
 //!   ln τ_c = ln A − β ln(φ − φ_c) + σ ε with Gaussian ε, bounds entering through their
 //!   probability of being exceeded (a censored regression, `censoring::tobit_line`), profiled
 //!   over φ_c. Intervals are profile-likelihood intervals (with the small-sample threshold

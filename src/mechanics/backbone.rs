@@ -1,5 +1,5 @@
-//! The backbone of a frozen packing (MECHANICS.md §1): brought to force balance, rattlers
-//! removed (MODEL.md §7), contacts listed with the separations r_ij = r_j − r_i.
+//! The backbone of a frozen packing (docs/model.md, "Linear response"): brought to force balance, rattlers
+//! removed (docs/model.md, "Structure"), contacts listed with the separations r_ij = r_j − r_i.
 
 use crate::engine::energy::Overlap;
 use crate::engine::foam::Foam;
@@ -72,7 +72,7 @@ impl Backbone {
         if members.is_empty() {
             return Err(BackboneError::Empty);
         }
-        // contacts among non-rattlers; a pair's separation is r_a − r_b, MECHANICS.md's
+        // contacts among non-rattlers; a pair's separation is r_a − r_b, docs/model.md, "Linear response"'s
         // r_ab is r_b − r_a
         let out = c
             .iter()
@@ -112,7 +112,7 @@ impl Backbone {
         2.0 * self.contacts.len() as f64 / self.len() as f64
     }
 
-    /// Pressure p = Σ f r / (2V) over backbone contacts (MECHANICS.md §6).
+    /// Pressure p = Σ f r / (2V) over backbone contacts (docs/model.md, "Linear response").
     pub fn pressure(&self) -> f64 {
         self.contacts
             .iter()

@@ -1,6 +1,6 @@
 //! Stiffness K and damping B in the coordinates q = (u_1x, u_1y, …, u_Nx, u_Ny, γ)
-//! (MECHANICS.md §2–3), kept as blocks: the sparse particle block, the dense strain border
-//! and the corner, so that the border never enters a sparse factorisation (§4).
+//! (docs/model.md, "Linear response"), kept as blocks: the sparse particle block, the dense strain border
+//! and the corner, so that the border never enters a sparse factorisation.
 
 use super::backbone::Backbone;
 
@@ -76,7 +76,7 @@ pub fn stiffness(bb: &Backbone) -> Blocks {
     k
 }
 
-/// The damping model (MECHANICS.md §3).
+/// The damping model (docs/model.md, "Linear response").
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Damping {

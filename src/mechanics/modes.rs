@@ -1,4 +1,4 @@
-//! Dense mode sums (MECHANICS.md §4) for small systems: one generalized eigenproblem, then
+//! Dense mode sums (docs/model.md, "Linear response") for small systems: one generalized eigenproblem, then
 //! G*(ω) at any ω for the cost of a sum. The independent second method behind the sparse
 //! solve.
 

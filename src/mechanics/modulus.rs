@@ -1,5 +1,5 @@
 //! The complex shear modulus G*(ω) by the Schur complement of the strain coordinate
-//! (MECHANICS.md §4): factor the particle block Z_pp = K_pp + iω B_pp only (sparse LU, one
+//! (docs/model.md, "Linear response"): factor the particle block Z_pp = K_pp + iω B_pp only (sparse LU, one
 //! symbolic ordering for every ω), solve Z_pp x = Z_pγ, G* = (Z_γγ − Z_γp x) / V.
 //! Under contact damping one backbone bubble is pinned (an exact gauge fix of the global
 //! translations); under mean-field drag nothing is pinned.

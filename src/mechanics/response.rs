@@ -1,4 +1,4 @@
-//! The whole linear-response measurement of one frozen state (MODEL.md §9): backbone,
+//! The whole linear-response measurement of one frozen state (docs/model.md, "Linear response"): backbone,
 //! matrices, G*(ω) on a grid, τ_r and the reference moduli.
 
 use super::backbone::{Backbone, BackboneError};

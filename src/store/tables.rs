@@ -354,7 +354,7 @@ pub fn snapshots(id: &str, o: &RunOutput) -> Table {
     )
 }
 
-/// G*(ω) of the states sampled at mechanics ages (MODEL.md §9).
+/// G*(ω) of the states sampled at mechanics ages (docs/model.md, "Linear response").
 pub fn moduli(id: &str, states: &[(f64, Result<Response, String>)]) -> Table {
     let ok: Vec<(f64, &Response)> = states
         .iter()
@@ -392,7 +392,7 @@ pub fn moduli(id: &str, states: &[(f64, Result<Response, String>)]) -> Table {
     )
 }
 
-/// One row per replica and age: τ_r and the reference moduli (MECHANICS.md §4–5).
+/// One row per replica and age: τ_r and the reference moduli (docs/model.md, "Linear response").
 pub fn mechanics(id: &str, damping: &str, states: &[(f64, Result<Response, String>)]) -> Table {
     let n = states.len();
     let get = |f: fn(&Response) -> f64| states.iter().map(move |(_, r)| r.as_ref().map_or(f64::NAN, f));

@@ -203,7 +203,7 @@ fn run_one(cx: &Shared<'_>, r: &Replica, progress: &dyn Fn(f64)) -> Result<Turn,
     })
 }
 
-/// The linear response of the snapshots taken at the mechanics ages (MODEL.md §9).
+/// The linear response of the snapshots taken at the mechanics ages (docs/model.md, "Linear response").
 fn probe(
     p: &crate::engine::params::ModelParams,
     spec: &MechanicsSpec,
