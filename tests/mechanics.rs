@@ -6,7 +6,7 @@ use rand_chacha::ChaCha8Rng;
 use wetfoam::engine::energy::forces;
 use wetfoam::engine::foam::Foam;
 use wetfoam::engine::gather::Exec;
-use wetfoam::engine::minimize::{Fire, overdamped_step};
+use wetfoam::engine::minimize::{Fire, Relaxation, overdamped_step};
 use wetfoam::engine::partition::NeighbourList;
 use wetfoam::engine::prepare::{compress, draw_radii, random_foam};
 

@@ -6,7 +6,7 @@
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use wetfoam::engine::foam::Foam;
-use wetfoam::engine::minimize::{Fire, Lbfgs};
+use wetfoam::engine::minimize::{Fire, Lbfgs, Relaxation};
 use wetfoam::engine::observe::Schedule;
 use wetfoam::engine::params::{Balance, DynamicsMode, ModelParams};
 use wetfoam::engine::partition::NeighbourList;
@@ -105,6 +105,14 @@ fn conserved_and_balanced(balance: Balance) {
     assert!(out.steps.relax_iterations > 0);
 }
 
+/// The largest distance between the same bubble in `a` and in `b`.
+fn largest_distance(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x[0] - y[0]).hypot(x[1] - y[1]))
+        .fold(0.0, f64::max)
+}
+
 /// Two relaxations, FIRE and L-BFGS, from the same disordered, overlapping start reach the
 /// same balanced packing (both keep the centre of mass: the forces sum to zero).
 #[test]
@@ -141,19 +149,9 @@ fn lbfgs_and_fire_reach_the_same_balanced_packing() {
     .unwrap();
     assert!(ra.converged && rb.converged, "{ra:?} {rb:?}");
     assert!(ra.residual <= ftol && rb.residual <= ftol);
-    let moved = a
-        .pos
-        .iter()
-        .zip(&start.pos)
-        .map(|(x, y)| (x[0] - y[0]).hypot(x[1] - y[1]))
-        .fold(0.0, f64::max);
+    let moved = largest_distance(&a.pos, &start.pos);
     assert!(moved > 0.01 * r0, "the relaxation must move bubbles ({moved:.2e})");
-    let apart = a
-        .pos
-        .iter()
-        .zip(&b.pos)
-        .map(|(x, y)| (x[0] - y[0]).hypot(x[1] - y[1]))
-        .fold(0.0, f64::max);
+    let apart = largest_distance(&a.pos, &b.pos);
     eprintln!(
         "FIRE {} and L-BFGS {} iterations; largest move {moved:.2e}, largest difference {apart:.2e}",
         ra.iterations, rb.iterations

@@ -152,15 +152,33 @@ impl Default for Fire {
 /// How often (iterations) `Fire::minimize_until` asks whether to give up.
 const STOP_CHECK_EVERY: usize = 16;
 
-impl Fire {
-    /// Minimise with unit masses, semi-implicit Euler, initial delay and half step back.
-    pub fn minimize(&self, f0: f64, foam: &mut Foam, list: &mut NeighbourList) -> Result<RelaxReport, BoxTooSmall> {
+/// A relaxation to force balance at fixed radii: it stops when `balanced` holds.
+pub trait Relaxation {
+    /// `minimize`, giving up (not converged) as soon as `give_up(positions)` says so.
+    fn minimize_until(
+        &self,
+        f0: f64,
+        foam: &mut Foam,
+        list: &mut NeighbourList,
+        give_up: &mut dyn FnMut(&[[f64; 2]]) -> bool,
+    ) -> Result<RelaxReport, BoxTooSmall>;
+
+    /// Relax until balanced (or the iteration cap).
+    fn minimize(&self, f0: f64, foam: &mut Foam, list: &mut NeighbourList) -> Result<RelaxReport, BoxTooSmall> {
         self.minimize_until(f0, foam, list, &mut |_| false)
     }
+}
 
-    /// `minimize`, giving up (not converged) as soon as `give_up(positions)` says so; it is
-    /// asked every `STOP_CHECK_EVERY` iterations.
-    pub fn minimize_until(
+/// The criterion every relaxation stops at: no overlap left (energy below `floor`), or
+/// max|F| ≤ `ftol` × the mean contact force.
+fn balanced(f: &[[f64; 2]], s: &ContactSums, floor: f64, ftol: f64) -> bool {
+    s.energy <= floor || s.contacts > 0 && max_force(f) <= ftol * s.mean_contact_force()
+}
+
+/// FIRE with unit masses, semi-implicit Euler, initial delay and half step back;
+/// `give_up` is asked every `STOP_CHECK_EVERY` iterations.
+impl Relaxation for Fire {
+    fn minimize_until(
         &self,
         f0: f64,
         foam: &mut Foam,
@@ -176,12 +194,7 @@ impl Fire {
         let floor = ZERO_ENERGY_PER_BUBBLE * f0 * f0 * n as f64;
         list.ensure(&foam.pos, &foam.radius, &foam.bx)?;
         let mut s = forces::<true>(&foam.pos, &foam.radius, &foam.bx, &list.pairs, f0, &mut f);
-        let converged_now = |f: &[[f64; 2]], s: &ContactSums| {
-            if s.energy <= floor {
-                return true;
-            }
-            s.contacts > 0 && max_force(f) <= self.ftol * s.mean_contact_force()
-        };
+        let converged_now = |f: &[[f64; 2]], s: &ContactSums| balanced(f, s, floor, self.ftol);
         let mut it = 0;
         let mut converged = converged_now(&f, &s);
         while !converged && it < self.max_iter {
@@ -291,13 +304,9 @@ impl Default for Lbfgs {
     }
 }
 
-impl Lbfgs {
-    pub fn minimize(&self, f0: f64, foam: &mut Foam, list: &mut NeighbourList) -> Result<RelaxReport, BoxTooSmall> {
-        self.minimize_until(f0, foam, list, &mut |_| false)
-    }
-
-    /// `Fire::minimize_until` with L-BFGS; iterations count force evaluations.
-    pub fn minimize_until(
+/// Iterations count force evaluations; `give_up` is asked after every iteration.
+impl Relaxation for Lbfgs {
+    fn minimize_until(
         &self,
         f0: f64,
         foam: &mut Foam,
@@ -322,9 +331,7 @@ impl Lbfgs {
             list.ensure(&foam.pos, &foam.radius, &foam.bx)?;
             Ok(forces::<true>(&foam.pos, &foam.radius, &foam.bx, &list.pairs, f0, f))
         };
-        let converged_now = |f: &[[f64; 2]], s: &ContactSums| {
-            s.energy <= floor || s.contacts > 0 && max_force(f) <= self.ftol * s.mean_contact_force()
-        };
+        let converged_now = |f: &[[f64; 2]], s: &ContactSums| balanced(f, s, floor, self.ftol);
         let mut s = eval(foam, list, &mut f)?;
         let mut it = 1usize;
         let mut converged = converged_now(&f, &s);

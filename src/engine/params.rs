@@ -69,7 +69,7 @@ impl Integrator {
 }
 
 /// How the quasistatic mode brings a packing to force balance at fixed radii
-/// (docs/quasistatic.md: both reach the same criterion; L-BFGS takes 2–2.5× fewer force
+/// (docs/quasistatic.md: both reach the same criterion; L-BFGS takes about 1.9× fewer force
 /// evaluations).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]

@@ -3,7 +3,7 @@
 
 use super::foam::{Foam, volume_of};
 use super::gather::Exec;
-use super::minimize::{Fire, RelaxReport, overdamped_step, relax_paper};
+use super::minimize::{Fire, RelaxReport, Relaxation, overdamped_step, relax_paper};
 use super::params::{ModelParams, Relax};
 use super::partition::{BoxTooSmall, NeighbourList};
 use super::space::PeriodicBox;

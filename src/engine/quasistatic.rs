@@ -23,9 +23,9 @@
 use super::dynamics::{Dynamics, RatesScratch};
 use super::foam::{Foam, radius_of};
 use super::integrate::{StepError, StepStats, step_factor};
-use super::minimize::{Fire, Lbfgs, RelaxReport};
+use super::minimize::{Fire, Lbfgs, Relaxation};
 use super::params::{Balance, ModelParams};
-use super::partition::{BoxTooSmall, NeighbourList};
+use super::partition::NeighbourList;
 
 /// A relaxation that moves a bubble farther than this (× R̄) beyond the predicted
 /// positions crossed a rearrangement.
@@ -116,10 +116,10 @@ impl Quasistatic {
     }
 
     /// The relaxation to force balance the parameters chose.
-    fn relaxer(&self) -> Relaxer {
+    fn relaxer(&self) -> Box<dyn Relaxation> {
         match self.balance {
-            Balance::Fire => Relaxer::Fire(self.fire()),
-            Balance::Lbfgs => Relaxer::Lbfgs(Lbfgs {
+            Balance::Fire => Box::new(self.fire()),
+            Balance::Lbfgs => Box::new(Lbfgs {
                 ftol: self.force_tol,
                 max_iter: RELAX_MAX_ITER,
                 ..Lbfgs::default()
@@ -312,33 +312,6 @@ impl Quasistatic {
         trial.pos.clear();
         self.trial = Some(trial);
         result
-    }
-}
-
-enum Relaxer {
-    Fire(Fire),
-    Lbfgs(Lbfgs),
-}
-
-impl Relaxer {
-    fn minimize(&self, f0: f64, foam: &mut Foam, list: &mut NeighbourList) -> Result<RelaxReport, BoxTooSmall> {
-        match self {
-            Relaxer::Fire(r) => r.minimize(f0, foam, list),
-            Relaxer::Lbfgs(r) => r.minimize(f0, foam, list),
-        }
-    }
-
-    fn minimize_until(
-        &self,
-        f0: f64,
-        foam: &mut Foam,
-        list: &mut NeighbourList,
-        give_up: &mut dyn FnMut(&[[f64; 2]]) -> bool,
-    ) -> Result<RelaxReport, BoxTooSmall> {
-        match self {
-            Relaxer::Fire(r) => r.minimize_until(f0, foam, list, give_up),
-            Relaxer::Lbfgs(r) => r.minimize_until(f0, foam, list, give_up),
-        }
     }
 }
 

@@ -3,7 +3,7 @@
 
 use crate::engine::energy::Overlap;
 use crate::engine::foam::Foam;
-use crate::engine::minimize::{Fire, RelaxReport};
+use crate::engine::minimize::{Fire, RelaxReport, Relaxation};
 use crate::engine::partition::{BoxTooSmall, NeighbourList};
 use crate::engine::structure::{RattlerRule, contacts, edges};
 
