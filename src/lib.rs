@@ -4,6 +4,7 @@
 pub mod engine;
 pub mod fit;
 pub mod mechanics;
+pub mod out;
 pub mod report;
 pub mod store;
 pub mod sweep;

@@ -88,7 +88,7 @@ fn main() {
             {
                 std::process::exit(Exit::Success as i32);
             }
-            eprintln!("error: {e:#}");
+            wetfoam::errln!("error: {e:#}");
             std::process::exit(Exit::Error as i32);
         }
     }

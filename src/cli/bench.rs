@@ -75,7 +75,7 @@ pub fn main(a: BenchArgs) -> Result<Exit> {
     if let Some(sizes) = &a.kernels {
         return kernels(sizes);
     }
-    println!("wetfoam bench (one core; φ = 0.90)");
+    wetfoam::outln!("wetfoam bench (one core; φ = 0.90)");
     for &n in &a.sizes {
         if !a.only_coarsening {
             euler(n, a.euler_steps, 1)?;
@@ -89,7 +89,7 @@ pub fn main(a: BenchArgs) -> Result<Exit> {
             coarsening(n, a.coarsening_steps, time_paper, a.threads, a.quick_preparation)?;
         }
         if let Some(kb) = peak_resident_kb() {
-            println!(
+            wetfoam::outln!(
                 "N = {n:>6}  peak resident memory so far:       {:>8.1} MB ({:.0} bytes per bubble of this size; sizes run in the order given)",
                 kb as f64 / 1024.0,
                 kb as f64 * 1024.0 / n as f64
@@ -127,14 +127,14 @@ fn euler(n: usize, steps: usize, threads: usize) -> Result<()> {
     let s = t.elapsed().as_secs_f64();
     if threads > 1 {
         // a label without "Euler step": scripts that read the one-core line keep finding one
-        println!(
+        wetfoam::outln!(
             "N = {n:>6}  Euler, {threads} threads (vectorised):   {:>8.1} ns/bubble-step   ({} path)",
             s * 1e9 / (steps as f64 * n as f64),
             exec.path.name()
         );
         return Ok(());
     }
-    println!(
+    wetfoam::outln!(
         "N = {n:>6}  Euler step (harmonic, dt 0.05):   {:>8.1} ns/bubble-step   ({} rebuilds in {steps} steps, {:.1} pairs/bubble listed)",
         s * 1e9 / (steps as f64 * n as f64),
         list.builds - b0,
@@ -147,7 +147,7 @@ fn euler(n: usize, steps: usize, threads: usize) -> Result<()> {
 fn kernels(sizes: &[usize]) -> Result<Exit> {
     use wetfoam::engine::energy::forces;
     use wetfoam::engine::gather::{self, Path};
-    println!("wetfoam bench --kernels (pair forces on a fixed configuration, φ = 0.90; best of 7 rounds)");
+    wetfoam::outln!("wetfoam bench --kernels (pair forces on a fixed configuration, φ = 0.90; best of 7 rounds)");
     for &n in sizes {
         let mut rng = ChaCha8Rng::seed_from_u64(42);
         let radius = draw_radii(&mut rng, n, 1.0, 0.21);
@@ -206,13 +206,13 @@ fn kernels(sizes: &[usize]) -> Result<Exit> {
             }
         }
         for ((name, _), t) in kinds.iter().zip(&t_best) {
-            println!(
+            wetfoam::outln!(
                 "N = {n:>7}  force kernel, {name:<40} {:>7.2} ns/bubble   ({:.2}× the scatter)",
                 t * 1e9 / (reps * n) as f64,
                 t_best[0] / t
             );
         }
-        println!(
+        wetfoam::outln!(
             "N = {n:>7}  gathered table: {:.2} slots per bubble ({:.2} listed pairs; padding {:.0}%)",
             list.gathered().slots() as f64 / n as f64,
             list.pairs.len() as f64 / n as f64,
@@ -233,7 +233,7 @@ fn rebuild(n: usize) -> Result<()> {
         list.build(&foam.pos, &foam.radius, &foam.bx)?;
     }
     let s = t.elapsed().as_secs_f64();
-    println!(
+    wetfoam::outln!(
         "N = {n:>6}  neighbour rebuild:                 {:>8.1} ns/bubble      ({:.3} ms per build)",
         s * 1e9 / (reps * n) as f64,
         s * 1e3 / reps as f64
@@ -300,13 +300,13 @@ fn coarsening(n: usize, steps: usize, time_preparation: bool, threads: usize, qu
         };
         let t = Instant::now();
         let (_, prep_paper) = prepare(&q)?;
-        println!(
+        wetfoam::outln!(
             "N = {n:>6}  standard preparation (paper):      {:>8.2} s ({} relaxation iterations)",
             t.elapsed().as_secs_f64(),
             prep_paper.relax.iterations
         );
     }
-    println!(
+    wetfoam::outln!(
         "N = {n:>6}  preparation with FIRE:             {:>8.2} s ({} FIRE iterations{})",
         fire_s,
         prep.relax.iterations,
@@ -317,7 +317,7 @@ fn coarsening(n: usize, steps: usize, time_preparation: bool, threads: usize, qu
     let (s, stats, foam_1, mut list) = timed_heun(&p, &dy, prepared.clone(), steps, false)?;
     let rej = stats.rejected_error + stats.rejected_volume;
     let mean_dt = stats.dt_sum / steps as f64;
-    println!(
+    wetfoam::outln!(
         "N = {n:>6}  coarsening step (Heun, films+CP):  {:>8.1} ns/bubble-step   ({rej} rejections in {steps} accepted, mean dt {mean_dt:.3})",
         s * 1e9 / (steps * n) as f64,
     );
@@ -330,7 +330,7 @@ fn coarsening(n: usize, steps: usize, time_preparation: bool, threads: usize, qu
         };
         let (s_t, _, foam_t, _) = timed_heun(&p, &dy_t, prepared.clone(), steps, true)?;
         let same = foam_t.pos == foam_1.pos && foam_t.radius == foam_1.radius;
-        println!(
+        wetfoam::outln!(
             "N = {n:>6}  coarsening, {threads} threads (vectorised): {:>8.1} ns/bubble-step   ({:.2}× one core; final state {} one core's)",
             s_t * 1e9 / (steps * n) as f64,
             s / s_t,
@@ -345,7 +345,7 @@ fn coarsening(n: usize, steps: usize, time_preparation: bool, threads: usize, qu
     let (lambda, it) =
         wetfoam::engine::energy::largest_curvature(&foam.pos, &foam.radius, &foam.bx, &list.pairs, dy.f0, 5000, 1e-6);
     let limit = wetfoam::engine::integrate::HEUN_REAL_STABILITY / lambda;
-    println!(
+    wetfoam::outln!(
         "N = {n:>6}  step bound: mean dt / Heun stability limit 2/λ_max = {mean_dt:.3} / {limit:.3} = {:.2} ({}; λ_max = {lambda:.3} after {it} power iterations)",
         mean_dt / limit,
         if mean_dt > 0.5 * limit {
@@ -354,7 +354,7 @@ fn coarsening(n: usize, steps: usize, time_preparation: bool, threads: usize, qu
             "accuracy-bound"
         }
     );
-    println!(
+    wetfoam::outln!(
         "N = {n:>6}  steps per unit t*:                 {:>8.0} at ε_K = {:.3e} (seconds per unit t*: {:.3})",
         1.0 / (mean_dt * p.eps_k),
         p.eps_k,
@@ -389,13 +389,13 @@ fn coarsening(n: usize, steps: usize, time_preparation: bool, threads: usize, qu
     let rej = rkc.stats.rejected() - a0.rejected();
     let mean_dt = (rkc.stats.dt_sum - a0.dt_sum) / rkc_steps as f64;
     let per_t = s / rkc_steps as f64 / (mean_dt * p.eps_k);
-    println!(
+    wetfoam::outln!(
         "N = {n:>6}  coarsening step (RKC2, films+CP):  {:>8.1} ns/bubble-step   ({rej} rejections in {rkc_steps} accepted, mean dt {mean_dt:.3}, {:.1} rate evaluations per step, {} list rebuilds)",
         s * 1e9 / (rkc_steps * n) as f64,
         (rkc.evaluations - e0) as f64 / rkc_steps as f64,
         list.builds - b0
     );
-    println!(
+    wetfoam::outln!(
         "N = {n:>6}  steps per unit t* (RKC2):          {:>8.0} at ε_K = {:.3e} (seconds per unit t*: {per_t:.3}, {:.2}× fewer than Heun)",
         1.0 / (mean_dt * p.eps_k),
         p.eps_k,
@@ -411,10 +411,12 @@ fn per_t_star(sizes: &[usize], span: f64) -> Result<Exit> {
     use wetfoam::engine::params::DynamicsMode;
     use wetfoam::engine::run::{Coarsening, Control, Outcome};
     const WARM_UP: f64 = 0.05;
-    println!(
+    wetfoam::outln!(
         "wetfoam bench --per-t-star (one core; FIRE-prepared packings; warm-up t* = {WARM_UP}, timed over t* = {span})"
     );
-    println!("state               N  mode                      s per t*  steps per t*  relax it. per step  ratio");
+    wetfoam::outln!(
+        "state               N  mode                      s per t*  steps per t*  relax it. per step  ratio"
+    );
     // stops at 0, at the warm-up's end and at the end: the last sample's step statistics
     // are those of the timed stretch
     let schedule = Schedule {
@@ -469,7 +471,7 @@ fn per_t_star(sizes: &[usize], span: f64) -> Result<Exit> {
                 if first.is_nan() {
                     first = per;
                 }
-                println!(
+                wetfoam::outln!(
                     "φ = {phi:<5} κ = {kappa:<4} {n:>6}  {:<24} {per:>9.2}  {:>12.0}  {:>18.0}  {:>5.2}",
                     match mode {
                         DynamicsMode::Overdamped => format!("overdamped ε_K = {:.3e}", p.eps_k),
@@ -501,7 +503,7 @@ fn mechanics(sizes: &[usize]) -> Result<Exit> {
     use wetfoam::mechanics::matrices::{Damping, damping, stiffness};
     use wetfoam::mechanics::modes::Modes;
     use wetfoam::mechanics::modulus::{complex_modulus, log_grid};
-    println!("wetfoam bench --mechanics (one core; φ = 0.90, contact damping, 64 frequencies)");
+    wetfoam::outln!("wetfoam bench --mechanics (one core; φ = 0.90, contact damping, 64 frequencies)");
     let omegas = log_grid(1e-5, 1e2, 64);
     for (k, &n) in sizes.iter().enumerate() {
         let p = ModelParams {
@@ -527,7 +529,7 @@ fn mechanics(sizes: &[usize]) -> Result<Exit> {
         let t = Instant::now();
         let g = complex_modulus(&kk, &b, d, bb.volume, &omegas)?;
         let t_sparse = t.elapsed().as_secs_f64();
-        println!(
+        wetfoam::outln!(
             "N = {n:>6} (backbone {:>6}): assembly {:.3} s, sparse G*(ω) at 64 ω {:.3} s ({:.1} ms per ω)",
             bb.len(),
             t_asm,
@@ -544,7 +546,7 @@ fn mechanics(sizes: &[usize]) -> Result<Exit> {
                 .zip(&gd)
                 .map(|(a, b)| (a - b).norm() / a.norm())
                 .fold(0.0, f64::max);
-            println!(
+            wetfoam::outln!(
                 "               dense eigenproblem + 64 mode sums {t_dense:.3} s ({:.0}x the sparse solve; max relative difference {dev:.1e})",
                 t_dense / t_sparse
             );

@@ -1,7 +1,7 @@
 //! `wetfoam check`: compare a results directory's fits with a stored reference.
 
 use crate::Exit;
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Args;
 use std::path::PathBuf;
 use wetfoam::fit::{fit_directory, reference};
@@ -36,9 +36,7 @@ pub struct CheckArgs {
 }
 
 pub fn main(a: CheckArgs) -> Result<Exit> {
-    let text = std::fs::read_to_string(&a.against).with_context(|| format!("cannot read {}", a.against.display()))?;
-    let r: reference::Reference =
-        toml::from_str(&text).with_context(|| format!("{} is not a reference file", a.against.display()))?;
+    let r = reference::load(&a.against).map_err(anyhow::Error::msg)?;
     if r.quantity.is_empty() {
         anyhow::bail!("{} holds no quantity: nothing to check against", a.against.display());
     }
@@ -64,11 +62,11 @@ pub fn main(a: CheckArgs) -> Result<Exit> {
     } else {
         reference::check(&r, &rows)
     };
-    print!("{}", reference::render(&diffs));
+    wetfoam::out!("{}", reference::render(&diffs));
     let moved = diffs.iter().filter(|d| !d.ok).count();
     if a.statistical {
         let ungated = diffs.iter().filter(|d| !d.gated).count();
-        println!(
+        wetfoam::outln!(
             "{} of {} quantities with an uncertainty within {} combined standard errors of {}; {ungated} without one (not gated)",
             diffs.len() - ungated - moved,
             diffs.len() - ungated,
@@ -76,7 +74,7 @@ pub fn main(a: CheckArgs) -> Result<Exit> {
             a.against.display()
         );
     } else {
-        println!(
+        wetfoam::outln!(
             "{} of {} quantities within tolerance of {}",
             diffs.len() - moved,
             diffs.len(),

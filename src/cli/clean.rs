@@ -59,10 +59,10 @@ pub fn main(a: CleanArgs) -> Result<Exit> {
         }
     }
     for (id, why) in &victims {
-        println!("  {id}  {why}");
+        wetfoam::outln!("  {id}  {why}");
     }
     if !a.yes {
-        println!(
+        wetfoam::outln!(
             "{} replicas would be removed from {}; rerun with --yes to remove them",
             victims.len(),
             a.dir.display()
@@ -74,7 +74,7 @@ pub fn main(a: CleanArgs) -> Result<Exit> {
         files += ds.remove_replica(id)?;
     }
     exec::assemble(&m, &plan, &ds)?;
-    println!(
+    wetfoam::outln!(
         "removed {} replicas ({files} files) from {}",
         victims.len(),
         a.dir.display()

@@ -54,9 +54,18 @@ impl CensoringArg {
 }
 
 pub fn print_rows(rows: &[wetfoam::fit::FitRow]) {
-    println!(
+    wetfoam::outln!(
         "{:<22} {:>7} {:>6} {:>6} {:>13} {:>10} {:>25} {:>4} {:>9} {:>9}  note",
-        "quantity", "phi", "kappa", "n", "value", "stderr", "95% interval", "reps", "bounded", "loo"
+        "quantity",
+        "phi",
+        "kappa",
+        "n",
+        "value",
+        "stderr",
+        "95% interval",
+        "reps",
+        "bounded",
+        "loo"
     );
     for r in rows.iter().filter(|r| r.run_id.is_empty()) {
         let ci = if r.ci_low.is_finite() {
@@ -82,7 +91,7 @@ pub fn print_rows(rows: &[wetfoam::fit::FitRow]) {
         } else {
             format!("{:.2e}", r.loo_shift)
         };
-        println!(
+        wetfoam::outln!(
             "{:<22} {:>7} {:>6} {:>6} {:>13} {:>10.2e} {:>25} {:>4} {:>9} {:>9}  {}",
             r.quantity,
             f(r.phi),
@@ -100,6 +109,10 @@ pub fn print_rows(rows: &[wetfoam::fit::FitRow]) {
 }
 
 pub fn main(a: FitArgs) -> Result<Exit> {
+    if let Some(path) = &a.save_reference {
+        // checked before the fit's work: only a reference wetfoam wrote is replaced
+        store::owned::may_replace(path, reference::is_reference).map_err(anyhow::Error::msg)?;
+    }
     let (rows, slopes) = fit_directory(&a.dir, a.bootstrap, a.seed, a.phi_c, a.censoring.rule())
         .map_err(anyhow::Error::msg)
         .with_context(|| format!("cannot fit {}", a.dir.display()))?;
@@ -116,7 +129,7 @@ pub fn main(a: FitArgs) -> Result<Exit> {
     store::write_table(&fits::local_slopes(&slopes), &a.dir.join("local_slopes.parquet"), &md)?;
     if !a.quiet {
         print_rows(&rows);
-        println!(
+        wetfoam::outln!(
             "wrote {} and {}",
             a.dir.join("fits.parquet").display(),
             a.dir.join("local_slopes.parquet").display()
@@ -133,8 +146,9 @@ pub fn main(a: FitArgs) -> Result<Exit> {
             path.display(),
             toml::to_string(&r)?
         );
-        std::fs::write(&path, text).with_context(|| format!("cannot write {}", path.display()))?;
-        println!(
+        store::atomic::write_bytes(&path, text.as_bytes())
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        wetfoam::outln!(
             "reference with {} quantities written to {}",
             r.quantity.len(),
             path.display()

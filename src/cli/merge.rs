@@ -36,7 +36,7 @@ pub fn main(a: MergeArgs) -> Result<Exit> {
         .iter()
         .filter(|r| ds.state_expecting(&r.run_id, exec::expected_tables(&m)) == PartState::Done)
         .count();
-    println!(
+    wetfoam::outln!(
         "merged {}: runs.parquet has {rows} of {} replicas ({done} done) -> {}",
         m.name,
         plan.len(),

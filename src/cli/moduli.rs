@@ -115,7 +115,7 @@ pub fn main(a: ModuliArgs) -> Result<Exit> {
         skin,
     };
     let res = respond(&foam, f0, &spec)?;
-    println!(
+    wetfoam::outln!(
         "run {} at t* = {}: {} bubbles, backbone {} (z = {:.4}), pressure {:.4e}, force residual {:.1e}",
         a.run_id,
         a.t_star,
@@ -125,7 +125,7 @@ pub fn main(a: ModuliArgs) -> Result<Exit> {
         res.pressure,
         res.residual
     );
-    println!(
+    wetfoam::outln!(
         "  G_static = {:.6e}  G_aff = {:.6e}  G'(∞) = {:.6e}  η_∞ = {:.6e}  τ_r = {}",
         res.g_static,
         res.g_aff,
@@ -133,9 +133,9 @@ pub fn main(a: ModuliArgs) -> Result<Exit> {
         res.eta_inf,
         res.tau_r.map_or("none on the grid".into(), |t| format!("{t:.6e}"))
     );
-    println!("{:>14} {:>14} {:>14}", "omega", "G'", "G''");
+    wetfoam::outln!("{:>14} {:>14} {:>14}", "omega", "G'", "G''");
     for (w, g) in res.omegas.iter().zip(&res.g) {
-        println!("{w:>14.6e} {:>14.6e} {:>14.6e}", g.re, g.im);
+        wetfoam::outln!("{w:>14.6e} {:>14.6e} {:>14.6e}", g.re, g.im);
     }
     Ok(Exit::Success)
 }

@@ -158,6 +158,25 @@ fn refuse_out(out: &std::path::Path, force: bool) -> Option<String> {
     None
 }
 
+/// The parameters of a run's identity whose values differ between the params.toml kept in
+/// its directory and `p`, as `key: kept -> now`.
+fn differing_keys(kept: &str, p: &ModelParams) -> Vec<String> {
+    let Ok(kept) = kept.parse::<toml::Table>() else {
+        return vec![];
+    };
+    let Ok(now) = toml::Table::try_from(p) else {
+        return vec![];
+    };
+    now.iter()
+        .filter(|(k, _)| k.as_str() != "threads")
+        .filter(|(k, v)| kept.get(k.as_str()) != Some(v))
+        .map(|(k, v)| {
+            let was = kept.get(k.as_str()).map_or("absent".to_string(), |w| w.to_string());
+            format!("{k}: {was} there, {v} now")
+        })
+        .collect()
+}
+
 #[derive(clap::ValueEnum, Clone, Copy, Debug)]
 pub enum MeanFieldArg {
     Harmonic,
@@ -270,12 +289,27 @@ pub fn main(a: RunArgs) -> Result<Exit> {
     // a single run is replica 0 of its own one-point sweep: the sweep's id scheme and layout
     let id = wetfoam::sweep::expand::run_id(&p, &sched, None, 0);
     let ds = store::dataset::Dataset::create(&a.out)?;
-    // one run per directory: with --force an earlier one is replaced; without it only an
-    // unfinished one of other parameters can be here (its checkpoint or parts), and it goes,
-    // so that two runs never mix in one directory
+    // one run per directory: with --force an earlier one is replaced; without it another
+    // run's files (finished, or a checkpoint of an interrupted one) are refused, naming the
+    // parameters that differ, so that a resume with one flag changed never destroys work
+    let others: Vec<String> = ds.stored_ids().into_iter().filter(|o| *o != id).collect();
+    if !a.force && !others.is_empty() {
+        let kept = store::owned::read_capped(&a.out.join("params.toml")).ok();
+        let differ = kept.as_deref().map(|k| differing_keys(k, &p)).unwrap_or_default();
+        bail!(
+            "{} holds run {} of other parameters{}: nothing was changed; rerun with those values to resume it, pass --force to replace it, or choose another --out",
+            a.out.display(),
+            others[0],
+            if differ.is_empty() {
+                String::new()
+            } else {
+                format!(" ({})", differ.join(", "))
+            }
+        );
+    }
     for other in ds.stored_ids().into_iter().filter(|o| a.force || *o != id) {
         if ds.remove_replica(&other)? > 0 && other != id {
-            eprintln!("  removed the files of run {other} (other parameters): this directory now holds run {id}");
+            wetfoam::errln!("  removed the files of run {other} (--force): this directory now holds run {id}");
         }
     }
     if a.force {
@@ -290,9 +324,15 @@ pub fn main(a: RunArgs) -> Result<Exit> {
             store::atomic::remove_if_present(&a.out.join(f))?;
         }
     }
-    eprintln!(
+    // written first, so that an interrupted run's directory says which parameters it holds
+    store::atomic::write_bytes(&a.out.join("params.toml"), toml::to_string(&p)?.as_bytes())?;
+    wetfoam::errln!(
         "wetfoam run {id}: N = {}, φ = {}, κ = {}, ε_K = {}, t_end = {}",
-        p.n, p.phi, p.kappa, p.eps_k, p.t_end
+        p.n,
+        p.phi,
+        p.kappa,
+        p.eps_k,
+        p.t_end
     );
     let started = Instant::now();
     let turn_started = store::checkpoint::unix_now();
@@ -303,7 +343,7 @@ pub fn main(a: RunArgs) -> Result<Exit> {
             r0 = s.mean_r;
         }
         if !quiet {
-            eprintln!(
+            wetfoam::errln!(
                 "  t* = {:>10.4}  N = {:>6}  <R>/<R>0 = {:.4}  z = {:.3}  residual = {:.2e}  dt = {:.3e}  [{:.1} s]",
                 s.t_star,
                 s.n,
@@ -322,14 +362,14 @@ pub fn main(a: RunArgs) -> Result<Exit> {
         every,
         stop: Some(&stop),
     };
-    let log = |line: String| eprintln!("{line}");
+    let log = |line: String| wetfoam::errln!("{line}");
     let ended = run_checkpointed(&p, &sched, &c, &mut || Ok(None), &mut progress, &log, &mut |why| {
-        eprintln!("  checkpoint {} discarded, the run starts again: {why}", ckpt.display())
+        wetfoam::errln!("  checkpoint {} discarded, the run starts again: {why}", ckpt.display())
     })?;
     let (out, wall) = match ended {
         Ended::Finished { out, seconds } => (out, seconds),
         Ended::Suspended { t_star } => {
-            println!(
+            wetfoam::outln!(
                 "run {id} stopped by a signal at t* = {t_star:.6}; checkpoint {} (run the same command to resume)",
                 ckpt.display()
             );
@@ -359,31 +399,30 @@ pub fn main(a: RunArgs) -> Result<Exit> {
         tables::histograms(&id, &out),
         tables::snapshots(&id, &out),
     ];
-    std::fs::write(a.out.join("params.toml"), toml::to_string(&p)?)?;
     ds.write_replica(&id, &parts, &tables::runs(&[(info, &out)]), &md)?;
     ds.assemble_runs(std::slice::from_ref(&id), &md)?;
     // the results are written: the checkpoint has served
     ds.remove_checkpoint(&id)?;
     let (first, last) = (out.samples.first(), out.samples.last());
-    println!(
+    wetfoam::outln!(
         "run {id} ended by {} at t* = {:.4} after {:.1} s",
         out.end.reason(),
         out.t_star_final,
         wall
     );
     if let (Some(f), Some(l)) = (first, last) {
-        println!("  bubbles        {} -> {} ({} removed)", f.n, l.n, out.removed);
-        println!(
+        wetfoam::outln!("  bubbles        {} -> {} ({} removed)", f.n, l.n, out.removed);
+        wetfoam::outln!(
             "  <R>            {:.6e} -> {:.6e} (x{:.4})",
             f.mean_r,
             l.mean_r,
             l.mean_r / f.mean_r
         );
-        println!("  gas drift      {:.3e} (relative)", l.volume_drift);
-        println!("  z              {:.4} -> {:.4}", f.z, l.z);
+        wetfoam::outln!("  gas drift      {:.3e} (relative)", l.volume_drift);
+        wetfoam::outln!("  z              {:.4} -> {:.4}", f.z, l.z);
     }
     if let Some(prep) = &out.preparation {
-        println!(
+        wetfoam::outln!(
             "  preparation    {} compression steps, relaxation {} iterations ({}), residual {:.2e}",
             prep.compress_steps,
             prep.relax.iterations,
@@ -395,7 +434,7 @@ pub fn main(a: RunArgs) -> Result<Exit> {
             prep.relax.residual
         );
     }
-    println!(
+    wetfoam::outln!(
         "  steps          {} accepted, {} rejected, mean dt {:.4}",
         out.steps.accepted,
         out.steps.rejected(),
@@ -403,7 +442,7 @@ pub fn main(a: RunArgs) -> Result<Exit> {
     );
     let st = &out.steps;
     if p.dynamics == DynamicsMode::Quasistatic {
-        println!(
+        wetfoam::outln!(
             "  quasistatic    rejected: {} error, {} volume, {} rearrangement, {} relaxation; {} rearrangements crossed; {} relaxation iterations ({:.0} per accepted step); largest residual {:.2e}",
             st.rejected_error,
             st.rejected_volume,
@@ -415,12 +454,12 @@ pub fn main(a: RunArgs) -> Result<Exit> {
             st.residual_max
         );
         if let Some(t) = out.t_star_arrest {
-            println!("  arrest         at t* = {t:.4}");
+            wetfoam::outln!("  arrest         at t* = {t:.4}");
         }
     }
-    println!("  output         {}", a.out.display());
+    wetfoam::outln!("  output         {}", a.out.display());
     if let End::Failed(e) = &out.end {
-        eprintln!("error: the run failed: {e}");
+        wetfoam::errln!("error: the run failed: {e}");
         return Ok(Exit::Incomplete);
     }
     Ok(Exit::Success)

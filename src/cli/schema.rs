@@ -16,14 +16,18 @@ pub fn main(a: SchemaArgs) -> Result<Exit> {
     let pages = wetfoam::store::tables::schema_pages();
     match a.write {
         Some(dir) => {
-            std::fs::create_dir_all(&dir)?;
+            // only into an empty folder or one of schema pages wetfoam wrote (its ledger)
+            let mut ledger =
+                wetfoam::store::owned::Ledger::claim(&dir, "schema", &[], &[]).map_err(anyhow::Error::msg)?;
             for (name, text) in pages {
-                std::fs::write(dir.join(format!("{name}.md")), text)?;
+                ledger
+                    .write(&format!("{name}.md"), text.as_bytes())
+                    .map_err(anyhow::Error::msg)?;
             }
         }
         None => {
             for (_, text) in pages {
-                println!("{text}");
+                wetfoam::outln!("{text}");
             }
         }
     }

@@ -93,11 +93,17 @@ pub fn main(a: SlurmArgs) -> Result<Exit> {
         let _lock = DirLock::acquire(&out)?;
         ds.write_manifest(&src, &m.hash)?;
     }
-    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let (pa, pm) = (dir.join("array.sbatch"), dir.join("merge.sbatch"));
-    std::fs::write(&pa, array)?;
-    std::fs::write(&pm, merge)?;
-    println!(
+    // the scripts' folder holds the jobs' logs too: those are the jobs' own files
+    let mut ledger = wetfoam::store::owned::Ledger::claim(&dir, "slurm", &["array.sbatch", "merge.sbatch"], &[".out"])
+        .map_err(anyhow::Error::msg)?;
+    ledger
+        .write("array.sbatch", array.as_bytes())
+        .map_err(anyhow::Error::msg)?;
+    ledger
+        .write("merge.sbatch", merge.as_bytes())
+        .map_err(anyhow::Error::msg)?;
+    wetfoam::outln!(
         "{} replicas in {} array tasks: {} and {}",
         plan.len(),
         spec.tasks,
@@ -105,7 +111,7 @@ pub fn main(a: SlurmArgs) -> Result<Exit> {
         pm.display()
     );
     if !a.submit {
-        println!(
+        wetfoam::outln!(
             "submit with: wetfoam slurm {} --submit (or sbatch them, the merge with --dependency=afterok:<array id>)",
             a.manifest.display()
         );
@@ -132,6 +138,6 @@ pub fn main(a: SlurmArgs) -> Result<Exit> {
         &format!("--dependency=afterok:{array_id}"),
         pm.to_str().context("non-UTF-8 path")?,
     ])?;
-    println!("submitted array job {array_id} and merge job {merge_id}");
+    wetfoam::outln!("submitted array job {array_id} and merge job {merge_id}");
     Ok(Exit::Success)
 }

@@ -133,15 +133,18 @@ pub fn main(a: StatusArgs) -> Result<Exit> {
         Exit::Incomplete
     };
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&s)?);
+        wetfoam::outln!("{}", serde_json::to_string_pretty(&s)?);
         return Ok(code);
     }
-    println!("sweep {} in {}: {} replicas", s.sweep, s.dir, s.planned);
-    println!("{:>6} {:>6} {:>7} {:>7}  point", "done", "failed", "missing", "corrupt");
+    wetfoam::outln!("sweep {} in {}: {} replicas", s.sweep, s.dir, s.planned);
+    wetfoam::outln!("{:>6} {:>6} {:>7} {:>7}  point", "done", "failed", "missing", "corrupt");
     let row = |c: &Counts, label: &str| {
-        println!(
+        wetfoam::outln!(
             "{:>6} {:>6} {:>7} {:>7}  {label}",
-            c.done, c.failed, c.missing, c.corrupt
+            c.done,
+            c.failed,
+            c.missing,
+            c.corrupt
         )
     };
     for (p, c) in &s.points {
@@ -153,11 +156,11 @@ pub fn main(a: StatusArgs) -> Result<Exit> {
             "unusable_checkpoint" => "checkpoint",
             st => st,
         };
-        println!("  {state:<10} {} ({}): {}", p.run_id, p.point, p.detail);
+        wetfoam::outln!("  {state:<10} {} ({}): {}", p.run_id, p.point, p.detail);
     }
     if !s.orphans.is_empty() {
         let shown: Vec<&str> = s.orphans.iter().take(5).map(|s| s.as_str()).collect();
-        println!(
+        wetfoam::outln!(
             "  {} orphans (replicas of an earlier manifest, left out of runs.parquet and the fits): {}{}; `wetfoam clean {} --orphans` lists and removes them",
             s.orphans.len(),
             shown.join(", "),

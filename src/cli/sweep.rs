@@ -23,11 +23,13 @@ pub struct SweepArgs {
     /// (repeatable). The effective manifest is what is recorded and hashed.
     #[arg(long, value_name = "KEY.PATH=VALUE")]
     pub set: Vec<String>,
-    /// Run only the grid points where every AXIS=VALUE holds, e.g. `phi=0.9,kappa=0`
-    /// (repeatable: all conditions hold).
+    /// Run only the grid points where AXIS=VALUE holds, e.g. `phi=0.9,kappa=0` (repeatable).
+    /// Conditions on different axes must all hold; values of one axis are alternatives
+    /// (`phi=0.88,phi=0.9`). A selection that matches nothing is an error (exit 1).
     #[arg(long = "where", value_name = "AXIS=VALUE,…")]
     pub where_: Vec<String>,
-    /// Run only this replica (repeatable; ids as `wetfoam plan` prints them).
+    /// Run only this replica (repeatable; ids as `wetfoam plan` prints them). With --where,
+    /// only the given replicas that also satisfy it.
     #[arg(long, value_name = "ID")]
     pub run_id: Vec<String>,
     /// List what would run against the directory and how long it would take; run nothing.
@@ -70,7 +72,7 @@ pub fn main(a: SweepArgs) -> Result<Exit> {
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     if !a.quiet {
-        eprintln!(
+        wetfoam::errln!(
             "sweep {}: {} replicas -> {} ({} jobs)",
             m.name,
             plan.len(),
@@ -99,6 +101,9 @@ pub fn main(a: SweepArgs) -> Result<Exit> {
     if a.dry_run {
         return dry_run(&m, &plan, &o);
     }
+    if let Some(why) = exec::refusal(&m, &o) {
+        anyhow::bail!("sweep {} refused, nothing was run: {why}", m.name);
+    }
     let r = exec::run_sweep(&m, &src, &plan, &o).with_context(|| {
         format!(
             "sweep {} stopped (the replicas complete so far are kept; rerun the same command to resume)",
@@ -114,7 +119,7 @@ pub fn main(a: SweepArgs) -> Result<Exit> {
             .filter(|r| matches!(ds.state(&r.run_id), wetfoam::store::dataset::PartState::Failed(_)))
             .count();
     }
-    println!(
+    wetfoam::outln!(
         "sweep {}: {} planned, {} already complete, {} run, {} failed, {:.1} s -> {}",
         m.name,
         r.planned,
@@ -125,32 +130,32 @@ pub fn main(a: SweepArgs) -> Result<Exit> {
         out.display()
     );
     if r.reused_preparations > 0 {
-        println!(
+        wetfoam::outln!(
             "  {} replicas started from a packing a paired replica prepared ({}/)",
             r.reused_preparations,
             out.join("preparations").display()
         );
     }
     for (id, point, e) in &r.failed {
-        println!("  failed {id} ({point}): {e}");
+        wetfoam::outln!("  failed {id} ({point}): {e}");
     }
     for (id, why) in &r.discarded_checkpoints {
-        println!("  checkpoint of {id} discarded (replica rerun from the start): {why}");
+        wetfoam::outln!("  checkpoint of {id} discarded (replica rerun from the start): {why}");
     }
     if !r.suspended.is_empty() || r.not_started > 0 {
-        println!(
+        wetfoam::outln!(
             "sweep {}: stopped by a signal: {} replicas checkpointed, {} not started; rerun the same command to resume",
             m.name,
             r.suspended.len(),
             r.not_started
         );
         for (id, t_star) in &r.suspended {
-            println!("  checkpointed {id} at t* = {t_star:.6}");
+            wetfoam::outln!("  checkpointed {id} at t* = {t_star:.6}");
         }
         return Ok(Exit::Checkpointed);
     }
     if left_failed > 0 {
-        println!(
+        wetfoam::outln!(
             "  {left_failed} failed replicas left as they are (--skip-failed); `wetfoam clean --failed` removes them"
         );
     }
@@ -164,6 +169,10 @@ pub fn main(a: SweepArgs) -> Result<Exit> {
 /// `--dry-run`: what would run, against the directory as it is, and the time it would take.
 fn dry_run(m: &manifest::Manifest, plan: &[expand::Replica], o: &exec::Options) -> Result<Exit> {
     use wetfoam::store::dataset::{Dataset, PartState};
+    // what the sweep would refuse, the dry run refuses too
+    if let Some(why) = exec::refusal(m, o) {
+        anyhow::bail!("sweep {} would be refused: {why}", m.name);
+    }
     use wetfoam::sweep::select::{REFERENCE_SECONDS_PER_COST, calibrate, duration, wall_seconds};
     let ds = Dataset::open(&o.out);
     let todo = exec::pending(m, plan, &ds, o);
@@ -174,7 +183,7 @@ fn dry_run(m: &manifest::Manifest, plan: &[expand::Replica], o: &exec::Options) 
             "no completed replica here yet: rate of the reference machine (2-core CI machine kind)".to_string(),
         ),
     };
-    println!(
+    wetfoam::outln!(
         "sweep {} (dry run) -> {}: {} of {} replicas would run",
         m.name,
         o.out.display(),
@@ -189,7 +198,7 @@ fn dry_run(m: &manifest::Manifest, plan: &[expand::Replica], o: &exec::Options) 
             PartState::Corrupt(e) => format!("rerun, corrupt: {e}"),
             PartState::Done => "rerun (--force)".to_string(),
         };
-        println!(
+        wetfoam::outln!(
             "  {} {} replica {}  ~{}  {state}",
             r.run_id,
             r.point_label(),
@@ -197,7 +206,7 @@ fn dry_run(m: &manifest::Manifest, plan: &[expand::Replica], o: &exec::Options) 
             duration(r.cost() * rate)
         );
     }
-    println!(
+    wetfoam::outln!(
         "estimated wall time on {} jobs: {} ({basis})",
         o.jobs,
         duration(wall_seconds(&todo, rate, o.jobs))

@@ -173,7 +173,7 @@ impl Path {
             match (forced, std::env::var("WETFOAM_SIMD")) {
                 (Some(p), _) if avail.contains(&p) => p,
                 (_, Ok(asked)) => {
-                    eprintln!(
+                    crate::errln!(
                         "warning: WETFOAM_SIMD={asked} is not a path this machine runs (available: {}); using {}",
                         avail.iter().map(|p| p.name()).collect::<Vec<_>>().join(", "),
                         widest.name()

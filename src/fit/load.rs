@@ -100,20 +100,14 @@ pub(super) fn load(dir: &Path) -> Result<Vec<Series>, String> {
             .map(|k| crate::store::tables::legacy_point_id(kappa[k], n[k], eps[k], phi[k]))
             .collect()
     });
-    let parts = dir.join("timeseries");
+    let ds = crate::store::dataset::Dataset::open(dir);
     let mut out = vec![];
-    // in a sweep directory a replica is complete while its completion record exists: a row
-    // of runs.parquet whose record has been removed since (to rerun it) is stale
-    let records = dir.join("runs");
     for (k, id) in ids.iter().enumerate() {
-        if status[k] != "done" || (records.is_dir() && !records.join(format!("{id}.parquet")).exists()) {
+        // the one completeness rule (a removed, damaged or foreign record is stale)
+        if status[k] != "done" || !ds.row_is_current(id, &status[k]) {
             continue;
         }
-        let path = if parts.is_dir() {
-            parts.join(format!("{id}.parquet"))
-        } else {
-            dir.join("timeseries.parquet")
-        };
+        let path = ds.part("timeseries", id);
         let ts = read_all(&path).map_err(|e| e.to_string())?;
         let rid = column_str(&ts, "run_id")?;
         let sel: Vec<usize> = (0..rid.len()).filter(|&i| &rid[i] == id).collect();

@@ -103,6 +103,17 @@ fn key(e: &RefEntry) -> (String, [Option<u64>; 5]) {
 }
 
 /// Group-level rows with a finite value, as reference entries.
+/// Read a stored reference (size-capped), naming the file in any error.
+pub fn load(path: &std::path::Path) -> Result<Reference, String> {
+    let text = crate::store::owned::read_capped(path)?;
+    toml::from_str(&text).map_err(|e| format!("{} is not a wetfoam reference: {e}", path.display()))
+}
+
+/// Whether `text` is a stored reference (what `fit --save-reference` may replace).
+pub fn is_reference(text: &str) -> bool {
+    toml::from_str::<Reference>(text).is_ok()
+}
+
 pub fn from_rows(rows: &[FitRow], description: &str) -> Reference {
     let quantity = rows
         .iter()

@@ -165,15 +165,10 @@ fn col(b: &RecordBatch, name: &str) -> Result<Vec<f64>, String> {
 
 /// The rows of `table` for replica `id`: its part file in a sweep, the flat file of a run.
 fn rows(dir: &Path, table: &str, id: &str) -> Result<Option<RecordBatch>, String> {
-    let part: PathBuf = dir.join(table).join(format!("{id}.parquet"));
-    let flat = dir.join(format!("{table}.parquet"));
-    let path = if part.exists() {
-        part
-    } else if flat.exists() && !dir.join(table).is_dir() {
-        flat
-    } else {
+    let path: PathBuf = dir.join(table).join(format!("{id}.parquet"));
+    if !path.exists() {
         return Ok(None);
-    };
+    }
     let b = read_all(&path).map_err(|e| e.to_string())?;
     let ids = column_str(&b, "run_id")?;
     if ids.iter().all(|i| i == id) {
@@ -209,11 +204,11 @@ pub fn load(dir: &Path) -> Result<Data, String> {
             .map(|k| crate::store::tables::legacy_point_id(kappa[k], n[k], eps[k], phi[k]))
             .collect()
     });
-    let records = dir.join("runs");
+    let ds = crate::store::dataset::Dataset::open(dir);
     let mut d = Data::default();
     for (k, id) in ids.iter().enumerate() {
-        // a row whose completion record was removed (to rerun it) is stale
-        if records.is_dir() && !records.join(format!("{id}.parquet")).exists() {
+        // the one completeness rule (a removed, damaged or foreign record is stale)
+        if !ds.row_is_current(id, &status[k]) {
             continue;
         }
         d.replicas.push(Replica {
@@ -234,6 +229,12 @@ pub fn load(dir: &Path) -> Result<Data, String> {
             t_end: t_end[k],
             wall_seconds: wall[k],
         });
+    }
+    if d.replicas.is_empty() {
+        return Err(format!(
+            "{}: no row of runs.parquet has its completion record here (runs/<run_id>.parquet): nothing to report",
+            dir.display()
+        ));
     }
     for r in d.replicas.iter().filter(|r| r.status == "done") {
         let id = &r.run_id;

@@ -151,6 +151,14 @@ fn fits_rows(d: &data::Data) -> Vec<[String; 6]> {
 
 /// Write `index.html` and `summary.md` of the results directory `dir` into `out`.
 pub fn write(dir: &Path, out: &Path, plan: &PlanStatus) -> Result<Written, String> {
+    // `out` is claimed first: a folder that is not a report's is refused before any work.
+    // Reports written before ledgers existed lie at DIR/report and are taken over.
+    let legacy: &[&str] = if out == dir.join("report") {
+        &["index.html", "summary.md"]
+    } else {
+        &[]
+    };
+    let mut ledger = crate::store::owned::Ledger::claim(out, "report", legacy, &[])?;
     let d = data::load(dir)?;
     let outcomes = figures::all(&d);
     let warn = warnings(&d);
@@ -306,9 +314,8 @@ pub fn write(dir: &Path, out: &Path, plan: &PlanStatus) -> Result<Written, Strin
     }
     let _ = writeln!(html, "</body></html>");
 
-    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     for (name, text) in [("index.html", &html), ("summary.md", &md)] {
-        crate::store::atomic::write_bytes(&out.join(name), text.as_bytes()).map_err(|e| e.to_string())?;
+        ledger.write(name, text.as_bytes())?;
     }
     Ok(Written {
         figures: n_fig,

@@ -29,7 +29,7 @@ pub fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> StoreError + '_ {
 /// name the temporary, which is the file that failed).
 pub fn write(path: &Path, fill: impl FnOnce(&mut File, &Path) -> Result<(), StoreError>) -> Result<(), StoreError> {
     let tmp = temporary(path);
-    let written = File::create(&tmp).map_err(io_error(&tmp)).and_then(|mut f| {
+    let written = create_unlinked(&tmp).map_err(io_error(&tmp)).and_then(|mut f| {
         fill(&mut f, &tmp)?;
         f.sync_all().map_err(io_error(&tmp))
     });
@@ -38,6 +38,42 @@ pub fn write(path: &Path, fill: impl FnOnce(&mut File, &Path) -> Result<(), Stor
         return Err(e);
     }
     std::fs::rename(&tmp, path).map_err(io_error(path))
+}
+
+/// Open `tmp` for writing, empty, as a regular file of one link: never through a symlink
+/// or into a file that another name shares (a link planted at the temporary's name is
+/// removed, not followed). The rename that follows replaces the name `path`, never the file
+/// a link there points to.
+fn create_unlinked(tmp: &Path) -> std::io::Result<File> {
+    use std::os::unix::fs::{MetadataExt, OpenOptionsExt};
+    let open = || {
+        std::fs::OpenOptions::new()
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .custom_flags(libc::O_NOFOLLOW)
+            .open(tmp)
+    };
+    let f = match open() {
+        Ok(f) => {
+            let m = f.metadata()?;
+            if m.file_type().is_file() && m.nlink() == 1 {
+                f
+            } else {
+                drop(f);
+                std::fs::remove_file(tmp)?;
+                open()?
+            }
+        }
+        // ELOOP: a symlink at the temporary's name
+        Err(_) if std::fs::symlink_metadata(tmp).is_ok_and(|m| m.file_type().is_symlink()) => {
+            std::fs::remove_file(tmp)?;
+            open()?
+        }
+        Err(e) => return Err(e),
+    };
+    f.set_len(0)?;
+    Ok(f)
 }
 
 /// Write `bytes` to `path` atomically.

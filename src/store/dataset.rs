@@ -284,6 +284,11 @@ impl Dataset {
             if status.len() != 1 {
                 return Err(format!("{} rows, expected 1", status.len()));
             }
+            // a record renamed (or copied) to another replica's name is not that replica's
+            let named = column_str(&b, "run_id")?;
+            if named[0] != run_id {
+                return Err(format!("the record is run {}'s, not {run_id}'s", named[0]));
+            }
             if status.value(0) == "done" {
                 Ok(None)
             } else {
@@ -297,14 +302,13 @@ impl Dataset {
             Ok(None) => {
                 // the long tables must be readable too
                 for t in PART_TABLES.iter().chain(extra) {
-                    if let Err(e) = read_all(&self.part(t, run_id)) {
+                    if let Err(e) = self.part_of(t, run_id) {
                         return PartState::Corrupt(format!("{t}: {e}"));
                     }
                 }
                 for t in MECHANICS_TABLES.iter().filter(|t| !extra.contains(t)) {
-                    let p = self.part(t, run_id);
-                    if p.exists()
-                        && let Err(e) = read_all(&p)
+                    if self.part(t, run_id).exists()
+                        && let Err(e) = self.part_of(t, run_id)
                     {
                         return PartState::Corrupt(format!("{t}: {e}"));
                     }
@@ -316,14 +320,37 @@ impl Dataset {
         }
     }
 
-    /// Assemble `runs.parquet` from the completion records of `run_ids` that exist, in
-    /// that order. Returns the number of rows.
+    /// A part file read whole, checked to hold only rows of `run_id`.
+    fn part_of(&self, table: &str, run_id: &str) -> Result<RecordBatch, String> {
+        let b = read_all(&self.part(table, run_id)).map_err(|e| e.to_string())?;
+        if let Ok(ids) = column_str(&b, "run_id")
+            && let Some(other) = ids.iter().find(|i| *i != run_id)
+        {
+            return Err(format!("it holds rows of run {other}, not only of {run_id}"));
+        }
+        Ok(b)
+    }
+
+    /// Whether a row of runs.parquet with this status stands for a replica here, by the one
+    /// rule `status`, `fit`, `report` and `merge` share: its completion record and parts
+    /// read as the row says (`state`). A row whose record was removed (to rerun it), was
+    /// damaged, or belongs to another directory (a runs.parquet copied in) is stale.
+    pub fn row_is_current(&self, run_id: &str, status: &str) -> bool {
+        match self.state(run_id) {
+            PartState::Done => status == "done",
+            PartState::Failed(_) => status != "done",
+            PartState::Missing | PartState::Corrupt(_) => false,
+        }
+    }
+
+    /// Assemble `runs.parquet` from the completion records of `run_ids` that are readable,
+    /// in that order; a damaged record is left out (its replica counts as not run, and
+    /// runs again). Returns the number of rows.
     pub fn assemble_runs(&self, run_ids: &[String], md: &[(String, String)]) -> Result<usize, StoreError> {
         let mut batches = vec![];
         for id in run_ids {
-            let p = self.part("runs", id);
-            if p.exists() {
-                batches.push(read_all(&p)?);
+            if matches!(self.state(id), PartState::Done | PartState::Failed(_)) {
+                batches.push(read_all(&self.part("runs", id))?);
             }
         }
         let assembled = self.dir.join("runs.parquet");

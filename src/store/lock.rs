@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, thiserror::Error)]
 pub enum LockError {
     #[error(
-        "results directory {dir} is locked by pid {pid} on host {host} (lock file {file}); wait for it or remove the file if that process is gone"
+        "results directory {dir} is locked by pid {pid} on host {host} (lock file {file}); wait for it to end. Remove the file only once that process is gone (`ps -p {pid}` on {host} prints nothing): while it runs, removing the file lets a second sweep write into the same directory"
     )]
     Held {
         dir: String,
@@ -18,8 +18,16 @@ pub enum LockError {
         host: String,
         file: String,
     },
+    #[error(
+        "the lock file {path} was removed or replaced while this process held it: stopping, so that two processes never write into one results directory (rerun once the other is done)"
+    )]
+    Lost { path: String },
     #[error("{path}: {cause}")]
     Io { path: String, cause: std::io::Error },
+    /// The lock path is a symlink, a hard link or not a regular file: writing the holder
+    /// into it would write into a file wetfoam does not own.
+    #[error("{path} is {what}, not a lock file wetfoam wrote; remove it (it is not followed)")]
+    NotALockFile { path: String, what: String },
 }
 
 pub struct DirLock {
@@ -39,20 +47,40 @@ pub fn hostname() -> String {
 impl DirLock {
     /// Take the directory's lock, or say who holds it.
     pub fn acquire(dir: &Path) -> Result<DirLock, LockError> {
-        use std::os::unix::fs::MetadataExt;
+        use std::os::unix::fs::{MetadataExt, OpenOptionsExt};
         let path = dir.join(".wetfoam.lock");
         let io = |cause| LockError::Io {
             path: path.display().to_string(),
             cause,
         };
         for _ in 0..100 {
+            // never through a link: a symlink fails to open (ELOOP), a hard link is refused
+            // below, before anything is written
             let mut f = std::fs::OpenOptions::new()
                 .read(true)
                 .write(true)
                 .create(true)
                 .truncate(false)
+                .custom_flags(libc::O_NOFOLLOW)
                 .open(&path)
-                .map_err(io)?;
+                .map_err(|cause| match std::fs::symlink_metadata(&path) {
+                    Ok(m) if m.file_type().is_symlink() => LockError::NotALockFile {
+                        path: path.display().to_string(),
+                        what: "a symbolic link".into(),
+                    },
+                    _ => io(cause),
+                })?;
+            let m = f.metadata().map_err(io)?;
+            if !m.file_type().is_file() || m.nlink() != 1 {
+                return Err(LockError::NotALockFile {
+                    path: path.display().to_string(),
+                    what: if m.file_type().is_file() {
+                        format!("a file with {} hard links", m.nlink())
+                    } else {
+                        "not a regular file".into()
+                    },
+                });
+            }
             match f.try_lock() {
                 Ok(()) => {}
                 Err(std::fs::TryLockError::WouldBlock) => {
@@ -89,10 +117,33 @@ impl DirLock {
     }
 }
 
+impl DirLock {
+    /// Whether the file at the lock's path is still the one this process locked: removing
+    /// it by hand while a sweep runs would let a second sweep take a new one.
+    pub fn still_held(&self) -> Result<(), LockError> {
+        use std::os::unix::fs::MetadataExt;
+        let same = std::fs::symlink_metadata(&self.path)
+            .ok()
+            .zip(self._file.metadata().ok())
+            .is_some_and(|(a, b)| a.ino() == b.ino() && a.dev() == b.dev());
+        if same {
+            Ok(())
+        } else {
+            Err(LockError::Lost {
+                path: self.path.display().to_string(),
+            })
+        }
+    }
+}
+
 impl Drop for DirLock {
     fn drop(&mut self) {
         // removed while still held (the file closes after this), so that no one can lock
         // the removed file and believe they hold the directory
-        let _ = std::fs::remove_file(&self.path);
+        // and only if it is still this process's file: a lock file someone removed and another
+        // process then took is that process's
+        if self.still_held().is_ok() {
+            let _ = std::fs::remove_file(&self.path);
+        }
     }
 }

@@ -6,6 +6,7 @@ pub mod checkpoint;
 pub mod dataset;
 pub mod fits;
 pub mod lock;
+pub mod owned;
 pub mod parquet;
 pub mod table;
 pub mod tables;

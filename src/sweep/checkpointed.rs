@@ -31,11 +31,13 @@ pub enum Ended {
     Suspended { t_star: f64 },
 }
 
-/// Everything a checkpoint's state depends on besides the program: the parameters and the
-/// output schedule.
+/// Everything a checkpoint's state depends on besides the program: the parameters of the
+/// replica's identity with its seed, and the output schedule. Settings outside the identity
+/// (`threads`) change no bit of the result, so a checkpoint resumes under any of them.
 fn spec_hash(p: &ModelParams, schedule: &Schedule) -> String {
     let mut h = blake3::Hasher::new();
-    h.update(&postcard::to_stdvec(p).expect("parameters serialize"));
+    h.update(p.identity_toml().as_bytes());
+    h.update(&p.seed.to_le_bytes());
     h.update(&postcard::to_stdvec(schedule).expect("a schedule serializes"));
     h.finalize().to_hex().to_string()
 }

@@ -275,6 +275,21 @@ pub fn pending<'a>(m: &Manifest, plan: &'a [Replica], ds: &Dataset, o: &Options)
     todo
 }
 
+/// Why a sweep with these options may not start in its directory at all (checked before
+/// any work, and by `--dry-run`): the directory belongs to another sweep or holds foreign
+/// files (unless `--claim`), or its lock path is a link or is held by a live process.
+pub fn refusal(m: &Manifest, o: &Options) -> Option<SweepError> {
+    if !o.claim
+        && let Err(e) = Dataset::open(&o.out).ownership(&m.name)
+    {
+        return Some(SweepError::NotOurs(e));
+    }
+    if o.shard.is_none() && o.out.is_dir() {
+        return DirLock::acquire(&o.out).err().map(SweepError::Lock);
+    }
+    None
+}
+
 /// Run the plan (or, with `o.shard`, its share): a local sweep locks the directory, writes the
 /// manifest and assembles `runs.parquet`; a shard writes only its own replicas' files.
 pub fn run_sweep(m: &Manifest, src: &str, plan: &[Replica], o: &Options) -> Result<Report, SweepError> {
@@ -285,7 +300,7 @@ pub fn run_sweep(m: &Manifest, src: &str, plan: &[Replica], o: &Options) -> Resu
     let ds = Dataset::create(&o.out)?;
     let full_plan = plan;
     let shard_plan;
-    let (_lock, plan) = match o.shard {
+    let (lock, plan) = match o.shard {
         None => {
             let lock = DirLock::acquire(&o.out)?;
             ds.clean_temporaries()?;
@@ -374,6 +389,7 @@ pub fn run_sweep(m: &Manifest, src: &str, plan: &[Replica], o: &Options) -> Resu
     };
     let reused = AtomicUsize::new(0);
     let store_error: Mutex<Option<StoreError>> = Mutex::new(None);
+    let lock_lost = Mutex::new(None);
     // set by a signal, or by a failed write (a full disk): the running replicas checkpoint
     // and stop rather than compute for hours what could not be stored
     let stop = o.stop.clone().unwrap_or_default();
@@ -382,7 +398,7 @@ pub fn run_sweep(m: &Manifest, src: &str, plan: &[Replica], o: &Options) -> Resu
         } else if tty {
             pb.println(line)
         } else {
-            eprintln!("{line}")
+            crate::errln!("{line}")
         }
     };
     let shared = Shared {
@@ -413,6 +429,11 @@ pub fn run_sweep(m: &Manifest, src: &str, plan: &[Replica], o: &Options) -> Resu
         }
         pool.install(|| {
             todo.par_iter().enumerate().for_each(|(k, r)| {
+                if let Some(Err(e)) = lock.as_ref().map(DirLock::still_held) {
+                    log(format!("  {e}"));
+                    stop.store(true, Ordering::Relaxed);
+                    lock_lost.lock().expect("lock").get_or_insert(e);
+                }
                 if stop.load(Ordering::Relaxed) {
                     not_started.fetch_add(1, Ordering::Relaxed);
                     return;
@@ -475,6 +496,9 @@ pub fn run_sweep(m: &Manifest, src: &str, plan: &[Replica], o: &Options) -> Resu
     });
     pb.finish_and_clear();
     if let Some(e) = store_error.into_inner().expect("lock") {
+        return Err(e.into());
+    }
+    if let Some(e) = lock_lost.into_inner().expect("lock") {
         return Err(e.into());
     }
     if o.shard.is_none() {

@@ -7,8 +7,11 @@ use super::manifest::{AxisValue, canonical_f64};
 use crate::store::dataset::{Dataset, PartState, column_f64, read_all};
 use std::collections::BTreeSet;
 
-/// The replicas that `--where KEY=VALUE[,KEY=VALUE…]` (every condition must hold) and
-/// `--run-id ID` (any of them) select; None when neither is given.
+/// The replicas that `--where AXIS=VALUE[,AXIS=VALUE…]` and `--run-id ID` select; None
+/// when neither is given. Conditions on different axes must all hold; several values of
+/// one axis are alternatives (`phi=0.88,phi=0.9`: either). With both options, a replica
+/// must be among the run ids and satisfy the conditions. A selection that matches nothing
+/// is an error listing the axes' values.
 pub fn select(
     plan: &[Replica],
     axes: &[(String, Vec<AxisValue>)],
@@ -19,6 +22,9 @@ pub fn select(
         return Ok(None);
     }
     let mut conds: Vec<(String, String)> = vec![];
+    if wheres.iter().any(|w| w.split(',').all(|c| c.trim().is_empty())) {
+        return Err("--where '': an empty selection; give AXIS=VALUE, e.g. phi=0.9".to_string());
+    }
     for w in wheres {
         for c in w.split(',').map(str::trim).filter(|c| !c.is_empty()) {
             let (k, v) = c
@@ -46,6 +52,7 @@ pub fn select(
             conds.push((k.to_string(), v.to_string()));
         }
     }
+    conds.sort_by(|a, b| a.0.cmp(&b.0));
     for id in run_ids {
         if !plan.iter().any(|r| &r.run_id == id) {
             return Err(format!(
@@ -53,17 +60,43 @@ pub fn select(
             ));
         }
     }
-    let chosen = plan
-        .iter()
-        .filter(|r| {
-            let by_where = !conds.is_empty()
-                && conds
-                    .iter()
-                    .all(|(k, v)| r.point.iter().any(|(a, x)| a == k && same(x, v)));
-            by_where || run_ids.contains(&r.run_id)
+    let holds = |r: &Replica| {
+        // per axis: any of its values; across axes: all
+        let mut axes_named: Vec<&str> = conds.iter().map(|(k, _)| k.as_str()).collect();
+        axes_named.dedup();
+        axes_named.iter().all(|axis| {
+            conds
+                .iter()
+                .filter(|(k, _)| k == axis)
+                .any(|(k, v)| r.point.iter().any(|(a, x)| a == k && same(x, v)))
         })
+    };
+    let chosen: BTreeSet<String> = plan
+        .iter()
+        .filter(|r| (conds.is_empty() || holds(r)) && (run_ids.is_empty() || run_ids.contains(&r.run_id)))
         .map(|r| r.run_id.clone())
         .collect();
+    if chosen.is_empty() {
+        let values: Vec<String> = axes
+            .iter()
+            .map(|(a, v)| {
+                format!(
+                    "{a}: {}",
+                    v.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(", ")
+                )
+            })
+            .collect();
+        return Err(format!(
+            "the selection ({}) matches no replica of this plan (axes: {}); nothing was run",
+            wheres
+                .iter()
+                .map(|w| format!("--where {w}"))
+                .chain(run_ids.iter().map(|i| format!("--run-id {i}")))
+                .collect::<Vec<_>>()
+                .join(" "),
+            values.join("; ")
+        ));
+    }
     Ok(Some(chosen))
 }
 

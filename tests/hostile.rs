@@ -1,0 +1,334 @@
+//! The hostile-input catalogue: what a careless or hostile user does to a results
+//! directory, a command line or a pipe, and the behaviour each case is pinned to
+//! (docs/results-safety.md lists every rule with its test here). The manifest cases live
+//! beside it in tests/manifests/bad/.
+
+mod common;
+
+use std::path::Path;
+use std::process::{Command, Output, Stdio};
+
+const BIN: &str = env!("CARGO_BIN_EXE_wetfoam");
+
+fn wetfoam(args: &[&str], dir: &Path) -> Output {
+    Command::new(BIN).args(args).current_dir(dir).output().unwrap()
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+/// A finished tiny sweep in `dir/r`, its manifest at `dir/m.toml`.
+fn tiny(dir: &Path) -> (std::path::PathBuf, std::path::PathBuf) {
+    let m = dir.join("m.toml");
+    std::fs::write(&m, common::TINY_SWEEP).unwrap();
+    let out = dir.join("r");
+    common::sweep_ok(&m, &out, &[]);
+    (m, out)
+}
+
+#[test]
+fn a_lock_that_is_a_link_is_refused_and_its_target_untouched() {
+    let s = common::scratch("lock-link");
+    let (m, out) = tiny(&s);
+    let victim = s.join("victim");
+    std::fs::write(&victim, "precious").unwrap();
+    let lock = out.join(".wetfoam.lock");
+    for link in [true, false] {
+        if link {
+            std::os::unix::fs::symlink(&victim, &lock).unwrap();
+        } else {
+            std::fs::hard_link(&victim, &lock).unwrap();
+        }
+        let o = common::sweep_output(&m, &out, &["--force"]);
+        assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+        let t = text(&o);
+        assert!(t.contains("not a lock file wetfoam wrote"), "{t}");
+        assert!(
+            t.contains("nothing was run") && !t.contains("rerun the same command"),
+            "{t}"
+        );
+        assert_eq!(std::fs::read_to_string(&victim).unwrap(), "precious");
+        std::fs::remove_file(&lock).unwrap();
+    }
+}
+
+#[test]
+fn a_held_lock_says_how_to_check_its_holder() {
+    let s = common::scratch("lock-held");
+    let (m, out) = tiny(&s);
+    let lock = wetfoam::store::lock::DirLock::acquire(&out).unwrap();
+    let o = common::sweep_output(&m, &out, &[]);
+    assert_eq!(o.status.code(), Some(1));
+    let t = text(&o);
+    assert!(t.contains(&format!("ps -p {}", std::process::id())), "{t}");
+    // and the dry run refuses what the sweep refuses
+    let o = common::sweep_output(&m, &out, &["--dry-run"]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(text(&o).contains("would be refused"), "{}", text(&o));
+    // a lock file removed under its holder is noticed, and not removed from a new holder
+    std::fs::remove_file(out.join(".wetfoam.lock")).unwrap();
+    assert!(lock.still_held().is_err());
+    let other = wetfoam::store::lock::DirLock::acquire(&out).unwrap();
+    drop(lock);
+    assert!(out.join(".wetfoam.lock").exists(), "the new holder's lock file stays");
+    drop(other);
+}
+
+#[test]
+fn report_and_schema_replace_only_their_own_files() {
+    let s = common::scratch("own-files");
+    let (_, out) = tiny(&s);
+    // a user's page
+    let mine = s.join("mine");
+    std::fs::create_dir(&mine).unwrap();
+    std::fs::write(mine.join("index.html"), "<p>my page").unwrap();
+    let o = wetfoam(&["report", "r", "--out", "mine"], &s);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o).contains("wetfoam did not write"), "{}", text(&o));
+    assert_eq!(std::fs::read_to_string(mine.join("index.html")).unwrap(), "<p>my page");
+    // a table folder
+    let o = wetfoam(&["report", "r", "--out", "r/timeseries"], &s);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(!out.join("timeseries/index.html").exists());
+    // its own folder, twice; then an edited summary is kept
+    for _ in 0..2 {
+        let o = wetfoam(&["report", "r"], &s);
+        assert!(o.status.success(), "{}", text(&o));
+    }
+    std::fs::write(out.join("report/summary.md"), "my notes").unwrap();
+    let o = wetfoam(&["report", "r"], &s);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o).contains("edited since wetfoam wrote it"), "{}", text(&o));
+    assert_eq!(
+        std::fs::read_to_string(out.join("report/summary.md")).unwrap(),
+        "my notes"
+    );
+    // a report folder is not a schema folder
+    let o = wetfoam(&["schema", "--write", "r/report"], &s);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    // a user's README
+    let sch = s.join("sch");
+    std::fs::create_dir(&sch).unwrap();
+    std::fs::write(sch.join("README.md"), "# my readme").unwrap();
+    let o = wetfoam(&["schema", "--write", "sch"], &s);
+    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(std::fs::read_to_string(sch.join("README.md")).unwrap(), "# my readme");
+    let o = wetfoam(&["schema", "--write", "sch2"], &s);
+    assert!(o.status.success() && wetfoam(&["schema", "--write", "sch2"], &s).status.success());
+    // a reference path holding someone else's file
+    std::fs::write(s.join("ref.toml"), "x").unwrap();
+    let o = wetfoam(&["fit", "r", "--quiet", "--save-reference", "ref.toml"], &s);
+    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(std::fs::read_to_string(s.join("ref.toml")).unwrap(), "x");
+    assert!(!out.join("fits.parquet").exists(), "refused before the fit's work");
+    // a stored reference is replaced
+    let o = wetfoam(&["fit", "r", "--quiet", "--save-reference", "ref2.toml"], &s);
+    assert!(o.status.success(), "{}", text(&o));
+    let o = wetfoam(&["fit", "r", "--quiet", "--save-reference", "ref2.toml"], &s);
+    assert!(o.status.success(), "{}", text(&o));
+    // an unparsable reference is named
+    let o = wetfoam(&["check", "r", "--against", "ref.toml"], &s);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o).contains("ref.toml is not a wetfoam reference"), "{}", text(&o));
+}
+
+#[test]
+fn a_damaged_or_misnamed_record_is_rerun_and_never_blocks() {
+    let s = common::scratch("damaged");
+    let (m, out) = tiny(&s);
+    let ids = common::plan_ids(&m);
+    let before = common::runs_rows(&out);
+    // truncated, garbage, empty
+    std::fs::write(out.join(format!("runs/{}.parquet", ids[0])), b"PAR1 garbage").unwrap();
+    std::fs::write(out.join(format!("runs/{}.parquet", ids[1])), b"").unwrap();
+    let t = std::fs::read(out.join(format!("timeseries/{}.parquet", ids[2]))).unwrap();
+    std::fs::write(out.join(format!("timeseries/{}.parquet", ids[2])), &t[..t.len() / 2]).unwrap();
+    // a record copied over another replica's name counts as that replica's damage
+    std::fs::copy(
+        out.join(format!("runs/{}.parquet", ids[4])),
+        out.join(format!("runs/{}.parquet", ids[3])),
+    )
+    .unwrap();
+    let st = wetfoam(&["status", out.to_str().unwrap()], &s);
+    assert_eq!(st.status.code(), Some(3), "{}", text(&st));
+    assert!(
+        text(&st).contains("not ") && text(&st).contains("corrupt"),
+        "{}",
+        text(&st)
+    );
+    // fit leaves out what status calls corrupt
+    let o = wetfoam(&["fit", "r"], &s);
+    assert!(o.status.success(), "{}", text(&o));
+    let fits = wetfoam::store::dataset::read_all(&out.join("fits.parquet")).unwrap();
+    let n_rep = wetfoam::store::dataset::column_f64(&fits, "n_replicas").unwrap();
+    assert!(n_rep.iter().all(|&n| n <= 2.0));
+    // one rerun (with --force --run-id as well) repairs everything, bit for bit
+    let o = common::sweep_output(&m, &out, &["--force", "--run-id", &ids[5]]);
+    assert!(o.status.success(), "{}", text(&o));
+    common::sweep_ok(&m, &out, &[]);
+    assert_eq!(common::runs_rows(&out), before);
+    let st = wetfoam(&["status", out.to_str().unwrap()], &s);
+    assert!(st.status.success(), "{}", text(&st));
+}
+
+#[test]
+fn a_runs_table_from_elsewhere_is_stale() {
+    let s = common::scratch("foreign-runs");
+    let (_, out) = tiny(&s);
+    let other = s.join("other");
+    std::fs::create_dir_all(other.join("runs")).unwrap();
+    std::fs::copy(out.join("runs.parquet"), other.join("runs.parquet")).unwrap();
+    let o = wetfoam(&["fit", "other"], &s);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let o = wetfoam(&["report", "other"], &s);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(text(&o).contains("nothing to report"), "{}", text(&o));
+    assert!(!other.join("report/index.html").exists());
+}
+
+#[test]
+fn a_resume_with_other_parameters_destroys_nothing() {
+    let s = common::scratch("run-resume");
+    let run = |extra: &[&str]| {
+        let mut a = vec![
+            "run", "--phi", "0.9", "--kappa", "0", "--n", "150", "--t-end", "1", "--n-min", "30", "--out", "d",
+        ];
+        a.extend_from_slice(extra);
+        wetfoam(&a, &s)
+    };
+    // an interrupted run: its checkpoint and params.toml are there, no record
+    let o = run(&["--quiet"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let d = s.join("d");
+    let ids: Vec<String> = std::fs::read_dir(d.join("runs"))
+        .unwrap()
+        .map(|e| {
+            e.unwrap()
+                .file_name()
+                .to_string_lossy()
+                .trim_end_matches(".parquet")
+                .to_string()
+        })
+        .collect();
+    std::fs::remove_file(d.join(format!("runs/{}.parquet", ids[0]))).unwrap();
+    std::fs::remove_file(d.join("runs.parquet")).unwrap();
+    std::fs::write(d.join(format!("checkpoints/{}.ckpt", ids[0])), b"stand-in").unwrap();
+    let o = run(&["--quiet", "--eps-k", "2e-4"]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let t = text(&o);
+    assert!(t.contains("eps_k: 0.000125 there, 0.0002 now"), "{t}");
+    assert!(
+        d.join(format!("checkpoints/{}.ckpt", ids[0])).exists(),
+        "the checkpoint is kept"
+    );
+    assert!(d.join(format!("timeseries/{}.parquet", ids[0])).exists());
+    // the same parameters with another thread count are the same run
+    let o = run(&["--quiet", "--threads", "2"]);
+    assert!(o.status.success(), "{}", text(&o));
+    // --force replaces
+    let o = run(&["--quiet", "--eps-k", "2e-4", "--force"]);
+    assert!(o.status.success(), "{}", text(&o));
+}
+
+/// Every subcommand with stdout closed before it starts: no panic, the work asked for is
+/// done and written, and the exit status is the one it would have had.
+#[test]
+fn a_closed_stdout_never_panics_nor_stops_work() {
+    let s = common::scratch("pipes");
+    let m = s.join("m.toml");
+    std::fs::write(&m, common::TINY_SWEEP).unwrap();
+    let closed = |args: &[&str]| {
+        let (r, w) = std::io::pipe().unwrap();
+        drop(r);
+        let o = Command::new(BIN)
+            .args(args)
+            .current_dir(&*s)
+            .stdout(w)
+            .stderr(Stdio::piped())
+            .output()
+            .unwrap();
+        let e = String::from_utf8_lossy(&o.stderr).to_string();
+        assert!(!e.contains("panicked"), "{args:?}: {e}");
+        o.status.code()
+    };
+    // the sweep runs every replica although nothing can be printed
+    assert_eq!(closed(&["sweep", "m.toml", "--out", "r"]), Some(0));
+    let st = wetfoam(&["status", "r"], &s);
+    assert!(st.status.success(), "{}", text(&st));
+    assert_eq!(closed(&["status", "r"]), Some(0));
+    assert_eq!(closed(&["plan", "m.toml"]), Some(0));
+    assert_eq!(closed(&["sweep", "m.toml", "--out", "r", "--dry-run"]), Some(0));
+    assert_eq!(closed(&["fit", "r", "--save-reference", "ref.toml"]), Some(0));
+    assert!(s.join("ref.toml").exists(), "the reference is written");
+    assert_eq!(closed(&["check", "r", "--against", "ref.toml"]), Some(0));
+    assert_eq!(closed(&["report", "r"]), Some(0));
+    assert_eq!(closed(&["clean", "r", "--orphans"]), Some(0));
+    assert_eq!(closed(&["schema"]), Some(0));
+    assert_eq!(closed(&["slurm", "m.toml", "--out", "r"]), Some(0));
+    assert_eq!(closed(&["merge", "m.toml", "--out", "r"]), Some(0));
+    let snap = std::fs::read_dir(s.join("r/snapshots"))
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap()
+        .path();
+    let snap = snap.to_string_lossy().to_string();
+    let id = snap
+        .rsplit('/')
+        .next()
+        .unwrap()
+        .trim_end_matches(".parquet")
+        .to_string();
+    assert_eq!(
+        closed(&["moduli", "r", "--run-id", &id, "--t-star", "1", "--n-omega", "3"]),
+        Some(0)
+    );
+    assert_eq!(
+        closed(&[
+            "run", "--phi", "0.9", "--kappa", "0", "--n", "150", "--t-end", "0.5", "--n-min", "30", "--out", "one"
+        ]),
+        Some(0)
+    );
+    assert!(s.join("one/runs.parquet").exists());
+}
+
+#[test]
+fn selections_say_what_they_select() {
+    let s = common::scratch("select");
+    let m = s.join("m.toml");
+    std::fs::write(&m, common::TINY_SWEEP).unwrap();
+    let ids = common::plan_ids(&m);
+    let plan = |extra: &[&str]| {
+        let mut a = vec!["sweep", "m.toml", "--out", "r", "--dry-run"];
+        a.extend_from_slice(extra);
+        wetfoam(&a, &s)
+    };
+    // values of one axis are alternatives
+    let o = plan(&["--where", "phi=0.88,phi=0.9"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("8 of 8 replicas would run"), "{}", text(&o));
+    let o = plan(&["--where", "phi=0.88", "--where", "kappa=0"]);
+    assert!(text(&o).contains("2 of 8 replicas would run"), "{}", text(&o));
+    // an empty selection is an error
+    let o = plan(&["--where", ""]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    // --run-id and --where intersect; when nothing is left, the axes' values are listed
+    let (man, _) = wetfoam::sweep::manifest::load(&m).unwrap();
+    let plan_r = wetfoam::sweep::expand::expand(&man).unwrap();
+    let at_088 = plan_r.iter().find(|r| r.point_label().contains("phi=0.88")).unwrap();
+    let o = plan(&["--run-id", &at_088.run_id, "--where", "phi=0.9"]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(
+        text(&o).contains("matches no replica") && text(&o).contains("phi: 0.88, 0.9"),
+        "{}",
+        text(&o)
+    );
+    let o = plan(&["--run-id", &at_088.run_id, "--where", "phi=0.88"]);
+    assert!(text(&o).contains("1 of 8 replicas would run"), "{}", text(&o));
+    assert_eq!(ids.len(), 8);
+}
