@@ -332,3 +332,129 @@ fn selections_say_what_they_select() {
     assert!(text(&o).contains("1 of 8 replicas would run"), "{}", text(&o));
     assert_eq!(ids.len(), 8);
 }
+
+/// Values a flag accepts only in range: each refused with the flag's name and what it
+/// expects, before any work (exit 1, no panic, no allocation of what it would size).
+#[test]
+fn flags_out_of_range_are_refused_with_their_name() {
+    let s = common::scratch("flags");
+    let run = ["run", "--n", "100", "--n-min", "20", "--t-end", "1", "--out", "v"];
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (
+            vec!["--t-first", "nan"],
+            "`--t-first`: NaN: expected a finite time t* > 0",
+        ),
+        (vec!["--t-first", "-1"], "`--t-first`: -1: expected a finite time"),
+        (vec!["--t-first", "5"], "`--t-first`: 5 is not below t_end = 1"),
+        (
+            vec!["--dt-linear", "nan"],
+            "`--dt-linear`: NaN: expected a finite interval",
+        ),
+        (
+            vec!["--removal-threshold", "1.5"],
+            "`removal_threshold` = 1.5: expected below the mean initial bubble",
+        ),
+        (
+            vec!["--phi", "0.4"],
+            "`phi` = 0.4: expected a gas fraction above phi_initial",
+        ),
+        (
+            vec!["--checkpoint-every", "1e300"],
+            "--checkpoint-every 1e300: expected a number of seconds in [0, 1e9]",
+        ),
+    ];
+    for (extra, want) in cases {
+        let mut a = run.to_vec();
+        a.extend_from_slice(&extra);
+        let o = wetfoam(&a, &s);
+        assert_eq!(o.status.code(), Some(1), "{extra:?}: {}", text(&o));
+        assert!(text(&o).contains(want), "{extra:?}: {}", text(&o));
+        assert!(!s.join("v/runs.parquet").exists());
+    }
+    let others: Vec<(Vec<&str>, &str)> = vec![
+        (
+            vec!["fit", ".", "--phi-c", "2"],
+            "--phi-c 2: expected a gas fraction in (0, 1)",
+        ),
+        (vec!["fit", ".", "--phi-c", "nan"], "--phi-c NaN"),
+        (
+            vec!["moduli", ".", "--run-id", "x", "--t-star", "-1"],
+            "--t-star -1: expected a snapshot age",
+        ),
+        (
+            vec!["moduli", ".", "--run-id", "x", "--t-star", "1", "--omega-to", "inf"],
+            "expected finite 0 < --omega-from",
+        ),
+        (
+            vec![
+                "moduli",
+                ".",
+                "--run-id",
+                "x",
+                "--t-star",
+                "1",
+                "--n-omega",
+                "100000000000",
+            ],
+            "--n-omega 100000000000: expected 1 to 100000",
+        ),
+        (
+            vec!["bench", "--sizes", "100000000000"],
+            "bench size 100000000000: expected 2 to 10000000",
+        ),
+    ];
+    for (a, want) in others {
+        let o = wetfoam(&a, &s);
+        assert_eq!(o.status.code(), Some(1), "{a:?}: {}", text(&o));
+        assert!(text(&o).contains(want), "{a:?}: {}", text(&o));
+    }
+    // a slurm time of zero is named as such, not as the signal lead
+    let m = s.join("m.toml");
+    std::fs::write(&m, common::TINY_SWEEP).unwrap();
+    let o = wetfoam(&["slurm", "m.toml", "--time", "0", "--out", "sl"], &s);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        text(&o).contains("invalid time \"0\": expected a time limit above zero"),
+        "{}",
+        text(&o)
+    );
+    // --set on a grid axis is refused, NaN or not
+    let o = wetfoam(&["sweep", "m.toml", "--set", "model.kappa=nan", "--dry-run"], &s);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        text(&o).contains("`kappa` is a grid axis of this manifest"),
+        "{}",
+        text(&o)
+    );
+}
+
+/// Input that would exhaust memory is refused before it is read whole, echoed input is
+/// cut, and many overrides are parsed (line numbers by binary search: the parse is linear).
+#[test]
+fn huge_input_is_bounded() {
+    let s = common::scratch("huge");
+    // /dev/zero as a manifest, a reference, a preamble
+    let o = wetfoam(&["plan", "/dev/zero"], &s);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o).contains("larger than 16 MiB"), "{}", text(&o));
+    let o = wetfoam(&["check", ".", "--against", "/dev/zero"], &s);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o).contains("larger than 16 MiB"), "{}", text(&o));
+    // a 10 MB sweep name is not echoed whole
+    let big = format!(
+        "schema_version = 1\n[sweep]\nname = \"{}\"\nseed = 1\n",
+        "a".repeat(10_000_000)
+    );
+    std::fs::write(s.join("big.toml"), big).unwrap();
+    let o = wetfoam(&["plan", "big.toml"], &s);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o).len() < 2000, "{} bytes of message", text(&o).len());
+    // 10⁵ overrides parse in near-linear time (a quadratic parse took minutes)
+    let mut m = String::from(common::TINY_SWEEP);
+    for _ in 0..100_000 {
+        m.push_str("[[override]]\nwhere = { phi = 0.88 }\nset = { n_min = 41 }\n");
+    }
+    std::fs::write(s.join("many.toml"), m).unwrap();
+    let o = wetfoam(&["plan", "many.toml"], &s);
+    assert!(o.status.success(), "{}", text(&o));
+}

@@ -65,7 +65,27 @@ pub struct BenchArgs {
     pub quick_preparation: bool,
 }
 
+/// The largest packing a benchmark builds (about 1 GB of state at 10⁷ bubbles).
+const MAX_BENCH_BUBBLES: usize = 10_000_000;
+
 pub fn main(a: BenchArgs) -> Result<Exit> {
+    let all = [
+        Some(&a.sizes),
+        a.mechanics.as_ref(),
+        a.per_t_star.as_ref(),
+        a.kernels.as_ref(),
+    ];
+    if let Some(n) = all
+        .iter()
+        .flatten()
+        .flat_map(|v| v.iter())
+        .find(|&&n| !(2..=MAX_BENCH_BUBBLES).contains(&n))
+    {
+        anyhow::bail!("bench size {n}: expected 2 to {MAX_BENCH_BUBBLES} bubbles");
+    }
+    if !(a.span.is_finite() && a.span > 0.0) {
+        anyhow::bail!("--span {}: expected a finite t* > 0", a.span);
+    }
     if let Some(sizes) = &a.mechanics {
         return mechanics(sizes);
     }

@@ -108,7 +108,21 @@ pub fn print_rows(rows: &[wetfoam::fit::FitRow]) {
     }
 }
 
+/// The most bootstrap resamples a fit draws (each refits the divergence).
+const MAX_BOOTSTRAP: usize = 100_000;
+
 pub fn main(a: FitArgs) -> Result<Exit> {
+    if let Some(p) = a.phi_c
+        && !(p > 0.0 && p < 1.0)
+    {
+        anyhow::bail!("--phi-c {p}: expected a gas fraction in (0, 1)");
+    }
+    if a.bootstrap > MAX_BOOTSTRAP {
+        anyhow::bail!(
+            "--bootstrap {}: expected at most {MAX_BOOTSTRAP} resamples",
+            a.bootstrap
+        );
+    }
     if let Some(path) = &a.save_reference {
         // checked before the fit's work: only a reference wetfoam wrote is replaced
         store::owned::may_replace(path, reference::is_reference).map_err(anyhow::Error::msg)?;

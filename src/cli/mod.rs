@@ -29,8 +29,10 @@ pub fn stop_flag() -> anyhow::Result<std::sync::Arc<std::sync::atomic::AtomicBoo
 
 /// `--checkpoint-every SECONDS` as a period (0: none).
 pub fn checkpoint_period(seconds: f64) -> anyhow::Result<Option<std::time::Duration>> {
-    if !(seconds.is_finite() && seconds >= 0.0) {
-        anyhow::bail!("--checkpoint-every {seconds}: expected a number of seconds ≥ 0");
+    if !(seconds.is_finite() && (0.0..=1e9).contains(&seconds)) {
+        anyhow::bail!(
+            "--checkpoint-every {seconds:?}: expected a number of seconds in [0, 1e9] (0: only when stopped)"
+        );
     }
     Ok((seconds > 0.0).then(|| std::time::Duration::from_secs_f64(seconds)))
 }

@@ -22,7 +22,7 @@ pub struct ModuliArgs {
     #[arg(long)]
     pub run_id: String,
     /// The snapshot's age t* (one of the snapshot times of the run).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub t_star: f64,
     /// Damping model: contact (relative velocities of touching bubbles) or mean_field (drag against the affine flow).
     #[arg(long, value_enum, default_value_t = DampingArg::Contact)]
@@ -41,6 +41,9 @@ pub struct ModuliArgs {
     pub n_omega: usize,
 }
 
+/// The most frequencies one `moduli` call solves for (each is a sparse complex solve).
+const MAX_OMEGAS: usize = 100_000;
+
 #[derive(clap::ValueEnum, Clone, Copy, Debug)]
 pub enum DampingArg {
     Contact,
@@ -50,8 +53,20 @@ pub enum DampingArg {
 }
 
 pub fn main(a: ModuliArgs) -> Result<Exit> {
-    if !(a.omega_from > 0.0 && a.omega_to >= a.omega_from && a.n_omega >= 1 && a.b > 0.0) {
-        bail!("expected 0 < --omega-from <= --omega-to, --n-omega >= 1 and --b > 0");
+    let finite = [a.omega_from, a.omega_to, a.b, a.t_star].iter().all(|x| x.is_finite());
+    if !(finite && a.omega_from > 0.0 && a.omega_to >= a.omega_from && a.b > 0.0) {
+        bail!(
+            "expected finite 0 < --omega-from <= --omega-to and --b > 0 (got {}, {}, {})",
+            a.omega_from,
+            a.omega_to,
+            a.b
+        );
+    }
+    if !(1..=MAX_OMEGAS).contains(&a.n_omega) {
+        bail!("--n-omega {}: expected 1 to {MAX_OMEGAS} frequencies", a.n_omega);
+    }
+    if a.t_star < 0.0 {
+        bail!("--t-star {}: expected a snapshot age t* >= 0", a.t_star);
     }
     let parts = a.dir.join("snapshots");
     let path = if parts.is_dir() {

@@ -279,7 +279,7 @@ pub fn main(a: RunArgs) -> Result<Exit> {
     let p = a.params();
     p.validate().context("invalid parameters")?;
     let sched = a.schedule();
-    if let Err(e) = sched.check(p.t_end) {
+    if let Err(e) = sched.check(p.t_end).and_then(|()| sched.check_size(p.n)) {
         bail!("`--{}`: {}", e.key.replace('_', "-"), e.message);
     }
     if let Some(why) = refuse_out(&a.out, a.force) {

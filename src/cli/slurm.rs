@@ -83,7 +83,9 @@ pub fn main(a: SlurmArgs) -> Result<Exit> {
         max_requeues: a.max_requeues,
         sbatch_args: a.sbatch_arg.clone(),
         preamble: match &a.preamble {
-            Some(p) => std::fs::read_to_string(p).with_context(|| format!("--preamble {}", p.display()))?,
+            Some(p) => wetfoam::store::owned::read_capped(p)
+                .map_err(anyhow::Error::msg)
+                .with_context(|| format!("--preamble {}", p.display()))?,
             None => String::new(),
         },
     };

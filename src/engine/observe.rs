@@ -274,11 +274,59 @@ pub struct ScheduleError {
 /// The largest number of log-spaced or linear output times a schedule may ask for.
 pub const MAX_OUTPUT_TIMES: usize = 1_000_000;
 
+/// The most memory one replica's recorded snapshots and distributions may take.
+pub const MAX_RECORDED_BYTES: f64 = 4e9;
+
 impl Schedule {
     /// Check the schedule against a run's end: every requested time within [0, t_end] and
     /// at most `MAX_OUTPUT_TIMES` stops. The error names the key at fault.
+    /// What the recorded snapshots and distributions of `n` bubbles would hold in memory
+    /// (a replica keeps them until its tables are written), against `MAX_RECORDED_BYTES`:
+    /// refused before anything is allocated.
+    pub fn check_size(&self, n: usize) -> Result<(), ScheduleError> {
+        // a snapshot row holds about six 8-byte columns per bubble, a distribution two
+        let bytes = (self.snapshot_times.len() as f64 + 1.0) * n as f64 * 48.0
+            + (self.distribution_times.len() as f64 + 1.0) * n as f64 * 16.0;
+        if bytes > MAX_RECORDED_BYTES {
+            let key = if self.snapshot_times.len() >= self.distribution_times.len() {
+                "snapshot_times"
+            } else {
+                "distribution_times"
+            };
+            return Err(ScheduleError {
+                key,
+                message: format!(
+                    "{} snapshots and {} distributions of {n} bubbles would hold {:.1} GB in memory, expected at most {:.0} GB",
+                    self.snapshot_times.len(),
+                    self.distribution_times.len(),
+                    bytes / 1e9,
+                    MAX_RECORDED_BYTES / 1e9
+                ),
+            });
+        }
+        Ok(())
+    }
+
     pub fn check(&self, t_end: f64) -> Result<(), ScheduleError> {
         let err = |key: &'static str, message: String| Err(ScheduleError { key, message });
+        if !(self.t_first.is_finite() && self.t_first > 0.0) {
+            return err("t_first", format!("{}: expected a finite time t* > 0", self.t_first));
+        }
+        if self.n_log >= 2 && self.t_first >= t_end {
+            return err(
+                "t_first",
+                format!(
+                    "{} is not below t_end = {t_end}: the {} log-spaced output times would never be recorded",
+                    self.t_first, self.n_log
+                ),
+            );
+        }
+        if !(self.dt_linear.is_finite() && self.dt_linear >= 0.0) {
+            return err(
+                "dt_linear",
+                format!("{}: expected a finite interval >= 0 (0: none)", self.dt_linear),
+            );
+        }
         if self.n_log > MAX_OUTPUT_TIMES {
             return err(
                 "n_log",

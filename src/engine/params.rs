@@ -298,6 +298,17 @@ impl ModelParams {
             self.removal_threshold,
             "a finite number > 0",
         )?;
+        // a threshold at or above the mean bubble would remove the whole packing at t* = 0
+        let mean_bubble = match self.removal {
+            RemovalBy::Volume => std::f64::consts::PI * self.mean_radius * self.mean_radius,
+            RemovalBy::Radius => self.mean_radius,
+        };
+        check(
+            !(fin(self.mean_radius) && self.removal_threshold >= mean_bubble),
+            "removal_threshold",
+            self.removal_threshold,
+            "below the mean initial bubble (π R̄² for removal = volume, R̄ for removal = radius)",
+        )?;
         check(
             fin(self.eps_k) && self.eps_k > 0.0,
             "eps_k",
@@ -309,6 +320,12 @@ impl ModelParams {
             "contact_tol",
             self.contact_tol,
             "a finite number >= 0",
+        )?;
+        check(
+            !(fin(self.phi_initial) && self.phi <= self.phi_initial),
+            "phi",
+            self.phi,
+            "a gas fraction above phi_initial, the fraction the preparation compresses from (0.45 by default)",
         )?;
         check(
             fin(self.phi_initial) && self.phi_initial > 0.0 && self.phi_initial <= self.phi,

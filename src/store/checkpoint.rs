@@ -86,14 +86,17 @@ fn verified(path: &Path) -> Result<Vec<u8>, CheckpointError> {
             found: format,
         });
     }
-    let len = u64::from_le_bytes(bytes[16..24].try_into().expect("8 bytes")) as usize;
-    if bytes.len() != PREFIX + len + 32 {
+    let len = u64::from_le_bytes(bytes[16..24].try_into().expect("8 bytes"));
+    // a damaged length must not overflow the sum
+    let announced = usize::try_from(len).ok().and_then(|l| l.checked_add(PREFIX + 32));
+    if announced != Some(bytes.len()) {
         return Err(corrupt(&format!(
-            "{} bytes, the header announces {}",
+            "{} bytes, the header announces {} of content",
             bytes.len(),
-            PREFIX + len + 32
+            len
         )));
     }
+    let len = len as usize;
     let (content, hash) = bytes.split_at(PREFIX + len);
     if blake3::hash(content).as_bytes() != hash {
         return Err(corrupt("checksum mismatch"));

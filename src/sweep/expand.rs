@@ -221,10 +221,13 @@ fn check_schedule(p: &ModelParams, m: &Manifest) -> Result<(), (&'static str, St
             ),
         ));
     }
-    m.schedule.check(p.t_end).map_err(|e| {
-        let key = if m.lines.contains_key(e.key) { e.key } else { "[output]" };
-        (key, format!("`{}`: {}", e.key, e.message))
-    })
+    m.schedule
+        .check(p.t_end)
+        .and_then(|()| m.schedule.check_size(p.n))
+        .map_err(|e| {
+            let key = if m.lines.contains_key(e.key) { e.key } else { "[output]" };
+            (key, format!("`{}`: {}", e.key, e.message))
+        })
 }
 
 fn label(point: &[(String, AxisValue)]) -> String {

@@ -11,8 +11,9 @@ use toml::{Spanned, Value};
 pub const MANIFEST_SCHEMA_VERSION: i64 = 1;
 
 /// A manifest error: where and what.
+/// `line` 0 means the error has no line (the file cannot be read, a `--set`).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{file}:{line}: {message}")]
+#[error("{file}{}: {message}", if *line > 0 { format!(":{line}") } else { String::new() })]
 pub struct ManifestError {
     pub file: String,
     pub line: usize,
@@ -184,16 +185,25 @@ pub struct Override {
 
 struct Ctx<'a> {
     file: &'a str,
-    src: &'a str,
+    /// Byte offsets of the newlines of the source, for line numbers in O(log n) each (a
+    /// manifest of 10⁵ overrides stays linear to parse).
+    newlines: Vec<usize>,
 }
 
 impl Ctx<'_> {
+    fn new<'a>(file: &'a str, src: &str) -> Ctx<'a> {
+        Ctx {
+            file,
+            newlines: src
+                .bytes()
+                .enumerate()
+                .filter(|&(_, b)| b == b'\n')
+                .map(|(i, _)| i)
+                .collect(),
+        }
+    }
     fn line(&self, offset: usize) -> usize {
-        self.src[..offset.min(self.src.len())]
-            .bytes()
-            .filter(|&b| b == b'\n')
-            .count()
-            + 1
+        self.newlines.partition_point(|&i| i < offset) + 1
     }
     fn err_at(&self, offset: usize, message: impl Into<String>) -> ManifestError {
         ManifestError {
@@ -293,10 +303,15 @@ impl Ctx<'_> {
         if b < a {
             return Err(self.err_at(at, format!("`{key}`: range has to = {b} < from = {a}")));
         }
-        let count = ((b - a) / s * (1.0 + 1e-12) + 1e-9).floor() as usize + 1;
-        if count > 1_000_000 {
-            return Err(self.err_at(at, format!("`{key}`: range has {count} values (at most 1000000)")));
+        // counted as a float first: a tiny step must not overflow the count into an empty axis
+        let count = ((b - a) / s * (1.0 + 1e-12) + 1e-9).floor() + 1.0;
+        if count.is_nan() || count > 1e6 {
+            return Err(self.err_at(
+                at,
+                format!("`{key}`: range has {count:.3e} values (at most 1000000): the step {s:?} is too small"),
+            ));
         }
+        let count = count as usize;
         let ints = !float && [from, step].iter().all(|v| matches!(v, Value::Integer(_)));
         Ok((0..count)
             .map(|k| {
@@ -336,7 +351,7 @@ impl Ctx<'_> {
 
 /// Parse and validate a manifest given its text; `file` names it in errors.
 pub fn parse(file: &str, src: &str) -> Result<Manifest, ManifestError> {
-    let cx = Ctx { file, src };
+    let cx = Ctx::new(file, src);
     let raw: RawManifest = toml::from_str(src).map_err(|e| {
         let at = e.span().map_or(0, |s| s.start);
         cx.err_at(at, e.message().trim().to_string())
@@ -361,7 +376,7 @@ pub fn parse(file: &str, src: &str) -> Result<Manifest, ManifestError> {
     if !name_ok {
         return Err(cx.err_at(
             sweep.name.span().start,
-            format!("`name` = {name:?}: expected 1–100 characters from A–Z a–z 0–9 . _ - not starting with '.' (it becomes a directory name)"),
+            format!("`name` = {:?}: expected 1–100 characters from A–Z a–z 0–9 . _ - not starting with '.' (it becomes a directory name)", crate::store::owned::shorten(&name, 80)),
         ));
     }
     if *sweep.seed.get_ref() < 0 {
@@ -592,6 +607,14 @@ pub fn apply_sets(file: &str, src: &str, sets: &[String]) -> Result<String, Mani
             .ok()
             .and_then(|mut t| t.remove("v"))
             .unwrap_or_else(|| Value::String(raw.trim().to_string()));
+        if keys.len() == 2 && keys[0] == "model" && doc.get("grid").and_then(|g| g.get(keys[1])).is_some() {
+            return Err(err(format!(
+                "--set {}: `{}` is a grid axis of this manifest, so [model] does not set it; set the axis instead, e.g. --set 'grid.{}=[…]'",
+                crate::store::owned::shorten(s, 80),
+                keys[1],
+                keys[1]
+            )));
+        }
         let mut table = &mut doc;
         for k in &keys[..keys.len() - 1] {
             let next = table
@@ -609,10 +632,10 @@ pub fn apply_sets(file: &str, src: &str, sets: &[String]) -> Result<String, Mani
 /// Read and parse a manifest file, with `--set` overrides (none: the file as it is).
 pub fn load_with_sets(path: &std::path::Path, sets: &[String]) -> Result<(Manifest, String), ManifestError> {
     let file = path.display().to_string();
-    let src = std::fs::read_to_string(path).map_err(|e| ManifestError {
+    let src = crate::store::owned::read_capped(path).map_err(|e| ManifestError {
         file: file.clone(),
         line: 0,
-        message: format!("cannot read: {e}"),
+        message: format!("cannot read: {}", e.trim_start_matches(&format!("{file}: "))),
     })?;
     let effective = apply_sets(&file, &src, sets)?;
     let shown = if sets.is_empty() {

@@ -37,7 +37,7 @@ pub struct SlurmSpec {
 }
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("unsafe or invalid {what} {value:?}: expected {expected}")]
+#[error("unsafe or invalid {what} {:?}: expected {expected}", crate::store::owned::shorten(.value, 80))]
 pub struct UnsafeValue {
     pub what: &'static str,
     pub value: String,
@@ -109,6 +109,13 @@ pub fn quote_path(what: &'static str, p: &Path) -> Result<String, UnsafeValue> {
 pub fn scripts(s: &SlurmSpec) -> Result<(String, String), UnsafeValue> {
     token("sweep name", &s.sweep)?;
     let limit = time(&s.time)?;
+    if limit == 0 {
+        return Err(UnsafeValue {
+            what: "time",
+            value: s.time.clone(),
+            expected: "a time limit above zero, such as 90 (minutes) or 12:00:00",
+        });
+    }
     if s.signal_lead >= limit {
         return Err(UnsafeValue {
             what: "signal lead",
