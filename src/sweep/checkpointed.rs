@@ -154,3 +154,21 @@ pub fn run_checkpointed(
         },
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A checkpoint resumes under another thread count (threads change no bit of the
+    /// result), never under another parameter, seed or output schedule.
+    #[test]
+    fn the_spec_covers_the_identity_and_nothing_else() {
+        let p = ModelParams::default();
+        let s = Schedule::default();
+        let base = spec_hash(&p, &s);
+        assert_eq!(spec_hash(&ModelParams { threads: 4, ..p.clone() }, &s), base);
+        assert_ne!(spec_hash(&ModelParams { phi: 0.91, ..p.clone() }, &s), base);
+        assert_ne!(spec_hash(&ModelParams { seed: p.seed + 1, ..p.clone() }, &s), base);
+        assert_ne!(spec_hash(&p, &Schedule { n_log: 41, ..s.clone() }), base);
+    }
+}
