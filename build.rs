@@ -19,6 +19,17 @@ fn main() {
         "cargo:rustc-env=WETFOAM_GIT_DIRTY={}",
         dirty.map_or("", |d| if d { "true" } else { "false" })
     );
+    // `wetfoam --version`: the package version with the commit it was built from
+    let short = if commit.len() >= 12 { &commit[..12] } else { "unknown" };
+    let mark = if dirty == Some(true) {
+        ", with uncommitted changes"
+    } else {
+        ""
+    };
+    println!(
+        "cargo:rustc-env=WETFOAM_VERSION={} (commit {short}{mark})",
+        std::env::var("CARGO_PKG_VERSION").unwrap_or_default()
+    );
     println!("cargo:rerun-if-changed=.git/index");
     println!("cargo:rerun-if-changed=.git/HEAD");
     println!("cargo:rerun-if-changed=.git/refs/heads");

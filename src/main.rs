@@ -23,7 +23,7 @@ pub enum Exit {
 #[derive(Parser, Debug)]
 #[command(
     name = "wetfoam",
-    version,
+    version = env!("WETFOAM_VERSION"),
     about = "Durian's bubble model of wet foams with gas-diffusion coarsening",
     after_help = "The model as implemented, its units (length, F0, mechanical time, t*) and defaults: docs/model.md.\nThe tables: results-schema/ (or `wetfoam schema`). Exit statuses: see `wetfoam sweep --help` and README."
 )]
@@ -60,6 +60,20 @@ enum Command {
     Bench(cli::bench::BenchArgs),
     /// Print the published description of every table.
     Schema(cli::schema::SchemaArgs),
+    /// Print a shell completion script (bash, zsh, fish, elvish, powershell).
+    Completions {
+        /// The shell, e.g. `wetfoam completions bash > ~/.local/share/bash-completion/completions/wetfoam`.
+        shell: clap_complete::Shell,
+    },
+    /// Print the manual page (roff), e.g. `wetfoam man > ~/.local/share/man/man1/wetfoam.1`.
+    Man,
+}
+
+/// Generated text to stdout (a closed pipe loses only the text).
+fn print_bytes(b: &[u8]) -> anyhow::Result<Exit> {
+    use std::io::Write;
+    let _ = std::io::stdout().write_all(b);
+    Ok(Exit::Success)
 }
 
 fn main() {
@@ -78,6 +92,23 @@ fn main() {
         Command::Merge(a) => cli::merge::main(a),
         Command::Slurm(a) => cli::slurm::main(a),
         Command::Schema(a) => cli::schema::main(a),
+        Command::Completions { shell } => {
+            let mut out = Vec::new();
+            clap_complete::generate(
+                shell,
+                &mut <Cli as clap::CommandFactory>::command(),
+                "wetfoam",
+                &mut out,
+            );
+            print_bytes(&out)
+        }
+        Command::Man => {
+            let mut out = Vec::new();
+            clap_mangen::Man::new(<Cli as clap::CommandFactory>::command())
+                .render(&mut out)
+                .map_err(anyhow::Error::from)
+                .and_then(|()| print_bytes(&out))
+        }
     };
     match result {
         Ok(code) => std::process::exit(code as i32),

@@ -166,9 +166,27 @@ mod tests {
         let p = ModelParams::default();
         let s = Schedule::default();
         let base = spec_hash(&p, &s);
-        assert_eq!(spec_hash(&ModelParams { threads: 4, ..p.clone() }, &s), base);
+        assert_eq!(
+            spec_hash(
+                &ModelParams {
+                    threads: 4,
+                    ..p.clone()
+                },
+                &s
+            ),
+            base
+        );
         assert_ne!(spec_hash(&ModelParams { phi: 0.91, ..p.clone() }, &s), base);
-        assert_ne!(spec_hash(&ModelParams { seed: p.seed + 1, ..p.clone() }, &s), base);
+        assert_ne!(
+            spec_hash(
+                &ModelParams {
+                    seed: p.seed + 1,
+                    ..p.clone()
+                },
+                &s
+            ),
+            base
+        );
         assert_ne!(spec_hash(&p, &Schedule { n_log: 41, ..s.clone() }), base);
     }
 }

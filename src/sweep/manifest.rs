@@ -238,9 +238,22 @@ impl Ctx<'_> {
                 .map(|s| s.as_str())
                 .filter(|s| !RESERVED.contains(s))
                 .collect();
+            let hint = did_you_mean(k, known.iter().copied().chain(["replicas"]))
+                .map(|s| {
+                    if s == "replicas" {
+                        " (did you mean `replicas`, in [grid]?)".to_string()
+                    } else {
+                        format!(" (did you mean `{s}`?)")
+                    }
+                })
+                .unwrap_or_default();
             return Err(self.err_at(
                 key.span().start,
-                format!("unknown parameter `{k}`; expected one of: {}", known.join(", ")),
+                format!(
+                    "unknown parameter `{}`{hint}; expected one of: {}",
+                    crate::store::owned::shorten(k, 80),
+                    known.join(", ")
+                ),
             ));
         }
         let mut t = defaults.clone();
@@ -347,6 +360,16 @@ impl Ctx<'_> {
         vals.dedup();
         Ok(vals)
     }
+}
+
+/// The known word closest to a mistyped one, when it is close (clap's rule for flags:
+/// Jaro–Winkler similarity above 0.8).
+pub fn did_you_mean<'a>(word: &str, known: impl Iterator<Item = &'a str>) -> Option<&'a str> {
+    known
+        .map(|k| (strsim::jaro_winkler(word, k), k))
+        .filter(|(s, _)| *s > 0.8)
+        .max_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, k)| k)
 }
 
 /// Parse and validate a manifest given its text; `file` names it in errors.
