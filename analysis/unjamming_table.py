@@ -25,6 +25,8 @@ per = per.with_columns((pl.col("mean_r") / pl.col("r0")).alias("r_ratio"))
 table = (
     per.group_by("point_id")
     .agg(
+        # the point without its φ: the family of points a boundary is fitted across
+        pl.col("point_id").first().str.replace(r"\s*phi=[^ ]*", "").alias("family"),
         pl.col("n").first().alias("N"),
         pl.col("phi").first(),
         pl.len().alias("replicas"),
@@ -40,7 +42,7 @@ table = (
         pl.col("rattler_fraction").filter(pl.col("status") == "done").mean().alias("rattlers_end"),
         pl.col("wall_seconds").mean().alias("wall_s"),
     )
-    .sort("N", "phi")
+    .sort("family", "N", "phi")
 )
 fits = pl.read_parquet(d / "fits.parquet").filter(pl.col("run_id").is_null())
 tau = fits.filter(pl.col("quantity") == "tau_c").select(
@@ -53,14 +55,14 @@ def fmt(x, spec):
     return "–" if x is None else format(x, spec)
 
 
-cols = ["N", "φ", "replicas", "arrested", "n_min", "t_end", "failed", "t_arrest (median of those arrested)",
+cols = ["family", "N", "φ", "replicas", "arrested", "n_min", "t_end", "failed", "t_arrest (median of those arrested)",
         "⟨R⟩/⟨R⟩0 at end", "N at end", "z at end", "rattler fraction at end", "τ_c", "wall s per replica"]
 print("| " + " | ".join(cols) + " |")
 print("|" + "---|" * len(cols))
 for r in table.iter_rows(named=True):
     tau_c = "–" if r["tau_c"] is None else ("≥ " if r["tau_c_is"] == "lower_bound" else "") + f"{r['tau_c']:.1f}"
     print("| " + " | ".join([
-        str(r["N"]), f"{r['phi']:.3g}", str(r["replicas"]), str(r["arrested"]), str(r["n_min"]),
+        r["family"] or "–", str(r["N"]), f"{r['phi']:.3g}", str(r["replicas"]), str(r["arrested"]), str(r["n_min"]),
         str(r["t_end"]), str(r["failed"]), fmt(r["t_arrest_median"], ".1f"), fmt(r["r_end_over_r0"], ".3f"),
         fmt(r["n_end"], ".0f"), fmt(r["z_end"], ".2f"), fmt(r["rattlers_end"], ".3f"), tau_c,
         fmt(r["wall_s"], ".0f"),

@@ -4,7 +4,8 @@
 //! turn, and the prepared packing must stay the same to the bit.
 
 use wetfoam::engine::params::ModelParams;
-use wetfoam::engine::prepare::{PREPARATION_PARAMETERS, prepare};
+use wetfoam::engine::params::PREPARATION_PARAMETERS;
+use wetfoam::engine::prepare::prepare;
 
 fn base() -> ModelParams {
     ModelParams {

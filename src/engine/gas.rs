@@ -1,8 +1,31 @@
 //! Gas exchange between bubbles (docs/model.md, "Gas exchange"): the thin-film term and the
 //! continuous-phase (mean-field) term with its reference radius R_c.
 
-use super::params::MeanField;
+use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
+
+/// Reference radius R_c of the continuous-phase term (docs/model.md, "Gas exchange").
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum MeanField {
+    /// R_c = 1/⟨1/R⟩ (GDJ). Conserves gas exactly. *Ours, default.*
+    #[default]
+    Harmonic,
+    /// R_c = ⟨R⟩ as printed in Khakalo et al. 2018. Loses gas; the drift is reported.
+    Arithmetic,
+    /// Free-perimeter weighted form of the group's later GPU code. Conserves exactly.
+    FreePerimeter,
+}
+
+impl MeanField {
+    pub fn name(self) -> &'static str {
+        match self {
+            MeanField::Harmonic => "harmonic",
+            MeanField::Arithmetic => "arithmetic",
+            MeanField::FreePerimeter => "free_perimeter",
+        }
+    }
+}
 
 /// Thin-film flux into bubble i from its contact j through a film of "area" (chord) A,
 /// K A (1/R_j − 1/R_i), from the inverse radii. Antisymmetric: bubble j receives the negative.

@@ -26,13 +26,9 @@
 use super::chord::chord_with_inverse;
 use super::energy::Overlap;
 use super::gas::film_flux;
-use super::partition::Pair;
+use super::partition::{Gathered, LANES, Pair};
 use super::space::PeriodicBox;
 use rayon::prelude::*;
-
-/// Bubbles per group: one lane each. Fixed whatever the machine (AVX2 runs it as two halves),
-/// so that the table, and with it every result, is the same everywhere.
-pub const LANES: usize = 8;
 
 /// Tasks per thread of the pool (a few, so that a thread slowed by the machine's other work
 /// is balanced by the others).
@@ -40,98 +36,6 @@ const TASKS_PER_THREAD: usize = 3;
 
 /// The smallest task, in bubbles: below this the hand-over costs more than it saves.
 const MIN_TASK: usize = 2048;
-
-/// A padding slot: the bubble itself shifted by half a box in both directions, at distance
-/// √(Lx² + Ly²)/2, farther than any contact since the box is at least twice the list's cutoff.
-const PAD_SHIFT: f32 = 0.5;
-
-/// The gathered neighbour table of a half pair list (rebuilt with the list).
-#[derive(Clone, Debug, Default)]
-pub struct Gathered {
-    bubbles: usize,
-    pairs: usize,
-    /// Slots of group g are `start[g]..start[g + 1]`, k-major: slot `start[g] + k LANES + ℓ`
-    /// is the k-th neighbour of bubble `g LANES + ℓ`.
-    start: Vec<u32>,
-    nbr: Vec<u32>,
-    /// Image shift of the neighbour in box lengths: the separation from it is
-    /// `pos[b] − pos[nbr] + (sx Lx, sy Ly)`.
-    sx: Vec<f32>,
-    sy: Vec<f32>,
-    degree: Vec<u32>,
-}
-
-impl Gathered {
-    /// Bubbles the table was built for.
-    pub fn bubbles(&self) -> usize {
-        self.bubbles
-    }
-
-    /// Slots including padding (twice the listed pairs without padding).
-    pub fn slots(&self) -> usize {
-        self.nbr.len()
-    }
-
-    /// Build from a half pair list over `n` bubbles; each bubble's neighbours keep the
-    /// order of `pairs`.
-    pub fn build(&mut self, n: usize, pairs: &[Pair]) {
-        assert!(2 * pairs.len() < u32::MAX as usize, "slots fit in 32 bits");
-        self.bubbles = n;
-        self.pairs = pairs.len();
-        let groups = n.div_ceil(LANES);
-        self.degree.clear();
-        self.degree.resize(groups * LANES, 0);
-        for p in pairs {
-            self.degree[p.i as usize] += 1;
-            self.degree[p.j as usize] += 1;
-        }
-        self.start.clear();
-        self.start.push(0);
-        let mut total = 0u32;
-        for g in 0..groups {
-            let longest = self.degree[g * LANES..(g + 1) * LANES]
-                .iter()
-                .copied()
-                .max()
-                .unwrap_or(0);
-            total += longest * LANES as u32;
-            self.start.push(total);
-        }
-        let total = total as usize;
-        self.nbr.clear();
-        self.nbr.resize(total, 0);
-        self.sx.clear();
-        self.sx.resize(total, PAD_SHIFT);
-        self.sy.clear();
-        self.sy.resize(total, PAD_SHIFT);
-        for g in 0..groups {
-            let slots = self.start[g] as usize..self.start[g + 1] as usize;
-            for (s, nb) in slots.clone().zip(&mut self.nbr[slots]) {
-                *nb = (g * LANES + s % LANES).min(n.saturating_sub(1)) as u32;
-            }
-        }
-        // the degree array becomes each bubble's fill cursor
-        self.degree.iter_mut().for_each(|d| *d = 0);
-        for p in pairs {
-            self.place(p.i as usize, p.j, p.sx, p.sy);
-            self.place(p.j as usize, p.i, -p.sx, -p.sy);
-        }
-    }
-
-    #[inline]
-    fn place(&mut self, b: usize, other: u32, sx: f32, sy: f32) {
-        let k = self.degree[b] as usize;
-        self.degree[b] += 1;
-        let s = self.start[b / LANES] as usize + k * LANES + b % LANES;
-        self.nbr[s] = other;
-        self.sx[s] = sx;
-        self.sy[s] = sy;
-    }
-
-    fn groups(&self) -> usize {
-        self.start.len().saturating_sub(1)
-    }
-}
 
 /// Which instruction set the gathered kernels run on.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -672,7 +576,7 @@ fn fused_rates<const M: bool, const F: bool, const C: bool>(
 mod tests {
     use super::*;
     use crate::engine::energy::forces as scatter_forces;
-    use crate::engine::partition::NeighbourList;
+    use crate::engine::partition::{NeighbourList, PAD_SHIFT};
     use crate::engine::prepare::{draw_radii, random_foam};
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;

@@ -2,28 +2,23 @@
 
 use serde::{Deserialize, Serialize};
 
-/// Reference radius R_c of the continuous-phase term (docs/model.md, "Gas exchange").
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum MeanField {
-    /// R_c = 1/⟨1/R⟩ (GDJ). Conserves gas exactly. *Ours, default.*
-    #[default]
-    Harmonic,
-    /// R_c = ⟨R⟩ as printed in Khakalo et al. 2018. Loses gas; the drift is reported.
-    Arithmetic,
-    /// Free-perimeter weighted form of the group's later GPU code. Conserves exactly.
-    FreePerimeter,
-}
+pub use super::gas::MeanField;
 
-impl MeanField {
-    pub fn name(self) -> &'static str {
-        match self {
-            MeanField::Harmonic => "harmonic",
-            MeanField::Arithmetic => "arithmetic",
-            MeanField::FreePerimeter => "free_perimeter",
-        }
-    }
-}
+/// The parameters `prepare` reads besides the seed: two replicas that agree in these and
+/// in their seed start from the same packing, bit for bit (tests/preparation.rs varies every
+/// other parameter and checks it). Paired sweeps derive seeds from them alone.
+pub const PREPARATION_PARAMETERS: [&str; 10] = [
+    "n",
+    "mean_radius",
+    "polydispersity",
+    "phi_initial",
+    "phi",
+    "compress_time",
+    "relax_dt",
+    "relax",
+    "relax_max_iter",
+    "skin",
+];
 
 /// How the vanishing threshold of docs/model.md, "Vanishing bubbles" is read.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -398,14 +393,14 @@ impl ModelParams {
     }
 
     /// Canonical `key = value` lines of the parameters the preparation reads
-    /// (`prepare::PREPARATION_PARAMETERS`), seed excluded: what a paired sweep keys seeds on.
+    /// (`PREPARATION_PARAMETERS`), seed excluded: what a paired sweep keys seeds on.
     pub fn preparation_toml(&self) -> String {
         let all = toml::Table::try_from(ModelParams {
             seed: 0,
             ..self.clone()
         })
         .expect("parameters serialise");
-        crate::engine::prepare::PREPARATION_PARAMETERS
+        PREPARATION_PARAMETERS
             .iter()
             .map(|k| format!("{k} = {}\n", all[*k]))
             .collect()

@@ -8,7 +8,6 @@
 //! Cells follow the largest bubble: their size is ≥ 2 R_max + skin at every build.
 //! Allocation (`new`) is separate from update (`ensure`); updates reuse the buffers.
 
-use super::gather::Gathered;
 use super::space::PeriodicBox;
 
 /// One listed pair with the periodic image that joins them at build time:
@@ -330,5 +329,102 @@ impl NeighbourList {
             .collect();
         out.sort_unstable();
         out
+    }
+}
+
+/// Bubbles per group: one lane each. Fixed whatever the machine (AVX2 runs it as two halves),
+/// so that the table, and with it every result, is the same everywhere.
+pub const LANES: usize = 8;
+
+/// A padding slot: the bubble itself shifted by half a box in both directions, at distance
+/// √(Lx² + Ly²)/2, farther than any contact since the box is at least twice the list's cutoff.
+pub(super) const PAD_SHIFT: f32 = 0.5;
+
+/// The gathered neighbour table of a half pair list (rebuilt with the list): each bubble's
+/// neighbours in slots, [`LANES`] bubbles to a group, read by the kernels of gather.rs.
+#[derive(Clone, Debug, Default)]
+pub struct Gathered {
+    pub(super) bubbles: usize,
+    pub(super) pairs: usize,
+    /// Slots of group g are `start[g]..start[g + 1]`, k-major: slot `start[g] + k LANES + ℓ`
+    /// is the k-th neighbour of bubble `g LANES + ℓ`.
+    pub(super) start: Vec<u32>,
+    pub(super) nbr: Vec<u32>,
+    /// Image shift of the neighbour in box lengths: the separation from it is
+    /// `pos[b] − pos[nbr] + (sx Lx, sy Ly)`.
+    pub(super) sx: Vec<f32>,
+    pub(super) sy: Vec<f32>,
+    degree: Vec<u32>,
+}
+
+impl Gathered {
+    /// Bubbles the table was built for.
+    pub fn bubbles(&self) -> usize {
+        self.bubbles
+    }
+
+    /// Slots including padding (twice the listed pairs without padding).
+    pub fn slots(&self) -> usize {
+        self.nbr.len()
+    }
+
+    /// Build from a half pair list over `n` bubbles; each bubble's neighbours keep the
+    /// order of `pairs`.
+    pub fn build(&mut self, n: usize, pairs: &[Pair]) {
+        assert!(2 * pairs.len() < u32::MAX as usize, "slots fit in 32 bits");
+        self.bubbles = n;
+        self.pairs = pairs.len();
+        let groups = n.div_ceil(LANES);
+        self.degree.clear();
+        self.degree.resize(groups * LANES, 0);
+        for p in pairs {
+            self.degree[p.i as usize] += 1;
+            self.degree[p.j as usize] += 1;
+        }
+        self.start.clear();
+        self.start.push(0);
+        let mut total = 0u32;
+        for g in 0..groups {
+            let longest = self.degree[g * LANES..(g + 1) * LANES]
+                .iter()
+                .copied()
+                .max()
+                .unwrap_or(0);
+            total += longest * LANES as u32;
+            self.start.push(total);
+        }
+        let total = total as usize;
+        self.nbr.clear();
+        self.nbr.resize(total, 0);
+        self.sx.clear();
+        self.sx.resize(total, PAD_SHIFT);
+        self.sy.clear();
+        self.sy.resize(total, PAD_SHIFT);
+        for g in 0..groups {
+            let slots = self.start[g] as usize..self.start[g + 1] as usize;
+            for (s, nb) in slots.clone().zip(&mut self.nbr[slots]) {
+                *nb = (g * LANES + s % LANES).min(n.saturating_sub(1)) as u32;
+            }
+        }
+        // the degree array becomes each bubble's fill cursor
+        self.degree.iter_mut().for_each(|d| *d = 0);
+        for p in pairs {
+            self.place(p.i as usize, p.j, p.sx, p.sy);
+            self.place(p.j as usize, p.i, -p.sx, -p.sy);
+        }
+    }
+
+    #[inline]
+    fn place(&mut self, b: usize, other: u32, sx: f32, sy: f32) {
+        let k = self.degree[b] as usize;
+        self.degree[b] += 1;
+        let s = self.start[b / LANES] as usize + k * LANES + b % LANES;
+        self.nbr[s] = other;
+        self.sx[s] = sx;
+        self.sy[s] = sy;
+    }
+
+    pub(super) fn groups(&self) -> usize {
+        self.start.len().saturating_sub(1)
     }
 }

@@ -87,22 +87,6 @@ pub fn triangular_lattice(nx: usize, ny: usize, a: f64, radius: f64) -> Foam {
     Foam::new(bx, pos, vec![radius; nx * ny])
 }
 
-/// The parameters `prepare` reads besides the seed: two replicas that agree in these and
-/// in their seed start from the same packing, bit for bit (tests/preparation.rs varies every
-/// other parameter and checks it). Paired sweeps derive seeds from them alone.
-pub const PREPARATION_PARAMETERS: [&str; 10] = [
-    "n",
-    "mean_radius",
-    "polydispersity",
-    "phi_initial",
-    "phi",
-    "compress_time",
-    "relax_dt",
-    "relax",
-    "relax_max_iter",
-    "skin",
-];
-
 /// What the preparation did.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Preparation {

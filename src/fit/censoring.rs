@@ -11,6 +11,16 @@
 use statrs::function::erf::erfc;
 use std::f64::consts::{FRAC_1_SQRT_2, PI};
 
+/// How fits treat replicas that ended before an event (τ_c, a z crossing).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Censoring {
+    /// As lower bounds: Kaplan–Meier medians per grid point, the censored divergence fit.
+    #[default]
+    Bounds,
+    /// Dropped (the rule before censoring was handled), for comparison.
+    Ignore,
+}
+
 /// An event time of one replica: observed, or only known to exceed `t`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Obs {

@@ -10,15 +10,7 @@ use crate::store::fits::{FitRow, LocalSlope};
 use std::collections::BTreeMap;
 use std::path::Path;
 
-/// How fits treat replicas that ended before an event (τ_c, a z crossing).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
-pub enum Censoring {
-    /// As lower bounds: Kaplan–Meier medians per grid point, the censored divergence fit.
-    #[default]
-    Bounds,
-    /// Dropped (the rule before censoring was handled), for comparison.
-    Ignore,
-}
+use super::censoring::Censoring;
 
 /// Fit everything in a results directory; also returns the local slopes.
 /// `phi_c` fixes φ_c for the β collapse; otherwise the divergence fit's φ_c is used.

@@ -2,7 +2,7 @@
 //! divergence τ_c = A (φ − φ_c)^(−β), and the β collapse of the relaxation times.
 
 use super::censoring::Obs;
-use super::directory::Censoring;
+use super::censoring::Censoring;
 use super::jamming::{censored_divergence, divergence};
 use super::load::{GridKey, Series};
 use super::rows::row;

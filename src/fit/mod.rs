@@ -37,4 +37,5 @@ mod rows;
 pub mod scaling;
 
 pub use crate::store::fits::FitRow;
-pub use directory::{Censoring, fit_directory};
+pub use censoring::Censoring;
+pub use directory::fit_directory;

@@ -2,7 +2,7 @@
 //! the scaling-state test between successive size distributions.
 
 use super::censoring::Obs;
-use super::directory::Censoring;
+use super::censoring::Censoring;
 use super::load::{GridKey, GroupKey, Series};
 use super::rows::{km_summary, row, summarise};
 use super::scaling::{ks_distance, ks_p_value};

@@ -3,7 +3,7 @@
 //! A failed write removes its temporary: a full disk leaves nothing behind and the previous
 //! file, if any, stands.
 
-use super::parquet::StoreError;
+use super::error::StoreError;
 use std::fs::File;
 use std::path::{Path, PathBuf};
 

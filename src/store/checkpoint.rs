@@ -7,7 +7,7 @@
 //! ```
 //! The hash covers every byte before it. The store knows the layout, not what the state means.
 
-use super::parquet::StoreError;
+use super::error::StoreError;
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 use std::path::Path;

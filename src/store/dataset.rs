@@ -15,7 +15,8 @@
 //! by an earlier manifest): runs.parquet leaves it out, `status` lists it, `clean` removes it.
 
 use super::atomic::{TEMPORARY_SUFFIX, io_error as io, temporary};
-use super::parquet::{StoreError, write_table};
+use super::error::StoreError;
+use super::parquet::write_table;
 use super::table::Table;
 use arrow_array::{Array, RecordBatch, StringArray};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;

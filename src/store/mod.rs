@@ -4,6 +4,7 @@
 pub mod atomic;
 pub mod checkpoint;
 pub mod dataset;
+pub mod error;
 pub mod fits;
 pub mod lock;
 pub mod owned;
@@ -11,5 +12,6 @@ pub mod parquet;
 pub mod table;
 pub mod tables;
 
-pub use parquet::{StoreError, write_table};
+pub use error::StoreError;
+pub use parquet::write_table;
 pub use tables::SCHEMA_VERSION;

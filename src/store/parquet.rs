@@ -1,5 +1,6 @@
 //! Writing tables as zstd-compressed Parquet, atomically (temporary name, then rename).
 
+use super::error::StoreError;
 use super::table::Table;
 use arrow_array::RecordBatch;
 use arrow_schema::{Field, Schema};
@@ -9,22 +10,6 @@ use parquet::file::metadata::KeyValue;
 use parquet::file::properties::WriterProperties;
 use std::path::Path;
 use std::sync::Arc;
-
-#[derive(Debug, thiserror::Error)]
-pub enum StoreError {
-    #[error("{path}: {cause}")]
-    Io { path: String, cause: std::io::Error },
-    #[error("{path}: parquet: {cause}")]
-    Parquet {
-        path: String,
-        cause: parquet::errors::ParquetError,
-    },
-    #[error("table {table}: {cause}")]
-    Arrow {
-        table: String,
-        cause: arrow_schema::ArrowError,
-    },
-}
 
 /// The Arrow schema of a table, with each column's unit and meaning as field metadata.
 pub fn arrow_schema(t: &Table) -> Schema {

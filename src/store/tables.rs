@@ -880,7 +880,7 @@ pub fn schema_pages() -> Vec<(&'static str, String)> {
            from checkpoints (checkpoints/<run_id>.ckpt while it runs; they are not results).\n\nTables: timeseries, distributions, histograms, snapshots, runs (per replica, by `wetfoam run` and\n\
          `wetfoam sweep`); fits, local_slopes (by `wetfoam fit`); moduli, mechanics (by sweeps with a\n\
          [mechanics] section, in moduli/ and mechanics/ part files).\n",
-            prep = crate::engine::prepare::PREPARATION_PARAMETERS.join(", ")
+            prep = crate::engine::params::PREPARATION_PARAMETERS.join(", ")
         ),
     ));
     out
