@@ -130,6 +130,37 @@ mod tests {
     use super::Cli;
     use clap::CommandFactory;
 
+    /// Every engine parameter is a flag of `wetfoam run` or is named here as set only in a
+    /// manifest (the preparation's numerics): a new parameter forgotten in cli/run.rs fails
+    /// this test instead of being silently unreachable.
+    #[test]
+    fn every_parameter_is_a_run_flag_or_manifest_only() {
+        const MANIFEST_ONLY: [&str; 7] = [
+            "frozen_positions",
+            "contact_tol",
+            "phi_initial",
+            "compress_time",
+            "relax_dt",
+            "relax_max_iter",
+            "skin",
+        ];
+        let cli = Cli::command();
+        let run = cli.find_subcommand("run").expect("a run subcommand");
+        let flags: Vec<String> = run.get_arguments().map(|a| a.get_id().to_string()).collect();
+        let params = toml::Table::try_from(wetfoam::engine::params::ModelParams::default()).unwrap();
+        for k in params.keys() {
+            let flag = if k == "films" {
+                "no_films".to_string()
+            } else {
+                k.clone()
+            };
+            assert!(
+                flags.contains(&flag) || MANIFEST_ONLY.contains(&k.as_str()),
+                "parameter `{k}` is neither a flag of `wetfoam run` nor listed as manifest-only"
+            );
+        }
+    }
+
     /// Every subcommand and every flag or argument of every subcommand has a description in
     /// `--help` (clap's own consistency checks run too).
     #[test]

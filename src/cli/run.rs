@@ -6,7 +6,7 @@ use clap::Args;
 use std::path::PathBuf;
 use std::time::Instant;
 use wetfoam::engine::observe::Schedule;
-use wetfoam::engine::params::{DynamicsMode, MeanField, ModelParams, Relax, RemovalBy};
+use wetfoam::engine::params::{Balance, DynamicsMode, Integrator, MeanField, ModelParams, Relax, RemovalBy};
 use wetfoam::engine::run::End;
 use wetfoam::store::{self, tables};
 use wetfoam::sweep::checkpointed::{Checkpointing, Ended, run_checkpointed};
@@ -18,61 +18,61 @@ use wetfoam::sweep::checkpointed::{Checkpointing, Ended, run_checkpointed};
 )]
 pub struct RunArgs {
     /// Target gas fraction φ0.
-    #[arg(long, default_value_t = 0.90)]
+    #[arg(long, default_value_t = d().phi)]
     pub phi: f64,
     /// Weight κ of the continuous phase (0 = films only).
-    #[arg(long, default_value_t = 0.1)]
+    #[arg(long, default_value_t = d().kappa)]
     pub kappa: f64,
     /// Number of bubbles [default: 3000 for κ = 0, else 10000, the literature's protocol sizes].
     #[arg(long)]
     pub n: Option<usize>,
     /// End of the run in t*.
-    #[arg(long, default_value_t = 50.0)]
+    #[arg(long, default_value_t = d().t_end)]
     pub t_end: f64,
     /// Seed of the replica's random stream (radii, then positions); a run is reproducible from it.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = d().seed)]
     pub seed: u64,
     /// Output directory (created).
     #[arg(short, long)]
     pub out: PathBuf,
     /// Stop below this many bubbles.
-    #[arg(long, default_value_t = 300)]
+    #[arg(long, default_value_t = d().n_min)]
     pub n_min: usize,
     /// Heun absolute tolerance (length units).
-    #[arg(long, default_value_t = 1e-6)]
+    #[arg(long, default_value_t = d().tol)]
     pub tol: f64,
     /// ε_K = K/R̄² (docs/eps_k-convergence.md).
-    #[arg(long, default_value_t = wetfoam::engine::params::DEFAULT_EPS_K)]
+    #[arg(long, default_value_t = d().eps_k)]
     pub eps_k: f64,
     /// Reference radius R_c of the continuous-phase exchange: the harmonic mean (conserves gas), the arithmetic mean, or the free-perimeter weighting.
-    #[arg(long, value_enum, default_value_t = MeanFieldArg::Harmonic)]
-    pub mean_field: MeanFieldArg,
+    #[arg(long, value_parser = engine_value::<MeanField>, default_value_t = d().mean_field)]
+    pub mean_field: MeanField,
     /// Turn the thin-film exchange off.
     #[arg(long)]
     pub no_films: bool,
     /// Whether --removal-threshold is a volume or a radius.
-    #[arg(long, value_enum, default_value_t = RemovalArg::Volume)]
-    pub removal: RemovalArg,
+    #[arg(long, value_parser = engine_value::<RemovalBy>, default_value_t = d().removal)]
+    pub removal: RemovalBy,
     /// A bubble below this volume (or radius) vanishes and its gas goes to its neighbours.
-    #[arg(long, default_value_t = 1e-6)]
+    #[arg(long, default_value_t = d().removal_threshold)]
     pub removal_threshold: f64,
     /// Relaxation of the prepared packing: the paper's overdamped steps, or FIRE.
-    #[arg(long, value_enum, default_value_t = RelaxArg::Paper)]
-    pub relax: RelaxArg,
+    #[arg(long, value_parser = engine_value::<Relax>, default_value_t = d().relax)]
+    pub relax: Relax,
     /// Mean initial radius R̄, the unit of length; also the force scale F0.
-    #[arg(long, default_value_t = 0.006)]
+    #[arg(long, default_value_t = d().mean_radius)]
     pub mean_radius: f64,
     /// Standard deviation of the initial radii relative to R̄.
-    #[arg(long, default_value_t = 0.21)]
+    #[arg(long, default_value_t = d().polydispersity)]
     pub polydispersity: f64,
     /// Number of log-spaced output times.
-    #[arg(long, default_value_t = 40)]
+    #[arg(long, default_value_t = s().n_log)]
     pub n_log: usize,
     /// First log-spaced output time.
-    #[arg(long, default_value_t = 1e-2)]
+    #[arg(long, default_value_t = s().t_first)]
     pub t_first: f64,
     /// Linear output interval in t* (0 = none).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = s().dt_linear)]
     pub dt_linear: f64,
     /// Times of the size distribution (the final state is always added).
     #[arg(long, value_delimiter = ',', default_value = "0")]
@@ -81,27 +81,27 @@ pub struct RunArgs {
     #[arg(long, value_delimiter = ',', default_value = "0")]
     pub snapshot_times: Vec<f64>,
     /// Wall-time budget in seconds (0 = none).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = d().wall_time_limit)]
     pub wall_time_limit: f64,
     /// overdamped: positions and volumes integrated together at the rate ratio ε_K;
     /// quasistatic: the ε_K → 0 limit, positions kept at force balance (ε_K is ignored).
-    #[arg(long, value_enum, default_value_t = DynamicsArg::Overdamped)]
-    pub dynamics: DynamicsArg,
+    #[arg(long, value_parser = engine_value::<DynamicsMode>, default_value_t = d().dynamics)]
+    pub dynamics: DynamicsMode,
     /// Overdamped mode: heun (the model's adaptive Heun, default) or rkc (stabilised
     /// Runge–Kutta–Chebyshev: steps beyond Heun's stability limit, same tolerance).
-    #[arg(long, value_enum, default_value_t = IntegratorArg::Heun)]
-    pub integrator: IntegratorArg,
+    #[arg(long, value_parser = engine_value::<Integrator>, default_value_t = d().integrator)]
+    pub integrator: Integrator,
     /// Threads of this replica's pair sums (results are bit-identical for any count; pays
     /// from about 10⁵ bubbles, see docs/performance.md).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = d().threads)]
     pub threads: usize,
     /// Quasistatic mode: force balance means max |F_i| ≤ this × the mean contact force.
-    #[arg(long, default_value_t = wetfoam::engine::params::DEFAULT_FORCE_TOL)]
+    #[arg(long, default_value_t = d().force_tol)]
     pub force_tol: f64,
     /// Quasistatic mode: the relaxation to force balance, FIRE (default) or L-BFGS (the
     /// same criterion with fewer force evaluations; docs/quasistatic.md).
-    #[arg(long, value_enum, default_value_t = BalanceArg::Fire)]
-    pub balance: BalanceArg,
+    #[arg(long, value_parser = engine_value::<Balance>, default_value_t = d().balance)]
+    pub balance: Balance,
     /// Seconds between checkpoints (OUT/checkpoints/<run_id>.ckpt; 0: only on SIGTERM/SIGINT, which
     /// stop the run with exit code 75). Running the same command again resumes, bit-identically.
     #[arg(long, default_value_t = 300.0, value_name = "SECONDS")]
@@ -129,6 +129,22 @@ const RUN_FILES: [&str; 11] = [
     "local_slopes.parquet",
     "report",
 ];
+
+/// The engine's defaults: the flags' defaults are these, never retyped.
+fn d() -> ModelParams {
+    ModelParams::default()
+}
+
+/// The default output schedule.
+fn s() -> Schedule {
+    Schedule::default()
+}
+
+/// A value of one of the engine's parameter enums, spelled as in manifests
+/// (`free_perimeter`; `free-perimeter` is accepted too); a wrong one lists the right ones.
+fn engine_value<T: serde::de::DeserializeOwned>(v: &str) -> Result<T, String> {
+    T::deserialize(toml::Value::String(v.replace('-', "_"))).map_err(|e| e.to_string())
+}
 
 /// Why OUT must not take this run's results: it holds a finished run (unless `force`), a
 /// sweep, or files wetfoam does not write.
@@ -177,40 +193,6 @@ fn differing_keys(kept: &str, p: &ModelParams) -> Vec<String> {
         .collect()
 }
 
-#[derive(clap::ValueEnum, Clone, Copy, Debug)]
-pub enum MeanFieldArg {
-    Harmonic,
-    Arithmetic,
-    /// (also spelled free_perimeter, as in manifests)
-    #[value(alias = "free_perimeter")]
-    FreePerimeter,
-}
-#[derive(clap::ValueEnum, Clone, Copy, Debug)]
-pub enum RemovalArg {
-    Volume,
-    Radius,
-}
-#[derive(clap::ValueEnum, Clone, Copy, Debug)]
-pub enum DynamicsArg {
-    Overdamped,
-    Quasistatic,
-}
-#[derive(clap::ValueEnum, Clone, Copy, Debug)]
-pub enum IntegratorArg {
-    Heun,
-    Rkc,
-}
-#[derive(clap::ValueEnum, Clone, Copy, Debug)]
-pub enum BalanceArg {
-    Fire,
-    Lbfgs,
-}
-#[derive(clap::ValueEnum, Clone, Copy, Debug)]
-pub enum RelaxArg {
-    Paper,
-    Fire,
-}
-
 impl RunArgs {
     pub fn params(&self) -> ModelParams {
         ModelParams {
@@ -225,36 +207,17 @@ impl RunArgs {
             t_end: self.t_end,
             n_min: self.n_min,
             tol: self.tol,
-            mean_field: match self.mean_field {
-                MeanFieldArg::Harmonic => MeanField::Harmonic,
-                MeanFieldArg::Arithmetic => MeanField::Arithmetic,
-                MeanFieldArg::FreePerimeter => MeanField::FreePerimeter,
-            },
-            removal: match self.removal {
-                RemovalArg::Volume => RemovalBy::Volume,
-                RemovalArg::Radius => RemovalBy::Radius,
-            },
+            mean_field: self.mean_field,
+            removal: self.removal,
             removal_threshold: self.removal_threshold,
             eps_k: self.eps_k,
             films: !self.no_films,
-            relax: match self.relax {
-                RelaxArg::Paper => Relax::Paper,
-                RelaxArg::Fire => Relax::Fire,
-            },
+            relax: self.relax,
             wall_time_limit: self.wall_time_limit,
-            dynamics: match self.dynamics {
-                DynamicsArg::Overdamped => DynamicsMode::Overdamped,
-                DynamicsArg::Quasistatic => DynamicsMode::Quasistatic,
-            },
+            dynamics: self.dynamics,
             force_tol: self.force_tol,
-            balance: match self.balance {
-                BalanceArg::Fire => wetfoam::engine::params::Balance::Fire,
-                BalanceArg::Lbfgs => wetfoam::engine::params::Balance::Lbfgs,
-            },
-            integrator: match self.integrator {
-                IntegratorArg::Heun => wetfoam::engine::params::Integrator::Heun,
-                IntegratorArg::Rkc => wetfoam::engine::params::Integrator::Rkc,
-            },
+            balance: self.balance,
+            integrator: self.integrator,
             threads: self.threads,
             ..ModelParams::default()
         }

@@ -197,6 +197,26 @@ impl Default for ModelParams {
     }
 }
 
+/// The name a value of one of the parameter enums has in manifests and on the command line
+/// (its serde name, e.g. `free_perimeter`): one spelling for every reader.
+pub fn value_name<T: Serialize>(v: &T) -> String {
+    match toml::Value::try_from(v) {
+        Ok(toml::Value::String(s)) => s,
+        other => format!("{other:?}"),
+    }
+}
+
+macro_rules! display_by_name {
+    ($($t:ty),*) => {$(
+        impl std::fmt::Display for $t {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str(&value_name(self))
+            }
+        }
+    )*};
+}
+display_by_name!(MeanField, RemovalBy, Relax, Integrator, Balance, DynamicsMode);
+
 /// Default ε_K, chosen by the convergence study in docs/eps_k-convergence.md.
 pub const DEFAULT_EPS_K: f64 = 1.25e-4;
 

@@ -1,8 +1,8 @@
 //! Fits across grid points: the φ_c bracket per κ from the jamming classes, the κ = 0
 //! divergence τ_c = A (φ − φ_c)^(−β), and the β collapse of the relaxation times.
 
-use super::censoring::Obs;
 use super::censoring::Censoring;
+use super::censoring::Obs;
 use super::jamming::{censored_divergence, divergence};
 use super::load::{GridKey, Series};
 use super::rows::row;

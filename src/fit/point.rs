@@ -1,8 +1,8 @@
 //! Per-grid-point summaries: each quantity over the point's replicas, the jamming class, and
 //! the scaling-state test between successive size distributions.
 
-use super::censoring::Obs;
 use super::censoring::Censoring;
+use super::censoring::Obs;
 use super::load::{GridKey, GroupKey, Series};
 use super::rows::{km_summary, row, summarise};
 use super::scaling::{ks_distance, ks_p_value};
