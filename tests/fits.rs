@@ -118,17 +118,33 @@ fn check_passes_unchanged_and_fails_edited_reference() {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // no replica reached τ_c (t_end = 8): α is null for each, with the reason, not a slope
+    let fits = wetfoam::store::dataset::read_all(&out.join("fits.parquet")).unwrap();
+    let q = wetfoam::store::dataset::column_str(&fits, "quantity").unwrap();
+    let run = wetfoam::store::dataset::column_str(&fits, "run_id").unwrap();
+    let v = wetfoam::store::dataset::column_f64(&fits, "value").unwrap();
+    let note = wetfoam::store::dataset::column_str(&fits, "note").unwrap();
+    let alpha: Vec<usize> = (0..q.len())
+        .filter(|&k| q[k] == "alpha" && !run[k].is_empty())
+        .collect();
+    assert!(!alpha.is_empty());
+    for k in alpha {
+        assert!(v[k].is_nan(), "alpha {} of a replica that never reached tau_c", v[k]);
+        assert!(note[k].contains("tau_c not reached"), "{}", note[k]);
+    }
     let o = check(&out, &reference);
     assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stdout));
     // edit one stored value beyond its tolerance
     let text = std::fs::read_to_string(&reference).unwrap();
     let mut r: wetfoam::fit::reference::Reference = toml::from_str(&text).unwrap();
     assert!(!r.quantity.is_empty());
+    // a replica-level τ_c (the tiny sweep's replicas stop before τ_c, so it is a bound; α
+    // is then null and not in the reference)
     let q = r
         .quantity
         .iter_mut()
-        .find(|q| q.quantity == "alpha")
-        .expect("alpha in the reference");
+        .find(|q| q.quantity == "tau_c" && q.value.is_finite())
+        .expect("tau_c in the reference");
     q.value += 10.0 * q.tol + 1e-6;
     let edited = d.join("edited.toml");
     std::fs::write(&edited, toml::to_string(&r).unwrap()).unwrap();

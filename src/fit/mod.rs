@@ -4,7 +4,7 @@
 //! | quantity            | level      | method |
 //! |---------------------|------------|--------|
 //! | `tau_c`, `tau_c_nr` | replica    | first t* with ⟨R⟩ ≥ 1.5 ⟨R⟩(0), interpolated in ln t*; a lower bound (the last t*) when the replica ended first |
-//! | `alpha`, `nu`       | replica    | OLS of ln⟨R⟩ (ln N) on ln t* over t* ≥ max(3τ_c, t_end/10), N ≥ n_min |
+//! | `alpha`, `nu`       | replica    | OLS of ln⟨R⟩ (ln N) on ln t* over t* ≥ max(3τ_c, t_end/10), N ≥ n_min; null where τ_c was not reached |
 //! | `alpha_plus_nu_over_d` | replica | α + ν/D: 0 in a scaling state (N ∝ t*^(−Dα)) |
 //! | `z_cross`, `z_below_fraction` | replica | first t* with z < 4 (a bound when never); t* fraction with z < 4 |
 //! | `tau_c`, `tau_c_nr`, `tau_c_n` (from N), `z_cross` | grid point | Kaplan–Meier median (`censoring`), bootstrap interval; a bound when fewer than half saw the event |

@@ -10,6 +10,10 @@ use super::point::Group;
 use super::rows::{event_row, obs_of, row};
 use crate::store::fits::{FitRow, LocalSlope};
 
+/// Why a replica has no α or ν: it never reached τ_c.
+pub const NO_LATE_STATE: &str =
+    "tau_c not reached: no late coarsening state, so no exponent (a slope here would read as one)";
+
 /// Fit one replica: its rows go to `rows`, its local slopes to `slopes`, and the values its
 /// grid point summarises to `g`.
 pub(super) fn fit_replica(s: &Series, g: &mut Group, rows: &mut Vec<FitRow>, slopes: &mut Vec<LocalSlope>) {
@@ -28,7 +32,14 @@ pub(super) fn fit_replica(s: &Series, g: &mut Group, rows: &mut Vec<FitRow>, slo
         rows.push(r);
     }
     let lo = late_window(tc, s.t_end);
-    match exponents(&s.t, &s.r, &s.n, s.n_min, lo) {
+    // α and ν are exponents of the late, coarsening state: a replica that never reached
+    // τ_c (an arrested packing, or one cut off by t_end) has no such state, and a slope
+    // fitted to it would read as an exponent (docs/model.md, "Fits")
+    let late = match tc {
+        Some(_) => exponents(&s.t, &s.r, &s.n, s.n_min, lo),
+        None => Err(NO_LATE_STATE.to_string()),
+    };
+    match late {
         Ok(e) => {
             let method = "OLS of ln y on ln t* over t* >= max(3 tau_c, t_end/10), N >= n_min";
             for (q, f) in [("alpha", e.alpha), ("nu", e.nu)] {
@@ -37,9 +48,6 @@ pub(super) fn fit_replica(s: &Series, g: &mut Group, rows: &mut Vec<FitRow>, slo
                 let h = t95(f.points - 2) * f.se_slope;
                 (r.ci_low, r.ci_high) = (f.slope - h, f.slope + h);
                 (r.window_lo, r.window_hi, r.gof) = (e.t_lo, e.t_hi, f.r2);
-                if tc.is_none() {
-                    r.note = "tau_c not reached: window from t_end/10".into();
-                }
                 g.value(q, f.slope);
                 rows.push(r);
             }
@@ -57,9 +65,11 @@ pub(super) fn fit_replica(s: &Series, g: &mut Group, rows: &mut Vec<FitRow>, slo
             rows.push(r);
         }
         Err(e) => {
-            let mut r = row("alpha", &s.key, &s.run_id, f64::NAN, "OLS of ln <R> on ln t*");
-            r.note = e;
-            rows.push(r);
+            for q in ["alpha", "nu"] {
+                let mut r = row(q, &s.key, &s.run_id, f64::NAN, "OLS of ln y on ln t*");
+                r.note = e.clone();
+                rows.push(r);
+            }
         }
     }
     let (zc, below) = z_crossing(&s.t, &s.z);
