@@ -227,3 +227,26 @@ fn damaged_or_missing_mechanics_parts_make_a_replica_incomplete_and_are_rerun() 
     assert!(moduli.exists());
     assert_eq!(status().status.code(), Some(0));
 }
+
+/// A packing so small that its largest bubble outgrows the box ends by `box_limit`, a limit
+/// of the system's size like n_min (status done, exit 0), not as a failure.
+#[test]
+fn a_bubble_outgrowing_the_box_ends_the_run_cleanly() {
+    let d = common::scratch("box-limit");
+    let o = Command::new(BIN)
+        .args([
+            "run", "--n", "40", "--n-min", "2", "--phi", "0.9", "--kappa", "0.2", "--eps-k", "4e-3", "--t-end", "2000",
+            "--quiet", "--out",
+        ])
+        .arg(&*d)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("ended by box_limit"));
+    let runs = wetfoam::store::dataset::read_all(&d.join("runs.parquet")).unwrap();
+    assert_eq!(
+        wetfoam::store::dataset::column_str(&runs, "end_reason").unwrap(),
+        ["box_limit"]
+    );
+    assert_eq!(wetfoam::store::dataset::column_str(&runs, "status").unwrap(), ["done"]);
+}

@@ -15,7 +15,13 @@ const BIN: &str = env!("CARGO_BIN_EXE_wetfoam");
 fn sweep_fit_report(name: &str) -> (common::Scratch, PathBuf) {
     let d = common::scratch(&format!("report-{name}"));
     let m = d.join("tiny.toml");
-    std::fs::write(&m, common::TINY_SWEEP).unwrap();
+    // long enough that the κ = 0.2 replicas pass τ_c and have a late window (α exists only
+    // there), short enough to stay a few seconds
+    let manifest = common::TINY_SWEEP
+        .replace("t_end = 5.0", "t_end = 60.0")
+        .replace("n_min = 40", "n_min = 10")
+        .replace("n_log = 12", "n_log = 40");
+    std::fs::write(&m, manifest).unwrap();
     let out = d.join("out");
     common::sweep_ok(&m, &out, &[]);
     for args in [vec!["fit", "--quiet"], vec!["report"]] {

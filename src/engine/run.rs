@@ -24,6 +24,10 @@ pub enum End {
     NMin,
     /// Quasistatic mode: gas exchange stopped (an unjammed packing at κ = 0; docs/model.md, "Integration").
     Arrested,
+    /// The largest bubble outgrew the periodic box: its neighbour cutoff passed half the
+    /// box, so the minimum-image pair sums no longer hold. Like n_min, a limit of the
+    /// system's size, not a failure: the replica was still coarsening.
+    BoxLimit,
     /// The run failed; the message says why.
     Failed(RunError),
 }
@@ -34,6 +38,7 @@ impl End {
             End::TEnd => "t_end",
             End::NMin => "n_min",
             End::Arrested => "arrested",
+            End::BoxLimit => "box_limit",
             End::Failed(_) => "error",
         }
     }
@@ -42,6 +47,14 @@ impl End {
             End::Failed(e) => Some(e.to_string()),
             _ => None,
         }
+    }
+}
+
+/// How a run ends on an error: the box limit is an end of its own, everything else a failure.
+fn end_on(e: RunError) -> End {
+    match e {
+        RunError::Box(_) | RunError::Step(StepError::BoxTooSmall(_)) => End::BoxLimit,
+        e => End::Failed(e),
     }
 }
 
@@ -226,7 +239,7 @@ impl Coarsening {
         let end = 'run: loop {
             // the quasistatic state is observed at force balance
             if let Err(e) = self.stepper.balance(f0, &mut self.foam, &mut self.list) {
-                break End::Failed(e.into());
+                break end_on(e.into());
             }
             // record every stop we are at
             while self.next < stops.len() && self.t >= stops[self.next].t_star * to_clock {
@@ -236,7 +249,7 @@ impl Coarsening {
                         progress(&s);
                         self.samples.push(s);
                     }
-                    Err(e) => break 'run End::Failed(e.into()),
+                    Err(e) => break 'run end_on(e.into()),
                 }
                 if st.distribution {
                     self.distributions.push(distribution(st.t_star, &self.foam));
@@ -269,7 +282,7 @@ impl Coarsening {
             };
             let h = match stepped {
                 Ok(h) => h,
-                Err(e) => break End::Failed(e.into()),
+                Err(e) => break end_on(e.into()),
             };
             // land exactly on the stop when the step was cut to reach it, or when it ended
             // within round-off of it (a remaining sliver below the step floor would otherwise

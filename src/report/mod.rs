@@ -52,11 +52,14 @@ fn warnings(d: &data::Data) -> Vec<String> {
         ));
     }
     for (p, reps) in d.points() {
-        let early: Vec<&&data::Replica> = reps.iter().filter(|r| r.end_reason == "n_min").collect();
+        let early: Vec<&&data::Replica> = reps
+            .iter()
+            .filter(|r| r.end_reason == "n_min" || r.end_reason == "box_limit")
+            .collect();
         if !early.is_empty() {
             let first = early.iter().map(|r| r.t_final).fold(f64::INFINITY, f64::min);
             w.push(format!(
-                "{}: {} of {} replicas ended at n_min (first at t* = {}): later means are over survivors only",
+                "{}: {} of {} replicas ended at n_min or the box limit (first at t* = {}): later means are over survivors only",
                 p.label(),
                 early.len(),
                 reps.len(),

@@ -634,7 +634,7 @@ pub fn runs(rows: &[(RunInfo<'_>, &RunOutput)]) -> Table {
     .str(
         "end_reason",
         "",
-        "t_end | n_min | arrested | error",
+        "t_end | n_min | arrested | box_limit (the largest bubble's neighbour cutoff passed half the box: the system's size ends the run, as n_min does) | error",
         rows.iter().map(|(_, o)| o.end.reason()),
     )
     .opt_f64(
