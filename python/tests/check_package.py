@@ -70,6 +70,9 @@ def check_sweep(d: Path):
     pd_ts = wetfoam.open(d, backend="pandas").timeseries()
     pl_ts = wetfoam.open(d, backend="polars").timeseries()
     assert pd_ts.shape == (ts.num_rows, ts.num_columns) == pl_ts.shape
+    # pandas keeps the units in attrs (it drops the field metadata)
+    assert pd_ts.attrs["units"]["mean_r"] == "length" and pd_ts.attrs["units"]["t_star"] == "t*"
+    assert wetfoam.open(d, backend="pandas").timeseries(scaled=True).attrs["units"]["mean_r"] == "R̄"
 
     # a replica whose completion record was removed (to rerun it) is left out
     with tempfile.TemporaryDirectory() as tmp:

@@ -42,8 +42,9 @@ RUNS_RENAMES = {
     "rearrangements": "rearrangements_total",
 }
 
-#: Units that `scaled=True` divides by a power of the mean initial radius R̄.
+#: Units that `scaled=True` divides by a power of the mean initial radius R̄, and what they become.
 LENGTH_POWERS = {"length": 1, "length²": 2, "length² / t*": 2}
+SCALED_UNITS = {"length": "R̄", "length²": "R̄²", "length² / t*": "R̄² / t*"}
 
 
 def open(path, backend: str = "arrow") -> "Results":  # noqa: A001 - the package's verb
@@ -78,9 +79,12 @@ class Results:
     def __repr__(self):
         return f"wetfoam.Results({str(self.path)!r}: {self._runs.num_rows} replicas)"
 
-    def _out(self, t: pa.Table):
+    def _out(self, t: pa.Table, units: dict | None = None):
         if self.backend == "pandas":
-            return t.to_pandas()
+            # pandas drops Arrow field metadata: the units go to DataFrame.attrs instead
+            df = t.to_pandas()
+            df.attrs["units"] = units if units is not None else {f.name: _unit(f) for f in t.schema}
+            return df
         if self.backend == "polars":
             import polars as pl
 
@@ -115,31 +119,40 @@ class Results:
         joined = joined.select(part.column_names + [c for c in point.column_names if c != "run_id"])
         if scaled:
             joined = _scale(joined, units)
+            units = {n: SCALED_UNITS.get(u, u) for n, u in units.items()}
+        run_units = {f.name: _unit(f) for f in self._runs.schema}
+        self._units = {**{RUNS_RENAMES.get(c, c) if c in part.column_names else c: run_units.get(c, "") for c in cols}, **units}
         return joined
 
     def timeseries(self, scaled: bool = False):
         """Every replica's time series, joined with its grid point (`point_id`, φ, κ, …)."""
-        return self._out(self._part("timeseries", scaled))
+        t = self._part("timeseries", scaled)
+        return self._out(t, self._units)
 
     def distributions(self, scaled: bool = False):
         """Bubble radii at the recorded times, joined with the grid point."""
-        return self._out(self._part("distributions", scaled))
+        t = self._part("distributions", scaled)
+        return self._out(t, self._units)
 
     def histograms(self, scaled: bool = False):
         """Binned size distributions, joined with the grid point."""
-        return self._out(self._part("histograms", scaled))
+        t = self._part("histograms", scaled)
+        return self._out(t, self._units)
 
     def snapshots(self, scaled: bool = False):
         """Positions and radii at the snapshot times, joined with the grid point."""
-        return self._out(self._part("snapshots", scaled))
+        t = self._part("snapshots", scaled)
+        return self._out(t, self._units)
 
     def moduli(self, scaled: bool = False):
         """G′(ω), G″(ω) of a sweep with a [mechanics] section, joined with the grid point."""
-        return self._out(self._part("moduli", scaled))
+        t = self._part("moduli", scaled)
+        return self._out(t, self._units)
 
     def mechanics(self, scaled: bool = False):
         """τ_r, G_static, … per age of a sweep with a [mechanics] section."""
-        return self._out(self._part("mechanics", scaled))
+        t = self._part("mechanics", scaled)
+        return self._out(t, self._units)
 
     def fits(self, wide: bool = False):
         """fits.parquet (run `wetfoam fit DIR` first). Long: one row per quantity and grid
@@ -169,6 +182,8 @@ class Results:
         return self._out(pa.table(out))
 
     def units(self, table: str) -> dict:
+        # (with backend="pandas", every returned DataFrame also carries its units in
+        # `df.attrs["units"]`, since pandas drops the Parquet field metadata)
         """{column: (unit, description)} of a table, from its Parquet field metadata."""
         if table in ("runs", "fits", "local_slopes"):
             f = self.path / f"{table}.parquet"
@@ -198,6 +213,6 @@ def _scale(t: pa.Table, units: dict) -> pa.Table:
         scale = r if power == 1 else pc.multiply(r, r)
         i = t.column_names.index(name)
         col = pc.divide(pc.cast(t[name], pa.float64()), scale)
-        t = t.set_column(i, pa.field(name, pa.float64(), metadata={b"unit": b"R\xcc\x84"}), col)
+        t = t.set_column(i, pa.field(name, pa.float64(), metadata={b"unit": SCALED_UNITS[unit].encode()}), col)
     return t
 
