@@ -250,3 +250,22 @@ fn a_bubble_outgrowing_the_box_ends_the_run_cleanly() {
     );
     assert_eq!(wetfoam::store::dataset::column_str(&runs, "status").unwrap(), ["done"]);
 }
+
+/// `plan --summary` prints one line per grid point with its replica count, and no run ids.
+#[test]
+fn plan_summary_counts_replicas_per_grid_point() {
+    let d = common::scratch("plan-summary");
+    let m = d.join("m.toml");
+    std::fs::write(&m, common::TINY_SWEEP).unwrap();
+    let o = Command::new(BIN).args(["plan", "--summary"]).arg(&m).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    let rows: Vec<&str> = text.lines().filter(|l| l.contains("phi=")).collect();
+    assert_eq!(rows.len(), 4, "{text}");
+    for r in rows {
+        assert_eq!(r.split_whitespace().next(), Some("2"), "{r}");
+    }
+    for id in common::plan_ids(&m) {
+        assert!(!text.contains(&id), "{text}");
+    }
+}

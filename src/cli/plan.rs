@@ -14,7 +14,8 @@ use wetfoam::sweep::{expand, manifest};
 pub struct PlanArgs {
     /// The sweep manifest (TOML).
     pub manifest: PathBuf,
-    /// Print only the counts per grid point.
+    /// Print one line per grid point (replicas, N, t_end, estimated engine time) instead
+    /// of one per replica.
     #[arg(long)]
     pub summary: bool,
     /// Results directory whose completed replicas calibrate the time estimate
@@ -45,8 +46,8 @@ pub fn main(a: PlanArgs) -> Result<Exit> {
         writeln!(out, "  axis {k} ({}): {}", v.len(), vals.join(", "))?;
     }
     writeln!(out, "  relative cost (Σ n·t_end/ε_K): {total:.3e}")?;
-    {
-        use wetfoam::sweep::select::{REFERENCE_SECONDS_PER_COST, calibrate, duration, wall_seconds};
+    use wetfoam::sweep::select::{REFERENCE_SECONDS_PER_COST, calibrate, duration, wall_seconds};
+    let rate = {
         let dir = a.out.clone().unwrap_or_else(|| PathBuf::from("results").join(&m.name));
         let (rate, basis) = match calibrate(&wetfoam::store::dataset::Dataset::open(&dir), &plan) {
             Some((rate, n)) => (
@@ -66,8 +67,35 @@ pub fn main(a: PlanArgs) -> Result<Exit> {
             duration(total * rate),
             duration(wall_seconds(&all, rate, cores))
         )?;
-    }
-    if !a.summary {
+        rate
+    };
+    if a.summary {
+        // grid points in plan order, each with its replicas
+        let mut points: Vec<(String, Vec<&expand::Replica>)> = vec![];
+        for r in &plan {
+            let label = r.point_label();
+            match points.iter_mut().find(|(l, _)| *l == label) {
+                Some((_, v)) => v.push(r),
+                None => points.push((label, vec![r])),
+            }
+        }
+        writeln!(
+            out,
+            "{:>8} {:>7} {:>8} {:>12}  point",
+            "replicas", "n", "t_end", "engine time"
+        )?;
+        for (label, reps) in &points {
+            let cost: f64 = reps.iter().map(|r| r.cost()).sum();
+            writeln!(
+                out,
+                "{:>8} {:>7} {:>8} {:>12}  {label}",
+                reps.len(),
+                reps[0].params.n,
+                reps[0].params.t_end,
+                duration(cost * rate)
+            )?;
+        }
+    } else {
         writeln!(out, "{:<18} {:>20} {:>4} {:>7}  point", "run_id", "seed", "rep", "n")?;
         for r in &plan {
             writeln!(
