@@ -269,3 +269,22 @@ fn plan_summary_counts_replicas_per_grid_point() {
         assert!(!text.contains(&id), "{text}");
     }
 }
+
+/// `plan --effective` prints the manifest with every --set applied, as a sweep records it.
+#[test]
+fn plan_effective_prints_the_manifest_a_sweep_records() {
+    let d = common::scratch("plan-effective");
+    let m = d.join("m.toml");
+    std::fs::write(&m, common::TINY_SWEEP).unwrap();
+    let o = Command::new(BIN)
+        .args(["plan", "--effective", "--set", "model.n=300"])
+        .arg(&m)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout).to_string();
+    let effective =
+        wetfoam::sweep::manifest::apply_sets("m.toml", common::TINY_SWEEP, &["model.n=300".into()]).unwrap();
+    assert_eq!(text, effective);
+    assert!(text.contains("n = 300"), "{text}");
+}

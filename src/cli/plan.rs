@@ -9,7 +9,7 @@ use wetfoam::sweep::{expand, manifest};
 
 #[derive(Args, Debug)]
 #[command(
-    after_help = "EXAMPLES:\n  wetfoam plan sweeps/smoke.toml\n  wetfoam plan sweeps/jamming-fine-scan.toml --summary"
+    after_help = "EXAMPLES:\n  wetfoam plan sweeps/smoke.toml\n  wetfoam plan sweeps/jamming-fine-scan.toml --summary\n  wetfoam plan sweeps/smoke.toml --set model.n=400 --effective   # the manifest a sweep would record"
 )]
 pub struct PlanArgs {
     /// The sweep manifest (TOML).
@@ -25,11 +25,19 @@ pub struct PlanArgs {
     /// Override a manifest value, as for `sweep` (repeatable).
     #[arg(long, value_name = "KEY.PATH=VALUE")]
     pub set: Vec<String>,
+    /// Print the effective manifest (the file with every --set applied: what a sweep
+    /// records and hashes) once it has been checked, and nothing else.
+    #[arg(long)]
+    pub effective: bool,
 }
 
 pub fn main(a: PlanArgs) -> Result<Exit> {
-    let (m, _) = manifest::load_with_sets(&a.manifest, &a.set)?;
+    let (m, src) = manifest::load_with_sets(&a.manifest, &a.set)?;
     let plan = expand::expand(&m)?;
+    if a.effective {
+        wetfoam::out!("{src}");
+        return Ok(Exit::Success);
+    }
     let points = expand::points(&m);
     let mut out = std::io::BufWriter::new(std::io::stdout().lock());
     let total: f64 = plan.iter().map(|r| r.cost()).sum();
