@@ -24,13 +24,7 @@ fn wetfoam(args: &[&str], dir: &Path) -> Output {
     Command::new(BIN).args(args).arg(dir).output().unwrap()
 }
 
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
+use common::text;
 
 fn plan(m: &Path) -> BTreeSet<String> {
     common::plan_ids(m).into_iter().collect()

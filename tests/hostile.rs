@@ -14,13 +14,7 @@ fn wetfoam(args: &[&str], dir: &Path) -> Output {
     Command::new(BIN).args(args).current_dir(dir).output().unwrap()
 }
 
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
+use common::text;
 
 /// A finished tiny sweep in `dir/r`, its manifest at `dir/m.toml`.
 fn tiny(dir: &Path) -> (std::path::PathBuf, std::path::PathBuf) {

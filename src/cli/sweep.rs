@@ -1,7 +1,7 @@
 //! `wetfoam sweep`: run every replica of a manifest that is not complete yet.
 
 use crate::Exit;
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Args;
 use std::path::PathBuf;
 use wetfoam::sweep::{exec, expand, manifest};
@@ -101,15 +101,17 @@ pub fn main(a: SweepArgs) -> Result<Exit> {
     if a.dry_run {
         return dry_run(&m, &plan, &o);
     }
-    if let Some(why) = exec::refusal(&m, &o) {
-        anyhow::bail!("sweep {} refused, nothing was run: {why}", m.name);
-    }
-    let r = exec::run_sweep(&m, &src, &plan, &o).with_context(|| {
-        format!(
-            "sweep {} stopped (the replicas complete so far are kept; rerun the same command to resume)",
-            m.name
-        )
-    })?;
+    let r = match exec::run_sweep(&m, &src, &plan, &o) {
+        Ok(r) => r,
+        // refused before any work: nothing to resume
+        Err(e) if e.before_any_work() => anyhow::bail!("sweep {} refused, nothing was run: {e}", m.name),
+        Err(e) => {
+            return Err(anyhow::Error::from(e).context(format!(
+                "sweep {} stopped (the replicas complete so far are kept; rerun the same command to resume)",
+                m.name
+            )));
+        }
+    };
     let mut left_failed = 0;
     if o.skip_failed {
         let ds = wetfoam::store::dataset::Dataset::open(&out);

@@ -50,11 +50,10 @@ pub fn coarsening_time_from_count(t: &[f64], n: &[f64]) -> Option<f64> {
     coarsening_time(t, &r_equiv)
 }
 
-/// The late-time window rule for α: t* ≥ max(3 τ_c, t_end/10) and N ≥ n_min
-/// (t* ≥ t_end/10 when τ_c was not reached).
-pub fn late_window(tau_c: Option<f64>, t_end: f64) -> f64 {
-    let floor = t_end / 10.0;
-    tau_c.map_or(floor, |tc| (3.0 * tc).max(floor))
+/// The late-time window rule for α: t* ≥ max(3 τ_c, t_end/10) and N ≥ n_min (only a
+/// replica that reached τ_c has one).
+pub fn late_window(tau_c: f64, t_end: f64) -> f64 {
+    (3.0 * tau_c).max(t_end / 10.0)
 }
 
 /// Exponents over a window: α from ⟨R⟩ ∝ t*^α and ν from N ∝ t*^ν (ν = −Dα in a scaling state).

@@ -31,12 +31,11 @@ pub(super) fn fit_replica(s: &Series, g: &mut Group, rows: &mut Vec<FitRow>, slo
         g.event(q, obs_of(v, s));
         rows.push(r);
     }
-    let lo = late_window(tc, s.t_end);
     // α and ν are exponents of the late, coarsening state: a replica that never reached
     // τ_c (an arrested packing, or one cut off by t_end) has no such state, and a slope
-    // fitted to it would read as an exponent (docs/model.md, "Fits")
+    // fitted to it would read as an exponent (docs/model.md, "Derived quantities")
     let late = match tc {
-        Some(_) => exponents(&s.t, &s.r, &s.n, s.n_min, lo),
+        Some(tc) => exponents(&s.t, &s.r, &s.n, s.n_min, late_window(tc, s.t_end)),
         None => Err(NO_LATE_STATE.to_string()),
     };
     match late {

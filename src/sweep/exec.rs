@@ -75,6 +75,18 @@ pub enum SweepError {
     NotOurs(String),
 }
 
+impl SweepError {
+    /// Whether the sweep was refused before it touched any replica (another sweep's
+    /// directory, a lock held or not a lock file), so that there is nothing to resume.
+    pub fn before_any_work(&self) -> bool {
+        use crate::store::lock::LockError;
+        matches!(
+            self,
+            SweepError::NotOurs(_) | SweepError::Lock(LockError::Held { .. } | LockError::NotALockFile { .. })
+        )
+    }
+}
+
 /// How often a sweep whose log is not a terminal prints a progress line.
 const HEARTBEAT: Duration = Duration::from_secs(180);
 
@@ -275,9 +287,10 @@ pub fn pending<'a>(m: &Manifest, plan: &'a [Replica], ds: &Dataset, o: &Options)
     todo
 }
 
-/// Why a sweep with these options may not start in its directory at all (checked before
-/// any work, and by `--dry-run`): the directory belongs to another sweep or holds foreign
-/// files (unless `--claim`), or its lock path is a link or is held by a live process.
+/// Why a sweep with these options may not start in its directory at all, for `--dry-run`:
+/// the refusals `run_sweep` makes before any work (`SweepError::before_any_work`): the
+/// directory belongs to another sweep or holds foreign files (unless `--claim`), or its
+/// lock path is a link or is held by a live process.
 pub fn refusal(m: &Manifest, o: &Options) -> Option<SweepError> {
     if !o.claim
         && let Err(e) = Dataset::open(&o.out).ownership(&m.name)

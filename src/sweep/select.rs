@@ -60,10 +60,10 @@ pub fn select(
             ));
         }
     }
+    // per axis: any of its values; across axes: all (conds are sorted by axis)
+    let mut axes_named: Vec<&str> = conds.iter().map(|(k, _)| k.as_str()).collect();
+    axes_named.dedup();
     let holds = |r: &Replica| {
-        // per axis: any of its values; across axes: all
-        let mut axes_named: Vec<&str> = conds.iter().map(|(k, _)| k.as_str()).collect();
-        axes_named.dedup();
         axes_named.iter().all(|axis| {
             conds
                 .iter()

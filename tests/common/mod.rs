@@ -127,6 +127,15 @@ pub fn part_files(dir: &Path) -> Vec<(String, Vec<u8>)> {
     out
 }
 
+/// A command's stdout and stderr as one text, for messages in assertions.
+pub fn text(o: &std::process::Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
 /// `wetfoam sweep --quiet EXTRA… MANIFEST --out OUT`.
 pub fn sweep_output(manifest: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
     std::process::Command::new(env!("CARGO_BIN_EXE_wetfoam"))
