@@ -161,23 +161,23 @@ fn written_tables_conform_to_the_published_schema() {
 #[test]
 fn bad_parameters_are_clear_errors_and_write_nothing() {
     for (args, expect) in [
-        (vec!["--phi", "-0.1"], "`phi`"),
-        (vec!["--kappa", "-1"], "`kappa`"),
-        (vec!["--n", "1"], "`n`"),
-        (vec!["--t-end", "0"], "`t_end`"),
-        (vec!["--tol", "0"], "`tol`"),
-        (vec!["--eps-k", "nan"], "`eps_k`"),
+        (vec!["--phi", "-0.1"], "`--phi`"),
+        (vec!["--kappa", "-1"], "`--kappa`"),
+        (vec!["--n", "1"], "`--n`"),
+        (vec!["--t-end", "0"], "`--t-end`"),
+        (vec!["--tol", "0"], "`--tol`"),
+        (vec!["--eps-k", "nan"], "`--eps-k`"),
         (
             vec!["--snapshot-times", "-1"],
             "`--snapshot-times`: times must be finite and >= 0",
         ),
-        (vec!["--phi", "1.2"], "`phi` = 1.2: expected a number in (0, 1)"),
+        (vec!["--phi", "1.2"], "`--phi` = 1.2: expected a number in (0, 1)"),
         (vec!["--n", "200", "--n-min", "300"], "expected at least n_min"),
         (
             vec!["--t-end", "50", "--distribution-times", "0,80"],
             "`--distribution-times`: 80 is beyond t_end = 50",
         ),
-        (vec!["--force-tol", "2"], "`force_tol`"),
+        (vec!["--force-tol", "2"], "`--force-tol`"),
         (
             vec!["--n-log", "100000000"],
             "`--n-log`: 100000000 output times, expected at most",
@@ -283,8 +283,7 @@ fn plan_effective_prints_the_manifest_a_sweep_records() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let text = String::from_utf8_lossy(&o.stdout).to_string();
-    let effective =
-        wetfoam::sweep::manifest::apply_sets("m.toml", common::TINY_SWEEP, &["model.n=300".into()]).unwrap();
+    let effective = wetfoam::sweep::sets::apply_sets("m.toml", common::TINY_SWEEP, &["model.n=300".into()]).unwrap();
     assert_eq!(text, effective);
     assert!(text.contains("n = 300"), "{text}");
 }

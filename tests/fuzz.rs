@@ -10,7 +10,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::Path;
-use wetfoam::sweep::{expand, manifest};
+use wetfoam::sweep::{expand, manifest, sets};
 
 fn iterations(default: usize) -> usize {
     std::env::var("WETFOAM_FUZZ_ITERATIONS")
@@ -136,7 +136,7 @@ fn mutated_manifests_and_sets_never_panic() {
             NASTY[rng.random_range(0..NASTY.len())]
         );
         let r = catch_unwind(AssertUnwindSafe(|| {
-            manifest::apply_sets("fuzz.toml", src, std::slice::from_ref(&set))
+            sets::apply_sets("fuzz.toml", src, std::slice::from_ref(&set))
                 .map_err(|e| e.to_string())
                 .and_then(|t| parse_and_expand(&t))
         }));

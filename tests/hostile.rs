@@ -142,6 +142,13 @@ fn a_damaged_or_misnamed_record_is_rerun_and_never_blocks() {
     std::fs::write(out.join(format!("runs/{}.parquet", ids[1])), b"").unwrap();
     let t = std::fs::read(out.join(format!("timeseries/{}.parquet", ids[2]))).unwrap();
     std::fs::write(out.join(format!("timeseries/{}.parquet", ids[2])), &t[..t.len() / 2]).unwrap();
+    // the other tables' parts: garbage distributions, and snapshots of another replica
+    std::fs::write(out.join(format!("distributions/{}.parquet", ids[6])), b"not parquet").unwrap();
+    std::fs::copy(
+        out.join(format!("snapshots/{}.parquet", ids[6])),
+        out.join(format!("snapshots/{}.parquet", ids[7])),
+    )
+    .unwrap();
     // a record copied over another replica's name counts as that replica's damage
     std::fs::copy(
         out.join(format!("runs/{}.parquet", ids[4])),
@@ -161,6 +168,10 @@ fn a_damaged_or_misnamed_record_is_rerun_and_never_blocks() {
     let fits = wetfoam::store::dataset::read_all(&out.join("fits.parquet")).unwrap();
     let n_rep = wetfoam::store::dataset::column_f64(&fits, "n_replicas").unwrap();
     assert!(n_rep.iter().all(|&n| n <= 2.0));
+    let listed = text(&st);
+    for id in [&ids[0], &ids[1], &ids[2], &ids[3], &ids[6], &ids[7]] {
+        assert!(listed.contains(id.as_str()), "status does not name {id}: {listed}");
+    }
     // one rerun (with --force --run-id as well) repairs everything, bit for bit
     let o = common::sweep_output(&m, &out, &["--force", "--run-id", &ids[5]]);
     assert!(o.status.success(), "{}", text(&o));
@@ -346,11 +357,11 @@ fn flags_out_of_range_are_refused_with_their_name() {
         ),
         (
             vec!["--removal-threshold", "1.5"],
-            "`removal_threshold` = 1.5: expected below the mean initial bubble",
+            "`--removal-threshold` = 1.5: expected below the mean initial bubble",
         ),
         (
             vec!["--phi", "0.4"],
-            "`phi` = 0.4: expected a gas fraction above phi_initial",
+            "`--phi` = 0.4: expected a gas fraction above phi_initial",
         ),
         (
             vec!["--checkpoint-every", "1e300"],
@@ -451,4 +462,123 @@ fn huge_input_is_bounded() {
     std::fs::write(s.join("many.toml"), m).unwrap();
     let o = wetfoam(&["plan", "many.toml"], &s);
     assert!(o.status.success(), "{}", text(&o));
+}
+
+/// One validator, four ways in: a flag of `run`, `--set`, a [model] key and an
+/// `[[override]]` reach the same check, and each message names what the user wrote there
+/// (the flag; the `--set` argument; the line of the key or of the override) and the range.
+#[test]
+fn every_way_of_setting_a_parameter_meets_the_same_check_and_names_it() {
+    let s = common::scratch("one-validator");
+    let cases = [
+        ("eps_k", "-1", "expected a finite number > 0"),
+        ("polydispersity", "2", "expected a number in [0, 1)"),
+        ("tol", "0", "expected a finite number > 0"),
+        ("t_end", "-3", "expected a finite number > 0"),
+        ("removal_threshold", "5", "expected below the mean initial bubble"),
+        ("phi", "0.3", "expected a gas fraction above phi_initial"),
+    ];
+    let base = "schema_version = 1\n[sweep]\nname = \"v\"\nseed = 1\n[model]\nn = 100\nn_min = 20\nt_end = 1.0\n[grid]\nkappa = [0, 0.1]\nreplicas = 1\n";
+    for (key, bad, expected) in cases {
+        let flag = format!("--{}", key.replace('_', "-"));
+        let mut args = vec!["run", "--n", "100", "--n-min", "20"];
+        if key != "t_end" {
+            args.extend(["--t-end", "1"]);
+        }
+        args.extend([flag.as_str(), bad, "--out", "v"]);
+        let r = wetfoam(&args, &s);
+        assert_eq!(r.status.code(), Some(1), "{key}: {}", text(&r));
+        let e = text(&r);
+        assert!(e.contains(&format!("`{flag}` = {bad}: {expected}")), "run {flag}: {e}");
+
+        let m = s.join(format!("{key}.toml"));
+        std::fs::write(&m, base).unwrap();
+        let set = format!("model.{key}={bad}");
+        let r = wetfoam(
+            &["sweep", m.to_str().unwrap(), "--set", &set, "--dry-run", "-o", "w"],
+            &s,
+        );
+        let e = text(&r);
+        assert_eq!(r.status.code(), Some(1), "{e}");
+        assert!(
+            e.contains(&format!(
+                "{key}.toml: at kappa=0: parameter `{key}` = {bad}: {expected}"
+            )) && e.contains(&format!("(from --set {set})")),
+            "--set {set}: {e}"
+        );
+
+        // the key in [model], at line 9 of the file
+        let text_model = base.replace("t_end = 1.0\n", &format!("t_end = 1.0\n{key} = {bad}\n"));
+        let text_model = if key == "t_end" {
+            base.replace("t_end = 1.0", &format!("t_end = {bad}"))
+        } else {
+            text_model
+        };
+        std::fs::write(&m, &text_model).unwrap();
+        let line = text_model
+            .lines()
+            .position(|l| l.starts_with(&format!("{key} =")))
+            .unwrap()
+            + 1;
+        let r = wetfoam(&["sweep", m.to_str().unwrap(), "--dry-run", "-o", "w"], &s);
+        let e = text(&r);
+        assert_eq!(r.status.code(), Some(1), "{e}");
+        assert!(
+            e.contains(&format!(
+                "{key}.toml:{line}: at kappa=0: parameter `{key}` = {bad}: {expected}"
+            )),
+            "[model] {key}: {e}"
+        );
+
+        // the key from an override, at the override's line; the other point is untouched
+        let text_override = format!("{base}\n[[override]]\nwhere = {{ kappa = 0.1 }}\nset = {{ {key} = {bad} }}\n");
+        std::fs::write(&m, &text_override).unwrap();
+        let line = text_override.lines().position(|l| l == "[[override]]").unwrap() + 1;
+        let r = wetfoam(&["sweep", m.to_str().unwrap(), "--dry-run", "-o", "w"], &s);
+        let e = text(&r);
+        assert_eq!(r.status.code(), Some(1), "{e}");
+        assert!(
+            e.contains(&format!(
+                "{key}.toml:{line}: at kappa=0.1: parameter `{key}` = {bad}: {expected}"
+            )),
+            "override {key}: {e}"
+        );
+        assert!(
+            !s.join("v").join("runs").exists() && !s.join("w").exists(),
+            "nothing is written"
+        );
+    }
+}
+
+/// `merge` after shards, onto a damaged record: the damaged replica is not merged (exit 3,
+/// "not done"), the shard that owns it reruns it, and a second merge gives the tables of
+/// the undamaged run.
+#[test]
+fn merge_onto_a_damaged_record_leaves_it_out_until_its_shard_reruns_it() {
+    let s = common::scratch("merge-damaged");
+    let m = s.join("m.toml");
+    std::fs::write(&m, common::TINY_SWEEP).unwrap();
+    let out = s.join("r");
+    let whole = s.join("whole");
+    common::sweep_ok(&m, &whole, &[]);
+    for shard in ["0/2", "1/2"] {
+        common::sweep_ok(&m, &out, &["--shard", shard]);
+    }
+    let ids = common::plan_ids(&m);
+    let record = out.join(format!("runs/{}.parquet", ids[1]));
+    std::fs::write(&record, b"PAR1 truncated").unwrap();
+    let o = wetfoam(&["merge", m.to_str().unwrap(), "--out", out.to_str().unwrap()], &s);
+    assert_eq!(o.status.code(), Some(3), "{}", text(&o));
+    assert!(text(&o).contains(&format!("({} done)", ids.len() - 1)), "{}", text(&o));
+    let rows = wetfoam::store::dataset::read_all(&out.join("runs.parquet")).unwrap();
+    let merged = wetfoam::store::dataset::column_str(&rows, "run_id").unwrap();
+    assert!(!merged.contains(&ids[1]), "the damaged record was merged");
+    // both shards rerun: only the damaged replica's owner has work, and the tables come
+    // out as those of the sweep that was never damaged
+    for shard in ["0/2", "1/2"] {
+        common::sweep_ok(&m, &out, &["--shard", shard]);
+    }
+    let o = wetfoam(&["merge", m.to_str().unwrap(), "--out", out.to_str().unwrap()], &s);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(common::runs_rows(&out), common::runs_rows(&whole));
 }

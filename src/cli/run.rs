@@ -240,7 +240,15 @@ pub fn main(a: RunArgs) -> Result<Exit> {
     let stop = super::stop_flag()?;
     let every = super::checkpoint_period(a.checkpoint_every)?;
     let p = a.params();
-    p.validate().context("invalid parameters")?;
+    // the validator every path shares, told in the flag the user typed
+    if let Err(e) = p.validate() {
+        bail!(
+            "`--{}` = {}: expected {}",
+            e.name.replace('_', "-"),
+            e.value,
+            e.expected
+        );
+    }
     let sched = a.schedule();
     if let Err(e) = sched.check(p.t_end).and_then(|()| sched.check_size(p.n)) {
         bail!("`--{}`: {}", e.key.replace('_', "-"), e.message);

@@ -110,11 +110,7 @@ pub fn points(m: &Manifest) -> usize {
 pub const MAX_REPLICAS: usize = 1_000_000;
 
 pub fn expand(m: &Manifest) -> Result<Vec<Replica>, ManifestError> {
-    let at = |key: &str, message: String| ManifestError {
-        file: m.file.clone(),
-        line: m.lines.get(key).copied().unwrap_or(0),
-        message,
-    };
+    let at = |key: &str, message: String| m.error_at(key, None, message);
     // counted without overflow before anything is allocated
     let total = m
         .axes
@@ -149,33 +145,17 @@ pub fn expand(m: &Manifest) -> Result<Vec<Replica>, ManifestError> {
                 for (k, v) in &o.set {
                     t.insert(k.clone(), v.clone());
                 }
-                hits.push(o.line);
+                hits.push(o);
                 override_hits[oi] += 1;
             }
         }
-        let err = |key: &str, message: String| {
-            let line = hits.last().copied().or_else(|| m.lines.get(key).copied()).unwrap_or(0);
-            ManifestError {
-                file: m.file.clone(),
-                line,
-                message,
-            }
-        };
+        // a key an override set is at that override's line (the last one wins)
+        let set_here = |key: &str| hits.iter().rev().find(|o| o.set.contains_key(key)).map(|o| o.line);
+        let err = |key: &str, message: String| m.error_at(key, set_here(key).or(hits.last().map(|o| o.line)), message);
         let base =
             ModelParams::deserialize(t).map_err(|e| err("", format!("at {}: {}", label(&point), e.message())))?;
-        base.validate().map_err(|e| {
-            let line = m.lines.get(e.name).copied();
-            let line = if point.iter().any(|(k, _)| k == e.name) {
-                line
-            } else {
-                hits.last().copied().or(line)
-            };
-            ManifestError {
-                file: m.file.clone(),
-                line: line.unwrap_or(0),
-                message: format!("at {}: {e}", label(&point)),
-            }
-        })?;
+        base.validate()
+            .map_err(|e| m.error_at(e.name, set_here(e.name), format!("at {}: {e}", label(&point))))?;
         check_schedule(&base, m).map_err(|(key, e)| at(key, format!("at {}: {e}", label(&point))))?;
         for r in 0..m.replicas {
             let seed = replica_seed(m.pairing, m.seed, &base, r);

@@ -172,8 +172,27 @@ pub struct Manifest {
     pub mechanics: Option<MechanicsSpec>,
     /// BLAKE3 of the manifest text.
     pub hash: String,
-    /// Line of each user-given key, for errors found while expanding.
+    /// Line of each user-given key, for errors found while expanding (0: none, e.g. set
+    /// by `--set`).
     pub(crate) lines: BTreeMap<String, usize>,
+    /// The `--set` argument that gave each key its value, for the same errors.
+    pub(crate) set_by: BTreeMap<String, String>,
+}
+
+impl Manifest {
+    /// An error about `key`: at `line` when an override gave it (that line), else at the
+    /// key's own line or naming the `--set` that gave it.
+    pub(crate) fn error_at(&self, key: &str, line: Option<usize>, message: String) -> ManifestError {
+        let message = match self.set_by.get(key) {
+            Some(s) if line.is_none() => format!("{message} (from --set {s})"),
+            _ => message,
+        };
+        ManifestError {
+            file: self.file.clone(),
+            line: line.or_else(|| self.lines.get(key).copied()).unwrap_or(0),
+            message,
+        }
+    }
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -596,60 +615,8 @@ pub fn parse(file: &str, src: &str) -> Result<Manifest, ManifestError> {
         mechanics,
         hash: blake3::hash(src.as_bytes()).to_hex().to_string(),
         lines,
+        set_by: BTreeMap::new(),
     })
-}
-
-/// Apply `--set key.path=value` overrides to a manifest's text: the value is read as a TOML
-/// value (`500`, `[0, 0.1]`, `"fire"`), or as a string when it is not one (`fire`). Returns
-/// the effective manifest, which is what is recorded and hashed.
-pub fn apply_sets(file: &str, src: &str, sets: &[String]) -> Result<String, ManifestError> {
-    if sets.is_empty() {
-        return Ok(src.to_string());
-    }
-    let err = |message: String| ManifestError {
-        file: file.to_string(),
-        line: 0,
-        message,
-    };
-    let mut doc: toml::Table = src.parse().map_err(|e: toml::de::Error| {
-        err(format!(
-            "cannot apply --set to a manifest that does not parse: {}",
-            e.message()
-        ))
-    })?;
-    for s in sets {
-        let (path, raw) = s
-            .split_once('=')
-            .ok_or_else(|| err(format!("--set {s:?}: expected KEY.PATH=VALUE, e.g. model.n=500")))?;
-        let keys: Vec<&str> = path.trim().split('.').collect();
-        if keys.iter().any(|k| k.is_empty()) {
-            return Err(err(format!("--set {s:?}: empty key in {path:?}")));
-        }
-        let value = format!("v = {}", raw.trim())
-            .parse::<toml::Table>()
-            .ok()
-            .and_then(|mut t| t.remove("v"))
-            .unwrap_or_else(|| Value::String(raw.trim().to_string()));
-        if keys.len() == 2 && keys[0] == "model" && doc.get("grid").and_then(|g| g.get(keys[1])).is_some() {
-            return Err(err(format!(
-                "--set {}: `{}` is a grid axis of this manifest, so [model] does not set it; set the axis instead, e.g. --set 'grid.{}=[…]'",
-                crate::store::owned::shorten(s, 80),
-                keys[1],
-                keys[1]
-            )));
-        }
-        let mut table = &mut doc;
-        for k in &keys[..keys.len() - 1] {
-            let next = table
-                .entry(k.to_string())
-                .or_insert_with(|| Value::Table(toml::Table::new()));
-            table = next
-                .as_table_mut()
-                .ok_or_else(|| err(format!("--set {s:?}: `{k}` is not a section")))?;
-        }
-        table.insert(keys[keys.len() - 1].to_string(), value);
-    }
-    Ok(toml::to_string(&doc).expect("a table serialises"))
 }
 
 /// Read and parse a manifest file, with `--set` overrides (none: the file as it is).
@@ -660,13 +627,30 @@ pub fn load_with_sets(path: &std::path::Path, sets: &[String]) -> Result<(Manife
         line: 0,
         message: format!("cannot read: {}", e.trim_start_matches(&format!("{file}: "))),
     })?;
-    let effective = apply_sets(&file, &src, sets)?;
-    let shown = if sets.is_empty() {
-        file
-    } else {
-        format!("{file} (with --set)")
-    };
-    Ok((parse(&shown, &effective)?, effective))
+    let effective = super::sets::apply_sets(&file, &src, sets)?;
+    if sets.is_empty() {
+        return Ok((parse(&file, &effective)?, effective));
+    }
+    // lines of the effective text mean nothing to the user: map them back
+    let origins = super::sets::Origins::new(&src, &effective, sets);
+    let mut m = parse(&file, &effective).map_err(|e| origins.relocate(e))?;
+    for (key, line) in m.lines.iter_mut() {
+        match origins.of(*line) {
+            super::sets::Origin::File(l) => *line = l,
+            super::sets::Origin::Set(s) => {
+                *line = 0;
+                m.set_by.insert(key.clone(), s);
+            }
+            super::sets::Origin::Unknown => *line = 0,
+        }
+    }
+    for o in &mut m.overrides {
+        o.line = match origins.of(o.line) {
+            super::sets::Origin::File(l) => l,
+            _ => 0,
+        };
+    }
+    Ok((m, effective))
 }
 
 /// Read and parse a manifest file.

@@ -8,5 +8,6 @@ pub mod expand;
 pub mod manifest;
 pub mod preparations;
 pub mod select;
+pub mod sets;
 pub mod shard;
 pub mod slurm;
