@@ -245,6 +245,12 @@ fn an_unjammed_packing_without_continuous_phase_arrests() {
         &mut |_| {},
     );
     assert_eq!(born_unjammed.end, End::Arrested, "{:?}", born_unjammed.end);
+    // an arrested packing has lost its backbone: z is then undefined (NaN, null in the
+    // tables), never 0, and exactly where every bubble is a rattler
+    for o in [&out, &born_unjammed] {
+        assert!(o.samples.iter().all(|s| s.z.is_nan() == (s.rattler_fraction == 1.0)));
+        assert!(o.samples.last().is_some_and(|s| s.z.is_nan() && s.z_minus_zc.is_nan()));
+    }
     assert!(born_unjammed.t_star_arrest.is_some_and(|t| t < 1.0));
     // the overdamped mode records no arrest
     let od = run(

@@ -315,13 +315,22 @@ pub fn main(a: RunArgs) -> Result<Exit> {
         }
         if !quiet {
             wetfoam::errln!(
-                "  t* = {:>10.4}  N = {:>6}  <R>/<R>0 = {:.4}  z = {:.3}  residual = {:.2e}  dt = {:.3e}  [{:.1} s]",
+                "  t* = {:>10.4}  N = {:>6}  <R>/<R>0 = {:.4}  z = {}  residual = {:.2e}  dt = {}  [{:.1} s]",
                 s.t_star,
                 s.n,
                 s.mean_r / r0,
-                s.z,
+                // no backbone, no step yet: nothing to show
+                if s.z.is_nan() {
+                    "– (no backbone)".to_string()
+                } else {
+                    format!("{:.3}", s.z)
+                },
                 s.residual_rel,
-                s.steps.mean_dt(),
+                if s.steps.mean_dt().is_nan() {
+                    "–".to_string()
+                } else {
+                    format!("{:.3e}", s.steps.mean_dt())
+                },
                 started.elapsed().as_secs_f64()
             );
         }
@@ -390,7 +399,14 @@ pub fn main(a: RunArgs) -> Result<Exit> {
             l.mean_r / f.mean_r
         );
         wetfoam::outln!("  gas drift      {:.3e} (relative)", l.volume_drift);
-        wetfoam::outln!("  z              {:.4} -> {:.4}", f.z, l.z);
+        let z = |z: f64| {
+            if z.is_nan() {
+                "– (no backbone)".to_string()
+            } else {
+                format!("{z:.4}")
+            }
+        };
+        wetfoam::outln!("  z              {} -> {}", z(f.z), z(l.z));
     }
     if let Some(prep) = &out.preparation {
         wetfoam::outln!(

@@ -42,6 +42,10 @@ pub const INITIAL_STEP: f64 = 1e-3;
 pub const STEP_FLOOR: f64 = 1e-12;
 /// Iteration cap of one relaxation; a relaxation that does not converge rejects the step.
 pub const RELAX_MAX_ITER: usize = 200_000;
+/// Continuations (of `RELAX_MAX_ITER` each) of a relaxation at or below `EVENT_STEP` that
+/// has not converged, before the step is rejected: 2·10⁶ iterations in all, the cap of the
+/// preparation's relaxation.
+pub const RELAX_CONTINUATIONS: usize = 9;
 
 /// Arrest (κ = 0, unjammed): the mean exchange per bubble, Σ_i |dV_i/dt*| / N, has stayed
 /// below this many R̄² per unit t* ... Measured at N = 300: jammed packings exchange
@@ -235,12 +239,23 @@ impl Quasistatic {
             let limit = REARRANGEMENT_DISPLACEMENT * f0;
             let predicted = &self.predicted;
             let far = |x: &[[f64; 2]]| moved_beyond(predicted, x) > limit;
-            let r = if h > EVENT_STEP {
+            let mut r = if h > EVENT_STEP {
                 relax.minimize_until(f0, &mut trial, list, &mut |x| far(x))?
             } else {
                 relax.minimize(f0, &mut trial, list)?
             };
             self.stats.relax_iterations += r.iterations as u64;
+            // At or below EVENT_STEP a relaxation that does not converge is an avalanche the
+            // step cannot avoid: the balanced state itself is marginal, so a shorter step
+            // starts the same avalanche (halving then ran the step down to underflow).
+            // Continue it from where it stopped instead.
+            for _ in 0..RELAX_CONTINUATIONS {
+                if r.converged || h > EVENT_STEP {
+                    break;
+                }
+                r = relax.minimize(f0, &mut trial, list)?;
+                self.stats.relax_iterations += r.iterations as u64;
+            }
             let jumped = far(&trial.pos);
             if jumped && h > EVENT_STEP {
                 self.stats.rejected_rearrangement += 1;

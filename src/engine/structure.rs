@@ -87,10 +87,11 @@ impl RattlerRule {
         }
     }
 
-    /// Mean coordination z = 2 · contacts / N' (0 when every bubble is a rattler).
+    /// Mean coordination z = 2 · contacts / N'; NaN when every bubble is a rattler: without
+    /// a backbone there is no coordination to average (0 would read as a value of z).
     pub fn z(&self) -> f64 {
         if self.non_rattlers == 0 {
-            0.0
+            f64::NAN
         } else {
             2.0 * self.contacts as f64 / self.non_rattlers as f64
         }

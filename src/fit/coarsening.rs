@@ -103,28 +103,41 @@ pub fn local_slope(t: &[f64], r: &[f64], n: &[f64]) -> Vec<(f64, f64, f64)> {
 }
 
 /// When z first drops below z_c (interpolated linearly in t*) and the fraction of the run's
-/// t* span spent below it (interval by interval, by the mean of its end values).
+/// t* span spent below it (interval by interval, by the mean of its end values). A sample
+/// without a backbone (z NaN: every bubble a rattler) is below z_c: rigidity is gone. The
+/// crossing into it is the first such sample's time (z is known below z_c there, and no
+/// value between the samples is known to interpolate with), and an interval with such an
+/// end counts as below.
 pub fn z_crossing(t: &[f64], z: &[f64]) -> (Option<f64>, f64) {
-    let pts: Vec<(f64, f64)> = t
+    // None: no backbone
+    let pts: Vec<(f64, Option<f64>)> = t
         .iter()
         .zip(z)
-        .filter(|(a, b)| a.is_finite() && b.is_finite())
-        .map(|(&a, &b)| (a, b))
+        .filter(|(a, _)| a.is_finite())
+        .map(|(&a, &b)| (a, b.is_finite().then_some(b)))
         .collect();
+    let below_zc = |z: Option<f64>| z.is_none_or(|z| z < Z_C);
     let mut first = None;
     if let Some(&(t0, z0)) = pts.first()
-        && z0 < Z_C
+        && below_zc(z0)
     {
         first = Some(t0);
     }
     let (mut below, mut span) = (0.0, 0.0);
     for w in pts.windows(2) {
         let ((ta, za), (tb, zb)) = (w[0], w[1]);
-        if first.is_none() && zb < Z_C {
-            first = Some(ta + (za - Z_C) / (za - zb) * (tb - ta));
+        if first.is_none() && below_zc(zb) {
+            first = Some(match (za, zb) {
+                (Some(za), Some(zb)) => ta + (za - Z_C) / (za - zb) * (tb - ta),
+                _ => tb,
+            });
         }
         span += tb - ta;
-        if 0.5 * (za + zb) < Z_C {
+        let mean_below = match (za, zb) {
+            (Some(za), Some(zb)) => 0.5 * (za + zb) < Z_C,
+            _ => true,
+        };
+        if mean_below {
             below += tb - ta;
         }
     }
@@ -173,5 +186,18 @@ mod tests {
         assert!((first.unwrap() - 1.5).abs() < 1e-12);
         // interval means: 4.3, 4.0, 3.7, 3.6 → two of four below
         assert!((frac - 0.5).abs() < 1e-12);
+    }
+
+    /// Losing the backbone (z null) is a crossing, at the first sample without one, and
+    /// the time after it counts as below z_c; 0 would have been interpolated to 4.
+    #[test]
+    fn no_backbone_is_below_z_c_and_crosses_at_its_first_sample() {
+        let t = [0.0, 1.0, 2.0, 4.0];
+        let z = [4.6, 4.2, f64::NAN, f64::NAN];
+        let (first, frac) = z_crossing(&t, &z);
+        assert_eq!(first, Some(2.0));
+        assert!((frac - 0.75).abs() < 1e-12, "{frac}");
+        // a backbone throughout: no crossing
+        assert_eq!(z_crossing(&t, &[4.6, 4.5, 4.4, 4.3]), (None, 0.0));
     }
 }

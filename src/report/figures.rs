@@ -610,7 +610,40 @@ fn coordination(d: &Data) -> Vec<Outcome> {
                 series,
                 hlines: vec![0.0],
             },
-            "Replica mean (band: replica range); the packing unjams where the curve crosses zero.".into(),
+            "Replica mean over the replicas that still have a backbone (band: their range); the packing unjams where the curve crosses zero. A replica without a backbone (every bubble a rattler) has no z and drops out of the mean: the next figure shows how many keep one.".into(),
+        ));
+        // z exists only with a backbone: how many replicas still have one
+        let lost = d.points().into_iter().filter(|(p, _)| p.kappa == k).any(|(_, reps)| {
+            reps.iter()
+                .filter_map(|r| d.series.get(&r.run_id))
+                .any(|s| s.z.iter().any(|z| z.is_nan()))
+        });
+        if !lost {
+            out.push(Outcome::Omitted {
+                title: format!("replicas with a backbone, κ = {k}"),
+                why: "every replica keeps a backbone at every output".into(),
+            });
+            continue;
+        }
+        let mut series = vec![];
+        for (i, p, _, pts) in mean_curves(d, k, |s, i| if s.z[i].is_nan() { 0.0 } else { 1.0 }) {
+            series.push(Series::new(
+                Kind::Line,
+                Some(p.label_within_kappa()),
+                color(i),
+                pts.iter().map(|q| (q.0, q.1)).collect(),
+            ));
+        }
+        out.push(drawn(
+            format!("backbone-kappa{ki}"),
+            Chart {
+                title: format!("replicas with a backbone, κ = {k}"),
+                x: Axis::log("t*"),
+                y: Axis::lin("fraction of replicas with non-rattlers"),
+                series,
+                hlines: vec![],
+            },
+            "Fraction of the replicas still running at t* whose packing has a backbone (a bubble with 3 or more contacts among non-rattlers); without one z is undefined.".into(),
         ));
     }
     out

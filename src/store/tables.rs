@@ -103,13 +103,18 @@ pub fn timeseries(id: &str, o: &RunOutput) -> Table {
             "(Σ V − Σ V(0)) / Σ V(0): 0 to round-off for conserving R_c forms",
             s.iter().map(|x| x.volume_drift),
         )
-        .f64(
+        .f64_or_null(
             "z",
             "",
-            "mean coordination of non-rattlers: 2 × contacts among non-rattlers / their number (a rattler has fewer than 3 such contacts, removed iteratively)",
+            "mean coordination of non-rattlers: 2 × contacts among non-rattlers / their number (a rattler has fewer than 3 such contacts, removed iteratively); null when no backbone is left (every bubble a rattler)",
             s.iter().map(|x| x.z),
         )
-        .f64("z_minus_zc", "", "z − 4", s.iter().map(|x| x.z_minus_zc))
+        .f64_or_null(
+            "z_minus_zc",
+            "",
+            "z − 4 (null without a backbone)",
+            s.iter().map(|x| x.z_minus_zc),
+        )
         .f64_or_null(
             "z_iso",
             "",
@@ -441,7 +446,12 @@ pub fn mechanics(id: &str, damping: &str, states: &[(f64, Result<Response, Strin
             .iter()
             .map(|(_, r)| r.as_ref().map_or(0, |r| r.n_backbone as u64)),
     )
-    .f64_or_null("z", "", "backbone mean coordination", get(|r| r.z))
+    .f64_or_null(
+        "z",
+        "",
+        "backbone mean coordination (null without a backbone)",
+        get(|r| r.z),
+    )
     .f64_or_null("pressure", "F0 / length", "backbone pressure", get(|r| r.pressure))
     .f64_or_null(
         "residual",
