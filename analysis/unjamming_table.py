@@ -34,6 +34,7 @@ table = (
         (pl.col("end_reason") == "arrested").sum().alias("arrested"),
         (pl.col("end_reason") == "n_min").sum().alias("n_min"),
         (pl.col("end_reason") == "t_end").sum().alias("t_end"),
+        (pl.col("end_reason") == "box_limit").sum().alias("box_limit"),
         pl.col("t_star_arrest").median().alias("t_arrest_median"),
         pl.col("t_star_final").median().alias("t_final_median"),
         pl.col("r_ratio").filter(pl.col("status") == "done").mean().alias("r_end_over_r0"),
@@ -55,7 +56,7 @@ def fmt(x, spec):
     return "–" if x is None else format(x, spec)
 
 
-cols = ["family", "N", "φ", "replicas", "arrested", "n_min", "t_end", "failed", "t_arrest (median of those arrested)",
+cols = ["family", "N", "φ", "replicas", "arrested", "n_min", "t_end", "box limit", "failed", "t_arrest (median of those arrested)",
         "⟨R⟩/⟨R⟩0 at end", "N at end", "z at end", "rattler fraction at end", "τ_c", "wall s per replica"]
 print("| " + " | ".join(cols) + " |")
 print("|" + "---|" * len(cols))
@@ -63,7 +64,7 @@ for r in table.iter_rows(named=True):
     tau_c = "–" if r["tau_c"] is None else ("≥ " if r["tau_c_is"] == "lower_bound" else "") + f"{r['tau_c']:.1f}"
     print("| " + " | ".join([
         r["family"] or "–", str(r["N"]), f"{r['phi']:.3g}", str(r["replicas"]), str(r["arrested"]), str(r["n_min"]),
-        str(r["t_end"]), str(r["failed"]), fmt(r["t_arrest_median"], ".1f"), fmt(r["r_end_over_r0"], ".3f"),
+        str(r["t_end"]), str(r["box_limit"]), str(r["failed"]), fmt(r["t_arrest_median"], ".1f"), fmt(r["r_end_over_r0"], ".3f"),
         fmt(r["n_end"], ".0f"), fmt(r["z_end"], ".2f"), fmt(r["rattlers_end"], ".3f"), tau_c,
         fmt(r["wall_s"], ".0f"),
     ]) + " |")

@@ -173,3 +173,41 @@ fn points_with_most_replicas_bounded_still_constrain_the_fit() {
     assert!(d.bounded > 0 && d.bootstrap > 40 && d.se_phi_c.is_finite());
     assert!(d.loo_phi_c.is_finite() && d.loo_beta.is_finite());
 }
+
+/// The interval claims only what the fit knows. A scan whose nearest point is half
+/// censored: the interval widened by the leave-one-φ-out spread holds the estimate made
+/// without that point (the plain profile interval need not: the scan put φ_c =
+/// 0.8738 [0.8737, 0.8740] with, and 0.8723 without, its nearest point). Where the φ_c
+/// profile runs into the smallest φ, that side is open.
+#[test]
+fn the_widened_interval_holds_the_fit_without_the_nearest_point_and_open_sides_are_open() {
+    let mut checked = 0;
+    for seed in 0..20u64 {
+        let mut rng = ChaCha8Rng::seed_from_u64(100 + seed);
+        let mut data = scan(&mut rng, f64::INFINITY);
+        // half the nearest point's replicas end before their τ_c
+        let nearest = &mut data[0].1;
+        for o in nearest.iter_mut().take(2) {
+            *o = Obs::bound(0.5 * o.t);
+        }
+        let (Ok(d), Ok(without)) = (censored_divergence(&data, 0, 0), censored_divergence(&data[1..], 0, 0)) else {
+            continue;
+        };
+        checked += 1;
+        let (lo, hi) = d.ci_phi_c_loo;
+        assert!(
+            lo <= d.ci_phi_c.0 && hi >= d.ci_phi_c.1,
+            "seed {seed}: widened {lo}..{hi} vs {:?}",
+            d.ci_phi_c
+        );
+        assert!(
+            lo <= without.phi_c && without.phi_c <= hi,
+            "seed {seed}: without the nearest point φ_c = {}, outside the widened interval [{lo}, {hi}]",
+            without.phi_c
+        );
+        if d.open_high {
+            assert!(d.ci_phi_c.1 >= PHIS[0] - 1e-5, "an open side is the smallest φ's edge");
+        }
+    }
+    assert!(checked >= 15, "only {checked} of 20 scans fitted");
+}

@@ -68,11 +68,7 @@ pub fn print_rows(rows: &[wetfoam::fit::FitRow]) {
         "loo"
     );
     for r in rows.iter().filter(|r| r.run_id.is_empty()) {
-        let ci = if r.ci_low.is_finite() {
-            format!("[{:.4}, {:.4}]", r.ci_low, r.ci_high)
-        } else {
-            "–".into()
-        };
+        let ci = fits::interval_text(r.ci_low, r.ci_high, |x| format!("{x:.4}"));
         let f = |x: f64| if x.is_nan() { "–".to_string() } else { format!("{x}") };
         // a bound is printed as ">= value"
         let value = if r.estimate == "lower_bound" {

@@ -116,10 +116,18 @@ pub struct CensoredDivergence {
     pub observed: usize,
     pub bounded: usize,
     /// 95% profile-likelihood intervals; `open_high` when φ_c's interval reaches the
-    /// smallest fitted φ (the law then cannot exclude φ_c just below it).
+    /// smallest fitted φ (the law then cannot exclude φ_c just below it), `open_low` when
+    /// it reaches the far end of the profile (no lower bound found): those ends are not
+    /// bounds the data set, and are reported as open.
     pub ci_phi_c: (f64, f64),
     pub ci_beta: (f64, f64),
     pub open_high: bool,
+    pub open_low: bool,
+    /// The intervals widened to hold every leave-one-φ-out estimate (equal to the
+    /// intervals with fewer than five gas fractions): what the fit knows once its
+    /// sensitivity to single grid points is counted.
+    pub ci_phi_c_loo: (f64, f64),
+    pub ci_beta_loo: (f64, f64),
     /// Bootstrap standard deviations (NaN without bootstrap) and the resamples that fitted.
     pub se_phi_c: f64,
     pub se_beta: f64,
@@ -271,7 +279,7 @@ pub fn censored_divergence(
     // φ_c: profile over δ
     let (_, grid) = delta_grid(&phis(&samples), 120);
     let mut pts = Pts::new();
-    let ((d_lo, d_hi), (at_small, _)) = profile_interval(&grid, delta, fit.log_lik, drop, |d| {
+    let ((d_lo, d_hi), (at_small, at_large)) = profile_interval(&grid, delta, fit.log_lik, drop, |d| {
         points_at(&samples, pmin, d, &mut pts);
         tobit_line(&pts, None).map_or(f64::NEG_INFINITY, |f| f.log_lik)
     });
@@ -312,6 +320,7 @@ pub fn censored_divergence(
     };
     // leave one gas fraction out
     let (mut loo_phi_c, mut loo_beta, mut loo_outside) = (f64::NAN, f64::NAN, false);
+    let (mut ci_phi_c_loo, mut ci_beta_loo) = (ci_phi_c, (b_lo, b_hi));
     if samples.len() >= 5 {
         let (mut dp, mut db) = (0.0f64, 0.0f64);
         for k in 0..samples.len() {
@@ -326,6 +335,8 @@ pub fn censored_divergence(
                 dp = dp.max((pc - phi_c).abs());
                 db = db.max((b - beta).abs());
                 loo_outside |= pc < ci_phi_c.0 || pc > ci_phi_c.1 || b < b_lo || b > b_hi;
+                ci_phi_c_loo = (ci_phi_c_loo.0.min(pc), ci_phi_c_loo.1.max(pc));
+                ci_beta_loo = (ci_beta_loo.0.min(b), ci_beta_loo.1.max(b));
             }
         }
         (loo_phi_c, loo_beta) = (dp, db);
@@ -342,6 +353,9 @@ pub fn censored_divergence(
         ci_phi_c,
         ci_beta: (b_lo, b_hi),
         open_high: at_small,
+        open_low: at_large,
+        ci_phi_c_loo,
+        ci_beta_loo,
         se_phi_c: sd(&pcs),
         se_beta: sd(&betas),
         bootstrap: pcs.len(),

@@ -86,28 +86,53 @@ pub(super) fn divergence_rows(
     let method = "tau_c = A (phi - phi_c)^-beta: censored maximum likelihood of ln tau_c (replicas that ended first are bounds), profiled over phi_c; 95% profile-likelihood interval, bootstrap standard error";
     match censored_divergence(samples, bootstrap, seed) {
         Ok(d) => [
-            ("phi_c", d.phi_c, d.se_phi_c, d.ci_phi_c, d.loo_phi_c),
-            ("beta", d.beta, d.se_beta, d.ci_beta, d.loo_beta),
+            ("phi_c", d.phi_c, d.se_phi_c, d.ci_phi_c, d.loo_phi_c, d.ci_phi_c_loo),
+            ("beta", d.beta, d.se_beta, d.ci_beta, d.loo_beta, d.ci_beta_loo),
             // the prefactor A, so that the fitted curve can be drawn
-            ("tau_c_amplitude", d.amplitude, f64::NAN, (f64::NAN, f64::NAN), f64::NAN),
+            ("tau_c_amplitude", d.amplitude, f64::NAN, (f64::NAN, f64::NAN), f64::NAN, (f64::NAN, f64::NAN)),
         ]
         .into_iter()
-        .map(|(q, v, se, ci, loo)| {
+        .map(|(q, v, se, ci, loo, ci_loo)| {
             let mut r = row(&format!("{q}{suffix}"), nan_key, "", v, method);
             (r.stderr, r.ci_low, r.ci_high, r.gof, r.loo_shift) = (se, ci.0, ci.1, d.bootstrap as f64, loo);
+            if !loo.is_nan() {
+                (r.ci_low_loo, r.ci_high_loo) = ci_loo;
+            }
+            // an end the profile ran into is where the search stopped, not a bound the
+            // data set: it is open (null), and so is the widened interval there
+            if q == "phi_c" {
+                if d.open_high {
+                    (r.ci_high, r.ci_high_loo) = (f64::NAN, f64::NAN);
+                }
+                if d.open_low {
+                    (r.ci_low, r.ci_low_loo) = (f64::NAN, f64::NAN);
+                }
+            }
             r.n_replicas = total;
             if d.bounded > 0 {
                 r.censored_by = format!("{} of {total} replicas bounded", d.bounded);
             }
             let mut notes = vec![format!("scatter of ln tau_c {:.3}", d.sigma)];
             if d.open_high && q == "phi_c" {
-                notes.push("interval reaches the smallest phi: phi_c just below it is not excluded".into());
+                notes.push(
+                    "interval open above (ci_high null): it reaches the smallest phi, so phi_c just below it is not excluded"
+                        .into(),
+                );
+            }
+            if d.open_low && q == "phi_c" {
+                notes.push("interval open below (ci_low null): the profile found no lower bound".into());
             }
             if d.loo_outside {
                 notes.push(format!(
                     "WARNING: leaving one phi out moves phi_c by up to {:.2e} and beta by up to {:.3}, outside the interval",
                     d.loo_phi_c, d.loo_beta
                 ));
+                if r.ci_low_loo.is_finite() || r.ci_high_loo.is_finite() {
+                    notes.push(format!(
+                        "widened to hold every leave-one-phi-out estimate: {} (ci_low_loo, ci_high_loo)",
+                        crate::store::fits::interval_text(r.ci_low_loo, r.ci_high_loo, |x| format!("{x:.4}"))
+                    ));
+                }
             }
             r.note = notes.join("; ");
             r
@@ -183,4 +208,42 @@ pub(super) fn beta_collapse(dir: &Path, mech: &Path, phi_c: Option<f64>, series:
         Err(e) => r.note = format!("{}: {e}", dir.display()),
     }
     Ok(r)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A scan whose φ_c sits against its smallest φ: the profile runs into that edge, so
+    /// the row's high end (and its widened one) is null, and the note says it is open.
+    #[test]
+    fn a_phi_c_interval_that_reaches_the_smallest_phi_is_open_there() {
+        let phis = [0.874, 0.876, 0.88, 0.885, 0.89, 0.90, 0.91];
+        // τ_c = (φ − 0.87399)^(−0.8), a mild spread, both nearest replicas bounded high
+        let samples: Vec<(f64, Vec<Obs>)> = phis
+            .iter()
+            .map(|&p| {
+                let m = (p - 0.87399f64).powf(-0.8);
+                let obs = if p == 0.874 {
+                    vec![Obs::bound(0.5 * m), Obs::bound(0.6 * m)]
+                } else {
+                    vec![Obs::observed(0.9 * m), Obs::observed(1.1 * m)]
+                };
+                (p, obs)
+            })
+            .collect();
+        let d = censored_divergence(&samples, 0, 0).unwrap();
+        assert!(
+            d.open_high,
+            "the planted scan should reach the smallest phi: {:?}",
+            d.ci_phi_c
+        );
+        let rows = divergence_rows(&GridKey::none(), &samples, "", 0, 0, Censoring::Bounds);
+        let pc = rows.iter().find(|r| r.quantity == "phi_c").unwrap();
+        assert!(pc.ci_high.is_nan() && pc.ci_high_loo.is_nan(), "{pc:?}");
+        assert!(pc.ci_low.is_finite() && pc.ci_low < pc.value, "{pc:?}");
+        assert!(pc.note.contains("interval open above"), "{}", pc.note);
+        let beta = rows.iter().find(|r| r.quantity == "beta").unwrap();
+        assert!(beta.ci_low.is_finite() && beta.ci_high.is_finite());
+    }
 }

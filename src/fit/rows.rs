@@ -30,6 +30,8 @@ pub(super) fn row(q: &str, key: &GridKey, run_id: &str, value: f64, method: &str
         estimate: "value",
         censored_by: String::new(),
         loo_shift: f64::NAN,
+        ci_low_loo: f64::NAN,
+        ci_high_loo: f64::NAN,
     }
 }
 

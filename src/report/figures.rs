@@ -6,6 +6,7 @@
 
 use super::data::{Data, Point, Replica};
 use super::plot::{self, Axis, Chart, Kind, Series, color};
+use crate::store::fits::interval_text;
 use crate::store::tables::phi_family;
 use serde_json::json;
 use std::collections::BTreeMap;
@@ -489,8 +490,9 @@ fn arrest(d: &Data) -> Option<Outcome> {
         let who = family_label(&f.point_id, f.kappa);
         caption.push(if f.value.is_finite() {
             format!(
-                "{who}: the fraction falls through ½ at φ_a = {:.4} [{:.4}, {:.4}] (logistic fit, 95% profile-likelihood interval).",
-                f.value, f.ci_low, f.ci_high
+                "{who}: the fraction falls through ½ at φ_a = {:.4} {} (logistic fit, 95% profile-likelihood interval).",
+                f.value,
+                interval_text(f.ci_low, f.ci_high, |x| format!("{x:.4}"))
             )
         } else {
             format!("{who}: no boundary ({}).", f.note)
@@ -586,8 +588,9 @@ fn divergence(d: &Data) -> Vec<Outcome> {
                 hlines: vec![],
             },
             format!(
-                "Per-point τ_c (and τ_c from ⟨R⟩ without rattlers), triangles lower bounds; dashed: τ_c = A (φ − φ_c)^(−β) with the fitted A, φ_c [{:.4}, {:.4}] and β [{:.2}, {:.2}] (95%).",
-                pc.ci_low, pc.ci_high, beta.ci_low, beta.ci_high
+                "Per-point τ_c (and τ_c from ⟨R⟩ without rattlers), triangles lower bounds; dashed: τ_c = A (φ − φ_c)^(−β) with the fitted A, φ_c {} and β {} (95%; an open side is one the data do not bound).",
+                interval_text(pc.ci_low, pc.ci_high, |x| format!("{x:.4}")),
+                interval_text(beta.ci_low, beta.ci_high, |x| format!("{x:.2}"))
             ),
         ));
     }

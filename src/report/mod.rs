@@ -141,11 +141,7 @@ fn fits_rows(d: &data::Data) -> Vec<[String; 6]> {
             } else {
                 format!("{:.4}", f.value)
             };
-            let ci = if f.ci_low.is_finite() || f.ci_high.is_finite() {
-                format!("[{}, {}]", plot::short(f.ci_low), plot::short(f.ci_high))
-            } else {
-                "–".into()
-            };
+            let ci = crate::store::fits::interval_text(f.ci_low, f.ci_high, plot::short);
             let at = |x: f64| if x.is_finite() { x.to_string() } else { "–".into() };
             [f.quantity.clone(), at(f.phi), at(f.kappa), v, ci, f.note.clone()]
         })

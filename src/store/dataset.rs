@@ -355,12 +355,15 @@ impl Dataset {
             }
         }
         let assembled = self.dir.join("runs.parquet");
-        let Some(first) = batches.first() else {
+        if batches.is_empty() {
             // none of the plan is complete: an earlier runs.parquet would describe other replicas
             super::atomic::remove_if_present(&assembled)?;
             return Ok(0);
-        };
-        let schema = first.schema();
+        }
+        let (schema, batches) = align(&batches).map_err(|cause| StoreError::Arrow {
+            table: "runs".into(),
+            cause,
+        })?;
         let all = arrow_select::concat::concat_batches(&schema, &batches).map_err(|cause| StoreError::Arrow {
             table: "runs".into(),
             cause,
@@ -374,6 +377,55 @@ impl Dataset {
         super::parquet::write_batch(&all, &assembled, md)?;
         Ok(all.num_rows())
     }
+}
+
+/// Batches of one table written by different versions, on one schema: the union of their
+/// columns (in the order of the widest), a column a batch lacks filled with nulls (and
+/// made nullable, as is one that any batch declares nullable). A record written before a column was added still counts, instead of
+/// making the whole table unreadable; a column whose type changed is an error naming it.
+pub fn align(batches: &[RecordBatch]) -> Result<(arrow_schema::SchemaRef, Vec<RecordBatch>), arrow_schema::ArrowError> {
+    use arrow_schema::{ArrowError, Field, Schema};
+    let Some(widest) = batches.iter().max_by_key(|b| b.num_columns()) else {
+        return Ok((std::sync::Arc::new(Schema::empty()), vec![]));
+    };
+    let mut fields: Vec<Field> = widest.schema().fields().iter().map(|f| f.as_ref().clone()).collect();
+    for b in batches {
+        for f in b.schema().fields() {
+            if !fields.iter().any(|g| g.name() == f.name()) {
+                fields.push(f.as_ref().clone());
+            }
+        }
+    }
+    for f in &mut fields {
+        let nullable_somewhere = batches
+            .iter()
+            .any(|b| b.schema().field_with_name(f.name()).map_or(true, |g| g.is_nullable()));
+        if nullable_somewhere {
+            *f = f.clone().with_nullable(true);
+        }
+    }
+    let schema = std::sync::Arc::new(Schema::new(fields));
+    let aligned = batches
+        .iter()
+        .map(|b| {
+            let columns = schema
+                .fields()
+                .iter()
+                .map(|f| match b.column_by_name(f.name()) {
+                    Some(c) if c.data_type() == f.data_type() => Ok(c.clone()),
+                    Some(c) => Err(ArrowError::SchemaError(format!(
+                        "column `{}` is {} in one part and {} in another",
+                        f.name(),
+                        c.data_type(),
+                        f.data_type()
+                    ))),
+                    None => Ok(arrow_array::new_null_array(f.data_type(), b.num_rows())),
+                })
+                .collect::<Result<Vec<_>, _>>()?;
+            RecordBatch::try_new(schema.clone(), columns)
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok((schema, aligned))
 }
 
 /// Read a whole Parquet file into one batch.
@@ -422,4 +474,42 @@ pub fn column_str(b: &RecordBatch, name: &str) -> Result<Vec<String>, String> {
             }
         })
         .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use arrow_array::{Array, ArrayRef, Float64Array, StringArray};
+    use std::sync::Arc;
+
+    fn batch(cols: Vec<(&str, ArrayRef)>) -> RecordBatch {
+        RecordBatch::try_from_iter(cols).unwrap()
+    }
+
+    /// A record written before a column existed joins the table with nulls there; a
+    /// column whose type changed is refused by name.
+    #[test]
+    fn parts_of_two_versions_align_on_the_union_of_their_columns() {
+        let old = batch(vec![
+            ("run_id", Arc::new(StringArray::from(vec!["a"])) as ArrayRef),
+            ("phi", Arc::new(Float64Array::from(vec![0.9]))),
+        ]);
+        let new = batch(vec![
+            ("run_id", Arc::new(StringArray::from(vec!["b"])) as ArrayRef),
+            ("phi", Arc::new(Float64Array::from(vec![0.91]))),
+            ("balance", Arc::new(StringArray::from(vec!["lbfgs"]))),
+        ]);
+        let (schema, parts) = align(&[old.clone(), new]).unwrap();
+        let all = arrow_select::concat::concat_batches(&schema, &parts).unwrap();
+        assert_eq!(all.num_rows(), 2);
+        let balance = all.column_by_name("balance").unwrap();
+        assert!(balance.is_null(0) && !balance.is_null(1));
+        assert_eq!(column_str(&all, "run_id").unwrap(), vec!["a", "b"]);
+        let retyped = batch(vec![
+            ("run_id", Arc::new(StringArray::from(vec!["c"])) as ArrayRef),
+            ("phi", Arc::new(StringArray::from(vec!["0.9"]))),
+        ]);
+        let e = align(&[old, retyped]).unwrap_err().to_string();
+        assert!(e.contains("column `phi`"), "{e}");
+    }
 }

@@ -35,6 +35,21 @@ pub struct FitRow {
     /// Largest change of the value when one gas fraction is left out of the fit (NaN when
     /// not computed).
     pub loo_shift: f64,
+    /// The interval widened to hold every leave-one-φ-out estimate (NaN where not
+    /// computed, and on a side the interval leaves open).
+    pub ci_low_loo: f64,
+    pub ci_high_loo: f64,
+}
+
+/// A row's 95% interval as text: `[lo, hi]`, with an open side (null, NaN here) shown
+/// as open, or `–` when there is none.
+pub fn interval_text(lo: f64, hi: f64, fmt: impl Fn(f64) -> String) -> String {
+    match (lo.is_finite(), hi.is_finite()) {
+        (true, true) => format!("[{}, {}]", fmt(lo), fmt(hi)),
+        (true, false) => format!("[{}, open)", fmt(lo)),
+        (false, true) => format!("(open, {}]", fmt(hi)),
+        (false, false) => "–".into(),
+    }
 }
 
 /// One centred local slope of one replica at one output time.
@@ -98,8 +113,8 @@ pub fn fits(rows: &[FitRow]) -> Table {
     .f64_or_null("eps_k", "", "ε_K (null when not a grouping key)", rows.iter().map(|r| r.eps_k))
     .f64_or_null("value", "quantity's", "the estimate (null when the fit failed; note says why)", rows.iter().map(|r| r.value))
     .f64_or_null("stderr", "quantity's", "standard error (null when none)", rows.iter().map(|r| r.stderr))
-    .f64_or_null("ci_low", "quantity's", "95% interval, low end (null when none)", rows.iter().map(|r| r.ci_low))
-    .f64_or_null("ci_high", "quantity's", "95% interval, high end (null when none)", rows.iter().map(|r| r.ci_high))
+    .f64_or_null("ci_low", "quantity's", "95% interval, low end (null when none, or open: the data set no bound on that side; note says why)", rows.iter().map(|r| r.ci_low))
+    .f64_or_null("ci_high", "quantity's", "95% interval, high end (null when none, or open: the data set no bound on that side; note says why)", rows.iter().map(|r| r.ci_high))
     .count(
         "n_replicas",
         "",
@@ -124,4 +139,16 @@ pub fn fits(rows: &[FitRow]) -> Table {
     )
     .str_or_null("censored_by", "", "a replica's bound: why it ended first (t_end | n_min | arrested); a grid point or fit: how many of its replicas are bounds; null when none", rows.iter().map(|r| r.censored_by.as_str()))
     .f64_or_null("loo_shift", "quantity's", "phi_c and beta: the largest change when one gas fraction is left out (null otherwise)", rows.iter().map(|r| r.loo_shift))
+    .f64_or_null(
+        "ci_low_loo",
+        "quantity's",
+        "phi_c and beta: the 95% interval's low end, lowered to the smallest leave-one-phi-out estimate (null otherwise, and where the interval is open)",
+        rows.iter().map(|r| r.ci_low_loo),
+    )
+    .f64_or_null(
+        "ci_high_loo",
+        "quantity's",
+        "phi_c and beta: the 95% interval's high end, raised to the largest leave-one-phi-out estimate (null otherwise, and where the interval is open)",
+        rows.iter().map(|r| r.ci_high_loo),
+    )
 }
