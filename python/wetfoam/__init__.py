@@ -105,7 +105,8 @@ class Results:
         files = [f for f in files if f.stem in ids]
         if not files:
             raise FileNotFoundError(f"{folder}: no part of a current replica (is this a {name} table?)")
-        part = pa.concat_tables([pq.read_table(f) for f in files])
+        # parts of different builds may differ in a column added since or in nullability
+        part = pa.concat_tables([pq.read_table(f) for f in files], promote_options="default")
         units = {f.name: _unit(f) for f in part.schema}
         cols = [c for c in POINT_COLUMNS if c in self._runs.column_names]
         point = self._runs.select(["run_id"] + cols)
