@@ -76,7 +76,7 @@ pub fn fit_directory(
 
 /// Arrest (quasistatic replicas only): the fraction per grid point, and the boundary per
 /// family of points across φ.
-fn arrest_rows(series: &[super::load::Series]) -> Vec<FitRow> {
+fn arrest_rows(series: &[super::load::ReplicaData]) -> Vec<FitRow> {
     let mut points: BTreeMap<GroupKey, Tally> = BTreeMap::new();
     for s in series.iter().filter(|s| s.quasistatic) {
         let t = points.entry(s.key.group()).or_default();

@@ -4,7 +4,7 @@
 use super::censoring::Censoring;
 use super::censoring::Obs;
 use super::jamming::{censored_divergence, divergence};
-use super::load::{GridKey, Series};
+use super::load::{GridKey, ReplicaData};
 use super::rows::row;
 use crate::store::dataset::{column_f64, column_str, read_all};
 use crate::store::fits::FitRow;
@@ -143,7 +143,12 @@ pub(super) fn divergence_rows(
 }
 
 /// The collapse exponent β of τ_r(t*) curves, one per φ (means over replicas).
-pub(super) fn beta_collapse(dir: &Path, mech: &Path, phi_c: Option<f64>, series: &[Series]) -> Result<FitRow, String> {
+pub(super) fn beta_collapse(
+    dir: &Path,
+    mech: &Path,
+    phi_c: Option<f64>,
+    series: &[ReplicaData],
+) -> Result<FitRow, String> {
     let method = "minimise the pairwise log-log dispersion of (t* dphi^beta, tau_r dphi^beta); width where it doubles";
     let mut r = row("beta_collapse", &GridKey::none(), "", f64::NAN, method);
     r.n_replicas = 0;

@@ -1,6 +1,6 @@
-//! Loading: the runs table and every completed replica's time series, as the fits use them.
+//! Loading: every completed replica's grid point and time series, as the fits use them.
 
-use crate::store::dataset::{column_f64, column_str, read_all};
+use crate::store::results::{TimeSeries, current_runs, timeseries};
 use std::path::Path;
 
 /// A grid point: what fits group replicas by. `point` is the manifest's grid point (the
@@ -68,7 +68,8 @@ impl GridKey {
     }
 }
 
-pub(super) struct Series {
+/// A completed replica as the fits use it: its grid point, how it ended, its time series.
+pub(super) struct ReplicaData {
     pub run_id: String,
     pub key: GridKey,
     pub t_end: f64,
@@ -78,62 +79,31 @@ pub(super) struct Series {
     pub end_reason: String,
     /// Whether the replica ran in the quasistatic mode, the one that can arrest.
     pub quasistatic: bool,
-    pub t: Vec<f64>,
-    pub r: Vec<f64>,
-    pub r_nr: Vec<f64>,
-    pub n: Vec<f64>,
-    pub z: Vec<f64>,
+    pub ts: TimeSeries,
 }
 
-/// Read the runs table and every replica's time series.
-pub(super) fn load(dir: &Path) -> Result<Vec<Series>, String> {
-    let runs = read_all(&dir.join("runs.parquet")).map_err(|e| e.to_string())?;
-    let ids = column_str(&runs, "run_id")?;
-    let status = column_str(&runs, "status")?;
-    let cols = ["phi", "kappa", "n", "eps_k", "t_end", "n_min", "t_star_final"].map(|c| column_f64(&runs, c));
-    let [phi, kappa, n, eps, t_end, n_min, t_final] = cols;
-    let (phi, kappa, n, eps, t_end, n_min, t_final) = (phi?, kappa?, n?, eps?, t_end?, n_min?, t_final?);
-    let end_reason = column_str(&runs, "end_reason")?;
-    let dynamics = column_str(&runs, "dynamics")?;
-    let points = column_str(&runs, "point_id").unwrap_or_else(|_| {
-        (0..ids.len())
-            .map(|k| crate::store::tables::legacy_point_id(kappa[k], n[k], eps[k], phi[k]))
-            .collect()
-    });
-    let ds = crate::store::dataset::Dataset::open(dir);
+/// Every current, completed replica with its time series (through the one reader of a
+/// results directory, `store::results`).
+pub(super) fn load(dir: &Path) -> Result<Vec<ReplicaData>, String> {
     let mut out = vec![];
-    for (k, id) in ids.iter().enumerate() {
-        // the one completeness rule (a removed, damaged or foreign record is stale)
-        if status[k] != "done" || !ds.row_is_current(id, &status[k]) {
-            continue;
-        }
-        let path = ds.part("timeseries", id);
-        let ts = read_all(&path).map_err(|e| e.to_string())?;
-        let rid = column_str(&ts, "run_id")?;
-        let sel: Vec<usize> = (0..rid.len()).filter(|&i| &rid[i] == id).collect();
-        let pick = |name: &str| -> Result<Vec<f64>, String> {
-            let c = column_f64(&ts, name)?;
-            Ok(sel.iter().map(|&i| c[i]).collect())
-        };
-        out.push(Series {
-            run_id: id.clone(),
+    for run in current_runs(dir)?.into_iter().filter(|r| r.status == "done") {
+        let ts = timeseries(dir, &run.run_id)?
+            .ok_or_else(|| format!("{}: replica {} has no time series", dir.display(), run.run_id))?;
+        out.push(ReplicaData {
             key: GridKey {
-                point: points[k].clone(),
-                phi: phi[k],
-                kappa: kappa[k],
-                n: n[k],
-                eps_k: eps[k],
+                point: run.point_id,
+                phi: run.phi,
+                kappa: run.kappa,
+                n: run.n,
+                eps_k: run.eps_k,
             },
-            t_end: t_end[k],
-            n_min: n_min[k],
-            t_final: t_final[k],
-            end_reason: end_reason[k].clone(),
-            quasistatic: dynamics[k] == "quasistatic",
-            t: pick("t_star")?,
-            r: pick("mean_r")?,
-            r_nr: pick("mean_r_nr")?,
-            n: pick("n")?,
-            z: pick("z")?,
+            t_end: run.t_end,
+            n_min: run.n_min,
+            t_final: run.t_final,
+            quasistatic: run.dynamics == "quasistatic",
+            end_reason: run.end_reason,
+            run_id: run.run_id,
+            ts,
         });
     }
     if out.is_empty() {

@@ -3,7 +3,7 @@
 
 use super::censoring::Censoring;
 use super::censoring::Obs;
-use super::load::{GridKey, GroupKey, Series};
+use super::load::{GridKey, GroupKey, ReplicaData};
 use super::rows::{km_summary, row, summarise};
 use super::scaling::{ks_distance, ks_p_value};
 use crate::store::dataset::{column_f64, column_str, read_all};
@@ -104,8 +104,8 @@ pub(super) fn summarise_point(
 
 /// The scaling-state test per grid point: the distance between the pooled distributions of
 /// R/⟨R⟩ at successive distribution times.
-pub(super) fn scaling_rows(dir: &Path, series: &[Series]) -> Result<Vec<FitRow>, String> {
-    let mut by_point: BTreeMap<GroupKey, Vec<&Series>> = BTreeMap::new();
+pub(super) fn scaling_rows(dir: &Path, series: &[ReplicaData]) -> Result<Vec<FitRow>, String> {
+    let mut by_point: BTreeMap<GroupKey, Vec<&ReplicaData>> = BTreeMap::new();
     for s in series {
         by_point.entry(s.key.group()).or_default().push(s);
     }

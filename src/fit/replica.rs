@@ -4,7 +4,7 @@
 use super::coarsening::{
     TAU_C_FACTOR, coarsening_time, coarsening_time_from_count, exponents, late_window, local_slope, z_crossing,
 };
-use super::load::Series;
+use super::load::ReplicaData;
 use super::lsq::t95;
 use super::point::Group;
 use super::rows::{event_row, obs_of, row};
@@ -16,11 +16,11 @@ pub const NO_LATE_STATE: &str =
 
 /// Fit one replica: its rows go to `rows`, its local slopes to `slopes`, and the values its
 /// grid point summarises to `g`.
-pub(super) fn fit_replica(s: &Series, g: &mut Group, rows: &mut Vec<FitRow>, slopes: &mut Vec<LocalSlope>) {
+pub(super) fn fit_replica(s: &ReplicaData, g: &mut Group, rows: &mut Vec<FitRow>, slopes: &mut Vec<LocalSlope>) {
     g.total += 1;
-    let tc = coarsening_time(&s.t, &s.r);
-    let tc_nr = coarsening_time(&s.t, &s.r_nr);
-    let tc_n = coarsening_time_from_count(&s.t, &s.n);
+    let tc = coarsening_time(&s.ts.t, &s.ts.r);
+    let tc_nr = coarsening_time(&s.ts.t, &s.ts.r_nr);
+    let tc_n = coarsening_time_from_count(&s.ts.t, &s.ts.n);
     let m_tc = format!("first t* with <R> >= {TAU_C_FACTOR} <R>(0), interpolated in ln t*");
     let m_tc_n = format!("first t* with N <= N(0)/{TAU_C_FACTOR}^2, interpolated in ln t* (tau_c from the count)");
     for (q, v) in [("tau_c", tc), ("tau_c_nr", tc_nr), ("tau_c_n", tc_n)] {
@@ -35,7 +35,7 @@ pub(super) fn fit_replica(s: &Series, g: &mut Group, rows: &mut Vec<FitRow>, slo
     // τ_c (an arrested packing, or one cut off by t_end) has no such state, and a slope
     // fitted to it would read as an exponent (docs/model.md, "Derived quantities")
     let late = match tc {
-        Some(tc) => exponents(&s.t, &s.r, &s.n, s.n_min, late_window(tc, s.t_end)),
+        Some(tc) => exponents(&s.ts.t, &s.ts.r, &s.ts.n, s.n_min, late_window(tc, s.t_end)),
         None => Err(NO_LATE_STATE.to_string()),
     };
     match late {
@@ -71,7 +71,7 @@ pub(super) fn fit_replica(s: &Series, g: &mut Group, rows: &mut Vec<FitRow>, slo
             }
         }
     }
-    let (zc, below) = z_crossing(&s.t, &s.z);
+    let (zc, below) = z_crossing(&s.ts.t, &s.ts.z);
     rows.push(event_row("z_cross", s, zc, "first t* with z < 4, linear in t*"));
     g.event("z_cross", obs_of(zc, s));
     rows.push(row(
@@ -89,7 +89,7 @@ pub(super) fn fit_replica(s: &Series, g: &mut Group, rows: &mut Vec<FitRow>, slo
     if let Some(v) = zc {
         g.value("z_cross", v);
     }
-    for (t, sr, sn) in local_slope(&s.t, &s.r, &s.n) {
+    for (t, sr, sn) in local_slope(&s.ts.t, &s.ts.r, &s.ts.n) {
         slopes.push(LocalSlope {
             run_id: s.run_id.clone(),
             t_star: t,

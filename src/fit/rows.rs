@@ -2,7 +2,7 @@
 //! (means with t intervals; Kaplan–Meier medians for event times that may be bounds).
 
 use super::censoring::{Median, Obs, km_median};
-use super::load::{GridKey, Series};
+use super::load::{GridKey, ReplicaData};
 use super::lsq::t95;
 use crate::store::fits::FitRow;
 use rand::{RngExt, SeedableRng};
@@ -80,8 +80,10 @@ pub(super) fn km_summary(q: &str, key: &GridKey, obs: &[Obs], event: &str, seed:
         use statrs::statistics::{Data, OrderStatistics};
         let mut d = Data::new(vals);
         r.ci_low = d.quantile(0.025);
+        // more than 2.5% of the resamples only bound the median: no upper end is known,
+        // the interval is open there (null), not closed at infinity
         r.ci_high = if open as f64 > 0.025 * KM_BOOTSTRAP as f64 {
-            f64::INFINITY
+            f64::NAN
         } else {
             d.quantile(0.975)
         };
@@ -121,12 +123,12 @@ pub(super) fn summarise(q: &str, key: &GridKey, vals: &[f64], total: usize, meth
 }
 
 /// A replica's event time as an observation: seen, or bounded by the t* the replica ended at.
-pub(super) fn obs_of(v: Option<f64>, s: &Series) -> Obs {
+pub(super) fn obs_of(v: Option<f64>, s: &ReplicaData) -> Obs {
     v.map_or(Obs::bound(s.t_final), Obs::observed)
 }
 
 /// The per-replica row of an event time: its value, or the bound and why.
-pub(super) fn event_row(q: &str, s: &Series, v: Option<f64>, method: &str) -> FitRow {
+pub(super) fn event_row(q: &str, s: &ReplicaData, v: Option<f64>, method: &str) -> FitRow {
     let mut r = row(q, &s.key, &s.run_id, v.unwrap_or(s.t_final), method);
     if v.is_none() {
         r.estimate = "lower_bound";

@@ -1,12 +1,13 @@
 //! What the report draws, read from a results directory's Parquet tables only: the runs
 //! table (current replicas), each replica's time series, size distributions, snapshots,
-//! local slopes, moduli and mechanics parts, and the fits. Works on a sweep's per-replica
-//! part folders and on the flat files of `wetfoam run`.
+//! local slopes, moduli and mechanics parts, and the fits, through the reader `fit` uses
+//! too (`store::results`).
 
 use crate::store::dataset::{column_f64, column_str, read_all};
+use crate::store::results::{TimeSeries, current_runs, replica_rows, timeseries};
 use arrow_array::RecordBatch;
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// A grid point: what distinguishes replicas' parameters in a sweep (φ, κ, ε_K, N, mode).
 #[derive(Clone, Debug, PartialEq, PartialOrd)]
@@ -80,20 +81,6 @@ pub struct Replica {
     pub wall_seconds: f64,
 }
 
-#[derive(Clone, Debug, Default)]
-pub struct Series {
-    pub t: Vec<f64>,
-    pub n: Vec<f64>,
-    pub r: Vec<f64>,
-    pub z: Vec<f64>,
-    /// Exchange through films and the continuous phase, mean overlap and chord (NaN in
-    /// tables written before these columns existed).
-    pub film: Vec<f64>,
-    pub continuous: Vec<f64>,
-    pub overlap: Vec<f64>,
-    pub chord: Vec<f64>,
-}
-
 #[derive(Clone, Debug)]
 pub struct Snapshot {
     pub t: f64,
@@ -145,7 +132,7 @@ pub type Modulus = (f64, f64, f64);
 pub struct Data {
     /// Replicas of runs.parquet whose completion record (if the directory has records) exists.
     pub replicas: Vec<Replica>,
-    pub series: BTreeMap<String, Series>,
+    pub series: BTreeMap<String, TimeSeries>,
     /// Per replica and bits of t*: the counts of R/⟨R⟩ on the histograms table's bins,
     /// as (bin_lo, bin_hi, count).
     pub histograms: BTreeMap<String, BTreeMap<u64, Vec<Bin>>>,
@@ -163,71 +150,26 @@ fn col(b: &RecordBatch, name: &str) -> Result<Vec<f64>, String> {
     column_f64(b, name)
 }
 
-/// The rows of `table` for replica `id`: its part file in a sweep, the flat file of a run.
-fn rows(dir: &Path, table: &str, id: &str) -> Result<Option<RecordBatch>, String> {
-    let path: PathBuf = dir.join(table).join(format!("{id}.parquet"));
-    if !path.exists() {
-        return Ok(None);
-    }
-    let b = read_all(&path).map_err(|e| e.to_string())?;
-    let ids = column_str(&b, "run_id")?;
-    if ids.iter().all(|i| i == id) {
-        return Ok(Some(b));
-    }
-    let mask = arrow_array::BooleanArray::from(ids.iter().map(|i| i == id).collect::<Vec<_>>());
-    arrow_select::filter::filter_record_batch(&b, &mask)
-        .map(Some)
-        .map_err(|e| e.to_string())
-}
-
 pub fn load(dir: &Path) -> Result<Data, String> {
-    let runs_path = dir.join("runs.parquet");
-    let runs = read_all(&runs_path).map_err(|e| format!("{e} (is {} a results directory?)", dir.display()))?;
-    let ids = column_str(&runs, "run_id")?;
-    let [phi, kappa, eps, n, rep, t_final, t_end, wall] = [
-        "phi",
-        "kappa",
-        "eps_k",
-        "n",
-        "replica",
-        "t_star_final",
-        "t_end",
-        "wall_seconds",
-    ]
-    .map(|c| col(&runs, c));
-    let (phi, kappa, eps, n, rep, t_final, t_end, wall) = (phi?, kappa?, eps?, n?, rep?, t_final?, t_end?, wall?);
-    let [status, error, end, dynamics] = ["status", "error", "end_reason", "dynamics"].map(|c| column_str(&runs, c));
-    let (status, error, end, dynamics) = (status?, error?, end?, dynamics?);
-    // runs tables of schema 3 have no point_id: the numbers stand for the point
-    let point_ids = column_str(&runs, "point_id").unwrap_or_else(|_| {
-        (0..ids.len())
-            .map(|k| crate::store::tables::legacy_point_id(kappa[k], n[k], eps[k], phi[k]))
-            .collect()
-    });
-    let ds = crate::store::dataset::Dataset::open(dir);
     let mut d = Data::default();
-    for (k, id) in ids.iter().enumerate() {
-        // the one completeness rule (a removed, damaged or foreign record is stale)
-        if !ds.row_is_current(id, &status[k]) {
-            continue;
-        }
+    for run in current_runs(dir)? {
         d.replicas.push(Replica {
-            run_id: id.clone(),
             point: Point {
-                phi: phi[k],
-                kappa: kappa[k],
-                eps_k: eps[k],
-                n: n[k],
-                dynamics: dynamics[k].clone(),
-                id: point_ids[k].clone(),
+                phi: run.phi,
+                kappa: run.kappa,
+                eps_k: run.eps_k,
+                n: run.n,
+                dynamics: run.dynamics,
+                id: run.point_id,
             },
-            replica: rep[k] as usize,
-            status: status[k].clone(),
-            error: error[k].clone(),
-            end_reason: end[k].clone(),
-            t_final: t_final[k],
-            t_end: t_end[k],
-            wall_seconds: wall[k],
+            replica: run.replica,
+            status: run.status,
+            error: run.error,
+            end_reason: run.end_reason,
+            t_final: run.t_final,
+            t_end: run.t_end,
+            wall_seconds: run.wall_seconds,
+            run_id: run.run_id,
         });
     }
     if d.replicas.is_empty() {
@@ -238,24 +180,10 @@ pub fn load(dir: &Path) -> Result<Data, String> {
     }
     for r in d.replicas.iter().filter(|r| r.status == "done") {
         let id = &r.run_id;
-        if let Some(b) = rows(dir, "timeseries", id)? {
-            let t = col(&b, "t_star")?;
-            let optional = |name: &str| col(&b, name).unwrap_or_else(|_| vec![f64::NAN; t.len()]);
-            d.series.insert(
-                id.clone(),
-                Series {
-                    n: col(&b, "n")?,
-                    r: col(&b, "mean_r")?,
-                    z: col(&b, "z")?,
-                    film: optional("film_exchange"),
-                    continuous: optional("continuous_exchange"),
-                    overlap: optional("mean_overlap"),
-                    chord: optional("mean_chord"),
-                    t,
-                },
-            );
+        if let Some(ts) = timeseries(dir, id)? {
+            d.series.insert(id.clone(), ts);
         }
-        if let Some(b) = rows(dir, "histograms", id)? {
+        if let Some(b) = replica_rows(dir, "histograms", id)? {
             let [t, lo, hi, c] = ["t_star", "bin_lo", "bin_hi", "count"].map(|c| col(&b, c));
             let (t, lo, hi, c) = (t?, lo?, hi?, c?);
             let h = d.histograms.entry(id.clone()).or_default();
@@ -263,7 +191,7 @@ pub fn load(dir: &Path) -> Result<Data, String> {
                 h.entry(t[i].to_bits()).or_default().push((lo[i], hi[i], c[i]));
             }
         }
-        if let Some(b) = rows(dir, "snapshots", id)? {
+        if let Some(b) = replica_rows(dir, "snapshots", id)? {
             let [t, lx, ly, x, y, rad] = ["t_star", "lx", "ly", "x", "y", "radius"].map(|c| col(&b, c));
             let (t, lx, ly, x, y, rad) = (t?, lx?, ly?, x?, y?, rad?);
             let rattler: Vec<bool> = b
@@ -291,7 +219,7 @@ pub fn load(dir: &Path) -> Result<Data, String> {
             }
             d.snapshots.insert(id.clone(), snaps);
         }
-        if let Some(b) = rows(dir, "moduli", id)? {
+        if let Some(b) = replica_rows(dir, "moduli", id)? {
             let [t, w, g1, g2] = ["t_star", "omega", "g1", "g2"].map(|c| col(&b, c));
             let (t, w, g1, g2) = (t?, w?, g1?, g2?);
             for i in 0..t.len() {
@@ -301,7 +229,7 @@ pub fn load(dir: &Path) -> Result<Data, String> {
                     .push((w[i], g1[i], g2[i]));
             }
         }
-        if let Some(b) = rows(dir, "mechanics", id)? {
+        if let Some(b) = replica_rows(dir, "mechanics", id)? {
             let [t, tau, gs] = ["t_star", "tau_r", "g_static"].map(|c| col(&b, c));
             let (t, tau, gs) = (t?, tau?, gs?);
             let stable = b

@@ -73,7 +73,7 @@ fn kappas(d: &Data) -> Vec<f64> {
 fn across(
     d: &Data,
     reps: &[&Replica],
-    f: impl Fn(&super::data::Series, usize) -> f64,
+    f: impl Fn(&crate::store::results::TimeSeries, usize) -> f64,
 ) -> Vec<(f64, f64, f64, f64, usize)> {
     let mut at: BTreeMap<u64, Vec<f64>> = BTreeMap::new();
     for r in reps {
@@ -103,7 +103,11 @@ fn across(
 /// time t* > 0 (log-time figures), with the point's colour index.
 type MeanCurve<'a> = (usize, Point, Vec<&'a Replica>, Vec<(f64, f64, f64, f64, usize)>);
 
-fn mean_curves<'a>(d: &'a Data, k: f64, f: impl Fn(&super::data::Series, usize) -> f64 + Copy) -> Vec<MeanCurve<'a>> {
+fn mean_curves<'a>(
+    d: &'a Data,
+    k: f64,
+    f: impl Fn(&crate::store::results::TimeSeries, usize) -> f64 + Copy,
+) -> Vec<MeanCurve<'a>> {
     d.points()
         .into_iter()
         .filter(|(p, _)| p.kappa == k)
@@ -168,7 +172,7 @@ fn window(d: &Data, quantity: &str, reps: &[&Replica]) -> Option<(f64, f64)> {
 /// ⟨R⟩/⟨R⟩(0) (or N) against t* on log axes, one panel per κ, with the fitted exponent
 /// line and (for ⟨R⟩) τ_c marked where the curve reaches 1.5.
 fn growth(d: &Data, which: &str) -> Vec<Outcome> {
-    let (ylabel, quantity, value): (&str, &str, fn(&super::data::Series, usize) -> f64) = match which {
+    let (ylabel, quantity, value): (&str, &str, fn(&crate::store::results::TimeSeries, usize) -> f64) = match which {
         "r" => ("⟨R⟩/⟨R⟩(0)", "alpha", |s, i| s.r[i] / s.r[0]),
         _ => ("bubbles N", "nu", |s, i| s.n[i]),
     };

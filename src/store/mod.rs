@@ -9,6 +9,7 @@ pub mod fits;
 pub mod lock;
 pub mod owned;
 pub mod parquet;
+pub mod results;
 pub mod table;
 pub mod tables;
 
