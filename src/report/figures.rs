@@ -604,6 +604,23 @@ fn divergence(d: &Data) -> Vec<Outcome> {
 fn coordination(d: &Data) -> Vec<Outcome> {
     let mut out = vec![];
     for (ki, k) in kappas(d).into_iter().enumerate() {
+        // the rattler fraction: how a packing loses its film network (in both dynamics
+        // modes, which a dynamics axis labels apart)
+        let mut series = vec![];
+        for (i, p, _, pts) in mean_curves(d, k, |s, i| s.rattlers[i]) {
+            series.extend(curve(p.label_within_kappa(), i, &pts));
+        }
+        out.push(drawn(
+            format!("rattlers-kappa{ki}"),
+            Chart {
+                title: format!("rattler fraction against t*, κ = {k}"),
+                x: Axis::log("t*"),
+                y: Axis::lin("fraction of bubbles that are rattlers"),
+                series,
+                hlines: vec![],
+            },
+            "Replica mean (band: replica range) of the fraction of bubbles with fewer than 3 contacts among non-rattlers. Rattlers exchange no gas through films, so at κ = 0 a fraction that reaches 1 means coarsening has stopped.".into(),
+        ));
         let mut series = vec![];
         for (i, p, _, pts) in mean_curves(d, k, |s, i| s.z[i] - 4.0) {
             series.extend(curve(p.label_within_kappa(), i, &pts));

@@ -107,6 +107,8 @@ pub struct TimeSeries {
     pub r_nr: Vec<f64>,
     /// NaN where no backbone is left (null in the table).
     pub z: Vec<f64>,
+    /// The fraction of bubbles that are rattlers.
+    pub rattlers: Vec<f64>,
     /// Exchange through films and the continuous phase, mean overlap and chord (NaN in
     /// tables written before these columns existed).
     pub film: Vec<f64>,
@@ -127,6 +129,7 @@ pub fn timeseries(dir: &Path, id: &str) -> Result<Option<TimeSeries>, String> {
         r: column_f64(&b, "mean_r")?,
         r_nr: column_f64(&b, "mean_r_nr")?,
         z: column_f64(&b, "z")?,
+        rattlers: optional("rattler_fraction"),
         film: optional("film_exchange"),
         continuous: optional("continuous_exchange"),
         overlap: optional("mean_overlap"),
