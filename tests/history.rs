@@ -147,6 +147,14 @@ fn clean_failed_removes_failed_replicas_so_that_the_next_sweep_reruns_them() {
     assert_eq!(st.status.code(), Some(3));
     let v: serde_json::Value = serde_json::from_slice(&st.stdout).unwrap();
     assert_eq!(v["totals"]["failed"], 4, "{v}");
+    // points are a list in grid order, each with its axis values as numbers
+    let points = v["points"].as_array().unwrap();
+    assert_eq!(points.len(), 4, "{v}");
+    for p in points {
+        let (phi, kappa) = (p["axes"]["phi"].as_f64().unwrap(), p["axes"]["kappa"].as_f64().unwrap());
+        assert_eq!(p["point_id"], format!("kappa={kappa} phi={phi}"), "{p}");
+        assert_eq!(p["failed"], if kappa == 0.2 { 2 } else { 0 }, "{p}");
+    }
     let problems = v["problems"].as_array().unwrap();
     assert!(
         problems

@@ -11,6 +11,7 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 use wetfoam::store::checkpoint;
 use wetfoam::store::dataset::{Dataset, PartState};
+use wetfoam::sweep::manifest::AxisValue;
 use wetfoam::sweep::{expand, manifest};
 
 #[derive(Args, Debug)]
@@ -33,6 +34,16 @@ struct Counts {
     corrupt: usize,
 }
 
+/// One grid point: its id, its axis values as JSON values (numbers stay numbers), and
+/// its counts.
+#[derive(Serialize)]
+struct PointCounts {
+    point_id: String,
+    axes: serde_json::Map<String, serde_json::Value>,
+    #[serde(flatten)]
+    counts: Counts,
+}
+
 #[derive(Serialize)]
 struct Problem {
     run_id: String,
@@ -51,7 +62,8 @@ struct Status {
     manifest_hash: String,
     planned: usize,
     totals: Counts,
-    points: BTreeMap<String, Counts>,
+    /// In grid order.
+    points: Vec<PointCounts>,
     problems: Vec<Problem>,
     /// Replicas with files here that the current manifest does not plan.
     orphans: Vec<String>,
@@ -63,11 +75,33 @@ fn collect(a: &StatusArgs) -> Result<Status> {
         manifest::load(&mpath).with_context(|| format!("{} is not a sweep results directory", a.dir.display()))?;
     let plan = expand::expand(&m)?;
     let ds = Dataset::open(&a.dir);
-    let mut points: BTreeMap<String, Counts> = BTreeMap::new();
+    let mut points: Vec<PointCounts> = vec![];
+    let mut index: BTreeMap<String, usize> = BTreeMap::new();
     let mut problems = vec![];
     let mut totals = Counts::default();
     for r in &plan {
-        let e = points.entry(r.point_label()).or_default();
+        let k = *index.entry(r.point_label()).or_insert_with(|| {
+            let axes = r
+                .point
+                .iter()
+                .map(|(axis, v)| {
+                    let v = match v {
+                        AxisValue::Int(i) => serde_json::json!(i),
+                        AxisValue::Float(x) => serde_json::json!(x),
+                        AxisValue::Str(s) => serde_json::json!(s),
+                        AxisValue::Bool(b) => serde_json::json!(b),
+                    };
+                    (axis.clone(), v)
+                })
+                .collect();
+            points.push(PointCounts {
+                point_id: r.point_label(),
+                axes,
+                counts: Counts::default(),
+            });
+            points.len() - 1
+        });
+        let e = &mut points[k].counts;
         let problem = |state, detail: String, t_star| Problem {
             run_id: r.run_id.clone(),
             point: r.point_label(),
@@ -106,7 +140,7 @@ fn collect(a: &StatusArgs) -> Result<Status> {
             }
         }
     }
-    for c in points.values() {
+    for c in points.iter().map(|p| &p.counts) {
         totals.done += c.done;
         totals.failed += c.failed;
         totals.missing += c.missing;
@@ -147,8 +181,8 @@ pub fn main(a: StatusArgs) -> Result<Exit> {
             c.corrupt
         )
     };
-    for (p, c) in &s.points {
-        row(c, p);
+    for p in &s.points {
+        row(&p.counts, &p.point_id);
     }
     row(&s.totals, "total");
     for p in &s.problems {
