@@ -174,8 +174,15 @@ pub(super) fn boundary_row(family: &GridKey, points: &[(f64, Tally)]) -> FitRow 
             r.value = phi_a;
             (r.ci_low, r.ci_high) = ci;
             let mut notes = vec![format!("{} gas fractions, {total} replicas", points.len())];
+            // an end at the edge of the profiled range is not a bound the data set
+            if open_low {
+                r.ci_low = f64::NAN;
+            }
+            if open_high {
+                r.ci_high = f64::NAN;
+            }
             if open_low || open_high {
-                notes.push("the interval reaches the edge of the profiled range: open there".into());
+                notes.push("the interval reaches the edge of the profiled range: open there (null)".into());
             }
             r.note = notes.join("; ");
         }
@@ -247,6 +254,23 @@ mod tests {
         // the interval holds the whole gap and claims nothing beyond the next grid points
         assert!(ci.0 <= 0.9101 && ci.1 >= 0.9199, "{ci:?}");
         assert!(ci.0 > 0.90 && ci.1 < 0.93, "{ci:?}");
+    }
+
+    /// Two grid points, the lower one split: nothing below it bounds the boundary, so the
+    /// row's low end is open (null), not the edge of the profiled range.
+    #[test]
+    fn an_interval_at_the_edge_of_the_profile_is_open_in_the_row() {
+        let points = [(0.91, t(2, 4)), (0.92, t(0, 4))];
+        let Boundary::Fitted { open_low, .. } = boundary(&points) else {
+            panic!("no fit")
+        };
+        assert!(open_low);
+        let r = boundary_row(&GridKey::none(), &points);
+        assert!(
+            r.ci_low.is_nan() && r.ci_high.is_finite() && r.value.is_finite(),
+            "{r:?}"
+        );
+        assert!(r.note.contains("open there"), "{}", r.note);
     }
 
     #[test]
