@@ -5,7 +5,7 @@ use anyhow::Result;
 use clap::Args;
 use std::io::Write;
 use std::path::PathBuf;
-use wetfoam::sweep::{expand, manifest};
+use wetfoam::sweep::{expand, sets};
 
 #[derive(Args, Debug)]
 #[command(
@@ -32,7 +32,7 @@ pub struct PlanArgs {
 }
 
 pub fn main(a: PlanArgs) -> Result<Exit> {
-    let (m, src) = manifest::load_with_sets(&a.manifest, &a.set)?;
+    let (m, src) = sets::load_with_sets(&a.manifest, &a.set)?;
     let plan = expand::expand(&m)?;
     if a.effective {
         wetfoam::out!("{src}");

@@ -4,7 +4,7 @@ use crate::Exit;
 use anyhow::Result;
 use clap::Args;
 use std::path::PathBuf;
-use wetfoam::sweep::{exec, expand, manifest};
+use wetfoam::sweep::{exec, expand, manifest, sets};
 
 #[derive(Args, Debug)]
 #[command(
@@ -64,7 +64,7 @@ pub struct SweepArgs {
 pub fn main(a: SweepArgs) -> Result<Exit> {
     // first, so that a signal arriving at once is already a checkpointed stop
     let stop = super::stop_flag()?;
-    let (m, src) = manifest::load_with_sets(&a.manifest, &a.set)?;
+    let (m, src) = sets::load_with_sets(&a.manifest, &a.set)?;
     let plan = expand::expand(&m)?;
     let only = wetfoam::sweep::select::select(&plan, &m.axes, &a.where_, &a.run_id).map_err(anyhow::Error::msg)?;
     let out = a.out.unwrap_or_else(|| PathBuf::from("results").join(&m.name));

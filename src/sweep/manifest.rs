@@ -619,41 +619,19 @@ pub fn parse(file: &str, src: &str) -> Result<Manifest, ManifestError> {
     })
 }
 
-/// Read and parse a manifest file, with `--set` overrides (none: the file as it is).
-pub fn load_with_sets(path: &std::path::Path, sets: &[String]) -> Result<(Manifest, String), ManifestError> {
+/// Read a manifest file's text (size-capped): its name as errors show it, and the text.
+pub fn read(path: &std::path::Path) -> Result<(String, String), ManifestError> {
     let file = path.display().to_string();
     let src = crate::store::owned::read_capped(path).map_err(|e| ManifestError {
         file: file.clone(),
         line: 0,
         message: format!("cannot read: {}", e.trim_start_matches(&format!("{file}: "))),
     })?;
-    let effective = super::sets::apply_sets(&file, &src, sets)?;
-    if sets.is_empty() {
-        return Ok((parse(&file, &effective)?, effective));
-    }
-    // lines of the effective text mean nothing to the user: map them back
-    let origins = super::sets::Origins::new(&src, &effective, sets);
-    let mut m = parse(&file, &effective).map_err(|e| origins.relocate(e))?;
-    for (key, line) in m.lines.iter_mut() {
-        match origins.of(*line) {
-            super::sets::Origin::File(l) => *line = l,
-            super::sets::Origin::Set(s) => {
-                *line = 0;
-                m.set_by.insert(key.clone(), s);
-            }
-            super::sets::Origin::Unknown => *line = 0,
-        }
-    }
-    for o in &mut m.overrides {
-        o.line = match origins.of(o.line) {
-            super::sets::Origin::File(l) => l,
-            _ => 0,
-        };
-    }
-    Ok((m, effective))
+    Ok((file, src))
 }
 
-/// Read and parse a manifest file.
+/// Read and parse a manifest file (with `--set` values: `sets::load_with_sets`).
 pub fn load(path: &std::path::Path) -> Result<(Manifest, String), ManifestError> {
-    load_with_sets(path, &[])
+    let (file, src) = read(path)?;
+    Ok((parse(&file, &src)?, src))
 }

@@ -4,7 +4,7 @@
 //! nothing to the user: an error in a value they set names the `--set`, an error elsewhere
 //! the line of their file.
 
-use super::manifest::ManifestError;
+use super::manifest::{Manifest, ManifestError, parse, read};
 use std::collections::BTreeMap;
 use toml::Value;
 
@@ -165,6 +165,35 @@ impl Origins {
         }
         e
     }
+}
+
+/// Read and parse a manifest file, with `--set` overrides (none: the file as it is).
+pub fn load_with_sets(path: &std::path::Path, sets: &[String]) -> Result<(Manifest, String), ManifestError> {
+    let (file, src) = read(path)?;
+    let effective = apply_sets(&file, &src, sets)?;
+    if sets.is_empty() {
+        return Ok((parse(&file, &effective)?, effective));
+    }
+    // lines of the effective text mean nothing to the user: map them back
+    let origins = Origins::new(&src, &effective, sets);
+    let mut m = parse(&file, &effective).map_err(|e| origins.relocate(e))?;
+    for (key, line) in m.lines.iter_mut() {
+        match origins.of(*line) {
+            Origin::File(l) => *line = l,
+            Origin::Set(s) => {
+                *line = 0;
+                m.set_by.insert(key.clone(), s);
+            }
+            Origin::Unknown => *line = 0,
+        }
+    }
+    for o in &mut m.overrides {
+        o.line = match origins.of(o.line) {
+            Origin::File(l) => l,
+            _ => 0,
+        };
+    }
+    Ok((m, effective))
 }
 
 #[cfg(test)]
