@@ -11,7 +11,6 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 use wetfoam::store::checkpoint;
 use wetfoam::store::dataset::{Dataset, PartState};
-use wetfoam::sweep::manifest::AxisValue;
 use wetfoam::sweep::{expand, manifest};
 
 #[derive(Args, Debug)]
@@ -84,15 +83,8 @@ fn collect(a: &StatusArgs) -> Result<Status> {
             let axes = r
                 .point
                 .iter()
-                .map(|(axis, v)| {
-                    let v = match v {
-                        AxisValue::Int(i) => serde_json::json!(i),
-                        AxisValue::Float(x) => serde_json::json!(x),
-                        AxisValue::Str(s) => serde_json::json!(s),
-                        AxisValue::Bool(b) => serde_json::json!(b),
-                    };
-                    (axis.clone(), v)
-                })
+                // the axis value's own TOML form, which serialises as its JSON value
+                .map(|(axis, v)| (axis.clone(), serde_json::to_value(v.to_toml()).unwrap_or_default()))
                 .collect();
             points.push(PointCounts {
                 point_id: r.point_label(),
