@@ -56,8 +56,75 @@ fn figures(html: &str) -> BTreeMap<String, Fig> {
     out
 }
 
+/// Elements `tag` in the data part of an SVG (before the legend group).
 fn count(svg: &str, tag: &str) -> usize {
-    svg.matches(&format!("<{tag} ")).count() + svg.matches(&format!("<{tag}\n")).count()
+    let data = data_part(svg);
+    data.matches(&format!("<{tag} ")).count() + data.matches(&format!("<{tag}\n")).count()
+}
+
+/// What a chart draws before its legend: the grid, the axes and the data.
+fn data_part(svg: &str) -> &str {
+    svg.split("<g class=\"legend\">").next().unwrap()
+}
+
+/// The numeric attribute `name` of the element that starts `el`.
+fn attr(el: &str, name: &str) -> Option<f64> {
+    let el = &el[..el.find('>').unwrap_or(el.len())];
+    let key = format!(" {name}=\"");
+    let a = el.find(&key)? + key.len();
+    el[a..a + el[a..].find('"')?].parse().ok()
+}
+
+/// The legend box of a chart (x0, y0, x1, y1), from the first rect of its group.
+fn legend_box(svg: &str) -> Option<(f64, f64, f64, f64)> {
+    let g = svg.split("<g class=\"legend\">").nth(1)?;
+    let r = &g[g.find("<rect")?..];
+    let (x, y) = (attr(r, "x")?, attr(r, "y")?);
+    Some((x, y, x + attr(r, "width")?, y + attr(r, "height")?))
+}
+
+/// Every marker (centre and radius) and every vertex of a line or polygon that a chart
+/// draws before its legend.
+fn marks(svg: &str) -> Vec<(f64, f64, f64)> {
+    let data = data_part(svg);
+    let mut out = vec![];
+    for c in data.split("<circle").skip(1) {
+        out.push((attr(c, "cx").unwrap(), attr(c, "cy").unwrap(), attr(c, "r").unwrap()));
+    }
+    for tag in ["<polyline", "<polygon"] {
+        for p in data.split(tag).skip(1) {
+            let a = p.find("points=\"").unwrap() + 8;
+            for xy in p[a..a + p[a..].find('"').unwrap()].split_whitespace() {
+                let (x, y) = xy.split_once(',').unwrap();
+                out.push((x.parse().unwrap(), y.parse().unwrap(), 0.0));
+            }
+        }
+    }
+    out
+}
+
+/// The conventions every chart keeps: no text under 12 px, and a legend box that covers
+/// no marker and no vertex of the data. Returns how many figures have a legend.
+fn assert_readable(figs: &BTreeMap<String, Fig>) -> usize {
+    let mut legends = 0;
+    for (id, f) in figs {
+        for t in f.svg.split("<text").skip(1) {
+            let px = attr(t, "font-size").unwrap_or_else(|| panic!("{id}: a text without a font size"));
+            assert!(px >= 12.0, "{id}: text of {px} px");
+        }
+        if let Some((x0, y0, x1, y1)) = legend_box(&f.svg) {
+            legends += 1;
+            let m = marks(&f.svg);
+            assert!(!m.is_empty(), "{id}: no data found before the legend");
+            for (x, y, r) in m {
+                assert!(
+                    x + r < x0 || x - r > x1 || y + r < y0 || y - r > y1,
+                    "{id}: the legend [{x0}, {x1}] × [{y0}, {y1}] covers a mark at ({x}, {y}) r {r}"
+                );
+            }
+        }
+    }
+    legends
 }
 
 /// Vertex counts of every polyline in an SVG.
@@ -113,6 +180,8 @@ fn every_figure_draws_its_data_and_the_fitted_lines_are_the_stored_fits() {
         assert!(!html.contains(fetch), "the page must need no network: {fetch}");
     }
     let figs = figures(&html);
+    let legends = assert_readable(&figs);
+    assert!(legends >= 8, "{legends} figures with a legend");
     for id in [
         "growth-kappa0",
         "growth-kappa1",
@@ -208,6 +277,33 @@ fn every_figure_draws_its_data_and_the_fitted_lines_are_the_stored_fits() {
     assert!(
         sizes.contains(&bubbles),
         "{bubbles} bubbles drawn; first snapshots hold {sizes:?}"
+    );
+    // a disk across the periodic boundary is drawn again where it enters (one image per
+    // edge crossed, three at a corner), clipped to the box
+    let images: Vec<usize> = ids
+        .iter()
+        .map(|id| {
+            let s = read_all(&out.join(format!("snapshots/{id}.parquet"))).unwrap();
+            let [t, lx, ly, x, y, r] = ["t_star", "lx", "ly", "x", "y", "radius"].map(|c| column_f64(&s, c).unwrap());
+            (0..t.len())
+                .filter(|&i| t[i] == t[0])
+                .map(|i| {
+                    let (px, py) = (x[i].rem_euclid(lx[i]), y[i].rem_euclid(ly[i]));
+                    let ex = usize::from(px - r[i] < 0.0 || px + r[i] > lx[i]);
+                    let ey = usize::from(py - r[i] < 0.0 || py + r[i] > ly[i]);
+                    (1 + ex) * (1 + ey) - 1
+                })
+                .sum()
+        })
+        .collect();
+    let drawn_images = snap.svg.matches("<use ").count();
+    assert!(
+        drawn_images > 0 && images.contains(&drawn_images),
+        "{drawn_images} images drawn; the tables give {images:?}"
+    );
+    assert!(
+        snap.svg.contains("clip-path=\"url(#snapshot-0-0-box)\""),
+        "the disks are clipped to the box"
     );
     // the histograms table bins the distributions table's values, and the figure draws it
     let id = &ids[0];
@@ -363,6 +459,7 @@ omega = { from = 1e-3, to = 10.0, n = 9 }
     }
     let html = std::fs::read_to_string(out.join("report/index.html")).unwrap();
     let figs = figures(&html);
+    assert!(assert_readable(&figs) >= 2, "the moduli and τ_r figures have legends");
     let g = &figs["moduli-0"];
     let lines = series(g, "Line");
     assert_eq!(lines.len(), 2, "one G' curve per age");

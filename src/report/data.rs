@@ -79,6 +79,8 @@ pub struct Replica {
     pub t_final: f64,
     pub t_end: f64,
     pub wall_seconds: f64,
+    /// R̄, the unit of length.
+    pub mean_radius: f64,
 }
 
 #[derive(Clone, Debug)]
@@ -169,6 +171,7 @@ pub fn load(dir: &Path) -> Result<Data, String> {
             t_final: run.t_final,
             t_end: run.t_end,
             wall_seconds: run.wall_seconds,
+            mean_radius: run.mean_radius,
             run_id: run.run_id,
         });
     }

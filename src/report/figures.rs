@@ -564,7 +564,7 @@ fn divergence(d: &Data) -> Vec<Outcome> {
             ));
             series.push(Series::new(
                 Kind::LowerBounds,
-                None,
+                (!bounds.is_empty()).then(|| format!("{name} (lower bound)")),
                 color(i),
                 bounds.iter().map(|f| (f.phi - pc.value, f.value)).collect(),
             ));
@@ -575,7 +575,7 @@ fn divergence(d: &Data) -> Vec<Outcome> {
             series.push(Series::new(
                 Kind::Fit,
                 Some(format!("fit: φ_c = {:.4}, β = {:.2}", pc.value, beta.value)),
-                plotters::style::BLACK,
+                color(0),
                 vec![
                     (lo, amp.value * lo.powf(-beta.value)),
                     (hi, amp.value * hi.powf(-beta.value)),
@@ -877,7 +877,7 @@ fn relaxation(d: &Data) -> Vec<Outcome> {
 fn pictures(d: &Data) -> Vec<Outcome> {
     let mut out = vec![];
     for (pi, (p, reps)) in d.points().into_iter().enumerate().take(8) {
-        let Some(snaps) = reps.iter().find_map(|r| d.snapshots.get(&r.run_id)) else {
+        let Some((rep, snaps)) = reps.iter().find_map(|r| d.snapshots.get(&r.run_id).map(|s| (r, s))) else {
             continue;
         };
         let (Some(first), Some(last)) = (snaps.first(), snaps.last()) else {
@@ -889,8 +889,14 @@ fn pictures(d: &Data) -> Vec<Outcome> {
         }
         for (fi, s) in frames.into_iter().enumerate() {
             let mean = s.r.iter().sum::<f64>() / s.r.len().max(1) as f64;
-            let circles: Vec<_> = (0..s.r.len())
-                .map(|i| (s.x[i], s.y[i], s.r[i], (s.r[i] / mean - 0.3) / 1.7, s.rattler[i]))
+            let disks: Vec<_> = (0..s.r.len())
+                .map(|i| plot::Disk {
+                    x: s.x[i],
+                    y: s.y[i],
+                    r: s.r[i],
+                    value: s.r[i] / mean,
+                    hollow: s.rattler[i],
+                })
                 .collect();
             let rattlers = s.rattler.iter().filter(|r| **r).count();
             let title = format!(
@@ -899,15 +905,25 @@ fn pictures(d: &Data) -> Vec<Outcome> {
                 plot::short(s.t),
                 s.r.len()
             );
-            match plot::bubbles(&title, (s.lx, s.ly), &circles, 300) {
+            let id = format!("snapshot-{pi}-{fi}");
+            match plot::bubbles(
+                &id,
+                &title,
+                (s.lx, s.ly),
+                &disks,
+                (0.3, 2.0, "R/⟨R⟩"),
+                (rep.mean_radius, "R̄"),
+                360,
+            ) {
                 Ok(svg) => out.push(Outcome::Drawn(Figure {
-                    id: format!("snapshot-{pi}-{fi}"),
+                    id,
                     title: title.clone(),
-                    caption:
-                        "Bubbles in the periodic box, coloured by R/⟨R⟩ (blue small, red large); rattlers drawn hollow."
-                            .into(),
+                    caption: "Bubbles in the periodic box (bubbles that cross its edge drawn where they \
+                              enter again), coloured by R/⟨R⟩; rattlers drawn hollow. The bar below is a \
+                              length in R̄, the mean initial radius."
+                        .into(),
                     svg,
-                    data: json!({ "bubbles": s.r.len(), "rattlers": s.rattler.iter().filter(|r| **r).count() }),
+                    data: json!({ "bubbles": s.r.len(), "rattlers": rattlers }),
                 })),
                 Err(why) => out.push(Outcome::Omitted { title, why }),
             }

@@ -18,6 +18,8 @@ pub struct RunRow {
     pub kappa: f64,
     pub n: f64,
     pub eps_k: f64,
+    /// R̄, the unit of length (NaN in a table without the column).
+    pub mean_radius: f64,
     pub dynamics: String,
     pub status: String,
     pub error: String,
@@ -57,6 +59,7 @@ pub fn current_runs(dir: &Path) -> Result<Vec<RunRow>, String> {
             .map(|k| super::tables::legacy_point_id(kappa[k], n[k], eps[k], phi[k]))
             .collect()
     });
+    let mean_radius = num("mean_radius").unwrap_or_else(|_| vec![f64::NAN; ids.len()]);
     let ds = Dataset::open(dir);
     Ok((0..ids.len())
         .filter(|&k| ds.row_is_current(&ids[k], &status[k]))
@@ -68,6 +71,7 @@ pub fn current_runs(dir: &Path) -> Result<Vec<RunRow>, String> {
             kappa: kappa[k],
             n: n[k],
             eps_k: eps[k],
+            mean_radius: mean_radius[k],
             dynamics: dynamics[k].clone(),
             status: status[k].clone(),
             error: error[k].clone(),
