@@ -175,6 +175,58 @@ fn replicas_that_end_before_tau_c_are_bounds_and_empty_references_are_refused() 
             assert_eq!(by[k], "t_end");
         }
     }
+    // the bound is flagged beside the value, so a pivot or a mean can leave it out
+    let bound = fits.column_by_name("is_bound").unwrap();
+    let bound = bound.as_any().downcast_ref::<arrow_array::BooleanArray>().unwrap();
+    for k in 0..q.len() {
+        assert_eq!(bound.value(k), est[k] == "lower_bound", "row {k} ({})", q[k]);
+    }
+    // fractions keep their intervals inside [0, 1]
+    let [lo, hi] = ["ci_low", "ci_high"].map(|c| wetfoam::store::dataset::column_f64(&fits, c).unwrap());
+    let fractions: Vec<usize> = (0..q.len())
+        .filter(|&k| (q[k] == "jamming" || q[k].ends_with("fraction")) && !(lo[k].is_nan() && hi[k].is_nan()))
+        .collect();
+    assert!(
+        fractions.iter().any(|&k| q[k] == "jamming"),
+        "the jamming fraction has an interval"
+    );
+    for k in fractions {
+        assert!(
+            lo[k] >= 0.0 && hi[k] <= 1.0 && lo[k] <= value[k] && value[k] <= hi[k],
+            "{}: [{}, {}]",
+            q[k],
+            lo[k],
+            hi[k]
+        );
+    }
+    // the wide table: one row for the one grid point, each quantity as the long table has it
+    let wide = wetfoam::store::dataset::read_all(&out.join("fits_wide.parquet")).unwrap();
+    assert_eq!(wide.num_rows(), 1);
+    let note = col("note");
+    let point = (0..q.len()).filter(|&k| id[k].is_empty() && !col("point_id")[k].is_empty());
+    let mut compared = 0;
+    for k in point {
+        if let Ok(w) = wetfoam::store::dataset::column_f64(&wide, &q[k]) {
+            assert!(
+                w[0] == value[k] || (w[0].is_nan() && value[k].is_nan()),
+                "{}: {} against {}",
+                q[k],
+                w[0],
+                value[k]
+            );
+            let b = wide.column_by_name(&format!("{}_is_bound", q[k])).unwrap();
+            let b = b.as_any().downcast_ref::<arrow_array::BooleanArray>().unwrap();
+            assert_eq!(b.value(0), est[k] == "lower_bound", "{}", q[k]);
+            compared += 1;
+        }
+        if q[k] == "jamming" {
+            assert_eq!(
+                wetfoam::store::dataset::column_str(&wide, "jamming_class").unwrap()[0],
+                note[k]
+            );
+        }
+    }
+    assert!(compared >= 8, "{compared} quantities compared");
     // a reference without quantities checks nothing: refused
     let empty = d.join("empty.toml");
     std::fs::write(&empty, "description = \"nothing\"\nquantity = []\n").unwrap();

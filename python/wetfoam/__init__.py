@@ -164,7 +164,8 @@ class Results:
         if not f.is_file():
             raise FileNotFoundError(f"{f}: run `wetfoam fit {self.path}` first")
         t = pq.read_table(f)
-        t = t.append_column("is_bound", pc.equal(t["estimate"], "lower_bound"))
+        if "is_bound" not in t.column_names:  # fits written before the column existed
+            t = t.append_column("is_bound", pc.equal(t["estimate"], "lower_bound"))
         if not wide:
             return self._out(t)
         # per grid point (run_id null), estimates only
@@ -186,7 +187,7 @@ class Results:
         # (with backend="pandas", every returned DataFrame also carries its units in
         # `df.attrs["units"]`, since pandas drops the Parquet field metadata)
         """{column: (unit, description)} of a table, from its Parquet field metadata."""
-        if table in ("runs", "fits", "local_slopes"):
+        if table in ("runs", "fits", "fits_wide", "local_slopes"):
             f = self.path / f"{table}.parquet"
         else:
             parts = sorted((self.path / table).glob("*.parquet"))

@@ -136,12 +136,14 @@ pub fn main(a: FitArgs) -> Result<Exit> {
         ),
     ];
     store::write_table(&fits::fits(&rows), &a.dir.join("fits.parquet"), &md)?;
+    store::write_table(&fits::fits_wide(&rows), &a.dir.join("fits_wide.parquet"), &md)?;
     store::write_table(&fits::local_slopes(&slopes), &a.dir.join("local_slopes.parquet"), &md)?;
     if !a.quiet {
         print_rows(&rows);
         wetfoam::outln!(
-            "wrote {} and {}",
+            "wrote {}, {} and {}",
             a.dir.join("fits.parquet").display(),
+            a.dir.join("fits_wide.parquet").display(),
             a.dir.join("local_slopes.parquet").display()
         );
     }

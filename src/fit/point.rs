@@ -71,13 +71,13 @@ pub(super) fn summarise_point(
             rows.push(km_summary(q, key, &g.events_of(q), event, seed));
             continue;
         }
-        rows.push(summarise(
-            q,
-            key,
-            &g.values_of(q),
-            g.total,
-            "mean over replicas, 95% t interval",
-        ));
+        let mut r = summarise(q, key, &g.values_of(q), g.total, "mean over replicas, 95% t interval");
+        if q == "z_below_fraction" {
+            // a fraction of time: the t interval is cut to the values a fraction can take
+            (r.ci_low, r.ci_high) = (r.ci_low.max(0.0), r.ci_high.min(1.0));
+            r.method = "mean over replicas, 95% t interval cut to [0, 1]".into();
+        }
+        rows.push(r);
     }
     let crossed = g.values_of("crossed");
     let frac = g.values_of("z_below_fraction");
@@ -94,8 +94,10 @@ pub(super) fn summarise_point(
         key,
         "",
         crossed.iter().sum::<f64>() / crossed.len() as f64,
-        "fraction of replicas with z < 4 at some t*",
+        "fraction of replicas with z < 4 at some t*; Clopper-Pearson 95% interval; the class in note",
     );
+    let k = crossed.iter().filter(|&&c| c == 1.0).count();
+    (r.ci_low, r.ci_high) = super::arrest::clopper_pearson(k, crossed.len());
     r.n_replicas = g.total as u64;
     r.note = class.into();
     rows.push(r);

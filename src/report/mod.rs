@@ -143,6 +143,18 @@ fn fits_rows(d: &data::Data) -> Vec<[String; 6]> {
             };
             let ci = crate::store::fits::interval_text(f.ci_low, f.ci_high, plot::short);
             let at = |x: f64| if x.is_finite() { x.to_string() } else { "–".into() };
+            if f.quantity == "jamming" {
+                // the class is the result; the fraction behind it goes with the interval
+                let why = format!("{v} of the replicas had z < 4 at some t*, interval {ci}");
+                return [
+                    f.quantity.clone(),
+                    at(f.phi),
+                    at(f.kappa),
+                    f.note.clone(),
+                    "–".into(),
+                    why,
+                ];
+            }
             [f.quantity.clone(), at(f.phi), at(f.kappa), v, ci, f.note.clone()]
         })
         .collect()

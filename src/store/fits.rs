@@ -112,6 +112,12 @@ pub fn fits(rows: &[FitRow]) -> Table {
     .f64_or_null("n", "", "initial bubble count (null when not a grouping key)", rows.iter().map(|r| r.n))
     .f64_or_null("eps_k", "", "ε_K (null when not a grouping key)", rows.iter().map(|r| r.eps_k))
     .f64_or_null("value", "quantity's", "the estimate (null when the fit failed; note says why)", rows.iter().map(|r| r.value))
+    .bool(
+        "is_bound",
+        "",
+        "value is a lower bound, not an estimate (estimate = lower_bound): keep it out of means and pivots",
+        rows.iter().map(|r| r.estimate == "lower_bound"),
+    )
     .f64_or_null("stderr", "quantity's", "standard error (null when none)", rows.iter().map(|r| r.stderr))
     .f64_or_null("ci_low", "quantity's", "95% interval, low end (null when none, or open: the data set no bound on that side; note says why)", rows.iter().map(|r| r.ci_low))
     .f64_or_null("ci_high", "quantity's", "95% interval, high end (null when none, or open: the data set no bound on that side; note says why)", rows.iter().map(|r| r.ci_high))
@@ -151,4 +157,118 @@ pub fn fits(rows: &[FitRow]) -> Table {
         "phi_c and beta: the 95% interval's high end, raised to the largest leave-one-phi-out estimate (null otherwise, and where the interval is open)",
         rows.iter().map(|r| r.ci_high_loo),
     )
+}
+
+/// The row of quantity `q` among a point's rows.
+fn find<'a>(rs: &[&'a FitRow], q: &str) -> Option<&'a FitRow> {
+    rs.iter().find(|r| r.quantity == q).copied()
+}
+
+/// A per-point quantity of the wide table and its four columns.
+struct WideQuantity {
+    quantity: &'static str,
+    value: &'static str,
+    ci_low: &'static str,
+    ci_high: &'static str,
+    is_bound: &'static str,
+    unit: &'static str,
+    doc: &'static str,
+}
+
+macro_rules! wide_quantities {
+    ($($q:literal, $unit:literal, $doc:literal;)*) => {
+        &[$(WideQuantity {
+            quantity: $q,
+            value: $q,
+            ci_low: concat!($q, "_ci_low"),
+            ci_high: concat!($q, "_ci_high"),
+            is_bound: concat!($q, "_is_bound"),
+            unit: $unit,
+            doc: $doc,
+        }),*]
+    };
+}
+
+/// The per-point quantities of fits_wide, in column order.
+const WIDE: &[WideQuantity] = wide_quantities![
+    "tau_c", "t*", "coarsening time: first t* with <R> >= 1.5 <R>(0) (replica median, or a lower bound)";
+    "tau_c_nr", "t*", "tau_c from <R> over non-rattlers";
+    "tau_c_n", "t*", "tau_c from N";
+    "alpha", "", "growth exponent of <R> (null where tau_c was not reached or no scaling window)";
+    "nu", "", "decay exponent of N";
+    "z_cross", "t*", "first t* with z < 4 (median, or a lower bound)";
+    "z_below_fraction", "", "fraction of t* with z < 4";
+    "jamming", "", "fraction of replicas with z < 4 at some t*";
+    "arrest_fraction", "", "fraction of replicas that arrested (quasistatic)";
+];
+
+/// fits.parquet's per-point rows turned wide: one row per grid point, a value, interval
+/// and bound flag per quantity (null where the point has no such row), and the jamming
+/// class as text. Rows are in the order of their first appearance in `rows`.
+pub fn fits_wide(rows: &[FitRow]) -> Table {
+    let mut points: Vec<(&str, Vec<&FitRow>)> = vec![];
+    for r in rows
+        .iter()
+        .filter(|r| r.run_id.is_empty() && !r.point_id.is_empty() && r.phi.is_finite())
+    {
+        match points.iter_mut().find(|(p, _)| *p == r.point_id) {
+            Some((_, v)) => v.push(r),
+            None => points.push((r.point_id.as_str(), vec![r])),
+        }
+    }
+    let key = |f: fn(&FitRow) -> f64| points.iter().map(move |(_, rs)| f(rs[0])).collect::<Vec<_>>();
+    let mut t = Table::new(
+        "fits_wide",
+        "The per-point rows of fits.parquet, one row per grid point: value, 95% interval and bound flag of each quantity (null where not fitted).",
+    )
+    .str("point_id", "", "the grid point (runs.point_id)", points.iter().map(|(p, _)| *p))
+    .f64_or_null("phi", "", "target gas fraction", key(|r| r.phi))
+    .f64_or_null("kappa", "", "κ", key(|r| r.kappa))
+    .f64_or_null("n", "", "initial bubble count (null when not a grouping key)", key(|r| r.n))
+    .f64_or_null("eps_k", "", "ε_K (null when not a grouping key)", key(|r| r.eps_k))
+    .count(
+        "n_replicas",
+        "",
+        "replicas of the point (the largest count behind any of its quantities)",
+        points.iter().map(|(_, rs)| rs.iter().map(|r| r.n_replicas).max().unwrap_or(0)),
+    )
+    .str_or_null(
+        "jamming_class",
+        "",
+        "stays_jammed | unjams | fluctuates (null when not classified)",
+        points
+            .iter()
+            .map(|(_, rs)| find(rs, "jamming").map_or("", |r| r.note.as_str())),
+    );
+    for w in WIDE {
+        let get = |f: fn(&FitRow) -> f64| {
+            points
+                .iter()
+                .map(|(_, rs)| find(rs, w.quantity).map_or(f64::NAN, f))
+                .collect::<Vec<_>>()
+        };
+        t = t
+            .f64_or_null(w.value, w.unit, w.doc, get(|r| r.value))
+            .f64_or_null(
+                w.ci_low,
+                w.unit,
+                "95% interval, low end (null when none or open)",
+                get(|r| r.ci_low),
+            )
+            .f64_or_null(
+                w.ci_high,
+                w.unit,
+                "95% interval, high end (null when none or open)",
+                get(|r| r.ci_high),
+            )
+            .opt_bool(
+                w.is_bound,
+                "",
+                "the value is a lower bound (null where the point has no such row)",
+                points
+                    .iter()
+                    .map(|(_, rs)| find(rs, w.quantity).map(|r| r.estimate == "lower_bound")),
+            );
+    }
+    t
 }

@@ -114,6 +114,18 @@ impl Table {
         self.push(name, unit, doc, false, Arc::new(a))
     }
 
+    /// A boolean column with nulls.
+    pub fn opt_bool(
+        self,
+        name: &'static str,
+        unit: &'static str,
+        doc: &'static str,
+        v: impl IntoIterator<Item = Option<bool>>,
+    ) -> Self {
+        let a: BooleanArray = v.into_iter().collect();
+        self.push(name, unit, doc, true, Arc::new(a))
+    }
+
     pub fn str<S: AsRef<str>>(
         self,
         name: &'static str,

@@ -829,6 +829,7 @@ pub fn schema_pages() -> Vec<(&'static str, String)> {
         snapshots("", &empty),
         runs(&[]),
         super::fits::fits(&[]),
+        super::fits::fits_wide(&[]),
         super::fits::local_slopes(&[]),
         moduli("", &[]),
         mechanics("", "", &[]),
