@@ -466,6 +466,43 @@ omega = { from = 1e-3, to = 10.0, n = 9 }
     assert!(lines.iter().all(|s| points(s).len() == 9), "one point per ω");
     let dots: usize = series(g, "Points").iter().map(|s| points(s).len()).sum();
     assert_eq!(count(&g.svg, "circle"), dots, "G'' dots in the SVG");
+    // G' = G'' is marked where the curves cross: one cross per sign change of G' − G'',
+    // where both curves, interpolated in ln ω and ln G, meet the cross
+    let interp = |c: &[(f64, f64)], w: f64| -> Option<f64> {
+        c.windows(2).find(|p| p[0].0 <= w && w <= p[1].0).map(|p| {
+            let s = (w.ln() - p[0].0.ln()) / (p[1].0.ln() - p[0].0.ln());
+            (p[0].1.ln() + s * (p[1].1.ln() - p[0].1.ln())).exp()
+        })
+    };
+    type Curve = Vec<(f64, f64)>;
+    let pairs: Vec<(Curve, Curve)> = lines
+        .iter()
+        .zip(series(g, "Points"))
+        .map(|(a, b)| (points(a), points(b)))
+        .collect();
+    let changes: usize = pairs
+        .iter()
+        .map(|(a, b)| {
+            let d: Vec<f64> = a.iter().zip(b).map(|(x, y)| x.1 - y.1).collect();
+            d.windows(2).filter(|w| w[0] * w[1] < 0.0).count()
+        })
+        .sum();
+    let crosses: Vec<(f64, f64)> = series(g, "Crosses").iter().flat_map(|s| points(s)).collect();
+    assert_eq!(crosses.len(), changes, "one cross per crossing of G' and G''");
+    for &(w, gx) in &crosses {
+        assert!(
+            pairs.iter().any(|(a, b)| {
+                let (ga, gb) = (interp(a, w), interp(b, w));
+                ga.zip(gb)
+                    .is_some_and(|(ga, gb)| ((ga - gx) / gx).abs() < 1e-9 && ((gb - gx) / gx).abs() < 1e-9)
+            }),
+            "the cross at ω = {w} is not where G' = G''"
+        );
+    }
+    assert!(
+        !crosses.is_empty(),
+        "this sweep's moduli cross (a solid at low ω, viscous at high ω)"
+    );
     // τ_r against age: the replica mean of the mechanics table at each age
     let tau = &figs["tau-r"];
     let drawn = points(series(tau, "Line")[0]);
@@ -476,7 +513,7 @@ omega = { from = 1e-3, to = 10.0, n = 9 }
         let stable = b.column_by_name("stable").unwrap();
         let stable = stable.as_any().downcast_ref::<arrow_array::BooleanArray>().unwrap();
         for i in 0..t.len() {
-            if tr[i].is_finite() && stable.value(i) && t[i] > 0.0 {
+            if tr[i].is_finite() && stable.value(i) {
                 by_age.entry(t[i].to_bits()).or_default().push(tr[i]);
             }
         }
@@ -485,6 +522,22 @@ omega = { from = 1e-3, to = 10.0, n = 9 }
         .into_iter()
         .map(|(t, v)| (f64::from_bits(t), v.iter().sum::<f64>() / v.len() as f64))
         .collect();
-    let drawn_positive: Vec<(f64, f64)> = drawn.into_iter().filter(|p| p.0 > 0.0).collect();
-    assert_eq!(drawn_positive, expect);
+    assert_eq!(drawn, expect);
+    // age 0 is among them, and the SVG draws every age (a symmetric log axis keeps 0)
+    assert!(expect.iter().any(|p| p.0 == 0.0), "the sweep has age 0: {expect:?}");
+    let curves: Vec<usize> = data_part(&tau.svg)
+        .split("<polyline")
+        .skip(1)
+        .filter(|p| p[..p.find("/>").unwrap()].contains("stroke=\"#1F77B4\""))
+        .map(|p| {
+            let a = p.find("points=\"").unwrap() + 8;
+            p[a..a + p[a..].find('"').unwrap()].split_whitespace().count()
+        })
+        .collect();
+    assert_eq!(
+        curves,
+        [expect.len()],
+        "the τ_r curve (the first colour) draws every age"
+    );
+    assert!(tau.data["x_symlog"].is_number());
 }

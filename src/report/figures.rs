@@ -57,7 +57,7 @@ fn chart_data(c: &Chart) -> serde_json::Value {
             })
         })
         .collect();
-    json!({ "x_log": c.x.log, "y_log": c.y.log, "series": series })
+    json!({ "x_log": c.x.log, "y_log": c.y.log, "x_symlog": c.x.symlog, "series": series })
 }
 
 /// The κ values of the sweep, in order.
@@ -751,7 +751,7 @@ fn moduli(d: &Data) -> Vec<Outcome> {
         if at.is_empty() {
             continue;
         }
-        let mut series = vec![];
+        let (mut series, mut crossings) = (vec![], vec![]);
         for (i, (t, by_w)) in at.into_iter().enumerate() {
             let mean = |f: fn(&(f64, f64)) -> f64| -> Vec<(f64, f64)> {
                 by_w.iter()
@@ -759,18 +759,24 @@ fn moduli(d: &Data) -> Vec<Outcome> {
                     .collect()
             };
             let age = plot::short(f64::from_bits(t));
-            series.push(Series::new(
-                Kind::Line,
-                Some(format!("G' at t* = {age}")),
-                color(i),
-                mean(|g| g.0),
-            ));
+            let (g1, g2) = (mean(|g| g.0), mean(|g| g.1));
+            crossings.extend(crossing(&g1, &g2));
+            series.push(Series::new(Kind::Line, Some(format!("G' at t* = {age}")), color(i), g1));
             series.push(Series::new(
                 Kind::Points,
                 Some(format!("G'' at t* = {age}")),
                 color(i),
-                mean(|g| g.1),
+                g2,
             ));
+        }
+        let at_cross = if crossings.is_empty() {
+            " G' and G'' do not cross in the ω range.".to_string()
+        } else {
+            let w: Vec<String> = crossings.iter().map(|c| plot::short(c.0)).collect();
+            format!(" Crosses: G' = G'' (at ω = {}).", w.join(", "))
+        };
+        if !crossings.is_empty() {
+            series.push(Series::new(Kind::Crosses, Some("G' = G''".into()), color(0), crossings));
         }
         out.push(drawn(
             format!("moduli-{pi}"),
@@ -781,11 +787,36 @@ fn moduli(d: &Data) -> Vec<Outcome> {
                 series,
                 hlines: vec![],
             },
-            "Storage (lines) and loss (dots) moduli of the frozen states, mean over replicas, one colour per age."
-                .into(),
+            format!(
+                "Storage (lines) and loss (dots) moduli of the frozen states, mean over replicas, one colour per age.{at_cross}"
+            ),
         ));
     }
     out
+}
+
+/// Where two curves on the same ω grid cross: ω and the modulus there, interpolated
+/// linearly in ln ω and ln G between the two grid points where G' − G'' changes sign.
+pub fn crossing(g1: &[(f64, f64)], g2: &[(f64, f64)]) -> Vec<(f64, f64)> {
+    let d: Vec<(f64, f64, f64)> = g1
+        .iter()
+        .zip(g2)
+        .filter(|(a, b)| a.0 == b.0 && a.0 > 0.0 && a.1 > 0.0 && b.1 > 0.0)
+        .map(|(a, b)| (a.0.ln(), a.1.ln(), b.1.ln()))
+        .collect();
+    d.windows(2)
+        .filter_map(|w| {
+            let ((x0, a0, b0), (x1, a1, b1)) = (w[0], w[1]);
+            let (e0, e1) = (a0 - b0, a1 - b1);
+            if e0 == 0.0 {
+                return Some((x0.exp(), a0.exp()));
+            }
+            (e0 * e1 < 0.0).then(|| {
+                let s = e0 / (e0 - e1);
+                ((x0 + s * (x1 - x0)).exp(), (a0 + s * (a1 - a0)).exp())
+            })
+        })
+        .collect()
 }
 
 fn relaxation(d: &Data) -> Vec<Outcome> {
@@ -841,16 +872,32 @@ fn relaxation(d: &Data) -> Vec<Outcome> {
             unstable.len()
         )
     };
+    // an age of 0 (the fresh packing) is kept: a symmetric log axis, linear up to the
+    // smallest positive age
+    let ages: Vec<f64> = series.iter().flat_map(|s| s.points.iter().map(|p| p.0)).collect();
+    let first = ages.iter().copied().filter(|&a| a > 0.0).fold(f64::INFINITY, f64::min);
+    let (x, axis_note) = if ages.contains(&0.0) {
+        let c = if first.is_finite() { first } else { 1.0 };
+        (
+            Axis::symlog("age t*", c),
+            format!(
+                " The age axis is logarithmic beyond t* = {} and linear below it, so that age 0 is drawn.",
+                plot::short(c)
+            ),
+        )
+    } else {
+        (Axis::log("age t*"), String::new())
+    };
     out.push(drawn(
         "tau-r".into(),
         Chart {
             title: "relaxation time τ_r against age".into(),
-            x: Axis::log("age t*"),
+            x,
             y: Axis::log("τ_r (mechanical time)"),
             series,
             hlines: vec![],
         },
-        format!("Mean over replicas per grid point.{note}"),
+        format!("Mean over replicas per grid point.{axis_note}{note}"),
     ));
     if collapse.is_empty() {
         out.push(Outcome::Omitted {

@@ -33,11 +33,14 @@ const LEGEND_CHAR: f64 = 7.6;
 /// its output to group it.
 const LEGEND_FILL: RGBColor = RGBColor(253, 253, 253);
 
-/// One axis: its label (with units) and whether it is logarithmic.
+/// One axis: its label (with units) and its scale: linear, logarithmic, or symmetric
+/// logarithmic (`symlog = Some(c)`: v ↦ sign(v) log10(1 + |v|/c), linear within c of 0
+/// and logarithmic beyond, for data that include 0, such as an age of 0).
 #[derive(Clone, Debug)]
 pub struct Axis {
     pub label: String,
     pub log: bool,
+    pub symlog: Option<f64>,
 }
 
 impl Axis {
@@ -45,19 +48,73 @@ impl Axis {
         Axis {
             label: label.into(),
             log: false,
+            symlog: None,
         }
     }
     pub fn log(label: &str) -> Self {
         Axis {
             label: label.into(),
             log: true,
+            symlog: None,
+        }
+    }
+    /// Symmetric log with linear width `c` (> 0).
+    pub fn symlog(label: &str, c: f64) -> Self {
+        Axis {
+            label: label.into(),
+            log: false,
+            symlog: Some(c),
         }
     }
     fn map(&self, v: f64) -> Option<f64> {
         if !v.is_finite() || (self.log && v <= 0.0) {
             return None;
         }
-        Some(if self.log { v.log10() } else { v })
+        Some(match self.symlog {
+            Some(c) => v.signum() * (v.abs() / c).ln_1p() / std::f64::consts::LN_10,
+            None if self.log => v.log10(),
+            None => v,
+        })
+    }
+    /// The data value at a mapped coordinate.
+    fn unmap(&self, m: f64) -> f64 {
+        match self.symlog {
+            Some(c) => m.signum() * c * (10f64.powf(m.abs()) - 1.0),
+            None if self.log => 10f64.powf(m),
+            None => m,
+        }
+    }
+    /// Major and minor ticks over the mapped range [lo, hi].
+    fn ticks(&self, lo: f64, hi: f64) -> (Vec<f64>, Vec<f64>) {
+        let Some(c) = self.symlog else {
+            return ticks(lo, hi, self.log);
+        };
+        // 0 and the round values 1, 2, 5 × 10^k beyond the linear width, decades alone
+        // where they give enough
+        let (a, b) = (self.unmap(lo), self.unmap(hi));
+        let top = a.abs().max(b.abs());
+        let values = |mantissas: &[f64]| -> Vec<f64> {
+            let mut v = vec![0.0];
+            for k in (c.log10().floor() as i32)..=(top.log10().ceil() as i32) {
+                for m in mantissas {
+                    let x = m * 10f64.powi(k);
+                    if x >= c * (1.0 - 1e-9) {
+                        v.extend([x, -x]);
+                    }
+                }
+            }
+            let mut v: Vec<f64> = v.into_iter().filter(|x| *x >= a && *x <= b).collect();
+            v.sort_by(f64::total_cmp);
+            v.dedup();
+            v.into_iter().filter_map(|x| self.map(x)).collect()
+        };
+        let major = values(&[1.0]);
+        let major = if major.len() >= 3 {
+            major
+        } else {
+            values(&[1.0, 2.0, 5.0])
+        };
+        (major, vec![])
     }
 }
 
@@ -74,6 +131,8 @@ pub enum Kind {
     Band,
     /// Points with vertical bars from `lo` to `hi`.
     ErrorBars,
+    /// Marked places, such as where two curves cross: black crosses.
+    Crosses,
 }
 
 #[derive(Clone, Debug)]
@@ -386,8 +445,8 @@ fn draw(
         })
         .collect();
     let (lw, lh) = legend_size(&entries);
-    let (xt, xm) = ticks(x0, x1, c.x.log);
-    let (yt, ym) = ticks(y0, y1, c.y.log);
+    let (xt, xm) = c.x.ticks(x0, x1);
+    let (yt, ym) = c.y.ticks(y0, y1);
     let mut chart = ChartBuilder::on(root)
         .caption(&c.title, ("sans-serif", FONT_TITLE))
         .margin(12)
@@ -395,9 +454,9 @@ fn draw(
         .x_label_area_size(46)
         .y_label_area_size(70)
         .build_cartesian_2d(Ticked::new(x0..x1, xt, xm), Ticked::new(y0..y1, yt, ym))?;
-    let (lx, ly) = (c.x.log, c.y.log);
-    let fx = move |v: &f64| if lx { short(10f64.powf(*v)) } else { short(*v) };
-    let fy = move |v: &f64| if ly { short(10f64.powf(*v)) } else { short(*v) };
+    let (ax, ay) = (c.x.clone(), c.y.clone());
+    let fx = move |v: &f64| short(ax.unmap(*v));
+    let fy = move |v: &f64| short(ay.unmap(*v));
     chart
         .configure_mesh()
         .x_desc(c.x.label.as_str())
@@ -433,7 +492,7 @@ fn draw(
                 let (x, y) = px(p.0, p.1);
                 (x, y, 5)
             })),
-            Kind::LowerBounds => marks.extend(pts.iter().map(|p| {
+            Kind::LowerBounds | Kind::Crosses => marks.extend(pts.iter().map(|p| {
                 let (x, y) = px(p.0, p.1);
                 (x, y, 7)
             })),
@@ -474,6 +533,9 @@ fn draw(
                     pts.iter()
                         .map(|p| TriangleMarker::new((p.0, p.1), 6, col.stroke_width(2))),
                 )?;
+            }
+            Kind::Crosses => {
+                chart.draw_series(pts.iter().map(|p| Cross::new((p.0, p.1), 6, BLACK.stroke_width(2))))?;
             }
             Kind::Band => {
                 let mut poly: Vec<(f64, f64)> = pts.iter().map(|p| (p.0, p.2)).collect();
@@ -562,6 +624,7 @@ fn draw_legend(
             }
             Kind::Points => root.draw(&Circle::new((mid, cy), 4, col.filled()))?,
             Kind::LowerBounds => root.draw(&TriangleMarker::new((mid, cy), 6, col.stroke_width(2)))?,
+            Kind::Crosses => root.draw(&Cross::new((mid, cy), 6, BLACK.stroke_width(2)))?,
             Kind::Band => root.draw(&Rectangle::new(
                 [(gx, cy - 6), (gx + LEGEND_GLYPH, cy + 6)],
                 col.mix(0.18).filled(),
@@ -771,6 +834,20 @@ mod tests {
         let (major, _) = ticks(0.9f64.log10(), 2.4f64.log10(), true);
         let labels: Vec<String> = major.iter().map(|t| short(10f64.powf(*t))).collect();
         assert_eq!(labels, ["1", "1.2", "1.4", "1.6", "1.8", "2", "2.2", "2.4"]);
+    }
+
+    #[test]
+    fn a_symlog_axis_keeps_zero_and_ticks_round_values() {
+        let a = Axis::symlog("age", 1.0);
+        for v in [0.0, 0.5, 1.0, 4.0, 100.0, -3.0] {
+            let m = a.map(v).unwrap();
+            assert!((a.unmap(m) - v).abs() < 1e-12 * v.abs().max(1.0), "{v}");
+        }
+        assert_eq!(a.map(0.0), Some(0.0));
+        let (lo, hi) = (a.map(0.0).unwrap() - 0.05, a.map(100.0).unwrap() + 0.05);
+        let (major, _) = a.ticks(lo, hi);
+        let labels: Vec<String> = major.iter().map(|&m| short(a.unmap(m))).collect();
+        assert_eq!(labels, ["0", "1", "10", "100"]);
     }
 
     #[test]
