@@ -322,6 +322,33 @@ fn every_figure_draws_its_data_and_the_fitted_lines_are_the_stored_fits() {
     }
     let dist = &figs["distribution-kappa0"];
     assert!(series(dist, "Line").iter().all(|s| points(s).len() == 30));
+    // small multiples: every grid point has a panel and its log view; the last time as a
+    // dashed step line (two vertices a bin), the time before with Poisson bars, whose
+    // squared half-width over the density is 1/(total × width), the same in every bin
+    for pi in 0..4 {
+        assert!(
+            figs.contains_key(&format!("histogram-{pi}")) && figs.contains_key(&format!("histogram-{pi}-log")),
+            "panel {pi}"
+        );
+    }
+    assert!(!figs.contains_key("histogram-4"), "one panel per grid point, 4 points");
+    let h = &figs["histogram-0"];
+    assert_eq!(points(series(h, "Fit")[0]).len(), 60, "30 bins as steps");
+    let bars = series(h, "ErrorBars")[0];
+    let ratio: Vec<f64> = points(bars)
+        .iter()
+        .zip(bars["spread"].as_array().unwrap())
+        .filter(|(p, _)| p.1 > 0.0)
+        .map(|(p, s)| {
+            let half = 0.5 * (s[1].as_f64().unwrap() - s[0].as_f64().unwrap());
+            half * half / p.1
+        })
+        .collect();
+    assert!(ratio.len() > 5);
+    assert!(
+        ratio.iter().all(|r| (r / ratio[0] - 1.0).abs() < 1e-9),
+        "Poisson bars: {ratio:?}"
+    );
 
     // rattlers are the hollow circles, as many as the snapshot table marks
     let hollow = snap

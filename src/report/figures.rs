@@ -28,8 +28,15 @@ pub enum Outcome {
 
 const SIZE: (u32, u32) = (620, 420);
 
+/// The size of one panel of small multiples (the size distribution of each grid point).
+pub const PANEL: (u32, u32) = (330, 260);
+
 fn drawn(id: String, chart: Chart, caption: String) -> Outcome {
-    match plot::svg(&chart, SIZE) {
+    drawn_sized(id, chart, caption, SIZE)
+}
+
+fn drawn_sized(id: String, chart: Chart, caption: String, size: (u32, u32)) -> Outcome {
+    match plot::svg(&chart, size) {
         Ok(svg) => Outcome::Drawn(Figure {
             id,
             title: chart.title.clone(),
@@ -400,6 +407,86 @@ fn distributions(d: &Data) -> Vec<Outcome> {
     out
 }
 
+/// A (lo, hi) pair of an error bar.
+type Spread = (f64, f64);
+
+/// A histogram as a step line over its finite bins, and its Poisson error bars at the
+/// bin centres (density ± √count / (total × width)).
+fn steps(bins: &[(f64, f64, f64)]) -> (Vec<(f64, f64)>, Vec<(f64, f64)>, Vec<Spread>) {
+    let total: f64 = bins.iter().map(|b| b.2).sum::<f64>().max(1.0);
+    let finite: Vec<_> = bins.iter().filter(|b| b.1.is_finite()).collect();
+    let dens = |b: &(f64, f64, f64)| b.2 / (total * (b.1 - b.0));
+    let line = finite.iter().flat_map(|b| [(b.0, dens(b)), (b.1, dens(b))]).collect();
+    let centres = finite.iter().map(|b| (0.5 * (b.0 + b.1), dens(b))).collect();
+    let bars = finite
+        .iter()
+        .map(|b| {
+            let s = b.2.sqrt() / (total * (b.1 - b.0));
+            (dens(b) - s, dens(b) + s)
+        })
+        .collect();
+    (line, centres, bars)
+}
+
+/// Small multiples: per grid point, the size distribution at the last distribution time
+/// (dashed: the candidate scaling form) over that of the time before it as a step
+/// histogram with Poisson error bars, once on a linear and once on a log axis (the tail).
+fn distribution_panels(d: &Data) -> Vec<Outcome> {
+    let mut out = vec![];
+    for (pi, (p, reps)) in d.points().into_iter().enumerate() {
+        let at = pooled(d, &reps);
+        let mut times = at.iter().rev();
+        let Some((t_last, last)) = times.next() else {
+            continue;
+        };
+        let before = times.next();
+        let (t1, t0) = (f64::from_bits(*t_last), before.map(|b| f64::from_bits(*b.0)));
+        for log in [false, true] {
+            let mut series = vec![];
+            if let Some((_, b)) = before {
+                let (line, centres, bars) = steps(b);
+                // no legends in the panels: the caption names both curves
+                series.push(Series::new(Kind::Line, None, color(1), line));
+                let mut e = Series::new(Kind::ErrorBars, None, color(1), centres);
+                e.spread = bars;
+                series.push(e);
+            }
+            let (line, _, _) = steps(last);
+            series.push(Series::new(Kind::Fit, None, color(0), line));
+            let suffix = if log { "-log" } else { "" };
+            out.push(drawn_sized(
+                format!("histogram-{pi}{suffix}"),
+                Chart {
+                    title: format!("{}{}", p.label(), if log { ", tail" } else { "" }),
+                    x: Axis::lin("R/⟨R⟩"),
+                    y: if log {
+                        Axis::log("probability density")
+                    } else {
+                        Axis::lin("probability density")
+                    },
+                    series,
+                    hlines: vec![],
+                },
+                format!(
+                    "{}: R/⟨R⟩ pooled over {} replicas; {} bubbles at t* = {} (dashed blue, the last time){}. Bars: Poisson errors of the counts.{}",
+                    p.label(),
+                    reps.len(),
+                    bubbles(last),
+                    plot::short(t1),
+                    before.map_or(String::new(), |(_, b)| format!(
+                        ", {} at t* = {} (orange steps)",
+                        bubbles(b),
+                        plot::short(t0.unwrap_or(f64::NAN))
+                    )),
+                    if log { " Log axis: empty bins are not drawn." } else { "" }
+                ),
+                PANEL,
+            ));
+        }
+    }
+    out
+}
+
 /// Per-point fits against φ, one series per κ and quantity (`quantities`: name and legend
 /// suffix): values with their 95% interval, lower bounds as triangles.
 fn against_phi(d: &Data, quantities: &[(&str, &str)], title: &str, ylabel: &str, log_y: bool) -> Outcome {
@@ -428,9 +515,10 @@ fn against_phi_chart(d: &Data, quantities: &[(&str, &str)], title: &str, ylabel:
             }
             let (vals, bounds): (Vec<_>, Vec<_>) = rows.into_iter().partition(|f| f.estimate != "lower_bound");
             let c = color(i + qi * families.len());
+            let name = format!("{}{suffix}", family_label(family, *k));
             let mut s = Series::new(
                 Kind::ErrorBars,
-                Some(format!("{}{suffix}", family_label(family, *k))),
+                (!vals.is_empty()).then(|| name.clone()),
                 c,
                 vals.iter().map(|f| (f.phi, f.value)).collect(),
             );
@@ -446,7 +534,7 @@ fn against_phi_chart(d: &Data, quantities: &[(&str, &str)], title: &str, ylabel:
             if !bounds.is_empty() {
                 series.push(Series::new(
                     Kind::LowerBounds,
-                    None,
+                    Some(format!("{name}, lower bound")),
                     c,
                     bounds.iter().map(|f| (f.phi, f.value)).collect(),
                 ));
@@ -706,27 +794,56 @@ fn channels(d: &Data) -> Vec<Outcome> {
 /// A ≈ 2 (R ε)^½, the paper's A ∝ Δφ^½.
 fn films(d: &Data) -> Outcome {
     let mut series = vec![];
+    let mut all = vec![];
     for (i, k) in kappas(d).into_iter().enumerate() {
+        // in units of R̄: packings of different R̄ compare
         let pts: Vec<(f64, f64)> = d
             .points()
             .into_iter()
             .filter(|(p, _)| p.kappa == k)
-            .flat_map(|(_, reps)| reps.into_iter().filter_map(|r| d.series.get(&r.run_id)))
-            .filter(|s| !s.t.is_empty() && s.t[0] == 0.0)
-            .map(|s| (s.overlap[0], s.chord[0]))
+            .flat_map(|(_, reps)| {
+                reps.into_iter()
+                    .filter_map(|r| d.series.get(&r.run_id).map(|s| (s, r.mean_radius)))
+            })
+            .filter(|(s, rbar)| !s.t.is_empty() && s.t[0] == 0.0 && *rbar > 0.0)
+            .map(|(s, rbar)| (s.overlap[0] / rbar, s.chord[0] / rbar))
             .collect();
-        series.push(Series::new(Kind::Points, Some(format!("κ = {k}")), color(i), pts));
+        all.extend(pts.iter().copied());
+        // the first κ as rings around the others' dots: paired packings put every κ on the
+        // same places
+        let kind = if i == 0 { Kind::Rings } else { Kind::Points };
+        series.push(Series::new(kind, Some(format!("κ = {k}")), color(i), pts));
+    }
+    // the slope-½ guide A ∝ ε^½, through the geometric mean of the data
+    let good: Vec<(f64, f64)> = all.into_iter().filter(|p| p.0 > 0.0 && p.1 > 0.0).collect();
+    if good.len() >= 2 {
+        let (lx, ly) = good.iter().fold((0.0, 0.0), |a, p| (a.0 + p.0.ln(), a.1 + p.1.ln()));
+        let (cx, cy) = (lx / good.len() as f64, ly / good.len() as f64);
+        let lo = good.iter().map(|p| p.0).fold(f64::INFINITY, f64::min);
+        let hi = good.iter().map(|p| p.0).fold(f64::NEG_INFINITY, f64::max);
+        if hi > lo {
+            let at = |x: f64| (x, (cy + 0.5 * (x.ln() - cx)).exp());
+            series.push(Series::new(
+                Kind::Fit,
+                Some("slope ½: A ∝ ε^½".into()),
+                color(7),
+                vec![at(lo), at(hi)],
+            ));
+        }
     }
     drawn(
         "films".into(),
         Chart {
             title: "mean film chord against mean overlap at t* = 0".into(),
-            x: Axis::log("mean overlap R_i + R_j − d (length)"),
-            y: Axis::log("mean chord A_ij (length)"),
+            x: Axis::log("mean overlap ε = R_i + R_j − d (R̄)"),
+            y: Axis::log("mean chord A_ij (R̄)"),
             series,
             hlines: vec![],
         },
-        "One dot per replica (its prepared packing); wetter packings overlap less. A slope of 1/2 on these axes is A ∝ ε^½.".into(),
+        "One mark per replica (its prepared packing), lengths in units of R̄; wetter packings overlap less. \
+         Rings: the first κ; dots: the others (grid points that share a packing lie on each other). \
+         Dashed: the slope ½ of A ∝ ε^½, drawn through the data's geometric mean (a guide, not a fit)."
+            .into(),
     )
 }
 
@@ -992,6 +1109,7 @@ pub fn all(d: &Data) -> Vec<Outcome> {
     out.extend(growth(d, "n"));
     out.extend(local_slopes(d));
     out.extend(distributions(d));
+    out.extend(distribution_panels(d));
     if d.has_fits {
         out.push(against_phi(
             d,

@@ -255,7 +255,7 @@ pub fn write(dir: &Path, out: &Path, plan: &PlanStatus) -> Result<Written, Strin
     let mut html = String::new();
     let _ = write!(
         html,
-        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>wetfoam report: {}</title>\n<style>\nbody{{font-family:sans-serif;margin:1.5em;max-width:1400px;color:#222}}\nfigure{{display:inline-block;vertical-align:top;margin:0 1em 1.5em 0;width:620px}}\nfigure.pic{{width:300px}}\nfigcaption{{font-size:0.85em;color:#444}}\ntable{{border-collapse:collapse;font-size:0.85em}}td,th{{border:1px solid #ccc;padding:2px 6px;text-align:left}}\n.warn{{color:#8a4b00}}\n</style></head><body>\n",
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>wetfoam report: {}</title>\n<style>\nbody{{font-family:sans-serif;margin:1.5em;max-width:1400px;color:#222}}\nfigure{{display:inline-block;vertical-align:top;margin:0 1em 1.5em 0;width:620px}}\nfigure.pic{{width:490px}}\nfigure.panel{{width:330px}}\nfigcaption{{font-size:0.85em;color:#444}}\ntable{{border-collapse:collapse;font-size:0.85em}}td,th{{border:1px solid #ccc;padding:2px 6px;text-align:left}}\n.warn{{color:#8a4b00}}\n</style></head><body>\n",
         escape(&title)
     );
     let _ = writeln!(
@@ -283,6 +283,8 @@ pub fn write(dir: &Path, out: &Path, plan: &PlanStatus) -> Result<Written, Strin
                 n_fig += 1;
                 let class = if f.id.starts_with("snapshot") {
                     " class=\"pic\""
+                } else if f.id.starts_with("histogram-") {
+                    " class=\"panel\""
                 } else {
                     ""
                 };

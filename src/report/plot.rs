@@ -28,7 +28,7 @@ const FONT_LEGEND: u32 = 15;
 /// the legend font (so the estimated box is never smaller than the drawn text).
 const LEGEND_ROW: i32 = 19;
 const LEGEND_GLYPH: i32 = 24;
-const LEGEND_CHAR: f64 = 7.6;
+const LEGEND_CHAR: f64 = 6.9;
 /// The legend box's fill: white to the eye, and the mark by which `svg` finds the legend in
 /// its output to group it.
 const LEGEND_FILL: RGBColor = RGBColor(253, 253, 253);
@@ -133,6 +133,8 @@ pub enum Kind {
     ErrorBars,
     /// Marked places, such as where two curves cross: black crosses.
     Crosses,
+    /// Hollow rings, larger than points: a series drawn where another may lie exactly.
+    Rings,
 }
 
 #[derive(Clone, Debug)]
@@ -492,7 +494,7 @@ fn draw(
                 let (x, y) = px(p.0, p.1);
                 (x, y, 5)
             })),
-            Kind::LowerBounds | Kind::Crosses => marks.extend(pts.iter().map(|p| {
+            Kind::LowerBounds | Kind::Crosses | Kind::Rings => marks.extend(pts.iter().map(|p| {
                 let (x, y) = px(p.0, p.1);
                 (x, y, 7)
             })),
@@ -533,6 +535,9 @@ fn draw(
                     pts.iter()
                         .map(|p| TriangleMarker::new((p.0, p.1), 6, col.stroke_width(2))),
                 )?;
+            }
+            Kind::Rings => {
+                chart.draw_series(pts.iter().map(|p| Circle::new((p.0, p.1), 7, col.stroke_width(2))))?;
             }
             Kind::Crosses => {
                 chart.draw_series(pts.iter().map(|p| Cross::new((p.0, p.1), 6, BLACK.stroke_width(2))))?;
@@ -625,6 +630,7 @@ fn draw_legend(
             Kind::Points => root.draw(&Circle::new((mid, cy), 4, col.filled()))?,
             Kind::LowerBounds => root.draw(&TriangleMarker::new((mid, cy), 6, col.stroke_width(2)))?,
             Kind::Crosses => root.draw(&Cross::new((mid, cy), 6, BLACK.stroke_width(2)))?,
+            Kind::Rings => root.draw(&Circle::new((mid, cy), 7, col.stroke_width(2)))?,
             Kind::Band => root.draw(&Rectangle::new(
                 [(gx, cy - 6), (gx + LEGEND_GLYPH, cy + 6)],
                 col.mix(0.18).filled(),
