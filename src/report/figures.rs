@@ -407,12 +407,16 @@ fn distributions(d: &Data) -> Vec<Outcome> {
     out
 }
 
-/// A (lo, hi) pair of an error bar.
-type Spread = (f64, f64);
+/// A histogram drawn: its step line, the bin centres and their error bars (lo, hi).
+struct Steps {
+    line: Vec<(f64, f64)>,
+    centres: Vec<(f64, f64)>,
+    bars: Vec<(f64, f64)>,
+}
 
 /// A histogram as a step line over its finite bins, and its Poisson error bars at the
 /// bin centres (density ± √count / (total × width)).
-fn steps(bins: &[(f64, f64, f64)]) -> (Vec<(f64, f64)>, Vec<(f64, f64)>, Vec<Spread>) {
+fn steps(bins: &[(f64, f64, f64)]) -> Steps {
     let total: f64 = bins.iter().map(|b| b.2).sum::<f64>().max(1.0);
     let finite: Vec<_> = bins.iter().filter(|b| b.1.is_finite()).collect();
     let dens = |b: &(f64, f64, f64)| b.2 / (total * (b.1 - b.0));
@@ -425,7 +429,7 @@ fn steps(bins: &[(f64, f64, f64)]) -> (Vec<(f64, f64)>, Vec<(f64, f64)>, Vec<Spr
             (dens(b) - s, dens(b) + s)
         })
         .collect();
-    (line, centres, bars)
+    Steps { line, centres, bars }
 }
 
 /// Small multiples: per grid point, the size distribution at the last distribution time
@@ -444,14 +448,14 @@ fn distribution_panels(d: &Data) -> Vec<Outcome> {
         for log in [false, true] {
             let mut series = vec![];
             if let Some((_, b)) = before {
-                let (line, centres, bars) = steps(b);
+                let Steps { line, centres, bars } = steps(b);
                 // no legends in the panels: the caption names both curves
                 series.push(Series::new(Kind::Line, None, color(1), line));
                 let mut e = Series::new(Kind::ErrorBars, None, color(1), centres);
                 e.spread = bars;
                 series.push(e);
             }
-            let (line, _, _) = steps(last);
+            let line = steps(last).line;
             series.push(Series::new(Kind::Fit, None, color(0), line));
             let suffix = if log { "-log" } else { "" };
             out.push(drawn_sized(
