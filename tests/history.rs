@@ -177,6 +177,23 @@ fn clean_failed_removes_failed_replicas_so_that_the_next_sweep_reruns_them() {
     );
     // nothing to say is an error
     assert!(!wetfoam(&["clean"], &out).status.success());
+
+    // the lock's holder: named while it runs (this test process stands in for a sweep),
+    // not once it is gone (the file outlives it)
+    let host = std::fs::read_to_string("/proc/sys/kernel/hostname").unwrap();
+    let lock = out.join(".wetfoam.lock");
+    std::fs::write(&lock, format!("{} {}\n", std::process::id(), host.trim())).unwrap();
+    let st = text(&wetfoam(&["status"], &out));
+    assert!(
+        st.contains(&format!("pid {} on {}, running", std::process::id(), host.trim())),
+        "{st}"
+    );
+    let v: serde_json::Value = serde_json::from_slice(&wetfoam(&["status", "--json"], &out).stdout).unwrap();
+    assert_eq!(v["lock_holder"]["alive"], true, "{v}");
+    // a pid above the kernel's largest (pid_max is at most 2^22) has ended
+    std::fs::write(&lock, format!("4194305 {}\n", host.trim())).unwrap();
+    let st = text(&wetfoam(&["status"], &out));
+    assert!(!st.contains("holds this directory"), "{st}");
 }
 
 #[test]

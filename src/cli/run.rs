@@ -116,7 +116,7 @@ pub struct RunArgs {
 
 /// What `wetfoam run` writes into its directory: the layout of a sweep's (a single run is a
 /// one-point dataset), with params.toml in place of the manifest.
-const RUN_FILES: [&str; 11] = [
+const RUN_FILES: [&str; 12] = [
     "runs",
     "timeseries",
     "distributions",
@@ -126,6 +126,7 @@ const RUN_FILES: [&str; 11] = [
     "runs.parquet",
     "params.toml",
     "fits.parquet",
+    "fits_wide.parquet",
     "local_slopes.parquet",
     "report",
 ];
@@ -288,6 +289,7 @@ pub fn main(a: RunArgs) -> Result<Exit> {
         for f in [
             "runs.parquet",
             "fits.parquet",
+            "fits_wide.parquet",
             "local_slopes.parquet",
             "report/index.html",
             "report/summary.md",

@@ -66,6 +66,9 @@ struct Status {
     problems: Vec<Problem>,
     /// Replicas with files here that the current manifest does not plan.
     orphans: Vec<String>,
+    /// The process that holds (or last held) the directory's lock: a running sweep or
+    /// merge when `alive` is true.
+    lock_holder: Option<wetfoam::store::lock::Holder>,
 }
 
 fn collect(a: &StatusArgs) -> Result<Status> {
@@ -115,8 +118,9 @@ fn collect(a: &StatusArgs) -> Result<Status> {
                         Ok(h) => problem(
                             "checkpoint",
                             format!(
-                                "t* = {:.6}, {} bubbles, written {} s ago; the next sweep resumes it",
+                                "t* = {:.6} of {}, {} bubbles, written {} s ago; the next sweep resumes it",
                                 h.t_star,
+                                r.params.t_end,
                                 h.bubbles,
                                 checkpoint::unix_now().saturating_sub(h.written_unix)
                             ),
@@ -148,6 +152,7 @@ fn collect(a: &StatusArgs) -> Result<Status> {
         points,
         problems,
         orphans: ds.orphans(&ids),
+        lock_holder: wetfoam::store::lock::holder(&a.dir),
     })
 }
 
@@ -177,6 +182,18 @@ pub fn main(a: StatusArgs) -> Result<Exit> {
         row(&p.counts, &p.point_id);
     }
     row(&s.totals, "total");
+    let running = s.lock_holder.as_ref().filter(|h| h.alive != Some(false));
+    if let Some(h) = running {
+        let how = match h.alive {
+            Some(_) => "running",
+            None => "perhaps still running (another host: this one cannot tell)",
+        };
+        wetfoam::outln!(
+            "  a sweep or merge holds this directory: pid {} on {}, {how}; its checkpoints below are replicas in progress",
+            h.pid,
+            h.host
+        );
+    }
     for p in &s.problems {
         let state = match p.state {
             "unusable_checkpoint" => "checkpoint",

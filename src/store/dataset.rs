@@ -39,11 +39,12 @@ const PART_DIRS: [&str; 7] = [
 ];
 
 /// Files and folders a sweep directory holds besides the part folders and checkpoints.
-const KNOWN_FILES: [&str; 8] = [
+const KNOWN_FILES: [&str; 9] = [
     "manifest.toml",
     MANIFESTS,
     "runs.parquet",
     "fits.parquet",
+    "fits_wide.parquet",
     "local_slopes.parquet",
     ".wetfoam.lock",
     "slurm",

@@ -38,6 +38,27 @@ pub struct DirLock {
     _file: std::fs::File,
 }
 
+/// Who last held a directory's lock, as its lock file names them.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Holder {
+    pub pid: u32,
+    pub host: String,
+    /// Whether that process still runs: known only on its own host (`/proc/<pid>`).
+    pub alive: Option<bool>,
+}
+
+/// The last holder of `dir`'s lock (None when no sweep has written one). This only reads
+/// the file and never takes the lock, so a sweep starting at the same moment is not
+/// disturbed; the file outlives its holder, hence `alive`.
+pub fn holder(dir: &Path) -> Option<Holder> {
+    let text = std::fs::read_to_string(dir.join(".wetfoam.lock")).ok()?;
+    let mut it = text.split_whitespace();
+    let pid: u32 = it.next()?.parse().ok()?;
+    let host = it.next().unwrap_or("unknown").to_string();
+    let alive = (host == hostname()).then(|| Path::new(&format!("/proc/{pid}")).exists());
+    Some(Holder { pid, host, alive })
+}
+
 pub fn hostname() -> String {
     std::fs::read_to_string("/proc/sys/kernel/hostname")
         .map(|s| s.trim().to_string())
