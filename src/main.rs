@@ -54,6 +54,9 @@ enum Command {
     Report(cli::report::ReportArgs),
     /// Compare a results directory's fits with a stored reference.
     Check(cli::check::CheckArgs),
+    /// Results directories side by side (or the values of one axis): overlaid curves and
+    /// fits on one page, and the differences of every fit in combined standard errors.
+    Compare(cli::compare::CompareArgs),
     /// The complex shear modulus G*(ω) of one saved snapshot.
     Moduli(cli::moduli::ModuliArgs),
     /// Print figures for the engine's hot paths.
@@ -85,6 +88,7 @@ fn main() {
         Command::Fit(a) => cli::fit::main(a),
         Command::Moduli(a) => cli::moduli::main(a),
         Command::Check(a) => cli::check::main(a),
+        Command::Compare(a) => cli::compare::main(a),
         Command::Report(a) => cli::report::main(a),
         Command::Sweep(a) => cli::sweep::main(a),
         Command::Status(a) => cli::status::main(a),

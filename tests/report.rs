@@ -374,6 +374,71 @@ fn every_figure_draws_its_data_and_the_fitted_lines_are_the_stored_fits() {
     );
 }
 
+/// `compare` of a directory with itself: every curve drawn twice alike, every difference
+/// zero; `--by kappa` splits it into its κ values.
+#[test]
+fn compare_of_a_directory_with_itself_shows_no_difference() {
+    let (_dir, out) = sweep_fit_report("compare");
+    let page = out.join("cmp");
+    let o = Command::new(BIN)
+        .args(["compare"])
+        .arg(&out)
+        .arg(&out)
+        .arg("--out")
+        .arg(&page)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(text.contains(", 0 quantities beyond"), "{text}");
+    let rows: Vec<&str> = text
+        .lines()
+        .filter(|l| l.ends_with(" ok") || l.ends_with("MOVED") || l.ends_with("no se"))
+        .collect();
+    assert!(rows.len() > 20, "{text}");
+    assert!(rows.iter().all(|l| l.ends_with(" ok")), "{text}");
+    let html = std::fs::read_to_string(page.join("index.html")).unwrap();
+    let figs = figures(&html);
+    for id in [
+        "compare-r-0",
+        "compare-n-0",
+        "compare-z-0",
+        "compare-p-0",
+        "compare-alpha-phi",
+        "compare-tau_c-phi",
+    ] {
+        assert!(figs.contains_key(id), "{id} missing: {:?}", figs.keys());
+    }
+    let lines = series(&figs["compare-r-0"], "Line");
+    assert_eq!(lines.len(), 2);
+    assert_eq!(points(lines[0]), points(lines[1]));
+    assert!(points(lines[0]).len() > 5);
+    assert!(assert_readable(&figs) >= 4);
+
+    // the values of one axis as sides: κ = 0 against κ = 0.2, matched on φ
+    let o = Command::new(BIN)
+        .args(["compare", "--by", "kappa", "--out"])
+        .arg(out.join("cmp-kappa"))
+        .arg(&out)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        text.contains("kappa = 0 (reference column) against kappa = 0.2"),
+        "{text}"
+    );
+    let html = std::fs::read_to_string(out.join("cmp-kappa/index.html")).unwrap();
+    let figs = figures(&html);
+    let lines = series(&figs["compare-r-0"], "Line");
+    assert_eq!(lines.len(), 2, "one curve per κ");
+    assert_ne!(points(lines[0]), points(lines[1]), "κ changes the growth");
+    // one directory without --by is refused
+    let o = Command::new(BIN).arg("compare").arg(&out).output().unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("or one with --by"));
+}
+
 fn chromium() -> Option<PathBuf> {
     ["chromium", "chromium-browser"].into_iter().find_map(|c| {
         let o = Command::new("which").arg(c).output().ok()?;

@@ -31,7 +31,7 @@ const SIZE: (u32, u32) = (620, 420);
 /// The size of one panel of small multiples (the size distribution of each grid point).
 pub const PANEL: (u32, u32) = (330, 260);
 
-fn drawn(id: String, chart: Chart, caption: String) -> Outcome {
+pub(super) fn drawn(id: String, chart: Chart, caption: String) -> Outcome {
     drawn_sized(id, chart, caption, SIZE)
 }
 
@@ -77,7 +77,7 @@ fn kappas(d: &Data) -> Vec<f64> {
 
 /// Mean and min–max over replicas of `f` at each output time, from the replicas that
 /// reached it: (t, mean, lo, hi, count).
-fn across(
+pub(super) fn across(
     d: &Data,
     reps: &[&Replica],
     f: impl Fn(&crate::store::results::TimeSeries, usize) -> f64,
@@ -127,7 +127,7 @@ fn mean_curves<'a>(
 }
 
 /// Mean curve as a line plus its replica band.
-fn curve(label: String, i: usize, pts: &[(f64, f64, f64, f64, usize)]) -> Vec<Series> {
+pub(super) fn curve(label: String, i: usize, pts: &[(f64, f64, f64, f64, usize)]) -> Vec<Series> {
     let mut band = Series::new(Kind::Band, None, color(i), pts.iter().map(|p| (p.0, p.1)).collect());
     band.spread = pts.iter().map(|p| (p.2, p.3)).collect();
     vec![
@@ -280,7 +280,7 @@ fn local_slopes(d: &Data) -> Vec<Outcome> {
 }
 
 /// Pooled counts of the replicas per distribution time: t bits → (bin_lo, bin_hi, count).
-fn pooled(d: &Data, reps: &[&Replica]) -> BTreeMap<u64, Vec<(f64, f64, f64)>> {
+pub(super) fn pooled(d: &Data, reps: &[&Replica]) -> BTreeMap<u64, Vec<(f64, f64, f64)>> {
     let mut at: BTreeMap<u64, Vec<(f64, f64, f64)>> = BTreeMap::new();
     for r in reps {
         for (t, bins) in d.histograms.get(&r.run_id).into_iter().flatten() {
@@ -296,7 +296,7 @@ fn pooled(d: &Data, reps: &[&Replica]) -> BTreeMap<u64, Vec<(f64, f64, f64)>> {
 }
 
 /// The probability density on the finite bins (the overflow bin counts in the total).
-fn density(bins: &[(f64, f64, f64)]) -> Vec<(f64, f64)> {
+pub(super) fn density(bins: &[(f64, f64, f64)]) -> Vec<(f64, f64)> {
     let total: f64 = bins.iter().map(|b| b.2).sum::<f64>().max(1.0);
     bins.iter()
         .filter(|b| b.1.is_finite())

@@ -4,6 +4,7 @@
 //!
 //! Data flows store → fit → report: the report reads fits.parquet, it never fits.
 
+pub mod compare;
 pub mod data;
 pub mod figures;
 pub mod plot;
@@ -160,6 +161,41 @@ fn fits_rows(d: &data::Data) -> Vec<[String; 6]> {
         .collect()
 }
 
+/// The opening of a page of figures (self-contained: inline style, no network).
+pub(crate) fn page_head(title: &str) -> String {
+    format!(
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>{}</title>\n<style>\nbody{{font-family:sans-serif;margin:1.5em;max-width:1400px;color:#222}}\nfigure{{display:inline-block;vertical-align:top;margin:0 1em 1.5em 0;width:620px}}\nfigure.pic{{width:490px}}\nfigure.panel{{width:330px}}\nfigcaption{{font-size:0.85em;color:#444}}\ntable{{border-collapse:collapse;font-size:0.85em}}td,th{{border:1px solid #ccc;padding:2px 6px;text-align:left}}\n.warn{{color:#8a4b00}}\n</style></head><body>\n",
+        escape(title)
+    )
+}
+
+/// A figure with its caption and the data it drew (for checks), or the note of why not.
+pub(crate) fn outcome_html(o: &Outcome) -> String {
+    match o {
+        Outcome::Drawn(f) => {
+            let class = if f.id.starts_with("snapshot") {
+                " class=\"pic\""
+            } else if f.id.starts_with("histogram-") {
+                " class=\"panel\""
+            } else {
+                ""
+            };
+            format!(
+                "<figure id=\"{}\"{class}>{}<figcaption>{}</figcaption><script type=\"application/json\" class=\"figure-data\">{}</script></figure>\n",
+                f.id,
+                f.svg,
+                escape(&f.caption),
+                f.data.to_string().replace("</", "<\\/")
+            )
+        }
+        Outcome::Omitted { title, why } => format!(
+            "<p class=\"omitted\">Not drawn: {}: {}.</p>\n",
+            escape(title),
+            escape(why)
+        ),
+    }
+}
+
 /// Write `index.html` and `summary.md` of the results directory `dir` into `out`.
 pub fn write(dir: &Path, out: &Path, plan: &PlanStatus) -> Result<Written, String> {
     // `out` is claimed first: a folder that is not a report's is refused before any work.
@@ -252,12 +288,7 @@ pub fn write(dir: &Path, out: &Path, plan: &PlanStatus) -> Result<Written, Strin
         }
     }
 
-    let mut html = String::new();
-    let _ = write!(
-        html,
-        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>wetfoam report: {}</title>\n<style>\nbody{{font-family:sans-serif;margin:1.5em;max-width:1400px;color:#222}}\nfigure{{display:inline-block;vertical-align:top;margin:0 1em 1.5em 0;width:620px}}\nfigure.pic{{width:490px}}\nfigure.panel{{width:330px}}\nfigcaption{{font-size:0.85em;color:#444}}\ntable{{border-collapse:collapse;font-size:0.85em}}td,th{{border:1px solid #ccc;padding:2px 6px;text-align:left}}\n.warn{{color:#8a4b00}}\n</style></head><body>\n",
-        escape(&title)
-    );
+    let mut html = page_head(&format!("wetfoam report: {title}"));
     let _ = writeln!(
         html,
         "<h1>wetfoam report: {}</h1>\n<p>{}</p>",
@@ -279,34 +310,10 @@ pub fn write(dir: &Path, out: &Path, plan: &PlanStatus) -> Result<Written, Strin
     let (mut n_fig, mut n_omit) = (0, 0);
     for o in &outcomes {
         match o {
-            Outcome::Drawn(f) => {
-                n_fig += 1;
-                let class = if f.id.starts_with("snapshot") {
-                    " class=\"pic\""
-                } else if f.id.starts_with("histogram-") {
-                    " class=\"panel\""
-                } else {
-                    ""
-                };
-                let _ = writeln!(
-                    html,
-                    "<figure id=\"{}\"{class}>{}<figcaption>{}</figcaption><script type=\"application/json\" class=\"figure-data\">{}</script></figure>",
-                    f.id,
-                    f.svg,
-                    escape(&f.caption),
-                    f.data.to_string().replace("</", "<\\/")
-                );
-            }
-            Outcome::Omitted { title, why } => {
-                n_omit += 1;
-                let _ = writeln!(
-                    html,
-                    "<p class=\"omitted\">Not drawn: {}: {}.</p>",
-                    escape(title),
-                    escape(why)
-                );
-            }
+            Outcome::Drawn(_) => n_fig += 1,
+            Outcome::Omitted { .. } => n_omit += 1,
         }
+        html.push_str(&outcome_html(o));
     }
     let _ = writeln!(html, "<h2>Fits</h2>");
     if rows.is_empty() {
