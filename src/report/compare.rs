@@ -6,7 +6,7 @@
 //! caller (the fit layer's statistical check) and shown as given.
 
 use super::data::{Data, Fit, Replica};
-use super::figures::{Outcome, across, curve, density, drawn, pooled};
+use super::figures::{Outcome, across, curve, density, drawn, per_phi, pooled};
 use super::plot::{Axis, Chart, Kind, Series, color};
 use crate::store::results::TimeSeries;
 use std::collections::BTreeMap;
@@ -181,33 +181,8 @@ pub fn figures(sides: &[Side], axis: Option<&str>) -> Vec<Outcome> {
                 by_kappa.entry(f.kappa.to_bits()).or_default().push(f);
             }
             for (kj, (k, rows)) in by_kappa.into_iter().enumerate() {
-                let (vals, bounds): (Vec<&Fit>, Vec<&Fit>) =
-                    rows.into_iter().partition(|f| f.estimate != "lower_bound");
                 let name = format!("{}, κ = {}", s.label, f64::from_bits(k));
-                let c = color(si + kj * sides.len());
-                let mut e = Series::new(
-                    Kind::ErrorBars,
-                    (!vals.is_empty()).then(|| name.clone()),
-                    c,
-                    vals.iter().map(|f| (f.phi, f.value)).collect(),
-                );
-                e.spread = vals
-                    .iter()
-                    .map(|f| {
-                        let lo = if f.ci_low.is_finite() { f.ci_low } else { f.value };
-                        let hi = if f.ci_high.is_finite() { f.ci_high } else { f.value };
-                        (lo, hi)
-                    })
-                    .collect();
-                series.push(e);
-                if !bounds.is_empty() {
-                    series.push(Series::new(
-                        Kind::LowerBounds,
-                        Some(format!("{name}, lower bound")),
-                        c,
-                        bounds.iter().map(|f| (f.phi, f.value)).collect(),
-                    ));
-                }
+                series.extend(per_phi(&name, color(si + kj * sides.len()), rows));
             }
         }
         out.push(drawn(

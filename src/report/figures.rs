@@ -502,6 +502,36 @@ fn against_phi(d: &Data, quantities: &[(&str, &str)], title: &str, ylabel: &str,
 }
 
 /// Per family of points across φ (one curve each), the grid-point rows of `quantities`.
+/// Per-point fit rows across φ as drawn: values with their 95% intervals (a side without
+/// one drawn at the value), and lower bounds as triangles, each named in the legend.
+pub(super) fn per_phi(name: &str, c: plotters::style::RGBColor, rows: Vec<&super::data::Fit>) -> Vec<Series> {
+    let (vals, bounds): (Vec<_>, Vec<_>) = rows.into_iter().partition(|f| f.estimate != "lower_bound");
+    let mut s = Series::new(
+        Kind::ErrorBars,
+        (!vals.is_empty()).then(|| name.to_string()),
+        c,
+        vals.iter().map(|f| (f.phi, f.value)).collect(),
+    );
+    s.spread = vals
+        .iter()
+        .map(|f| {
+            let lo = if f.ci_low.is_finite() { f.ci_low } else { f.value };
+            let hi = if f.ci_high.is_finite() { f.ci_high } else { f.value };
+            (lo, hi)
+        })
+        .collect();
+    let mut out = vec![s];
+    if !bounds.is_empty() {
+        out.push(Series::new(
+            Kind::LowerBounds,
+            Some(format!("{name}, lower bound")),
+            c,
+            bounds.iter().map(|f| (f.phi, f.value)).collect(),
+        ));
+    }
+    out
+}
+
 fn against_phi_chart(d: &Data, quantities: &[(&str, &str)], title: &str, ylabel: &str, log_y: bool) -> Chart {
     let mut series = vec![];
     let families = d.phi_families();
@@ -517,32 +547,8 @@ fn against_phi_chart(d: &Data, quantities: &[(&str, &str)], title: &str, ylabel:
             if rows.is_empty() {
                 continue;
             }
-            let (vals, bounds): (Vec<_>, Vec<_>) = rows.into_iter().partition(|f| f.estimate != "lower_bound");
-            let c = color(i + qi * families.len());
             let name = format!("{}{suffix}", family_label(family, *k));
-            let mut s = Series::new(
-                Kind::ErrorBars,
-                (!vals.is_empty()).then(|| name.clone()),
-                c,
-                vals.iter().map(|f| (f.phi, f.value)).collect(),
-            );
-            s.spread = vals
-                .iter()
-                .map(|f| {
-                    let lo = if f.ci_low.is_finite() { f.ci_low } else { f.value };
-                    let hi = if f.ci_high.is_finite() { f.ci_high } else { f.value };
-                    (lo, hi)
-                })
-                .collect();
-            series.push(s);
-            if !bounds.is_empty() {
-                series.push(Series::new(
-                    Kind::LowerBounds,
-                    Some(format!("{name}, lower bound")),
-                    c,
-                    bounds.iter().map(|f| (f.phi, f.value)).collect(),
-                ));
-            }
+            series.extend(per_phi(&name, color(i + qi * families.len()), rows));
         }
     }
     Chart {
