@@ -195,3 +195,34 @@ fn overdamped_ids_and_seeds_are_pinned() {
 
 const PINNED_ID: &str = "fd7a3eed5f7f2c04";
 const PINNED_SEED: u64 = 10195416500054957005;
+
+/// The cost that orders replicas and estimates times counts the [mechanics] solves: one
+/// per age and frequency, each growing with N as the linear-response bench measured.
+#[test]
+fn cost_counts_the_mechanics_solves() {
+    let base = manifest("phi = [0.9]\nreplicas = 1", "").replace("n_min = 50", "n_min = 50\nt_end = 10.0");
+    let cost = |src: &str| {
+        let r = &expand(&parse("t.toml", src).unwrap()).unwrap()[0];
+        (r.cost(), r.probes)
+    };
+    let mech = |ages: &str, n: usize| {
+        format!("{base}[mechanics]\nages = {ages}\nomega = {{ from = 0.01, to = 1.0, n = {n} }}\n")
+    };
+    let (plain, none) = cost(&base);
+    assert_eq!(none, 0);
+    let (one, p1) = cost(&mech("[5.0]", 8));
+    let (three, p3) = cost(&mech("[0.0, 5.0, 10.0]", 8));
+    assert_eq!((p1, p3), (8, 24));
+    // each solve adds the same amount, on top of the coarsening
+    let per = (one - plain) / 8.0;
+    assert!(per > 0.0);
+    assert!(
+        ((three - plain) / 24.0 - per).abs() <= 1e-9 * per,
+        "{one} {three} {plain}"
+    );
+    // and it grows as N^1.6 (the sparse solve's measured growth)
+    let (big, _) = cost(&mech("[5.0]", 8).replace("n = 100\n", "n = 1000\n"));
+    let (big_plain, _) = cost(&base.replace("n = 100\n", "n = 1000\n"));
+    let ratio = ((big - big_plain) / 8.0) / per;
+    assert!((ratio - 10f64.powf(1.6)).abs() < 1e-6 * ratio, "{ratio}");
+}

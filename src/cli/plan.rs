@@ -53,7 +53,10 @@ pub fn main(a: PlanArgs) -> Result<Exit> {
         let vals: Vec<String> = v.iter().map(|x| x.to_string()).collect();
         writeln!(out, "  axis {k} ({}): {}", v.len(), vals.join(", "))?;
     }
-    writeln!(out, "  relative cost (Σ n·t_end/ε_K): {total:.3e}")?;
+    writeln!(
+        out,
+        "  relative cost (Σ n·t_end/ε_K and the mechanics solves): {total:.3e}"
+    )?;
     use wetfoam::sweep::select::{REFERENCE_SECONDS_PER_COST, calibrate, duration, wall_seconds};
     let rate = {
         let dir = a.out.clone().unwrap_or_else(|| PathBuf::from("results").join(&m.name));

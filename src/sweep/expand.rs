@@ -20,6 +20,14 @@ use crate::engine::params::{DEFAULT_EPS_K, DynamicsMode, ModelParams};
 fn quasistatic_cost_ratio(n: usize) -> f64 {
     2.1 * (n as f64 / 500.0).powf(0.6)
 }
+
+/// Cost of one linear-response solve (one age, one ω), in the units of `Replica::cost`:
+/// `wetfoam bench --mechanics` measured 14, 64 and 460 ms per ω at N = 1000, 3000 and
+/// 10 000 (contact damping, docs/performance.md), which 14 ms (N/1000)^1.6 follows; the
+/// reference machine does 1/2.3e-8 cost units per second (`select::REFERENCE_SECONDS_PER_COST`).
+fn probe_cost(n: usize) -> f64 {
+    14e-3 * (n as f64 / 1000.0).powf(1.6) / 2.3e-8
+}
 use crate::store::tables::SINGLE_POINT;
 use serde::Deserialize;
 use toml::Value;
@@ -33,6 +41,8 @@ pub struct Replica {
     /// The grid point, as (axis, value) in axis order.
     pub point: Vec<(String, AxisValue)>,
     pub params: ModelParams,
+    /// Linear-response solves of the [mechanics] section: ages × frequencies (0 without).
+    pub probes: usize,
 }
 
 impl Replica {
@@ -48,13 +58,15 @@ impl Replica {
 
     /// Relative cost: bubble-steps ∝ n · t_end / ε_K in the overdamped mode; in the
     /// quasistatic mode, where ε_K plays no role, the overdamped cost at the default ε_K
-    /// times the ratio `wetfoam bench --per-t-star` measures (docs/quasistatic.md).
+    /// times the ratio `wetfoam bench --per-t-star` measures (docs/quasistatic.md); plus the
+    /// linear-response solves of a [mechanics] section. The preparation is not counted.
     pub fn cost(&self) -> f64 {
         let p = &self.params;
-        match p.dynamics {
+        let coarsening = match p.dynamics {
             DynamicsMode::Overdamped => p.n as f64 * p.t_end / p.eps_k,
             DynamicsMode::Quasistatic => quasistatic_cost_ratio(p.n) * p.n as f64 * p.t_end / DEFAULT_EPS_K,
-        }
+        };
+        coarsening + self.probes as f64 * probe_cost(p.n)
     }
 }
 
@@ -166,6 +178,7 @@ pub fn expand(m: &Manifest) -> Result<Vec<Replica>, ManifestError> {
                 replica: r,
                 point: point.clone(),
                 params,
+                probes: m.mechanics.as_ref().map_or(0, |s| s.ages.len() * s.omegas.len()),
             });
         }
         // odometer over the axes, last axis fastest
