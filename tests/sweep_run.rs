@@ -277,3 +277,39 @@ fn run_refuses_a_finished_run_without_force_and_a_sweep_always() {
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("holds a sweep's results"));
 }
+
+/// While a sweep runs, runs.parquet follows the replicas that have ended (here after each
+/// one: `--runs-every 0`), so that `fit` and `report` can read a sweep in progress; the
+/// table at the end is the same as ever.
+#[test]
+fn runs_table_follows_a_sweep_in_progress() {
+    let (_d, m, out) = setup("progress");
+    let mut child = Command::new(BIN)
+        .arg("sweep")
+        .arg(&m)
+        .args(["-j", "1", "--quiet", "--runs-every", "0", "-o"])
+        .arg(&out)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    let mut seen = std::collections::BTreeSet::new();
+    while child.try_wait().unwrap().is_none() {
+        assert!(t0.elapsed() < Duration::from_secs(300), "the sweep did not end");
+        if let Ok(b) = read_all(&out.join("runs.parquet")) {
+            seen.insert(b.num_rows());
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert!(child.wait().unwrap().success());
+    let partial: Vec<usize> = seen.iter().copied().filter(|&k| k > 0 && k < 8).collect();
+    assert!(
+        !partial.is_empty(),
+        "runs.parquet never held a part of the sweep: {seen:?}"
+    );
+    assert_eq!(read_all(&out.join("runs.parquet")).unwrap().num_rows(), 8);
+    // a fit mid-sweep reads what runs.parquet holds; at the end all 8
+    let o = Command::new(BIN).args(["fit", "--quiet"]).arg(&out).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}

@@ -56,6 +56,10 @@ pub struct SweepArgs {
     /// SIGINT). A rerun resumes each replica from its checkpoint, bit-identically.
     #[arg(long, default_value_t = 300.0, value_name = "SECONDS")]
     pub checkpoint_every: f64,
+    /// Seconds between rewrites of runs.parquet while replicas end, so that `fit` and
+    /// `report` see the replicas done so far during the sweep (0: after every replica).
+    #[arg(long, default_value_t = 60.0, value_name = "SECONDS")]
+    pub runs_every: f64,
     /// No progress output.
     #[arg(long)]
     pub quiet: bool,
@@ -96,6 +100,12 @@ pub fn main(a: SweepArgs) -> Result<Exit> {
         claim: a.claim,
         quiet: a.quiet,
         checkpoint_every,
+        runs_every: std::time::Duration::try_from_secs_f64(a.runs_every).map_err(|_| {
+            anyhow::anyhow!(
+                "`--runs-every` = {}: expected a finite number of seconds >= 0",
+                a.runs_every
+            )
+        })?,
         stop: Some(stop),
     };
     if a.dry_run {

@@ -40,6 +40,10 @@ pub struct Options {
     pub quiet: bool,
     /// Write a running replica's checkpoint this often (None: only when stopped).
     pub checkpoint_every: Option<Duration>,
+    /// Rewrite `runs.parquet` at most this often while replicas end, so that `fit`,
+    /// `report` and the loaders read the replicas done so far during a long sweep (it is
+    /// always written at the end; not in a shard, which writes no shared file).
+    pub runs_every: Duration,
     /// Set (by a signal handler) to stop: running replicas checkpoint and return, no new
     /// replica starts. A failed write does the same.
     pub stop: Option<Arc<AtomicBool>>,
@@ -440,6 +444,7 @@ pub fn run_sweep(m: &Manifest, src: &str, plan: &[Replica], o: &Options) -> Resu
                 }
             });
         }
+        let last_assembly = Mutex::new(Instant::now());
         pool.install(|| {
             todo.par_iter().enumerate().for_each(|(k, r)| {
                 if let Some(Err(e)) = lock.as_ref().map(DirLock::still_held) {
@@ -462,6 +467,16 @@ pub fn run_sweep(m: &Manifest, src: &str, plan: &[Replica], o: &Options) -> Resu
                 partial[k].store(0, Ordering::Relaxed);
                 running.fetch_sub(1, Ordering::Relaxed);
                 *done_cost.lock().expect("lock") += r.cost();
+                if o.shard.is_none() && matches!(res, Ok(Turn::Done) | Ok(Turn::Failed(_))) {
+                    // one writer at a time; the table is replaced atomically under readers
+                    let mut last = last_assembly.lock().expect("lock");
+                    if last.elapsed() >= o.runs_every {
+                        if let Err(e) = assemble(m, full_plan, &ds) {
+                            log(format!("  runs.parquet not refreshed (it is at the end): {e}"));
+                        }
+                        *last = Instant::now();
+                    }
+                }
                 match res {
                     Ok(Turn::Done) => {
                         done.fetch_add(1, Ordering::Relaxed);
