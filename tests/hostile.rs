@@ -319,6 +319,36 @@ fn selections_say_what_they_select() {
     assert!(text(&o).contains("8 of 8 replicas would run"), "{}", text(&o));
     let o = plan(&["--where", "phi=0.88", "--where", "kappa=0"]);
     assert!(text(&o).contains("2 of 8 replicas would run"), "{}", text(&o));
+    // alternatives with |, inclusive ranges, and repeated --where as AND
+    for (args, n) in [
+        (vec!["--where", "phi=0.88|0.9"], 8),
+        (vec!["--where", "phi=0.85..0.89"], 4),
+        (vec!["--where", "phi=0.88..0.9"], 8),
+        (vec!["--where", "phi=0.85..0.89,kappa=0.1..0.3"], 2),
+        (vec!["--where", "phi=0.88|0.9", "--where", "phi=0.9"], 4),
+        (vec!["--where", "phi=0.85..0.89", "--where", "kappa=0|0.2"], 4),
+    ] {
+        let o = plan(&args);
+        assert!(o.status.success(), "{args:?}: {}", text(&o));
+        assert!(
+            text(&o).contains(&format!("{n} of 8 replicas would run")),
+            "{args:?}: {}",
+            text(&o)
+        );
+    }
+    for (bad, says) in [
+        ("phi=0.91..0.95", "has no value in 0.91..0.95"),
+        ("phi=0.9..0.8", "is not a range"),
+        ("phi=0.88|0.95", "has no value 0.95"),
+        ("phi=0.88|", "an empty value"),
+    ] {
+        let o = plan(&["--where", bad]);
+        assert_eq!(o.status.code(), Some(1), "{bad}: {}", text(&o));
+        assert!(text(&o).contains(says), "{bad}: {}", text(&o));
+    }
+    // AND across --where options that leave nothing is an error
+    let o = plan(&["--where", "phi=0.88", "--where", "phi=0.9"]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     // an empty selection is an error
     let o = plan(&["--where", ""]);
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));

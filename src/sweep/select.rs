@@ -7,11 +7,51 @@ use super::manifest::{AxisValue, canonical_f64};
 use crate::store::dataset::{Dataset, PartState, column_f64, read_all};
 use std::collections::BTreeSet;
 
+/// One condition of `--where`: a value, or an inclusive range of numbers.
+#[derive(Clone, Debug)]
+enum Want {
+    Value(String),
+    Range(f64, f64),
+}
+
+impl Want {
+    fn holds(&self, x: &AxisValue) -> bool {
+        match (self, x) {
+            (Want::Value(v), x) => same(x, v),
+            (Want::Range(lo, hi), AxisValue::Float(f)) => *f >= *lo && *f <= *hi,
+            (Want::Range(lo, hi), AxisValue::Int(i)) => (*i as f64) >= *lo && (*i as f64) <= *hi,
+            (Want::Range(..), _) => false,
+        }
+    }
+}
+
+/// `v` of a condition: `a|b` alternatives, `lo..hi` an inclusive range, or one value.
+fn wants(c: &str, v: &str) -> Result<Vec<Want>, String> {
+    v.split('|')
+        .map(str::trim)
+        .map(|w| match w.split_once("..") {
+            Some((lo, hi)) => {
+                let num = |x: &str| x.trim().parse::<f64>().ok().filter(|x| x.is_finite());
+                match (num(lo), num(hi)) {
+                    (Some(lo), Some(hi)) if lo <= hi => Ok(Want::Range(lo, hi)),
+                    _ => Err(format!(
+                        "--where {c:?}: `{w}` is not a range LOW..HIGH of two numbers, LOW <= HIGH (e.g. phi=0.86..0.90)"
+                    )),
+                }
+            }
+            None if w.is_empty() => Err(format!("--where {c:?}: an empty value")),
+            None => Ok(Want::Value(w.to_string())),
+        })
+        .collect()
+}
+
 /// The replicas that `--where AXIS=VALUE[,AXIS=VALUE…]` and `--run-id ID` select; None
-/// when neither is given. Conditions on different axes must all hold; several values of
-/// one axis are alternatives (`phi=0.88,phi=0.9`: either). With both options, a replica
-/// must be among the run ids and satisfy the conditions. A selection that matches nothing
-/// is an error listing the axes' values.
+/// when neither is given. Within one `--where`, conditions on different axes must all hold
+/// and several on one axis are alternatives (`phi=0.88,phi=0.9` or `phi=0.88|0.9`:
+/// either); a value may be an inclusive range (`phi=0.86..0.90`). Repeated `--where`
+/// options must all hold. With `--run-id` too, a replica must be among the run ids and
+/// satisfy the conditions. A selection that matches nothing is an error listing the axes'
+/// values.
 pub fn select(
     plan: &[Replica],
     axes: &[(String, Vec<AxisValue>)],
@@ -21,11 +61,13 @@ pub fn select(
     if wheres.is_empty() && run_ids.is_empty() {
         return Ok(None);
     }
-    let mut conds: Vec<(String, String)> = vec![];
     if wheres.iter().any(|w| w.split(',').all(|c| c.trim().is_empty())) {
         return Err("--where '': an empty selection; give AXIS=VALUE, e.g. phi=0.9".to_string());
     }
+    // per --where: (axis, its alternatives), sorted by axis
+    let mut groups: Vec<Vec<(String, Want)>> = vec![];
     for w in wheres {
+        let mut conds: Vec<(String, Want)> = vec![];
         for c in w.split(',').map(str::trim).filter(|c| !c.is_empty()) {
             let (k, v) = c
                 .split_once('=')
@@ -42,17 +84,21 @@ pub fn select(
                     }
                 ));
             };
-            if !values.iter().any(|x| same(x, v)) {
-                let vals: Vec<String> = values.iter().map(|x| x.to_string()).collect();
-                return Err(format!(
-                    "--where {c:?}: `{k}` has no value {v} (values: {})",
-                    vals.join(", ")
-                ));
+            for want in wants(c, v)? {
+                if !values.iter().any(|x| want.holds(x)) {
+                    let vals: Vec<String> = values.iter().map(|x| x.to_string()).collect();
+                    let what = match &want {
+                        Want::Value(v) => format!("no value {v}"),
+                        Want::Range(lo, hi) => format!("no value in {lo}..{hi}"),
+                    };
+                    return Err(format!("--where {c:?}: `{k}` has {what} (values: {})", vals.join(", ")));
+                }
+                conds.push((k.to_string(), want));
             }
-            conds.push((k.to_string(), v.to_string()));
         }
+        conds.sort_by(|a, b| a.0.cmp(&b.0));
+        groups.push(conds);
     }
-    conds.sort_by(|a, b| a.0.cmp(&b.0));
     for id in run_ids {
         if !plan.iter().any(|r| &r.run_id == id) {
             return Err(format!(
@@ -60,20 +106,22 @@ pub fn select(
             ));
         }
     }
-    // per axis: any of its values; across axes: all (conds are sorted by axis)
-    let mut axes_named: Vec<&str> = conds.iter().map(|(k, _)| k.as_str()).collect();
-    axes_named.dedup();
+    // within a group, per axis: any of its alternatives; across axes and groups: all
     let holds = |r: &Replica| {
-        axes_named.iter().all(|axis| {
-            conds
-                .iter()
-                .filter(|(k, _)| k == axis)
-                .any(|(k, v)| r.point.iter().any(|(a, x)| a == k && same(x, v)))
+        groups.iter().all(|conds| {
+            let mut axes_named: Vec<&str> = conds.iter().map(|(k, _)| k.as_str()).collect();
+            axes_named.dedup();
+            axes_named.iter().all(|axis| {
+                conds
+                    .iter()
+                    .filter(|(k, _)| k == axis)
+                    .any(|(k, want)| r.point.iter().any(|(a, x)| a == k && want.holds(x)))
+            })
         })
     };
     let chosen: BTreeSet<String> = plan
         .iter()
-        .filter(|r| (conds.is_empty() || holds(r)) && (run_ids.is_empty() || run_ids.contains(&r.run_id)))
+        .filter(|r| holds(r) && (run_ids.is_empty() || run_ids.contains(&r.run_id)))
         .map(|r| r.run_id.clone())
         .collect();
     if chosen.is_empty() {
