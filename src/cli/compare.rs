@@ -26,9 +26,10 @@ pub struct CompareArgs {
     /// Where to write index.html [default: the first DIR/compare].
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Bootstrap resamplings and seed of the fits.
+    /// Bootstrap resamplings of the fits (as `check` uses them).
     #[arg(long, default_value_t = 200)]
     pub bootstrap: usize,
+    /// Seed of the bootstrap resampling.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
 }
