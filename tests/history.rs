@@ -190,6 +190,14 @@ fn clean_failed_removes_failed_replicas_so_that_the_next_sweep_reruns_them() {
     );
     let v: serde_json::Value = serde_json::from_slice(&wetfoam(&["status", "--json"], &out).stdout).unwrap();
     assert_eq!(v["lock_holder"]["alive"], true, "{v}");
+    // --json answers in JSON when it cannot read the directory too, with the error's exit
+    let bad = wetfoam(&["status", "--json"], &out.join("no-such-dir"));
+    assert_eq!(bad.status.code(), Some(1));
+    let e: serde_json::Value = serde_json::from_slice(&bad.stdout).unwrap();
+    assert!(
+        e["error"].as_str().unwrap().contains("not a sweep results directory"),
+        "{e}"
+    );
     // a pid above the kernel's largest (pid_max is at most 2^22) has ended
     std::fs::write(&lock, format!("4194305 {}\n", host.trim())).unwrap();
     let st = text(&wetfoam(&["status"], &out));

@@ -157,7 +157,15 @@ fn collect(a: &StatusArgs) -> Result<Status> {
 }
 
 pub fn main(a: StatusArgs) -> Result<Exit> {
-    let s = collect(&a)?;
+    let s = match collect(&a) {
+        Ok(s) => s,
+        // a script reading --json gets JSON on failure too (and the exit code of an error)
+        Err(e) if a.json => {
+            wetfoam::outln!("{}", serde_json::json!({ "error": format!("{e:#}") }));
+            return Ok(Exit::Error);
+        }
+        Err(e) => return Err(e),
+    };
     let code = if s.totals.done == s.planned {
         Exit::Success
     } else {
