@@ -116,7 +116,7 @@ pub struct RunArgs {
 
 /// What `wetfoam run` writes into its directory: the layout of a sweep's (a single run is a
 /// one-point dataset), with params.toml in place of the manifest.
-const RUN_FILES: [&str; 12] = [
+const RUN_FILES: [&str; 9] = [
     "runs",
     "timeseries",
     "distributions",
@@ -125,9 +125,6 @@ const RUN_FILES: [&str; 12] = [
     "checkpoints",
     "runs.parquet",
     "params.toml",
-    "fits.parquet",
-    "fits_wide.parquet",
-    "local_slopes.parquet",
     "report",
 ];
 
@@ -160,7 +157,11 @@ fn refuse_out(out: &std::path::Path, force: bool) -> Option<String> {
     }
     let foreign: Vec<&String> = names
         .iter()
-        .filter(|n| !RUN_FILES.contains(&n.as_str()) && !n.ends_with(store::atomic::TEMPORARY_SUFFIX))
+        .filter(|n| {
+            !RUN_FILES.contains(&n.as_str())
+                && !store::dataset::DERIVED_TABLES.contains(&n.as_str())
+                && !n.ends_with(store::atomic::TEMPORARY_SUFFIX)
+        })
         .collect();
     if let Some(f) = foreign.first() {
         return Some(format!("{} holds files wetfoam does not write ({f}…)", out.display()));
@@ -286,14 +287,11 @@ pub fn main(a: RunArgs) -> Result<Exit> {
     }
     if a.force {
         // and what was derived from it
-        for f in [
-            "runs.parquet",
-            "fits.parquet",
-            "fits_wide.parquet",
-            "local_slopes.parquet",
-            "report/index.html",
-            "report/summary.md",
-        ] {
+        let derived = store::dataset::DERIVED_TABLES.iter().copied();
+        for f in ["runs.parquet", "report/index.html", "report/summary.md"]
+            .into_iter()
+            .chain(derived)
+        {
             store::atomic::remove_if_present(&a.out.join(f))?;
         }
     }

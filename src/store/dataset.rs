@@ -38,14 +38,16 @@ const PART_DIRS: [&str; 7] = [
     "mechanics",
 ];
 
-/// Files and folders a sweep directory holds besides the part folders and checkpoints.
-const KNOWN_FILES: [&str; 9] = [
+/// The tables `wetfoam fit` derives from a results directory, in it (one list for every
+/// place that must know them: what a directory may hold, what `run --force` removes).
+pub const DERIVED_TABLES: [&str; 3] = ["fits.parquet", "fits_wide.parquet", "local_slopes.parquet"];
+
+/// Files and folders a sweep directory holds besides the part folders, checkpoints and
+/// derived tables.
+const KNOWN_FILES: [&str; 6] = [
     "manifest.toml",
     MANIFESTS,
     "runs.parquet",
-    "fits.parquet",
-    "fits_wide.parquet",
-    "local_slopes.parquet",
     ".wetfoam.lock",
     "slurm",
     "report",
@@ -130,6 +132,7 @@ impl Dataset {
         }
         let known = |f: &str| {
             KNOWN_FILES.contains(&f)
+                || DERIVED_TABLES.contains(&f)
                 || PART_DIRS.contains(&f)
                 || [CHECKPOINTS, PREPARATIONS].contains(&f)
                 || f.ends_with(TEMPORARY_SUFFIX)
