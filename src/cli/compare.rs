@@ -78,10 +78,9 @@ pub fn main(a: CompareArgs) -> Result<Exit> {
             let rows = sides
                 .iter()
                 .map(|s| {
-                    let v = s.label.split_once(" = ").map_or("", |x| x.1);
                     let own: Vec<FitRow> = all
                         .iter()
-                        .filter(|r| axis_value(&r.point_id, ax) == Some(v))
+                        .filter(|r| axis_value(&r.point_id, ax) == s.value.as_deref())
                         .cloned()
                         .collect();
                     (s.label.clone(), matched(own, axis))
@@ -96,6 +95,7 @@ pub fn main(a: CompareArgs) -> Result<Exit> {
                 let label = dir.display().to_string();
                 sides.push(Side {
                     label: label.clone(),
+                    value: None,
                     data: load(dir)?,
                 });
                 rows.push((label, fits(dir)?));

@@ -14,6 +14,8 @@ use std::collections::BTreeMap;
 /// One side of a comparison: a directory, or the replicas of one value of the axis.
 pub struct Side {
     pub label: String,
+    /// The value of the compared axis (`--by`) the side holds; None for a directory.
+    pub value: Option<String>,
     pub data: Data,
 }
 
@@ -68,6 +70,7 @@ pub fn split(mut d: Data, axis: &str) -> Result<Vec<Side>, String> {
         side.replicas = replicas;
         sides.push(Side {
             label: format!("{axis} = {v}"),
+            value: Some(v),
             data: side,
         });
     }

@@ -417,16 +417,21 @@ struct Steps {
 /// A histogram as a step line over its finite bins, and its Poisson error bars at the
 /// bin centres (density ± √count / (total × width)).
 fn steps(bins: &[(f64, f64, f64)]) -> Steps {
-    let total: f64 = bins.iter().map(|b| b.2).sum::<f64>().max(1.0);
+    // the densities are the distribution figures' (`density`); a count's Poisson error is
+    // its square root, so a bar's half-width is the density over √count
+    let centres = density(bins);
     let finite: Vec<_> = bins.iter().filter(|b| b.1.is_finite()).collect();
-    let dens = |b: &(f64, f64, f64)| b.2 / (total * (b.1 - b.0));
-    let line = finite.iter().flat_map(|b| [(b.0, dens(b)), (b.1, dens(b))]).collect();
-    let centres = finite.iter().map(|b| (0.5 * (b.0 + b.1), dens(b))).collect();
+    let line = finite
+        .iter()
+        .zip(&centres)
+        .flat_map(|(b, c)| [(b.0, c.1), (b.1, c.1)])
+        .collect();
     let bars = finite
         .iter()
-        .map(|b| {
-            let s = b.2.sqrt() / (total * (b.1 - b.0));
-            (dens(b) - s, dens(b) + s)
+        .zip(&centres)
+        .map(|(b, c)| {
+            let s = if b.2 > 0.0 { c.1 / b.2.sqrt() } else { 0.0 };
+            (c.1 - s, c.1 + s)
         })
         .collect();
     Steps { line, centres, bars }
@@ -924,7 +929,7 @@ fn moduli(d: &Data) -> Vec<Outcome> {
 
 /// Where two curves on the same ω grid cross: ω and the modulus there, interpolated
 /// linearly in ln ω and ln G between the two grid points where G' − G'' changes sign.
-pub fn crossing(g1: &[(f64, f64)], g2: &[(f64, f64)]) -> Vec<(f64, f64)> {
+fn crossing(g1: &[(f64, f64)], g2: &[(f64, f64)]) -> Vec<(f64, f64)> {
     let d: Vec<(f64, f64, f64)> = g1
         .iter()
         .zip(g2)

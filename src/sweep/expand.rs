@@ -21,12 +21,15 @@ fn quasistatic_cost_ratio(n: usize) -> f64 {
     2.1 * (n as f64 / 500.0).powf(0.6)
 }
 
+/// Engine seconds per unit of `Replica::cost` measured on the reference machine (2 cores of
+/// the CI machine kind: the smoke sweep, 178 s of engine time for 7.68e9 cost units).
+pub const REFERENCE_SECONDS_PER_COST: f64 = 2.3e-8;
+
 /// Cost of one linear-response solve (one age, one ω), in the units of `Replica::cost`:
 /// `wetfoam bench --mechanics` measured 14, 64 and 460 ms per ω at N = 1000, 3000 and
-/// 10 000 (contact damping, docs/performance.md), which 14 ms (N/1000)^1.6 follows; the
-/// reference machine does 1/2.3e-8 cost units per second (`select::REFERENCE_SECONDS_PER_COST`).
+/// 10 000 (contact damping, docs/performance.md), which 14 ms (N/1000)^1.6 follows.
 fn probe_cost(n: usize) -> f64 {
-    14e-3 * (n as f64 / 1000.0).powf(1.6) / 2.3e-8
+    14e-3 * (n as f64 / 1000.0).powf(1.6) / REFERENCE_SECONDS_PER_COST
 }
 use crate::store::tables::SINGLE_POINT;
 use serde::Deserialize;

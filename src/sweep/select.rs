@@ -158,9 +158,7 @@ fn same(x: &AxisValue, v: &str) -> bool {
     }
 }
 
-/// Engine seconds per unit of `Replica::cost` measured on the reference machine (2 cores of
-/// the CI machine kind: the smoke sweep, 178 s of engine time for 7.68e9 cost units).
-pub const REFERENCE_SECONDS_PER_COST: f64 = 2.3e-8;
+pub use super::expand::REFERENCE_SECONDS_PER_COST;
 
 /// Seconds per cost unit from the completed replicas of `plan` in `ds` and how many there
 /// were; None before any.
