@@ -79,8 +79,24 @@ fn print_bytes(b: &[u8]) -> anyhow::Result<Exit> {
     Ok(Exit::Success)
 }
 
+/// The instruction set of the vectorised pair kernels: the widest this machine runs, or
+/// the one `WETFOAM_SIMD` names (so that a whole run can be repeated on each path; results
+/// are the same). The engine is told, it reads no environment.
+fn choose_simd_path() {
+    use wetfoam::engine::simd::SimdPath;
+    if let Ok(asked) = std::env::var("WETFOAM_SIMD") {
+        match SimdPath::named(&asked) {
+            Ok(p) => {
+                p.set_default();
+            }
+            Err(e) => wetfoam::errln!("warning: WETFOAM_SIMD: {e}; using {}", SimdPath::chosen().name()),
+        }
+    }
+}
+
 fn main() {
     let cli = Cli::parse();
+    choose_simd_path();
     let result = match cli.command {
         Command::Run(a) => cli::run::main(a),
         Command::Bench(a) => cli::bench::main(a),

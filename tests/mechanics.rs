@@ -5,10 +5,10 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use wetfoam::engine::energy::forces;
 use wetfoam::engine::foam::Foam;
-use wetfoam::engine::gather::Exec;
 use wetfoam::engine::minimize::{Fire, Relaxation, overdamped_step};
 use wetfoam::engine::partition::NeighbourList;
 use wetfoam::engine::prepare::{compress, draw_radii, random_foam};
+use wetfoam::engine::simd::Exec;
 
 fn packing(n: usize, phi: f64, seed: u64) -> Foam {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);

@@ -81,15 +81,32 @@ fn threads_and_instruction_sets_change_no_bit_of_the_data() {
     assert_eq!(reference.len(), 4, "one part per long table");
     assert!(reference.iter().all(|(_, rows)| !rows.is_empty()));
     let mut variants = vec![("three", 3, None), ("two-scalar", 2, Some("scalar"))];
-    let paths = wetfoam::engine::gather::Path::available();
-    if paths.contains(&wetfoam::engine::gather::Path::Avx2) {
+    let paths = wetfoam::engine::simd::SimdPath::available();
+    if paths.contains(&wetfoam::engine::simd::SimdPath::Avx2) {
         variants.push(("two-avx2", 2, Some("avx2")));
     }
-    if paths.contains(&wetfoam::engine::gather::Path::Avx512) {
+    if paths.contains(&wetfoam::engine::simd::SimdPath::Avx512) {
         variants.push(("two-avx512", 2, Some("avx512")));
     }
     for (name, threads, simd) in variants {
         let got = run(d.path(), name, threads, simd);
         assert!(got == reference, "{name}: data differ from one thread's");
     }
+}
+
+/// The binary, not the engine, reads `WETFOAM_SIMD`: a path this machine does not run is
+/// named in a warning, and the run goes on on the widest path.
+#[test]
+fn an_unknown_instruction_set_is_a_warning_from_the_binary() {
+    let o = Command::new(env!("CARGO_BIN_EXE_wetfoam"))
+        .args(["plan", concat!(env!("CARGO_MANIFEST_DIR"), "/sweeps/smoke.toml")])
+        .env("WETFOAM_SIMD", "sse9")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("WETFOAM_SIMD") && err.contains("`sse9`") && err.contains("available: scalar"),
+        "{err}"
+    );
 }

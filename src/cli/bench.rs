@@ -7,13 +7,14 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::time::Instant;
 use wetfoam::engine::dynamics::Dynamics;
-use wetfoam::engine::gather::Exec;
-use wetfoam::engine::integrate::{Heun, StepStats};
+use wetfoam::engine::integrate::Heun;
 use wetfoam::engine::minimize::overdamped_step;
 use wetfoam::engine::params::ModelParams;
 use wetfoam::engine::partition::NeighbourList;
 use wetfoam::engine::prepare::{draw_radii, prepare, random_foam};
 use wetfoam::engine::removal::remove_vanishing;
+use wetfoam::engine::simd::Exec;
+use wetfoam::engine::stepper::StepStats;
 
 #[derive(Args, Debug)]
 #[command(
@@ -166,7 +167,8 @@ fn euler(n: usize, steps: usize, threads: usize) -> Result<()> {
 /// The force kernels alone, interleaved so that a noisy machine slows them alike.
 fn kernels(sizes: &[usize]) -> Result<Exit> {
     use wetfoam::engine::energy::forces;
-    use wetfoam::engine::gather::{self, Path};
+    use wetfoam::engine::gather;
+    use wetfoam::engine::simd::SimdPath as Path;
     wetfoam::outln!("wetfoam bench --kernels (pair forces on a fixed configuration, φ = 0.90; best of 7 rounds)");
     for &n in sizes {
         let mut rng = ChaCha8Rng::seed_from_u64(42);

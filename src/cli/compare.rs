@@ -129,7 +129,7 @@ pub fn main(a: CompareArgs) -> Result<Exit> {
         .map_err(anyhow::Error::msg)?;
     let drawn = outcomes
         .iter()
-        .filter(|o| matches!(o, wetfoam::report::figures::Outcome::Drawn(_)))
+        .filter(|o| matches!(o, wetfoam::report::figures::Drawing::Drawn(_)))
         .count();
     wetfoam::outln!("{diffs}");
     wetfoam::outln!(

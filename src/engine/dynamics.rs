@@ -3,9 +3,10 @@
 //! thread or several: `gather::rates`; the thin-film term: `gas::film_flux`).
 
 use super::gas::{ContinuousPhase, free_perimeter};
-use super::gather::{self, Exec, RateTerms};
+use super::gather::{self, RateTerms};
 use super::params::{MeanField, ModelParams};
 use super::partition::NeighbourList;
+use super::simd::Exec;
 use super::space::PeriodicBox;
 
 /// Constants of the equations of motion, derived once from the parameters.

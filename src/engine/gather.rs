@@ -1,9 +1,10 @@
 //! The pair sums of the hot loops (Euler forces, the coarsening rates), on one thread or
 //! several, with the same bits.
 //!
-//! *On one thread* the fused loop over the half pair list runs: each pair once, its terms
-//! added to i and subtracted from j. It skips non-overlapping pairs before any square root
-//! and is bound by square roots and divisions (docs/performance.md).
+//! *On one thread* the fused loop over the half pair list runs (`fused`): each pair once,
+//! its terms added to i and subtracted from j. It skips non-overlapping pairs before any
+//! square root and is bound by square roots and divisions (docs/performance.md). Which
+//! instruction set and threads the kernels below take is `simd`'s `Exec`.
 //!
 //! *On several threads (`threads` > 1)* that loop, a scatter, cannot be split without an
 //! order that depends on the machine. Instead every bubble *gathers*: bubbles are taken
@@ -23,10 +24,9 @@
 //! set (Rust never fuses a multiply and an add unasked), so the scalar, AVX2 and AVX-512
 //! paths agree bit for bit with each other and with the fused loop; the tests compare them.
 
-use super::chord::chord_with_inverse;
-use super::energy::Overlap;
-use super::gas::film_flux;
+use super::fused::fused_rates;
 use super::partition::{Gathered, LANES, Pair};
+use super::simd::Exec;
 use super::space::PeriodicBox;
 use rayon::prelude::*;
 
@@ -36,132 +36,6 @@ const TASKS_PER_THREAD: usize = 3;
 
 /// The smallest task, in bubbles: below this the hand-over costs more than it saves.
 const MIN_TASK: usize = 2048;
-
-/// Which instruction set the gathered kernels run on.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Path {
-    Scalar,
-    Avx2,
-    Avx512,
-}
-
-impl Path {
-    /// Every path this machine can run (the tests compare them all).
-    pub fn available() -> Vec<Path> {
-        let mut v = vec![Path::Scalar];
-        #[cfg(target_arch = "x86_64")]
-        {
-            if pulp::x86::V3::try_new().is_some() {
-                v.push(Path::Avx2);
-            }
-            if pulp::x86::V4::try_new().is_some() {
-                v.push(Path::Avx512);
-            }
-        }
-        v
-    }
-
-    /// The widest available path, or the one `WETFOAM_SIMD` (scalar | avx2 | avx512) names,
-    /// so that a whole run can be repeated on each path. Read once per process.
-    pub fn chosen() -> Path {
-        static CHOSEN: std::sync::OnceLock<Path> = std::sync::OnceLock::new();
-        *CHOSEN.get_or_init(|| {
-            let avail = Path::available();
-            let forced = std::env::var("WETFOAM_SIMD").ok().and_then(|s| match s.as_str() {
-                "scalar" => Some(Path::Scalar),
-                "avx2" => Some(Path::Avx2),
-                "avx512" => Some(Path::Avx512),
-                _ => None,
-            });
-            let widest = *avail.last().expect("scalar is always available");
-            match (forced, std::env::var("WETFOAM_SIMD")) {
-                (Some(p), _) if avail.contains(&p) => p,
-                (_, Ok(asked)) => {
-                    crate::errln!(
-                        "warning: WETFOAM_SIMD={asked} is not a path this machine runs (available: {}); using {}",
-                        avail.iter().map(|p| p.name()).collect::<Vec<_>>().join(", "),
-                        widest.name()
-                    );
-                    widest
-                }
-                _ => widest,
-            }
-        })
-    }
-
-    /// The name `WETFOAM_SIMD` takes.
-    pub fn name(self) -> &'static str {
-        match self {
-            Path::Scalar => "scalar",
-            Path::Avx2 => "avx2",
-            Path::Avx512 => "avx512",
-        }
-    }
-
-    #[inline(always)]
-    fn run<Op: pulp::WithSimd>(self, op: Op) -> Op::Output {
-        use pulp::Simd;
-        match self {
-            #[cfg(target_arch = "x86_64")]
-            Path::Avx512 => Simd::vectorize(pulp::x86::V4::try_new().expect("AVX-512 path checked"), op),
-            #[cfg(target_arch = "x86_64")]
-            Path::Avx2 => Simd::vectorize(pulp::x86::V3::try_new().expect("AVX2 path checked"), op),
-            _ => Simd::vectorize(pulp::Scalar::new(), op),
-        }
-    }
-}
-
-/// How the gathered kernels run: the instruction set, and the pool whose threads share the
-/// work (none: the calling thread alone). Results are the same either way.
-#[derive(Clone, Copy, Debug)]
-pub struct Exec {
-    /// Each bubble gathers over the neighbour table, eight bubbles to a vector; otherwise
-    /// the fused serial loop over the half list (faster on one thread: docs/performance.md).
-    pub vectorised: bool,
-    pub path: Path,
-    pub pool: Option<&'static rayon::ThreadPool>,
-}
-
-impl PartialEq for Exec {
-    fn eq(&self, other: &Exec) -> bool {
-        self.vectorised == other.vectorised && self.path == other.path && self.threads() == other.threads()
-    }
-}
-
-impl Exec {
-    /// The chosen path on `threads` threads: the calling thread alone for 1, else a pool of
-    /// that size kept for the process (replicas of one size share it; a sweep's jobs are
-    /// the way to run replicas side by side).
-    pub fn with_threads(threads: usize) -> Exec {
-        Exec {
-            vectorised: threads > 1,
-            path: Path::chosen(),
-            pool: (threads > 1).then(|| pool_of(threads)),
-        }
-    }
-
-    /// Threads the kernels use.
-    pub fn threads(&self) -> usize {
-        self.pool.map_or(1, |p| p.current_num_threads())
-    }
-}
-
-/// One pool per thread count, built on first use and kept (pools are not cheap to start).
-fn pool_of(threads: usize) -> &'static rayon::ThreadPool {
-    static POOLS: std::sync::Mutex<Vec<(usize, &'static rayon::ThreadPool)>> = std::sync::Mutex::new(Vec::new());
-    let mut pools = POOLS.lock().unwrap_or_else(|e| e.into_inner());
-    if let Some(&(_, p)) = pools.iter().find(|(t, _)| *t == threads) {
-        return p;
-    }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .thread_name(|k| format!("wetfoam-pairs-{k}"))
-        .build()
-        .expect("a thread pool of the requested size");
-    let pool: &'static rayon::ThreadPool = Box::leak(Box::new(pool));
-    pools.push((threads, pool));
-    pool
-}
 
 /// The pair law seen from one bubble of each lane, `T` sums per bubble.
 trait Law<const T: usize>: Sync {
@@ -524,60 +398,13 @@ impl<const M: bool, const F: bool, const C: bool> Law<4> for RateLaw<'_, M, F, C
     }
 }
 
-/// The rate terms summed in one serial pass over the half list, each pair added to i and
-/// subtracted from j (the engine's loop before the vectorised kernel, and the reference the
-/// tests hold it to).
-fn fused_rates<const M: bool, const F: bool, const C: bool>(
-    st: &[[f64; 4]],
-    bx: &PeriodicBox,
-    pairs: &[Pair],
-    f0: f64,
-    k: f64,
-    acc: &mut [[f64; 4]],
-) {
-    acc.iter_mut().for_each(|a| *a = [0.0; 4]);
-    for p in pairs {
-        let (i, j) = (p.i as usize, p.j as usize);
-        let (a, b) = (st[i], st[j]);
-        let dx = a[0] - b[0] + p.sx as f64 * bx.lx;
-        let dy = a[1] - b[1] + p.sy as f64 * bx.ly;
-        let (ri, rj) = (a[2], b[2]);
-        let Some(ct) = Overlap::of(dx, dy, ri + rj) else {
-            continue;
-        };
-        let (mut fx, mut fy, mut q, mut chord) = (0.0, 0.0, 0.0, 0.0);
-        if M {
-            // F0 ε n (docs/model.md, "Repulsion")
-            let c = ct.force_over_d(f0);
-            fx = c * dx;
-            fy = c * dy;
-        }
-        if F || C {
-            chord = chord_with_inverse(ct.d2, ct.inv_d, ri, rj);
-            if F {
-                // thin-film term, once per pair (antisymmetric, docs/model.md, "Gas exchange")
-                q = film_flux(k, chord, a[3], b[3]);
-            }
-        }
-        let ai = &mut acc[i];
-        ai[0] += fx;
-        ai[1] += fy;
-        ai[2] += q;
-        ai[3] += chord;
-        let aj = &mut acc[j];
-        aj[0] -= fx;
-        aj[1] -= fy;
-        aj[2] -= q;
-        aj[3] += chord;
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::engine::energy::forces as scatter_forces;
     use crate::engine::partition::{NeighbourList, PAD_SHIFT};
     use crate::engine::prepare::{draw_radii, random_foam};
+    use crate::engine::simd::SimdPath;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
 
@@ -609,7 +436,7 @@ mod tests {
     /// threads (with tasks small enough to be split at these sizes).
     fn execs() -> Vec<(Exec, usize)> {
         let mut v = vec![];
-        for path in Path::available() {
+        for path in SimdPath::available() {
             for threads in [1, 2, 3] {
                 v.push((
                     Exec {
@@ -626,7 +453,7 @@ mod tests {
 
     #[test]
     fn forces_equal_the_scatter_bit_for_bit_on_every_path_and_thread_count() {
-        assert!(!Path::available().is_empty());
+        assert!(!SimdPath::available().is_empty());
         for (pos, radius, bx, list) in cases() {
             let n = pos.len();
             let mut reference = vec![[0.0; 2]; n];

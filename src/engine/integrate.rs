@@ -8,96 +8,9 @@
 
 use super::dynamics::{Dynamics, RatesScratch};
 use super::foam::{Foam, radius_of};
-use super::partition::{BoxTooSmall, NeighbourList};
-
-/// Step-size statistics over some stretch of a run.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct StepStats {
-    pub accepted: u64,
-    /// Rejected because the error exceeded tol.
-    pub rejected_error: u64,
-    /// Rejected because a volume would have become ≤ 0.
-    pub rejected_volume: u64,
-    pub dt_min: f64,
-    pub dt_max: f64,
-    pub dt_sum: f64,
-    /// Quasistatic mode: rejected because the relaxation crossed a rearrangement.
-    pub rejected_rearrangement: u64,
-    /// Quasistatic mode: rejected because the relaxation did not converge.
-    pub rejected_relax: u64,
-    /// Quasistatic mode: relaxation (FIRE) iterations.
-    pub relax_iterations: u64,
-    /// Quasistatic mode: accepted steps across which the packing rearranged.
-    pub rearrangements: u64,
-    /// Quasistatic mode: largest residual max|F|/mean contact force after a relaxation.
-    pub residual_max: f64,
-}
-
-impl Default for StepStats {
-    fn default() -> Self {
-        StepStats {
-            accepted: 0,
-            rejected_error: 0,
-            rejected_volume: 0,
-            dt_min: f64::INFINITY,
-            dt_max: 0.0,
-            dt_sum: 0.0,
-            rejected_rearrangement: 0,
-            rejected_relax: 0,
-            relax_iterations: 0,
-            rearrangements: 0,
-            residual_max: 0.0,
-        }
-    }
-}
-
-impl StepStats {
-    /// Add another stretch's statistics to these.
-    pub fn absorb(&mut self, s: &StepStats) {
-        self.accepted += s.accepted;
-        self.rejected_error += s.rejected_error;
-        self.rejected_volume += s.rejected_volume;
-        self.dt_sum += s.dt_sum;
-        self.dt_min = self.dt_min.min(s.dt_min);
-        self.dt_max = self.dt_max.max(s.dt_max);
-        self.rejected_rearrangement += s.rejected_rearrangement;
-        self.rejected_relax += s.rejected_relax;
-        self.relax_iterations += s.relax_iterations;
-        self.rearrangements += s.rearrangements;
-        self.residual_max = self.residual_max.max(s.residual_max);
-    }
-
-    /// Count an accepted step of size h.
-    pub fn accept(&mut self, h: f64) {
-        self.accepted += 1;
-        self.dt_sum += h;
-        self.dt_min = self.dt_min.min(h);
-        self.dt_max = self.dt_max.max(h);
-    }
-
-    /// Every rejected step, whatever the reason.
-    pub fn rejected(&self) -> u64 {
-        self.rejected_error + self.rejected_volume + self.rejected_rearrangement + self.rejected_relax
-    }
-
-    pub fn mean_dt(&self) -> f64 {
-        if self.accepted == 0 {
-            f64::NAN
-        } else {
-            self.dt_sum / self.accepted as f64
-        }
-    }
-}
-
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum StepError {
-    #[error("non-finite value in the state or its rates (error estimate {0})")]
-    NonFinite(f64),
-    #[error("step size underflow: dt = {0:e} below the floor {1:e}")]
-    Underflow(f64, f64),
-    #[error(transparent)]
-    BoxTooSmall(#[from] BoxTooSmall),
-}
+use super::params::{DynamicsMode, Integrator, ModelParams};
+use super::partition::NeighbourList;
+use super::stepper::{StepError, StepStats, Stepper};
 
 /// The step-size controller of docs/model.md, "Integration": the next step is h · this, from the error
 /// estimate `err` of a step against the tolerance.
@@ -285,5 +198,34 @@ impl Heun {
             self.stats.accept(h);
             return Ok(h);
         }
+    }
+}
+
+impl Stepper for Heun {
+    fn chosen(p: &ModelParams) -> bool {
+        p.dynamics == DynamicsMode::Overdamped && p.integrator == Integrator::Heun
+    }
+    fn new_for(p: &ModelParams) -> Self {
+        Heun::new(p.relax_dt, p.tol)
+    }
+    fn dynamics(&self, p: &ModelParams) -> Dynamics {
+        Dynamics::from_params(p)
+    }
+    fn clock_per_t_star(&self, p: &ModelParams) -> f64 {
+        1.0 / p.eps_k
+    }
+    fn step(
+        &mut self,
+        dy: &Dynamics,
+        _f0: f64,
+        foam: &mut Foam,
+        list: &mut NeighbourList,
+        _t: f64,
+        h_cap: f64,
+    ) -> Result<f64, StepError> {
+        Heun::step(self, dy, foam, list, h_cap)
+    }
+    fn stats(&mut self) -> &mut StepStats {
+        &mut self.stats
     }
 }

@@ -5,8 +5,9 @@
 
 use super::energy::{ContactSums, forces, max_force};
 use super::foam::Foam;
-use super::gather::{self, Exec};
+use super::gather;
 use super::partition::{BoxTooSmall, NeighbourList};
+use super::simd::Exec;
 
 /// Energy per bubble (in units of F0 R̄) below which a packing counts as fully relaxed
 /// with no overlaps left (an unjammed packing never meets a relative criterion).

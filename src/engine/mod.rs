@@ -8,12 +8,16 @@
 //! | periodic box, minimum image     | `space`                        |
 //! | neighbour (Verlet) list         | `partition`                    |
 //! | pair force, energy, stress      | `energy`                       |
-//! | the pair kernel, vectorised     | `gather`                       |
+//! | the pair kernels, vectorised    | `gather`                       |
+//! | the serial half-list loop       | `fused`                        |
+//! | instruction set, threads        | `simd` (chosen by the binary)  |
 //! | chord A_ij                      | `chord`                        |
 //! | thin-film term, R_c forms       | `gas`                          |
 //! | equations of motion             | `dynamics`                     |
 //! | vanishing bubbles               | `removal`                      |
+//! | a dynamics mode's stepping      | `stepper` (trait), `registry`  |
 //! | Heun integrator                 | `integrate`                    |
+//! | RKC2 integrator                 | `rkc`                          |
 //! | quasistatic limit, arrest       | `quasistatic`                  |
 //! | preparation, FIRE               | `prepare`, `minimize`          |
 //! | contacts, rattler rule, z       | `structure`                    |
@@ -24,6 +28,7 @@ pub mod chord;
 pub mod dynamics;
 pub mod energy;
 pub mod foam;
+pub mod fused;
 pub mod gas;
 pub mod gather;
 pub mod integrate;
@@ -33,8 +38,11 @@ pub mod params;
 pub mod partition;
 pub mod prepare;
 pub mod quasistatic;
+pub mod registry;
 pub mod removal;
 pub mod rkc;
 pub mod run;
+pub mod simd;
 pub mod space;
+pub mod stepper;
 pub mod structure;

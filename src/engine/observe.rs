@@ -5,8 +5,8 @@ use super::chord::chord_with_inverse;
 use super::energy::{Overlap, forces, max_force};
 use super::foam::Foam;
 use super::gas::{ContinuousPhase, film_flux, free_perimeter};
-use super::integrate::StepStats;
 use super::partition::NeighbourList;
+use super::stepper::StepStats;
 use super::structure::{RattlerRule, Z_C, contacts, edges};
 
 /// One row of the time series.

@@ -2,10 +2,10 @@
 //! constant velocity with radii fixed, relaxation to mechanical equilibrium.
 
 use super::foam::{Foam, volume_of};
-use super::gather::Exec;
 use super::minimize::{Fire, RelaxReport, Relaxation, overdamped_step, relax_paper};
 use super::params::{ModelParams, Relax};
 use super::partition::{BoxTooSmall, NeighbourList};
+use super::simd::Exec;
 use super::space::PeriodicBox;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;

@@ -22,10 +22,11 @@
 
 use super::dynamics::{Dynamics, RatesScratch};
 use super::foam::{Foam, radius_of};
-use super::integrate::{StepError, StepStats, step_factor};
+use super::integrate::step_factor;
 use super::minimize::{Fire, Lbfgs, Relaxation};
-use super::params::{Balance, ModelParams};
+use super::params::{Balance, DynamicsMode, ModelParams};
 use super::partition::NeighbourList;
+use super::stepper::{StepError, StepStats, Stepper};
 
 /// A relaxation that moves a bubble farther than this (× R̄) beyond the predicted
 /// positions crossed a rearrangement.
@@ -341,4 +342,43 @@ fn moved_beyond(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
 /// A residual is NaN when no contact is left (nothing to balance).
 fn finite_or_zero(x: f64) -> f64 {
     if x.is_finite() { x } else { 0.0 }
+}
+
+impl Stepper for Quasistatic {
+    fn chosen(p: &ModelParams) -> bool {
+        p.dynamics == DynamicsMode::Quasistatic
+    }
+    fn new_for(p: &ModelParams) -> Self {
+        Quasistatic::new(p)
+    }
+    fn dynamics(&self, p: &ModelParams) -> Dynamics {
+        gas_rates(p)
+    }
+    /// The quasistatic clock is t* itself; ε_K plays no role.
+    fn clock_per_t_star(&self, _p: &ModelParams) -> f64 {
+        1.0
+    }
+    fn step(
+        &mut self,
+        dy: &Dynamics,
+        f0: f64,
+        foam: &mut Foam,
+        list: &mut NeighbourList,
+        t: f64,
+        h_cap: f64,
+    ) -> Result<f64, StepError> {
+        Quasistatic::step(self, dy, f0, foam, list, t, h_cap)
+    }
+    fn stats(&mut self) -> &mut StepStats {
+        &mut self.stats
+    }
+    fn balance(&mut self, f0: f64, foam: &mut Foam, list: &mut NeighbourList) -> Result<(), StepError> {
+        Quasistatic::balance(self, f0, foam, list)
+    }
+    fn radii_changed(&mut self) {
+        Quasistatic::radii_changed(self)
+    }
+    fn arrested(&self, t: f64) -> Option<f64> {
+        Quasistatic::arrested(self, t)
+    }
 }

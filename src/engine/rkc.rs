@@ -22,8 +22,10 @@
 use super::dynamics::{Dynamics, RatesScratch};
 use super::energy::largest_curvature;
 use super::foam::{Foam, radius_of};
-use super::integrate::{DT_FLOOR, StepError, StepStats};
+use super::integrate::DT_FLOOR;
+use super::params::{DynamicsMode, Integrator, ModelParams};
 use super::partition::NeighbourList;
+use super::stepper::{StepError, StepStats, Stepper};
 
 /// Damping of the Chebyshev polynomial: widens the strip of damped modes around the real
 /// axis at a small cost in stability length (the published choice).
@@ -332,6 +334,35 @@ fn stages(
         return Err(StepError::NonFinite(f64::NAN));
     }
     Ok(Some(err))
+}
+
+impl Stepper for Rkc {
+    fn chosen(p: &ModelParams) -> bool {
+        p.dynamics == DynamicsMode::Overdamped && p.integrator == Integrator::Rkc
+    }
+    fn new_for(p: &ModelParams) -> Self {
+        Rkc::new(p.relax_dt, p.tol)
+    }
+    fn dynamics(&self, p: &ModelParams) -> Dynamics {
+        Dynamics::from_params(p)
+    }
+    fn clock_per_t_star(&self, p: &ModelParams) -> f64 {
+        1.0 / p.eps_k
+    }
+    fn step(
+        &mut self,
+        dy: &Dynamics,
+        _f0: f64,
+        foam: &mut Foam,
+        list: &mut NeighbourList,
+        _t: f64,
+        h_cap: f64,
+    ) -> Result<f64, StepError> {
+        Rkc::step(self, dy, foam, list, h_cap)
+    }
+    fn stats(&mut self) -> &mut StepStats {
+        &mut self.stats
+    }
 }
 
 #[cfg(test)]

@@ -4,15 +4,14 @@
 
 use super::dynamics::Dynamics;
 use super::foam::Foam;
-use super::integrate::{DT_FLOOR, Heun, StepError, StepStats};
+use super::integrate::DT_FLOOR;
 use super::observe::{Distribution, Sample, Schedule, Snapshot, distribution, exchange, sample, snapshot};
 use super::params::ModelParams;
-use super::params::{DynamicsMode, Integrator};
 use super::partition::{BoxTooSmall, NeighbourList};
 use super::prepare::{Preparation, prepare};
-use super::quasistatic::{Quasistatic, gas_rates};
+use super::registry::ModeStepper;
 use super::removal::remove_vanishing;
-use super::rkc::Rkc;
+use super::stepper::{StepError, StepStats};
 use std::time::Instant;
 
 /// Why a run stopped.
@@ -86,58 +85,6 @@ pub struct RunOutput {
     pub t_star_arrest: Option<f64>,
 }
 
-/// What advances a replica's state: the coupled overdamped integration (clock:
-/// mechanical time) or the quasistatic stepper (clock: t*).
-#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
-enum Stepper {
-    Overdamped(Heun),
-    /// The overdamped dynamics by the stabilised RKC2 (`integrator = "rkc"`).
-    Chebyshev(Rkc),
-    Quasistatic(Quasistatic),
-}
-
-impl Stepper {
-    fn stats(&mut self) -> &mut StepStats {
-        match self {
-            Stepper::Overdamped(h) => &mut h.stats,
-            Stepper::Chebyshev(r) => &mut r.stats,
-            Stepper::Quasistatic(q) => &mut q.stats,
-        }
-    }
-
-    /// The quasistatic state must be at force balance before it is observed or stepped.
-    fn balance(&mut self, f0: f64, foam: &mut Foam, list: &mut NeighbourList) -> Result<(), StepError> {
-        match self {
-            Stepper::Overdamped(_) | Stepper::Chebyshev(_) => Ok(()),
-            Stepper::Quasistatic(q) => q.balance(f0, foam, list),
-        }
-    }
-
-    /// Bubbles vanished: the quasistatic packing must be relaxed again.
-    fn radii_changed(&mut self) {
-        if let Stepper::Quasistatic(q) = self {
-            q.radii_changed();
-        }
-    }
-
-    /// When coarsening arrested (the quasistatic mode only can tell), as of clock `t`.
-    fn arrested(&self, t: f64) -> Option<f64> {
-        match self {
-            Stepper::Overdamped(_) | Stepper::Chebyshev(_) => None,
-            Stepper::Quasistatic(q) => q.arrested(t),
-        }
-    }
-}
-
-/// Clock units per unit t*: 1/ε_K for the overdamped mode (mechanical time), 1 for the
-/// quasistatic mode, where ε_K plays no role.
-fn clock_per_t_star(p: &ModelParams) -> f64 {
-    match p.dynamics {
-        DynamicsMode::Overdamped => 1.0 / p.eps_k,
-        DynamicsMode::Quasistatic => 1.0,
-    }
-}
-
 /// What a caller's hook tells a run after each step.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Control {
@@ -162,7 +109,8 @@ pub enum Outcome {
 pub struct Coarsening {
     pub foam: Foam,
     list: NeighbourList,
-    stepper: Stepper,
+    /// The dynamics mode's stepper (`registry`).
+    stepper: ModeStepper,
     /// The stepper's clock: mechanical time t (t* = ε_K t) when overdamped, t* when
     /// quasistatic.
     t: f64,
@@ -187,13 +135,7 @@ impl Coarsening {
             initial_volume: foam.total_volume(),
             foam,
             list: NeighbourList::new(p.skin_length()),
-            stepper: match p.dynamics {
-                DynamicsMode::Overdamped => match p.integrator {
-                    Integrator::Heun => Stepper::Overdamped(Heun::new(p.relax_dt, p.tol)),
-                    Integrator::Rkc => Stepper::Chebyshev(Rkc::new(p.relax_dt, p.tol)),
-                },
-                DynamicsMode::Quasistatic => Stepper::Quasistatic(Quasistatic::new(p)),
-            },
+            stepper: ModeStepper::new(p),
             t: 0.0,
             next: 0,
             seconds: 0.0,
@@ -208,7 +150,7 @@ impl Coarsening {
 
     /// Coarsening time reached.
     pub fn t_star(&self, p: &ModelParams) -> f64 {
-        self.t / clock_per_t_star(p)
+        self.t / self.stepper.get().clock_per_t_star(p)
     }
 
     /// The samples recorded so far.
@@ -225,20 +167,17 @@ impl Coarsening {
         hook: &mut dyn FnMut(&Coarsening) -> Control,
     ) -> Outcome {
         let (started, seconds) = (Instant::now(), self.seconds);
-        let dy = match p.dynamics {
-            DynamicsMode::Overdamped => Dynamics::from_params(p),
-            DynamicsMode::Quasistatic => gas_rates(p),
-        };
+        let dy = self.stepper.get().dynamics(p);
         // the vectorised kernels of a replica on several threads read a gathered table
         self.list.set_gathered(dy.exec.vectorised);
         let f0 = p.mean_radius;
         let mut force = Vec::new();
         let stops = schedule.stops(p.t_end);
-        let to_clock = clock_per_t_star(p);
+        let to_clock = self.stepper.get().clock_per_t_star(p);
         let mut new_index = Vec::new();
         let end = 'run: loop {
             // the quasistatic state is observed at force balance
-            if let Err(e) = self.stepper.balance(f0, &mut self.foam, &mut self.list) {
+            if let Err(e) = self.stepper.get_mut().balance(f0, &mut self.foam, &mut self.list) {
                 break end_on(e.into());
             }
             // record every stop we are at
@@ -259,7 +198,7 @@ impl Coarsening {
                         .push(snapshot(st.t_star, &self.foam, &self.list.pairs, p.contact_tol));
                 }
                 // the integrator's statistics are those since the last sample
-                let stats = self.stepper.stats();
+                let stats = self.stepper.get_mut().stats();
                 self.steps.absorb(stats);
                 *stats = StepStats::default();
                 self.next += 1;
@@ -270,16 +209,14 @@ impl Coarsening {
             if self.foam.len() < p.n_min {
                 break End::NMin;
             }
-            if self.stepper.arrested(self.t).is_some() {
+            if self.stepper.get().arrested(self.t).is_some() {
                 break End::Arrested;
             }
             let t_next = stops[self.next].t_star * to_clock;
-            let stepped = match &mut self.stepper {
-                Stepper::Overdamped(heun) => heun.step(&dy, &mut self.foam, &mut self.list, t_next - self.t),
-                Stepper::Chebyshev(rkc) => rkc.step(&dy, &mut self.foam, &mut self.list, t_next - self.t),
-                // the quasistatic clock is t*
-                Stepper::Quasistatic(q) => q.step(&dy, f0, &mut self.foam, &mut self.list, self.t, t_next - self.t),
-            };
+            let stepped = self
+                .stepper
+                .get_mut()
+                .step(&dy, f0, &mut self.foam, &mut self.list, self.t, t_next - self.t);
             let h = match stepped {
                 Ok(h) => h,
                 Err(e) => break end_on(e.into()),
@@ -298,7 +235,7 @@ impl Coarsening {
             if gone > 0 {
                 self.removed += gone;
                 self.list.follow_removal(&new_index);
-                self.stepper.radii_changed();
+                self.stepper.get_mut().radii_changed();
             }
             // a clock read costs nothing beside a step over every pair
             self.seconds = seconds + started.elapsed().as_secs_f64();
@@ -330,7 +267,7 @@ impl Coarsening {
             &mut self.list,
             self.initial_volume,
             self.removed,
-            *self.stepper.stats(),
+            *self.stepper.get_mut().stats(),
             force,
         )?;
         // the same gas terms the dynamics integrates
@@ -350,7 +287,7 @@ impl Coarsening {
     ) -> RunOutput {
         let t_star_final = self.t_star(p);
         let arrest = if end == End::Arrested {
-            self.stepper.arrested(self.t)
+            self.stepper.get().arrested(self.t)
         } else {
             None
         };
@@ -358,7 +295,7 @@ impl Coarsening {
             if let Ok(s) = self.observe(t_star_final, f0, p, force) {
                 self.samples.push(s);
             }
-            let stats = *self.stepper.stats();
+            let stats = *self.stepper.get_mut().stats();
             self.steps.absorb(&stats);
         }
         if schedule.final_state {

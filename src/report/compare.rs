@@ -5,8 +5,8 @@
 //! differences of the fitted quantities, in combined standard errors, are computed by the
 //! caller (the fit layer's statistical check) and shown as given.
 
-use super::data::{Data, Fit, Replica};
-use super::figures::{Outcome, across, curve, density, drawn, per_phi, pooled};
+use super::data::{Data, Fit, ReplicaRun};
+use super::figures::{Drawing, across, curve, density, drawn, per_phi, pooled};
 use super::plot::{Axis, Chart, Kind, Series, color};
 use crate::store::results::TimeSeries;
 use std::collections::BTreeMap;
@@ -55,14 +55,14 @@ pub fn split(mut d: Data, axis: &str) -> Result<Vec<Side>, String> {
     let mut sides = vec![];
     for v in values {
         let has = |id: &str| axis_value(id, axis) == Some(v.as_str());
-        let replicas: Vec<Replica> = d.replicas.iter().filter(|r| has(&r.point.id)).cloned().collect();
+        let replicas: Vec<ReplicaRun> = d.replicas.iter().filter(|r| has(&r.point.id)).cloned().collect();
         let mut side = Data::default();
         for r in &replicas {
-            if let Some(s) = d.series.remove(&r.run_id) {
-                side.series.insert(r.run_id.clone(), s);
+            if let Some(s) = d.series.remove(&r.row.run_id) {
+                side.series.insert(r.row.run_id.clone(), s);
             }
-            if let Some(h) = d.histograms.remove(&r.run_id) {
-                side.histograms.insert(r.run_id.clone(), h);
+            if let Some(h) = d.histograms.remove(&r.row.run_id) {
+                side.histograms.insert(r.row.run_id.clone(), h);
             }
         }
         side.fits = d.fits.iter().filter(|f| has(&f.point_id)).cloned().collect();
@@ -80,7 +80,7 @@ pub fn split(mut d: Data, axis: &str) -> Result<Vec<Side>, String> {
 type Value = fn(&TimeSeries, usize) -> f64;
 
 /// The page's figures.
-pub fn figures(sides: &[Side], axis: Option<&str>) -> Vec<Outcome> {
+pub fn figures(sides: &[Side], axis: Option<&str>) -> Vec<Drawing> {
     let mut out = vec![];
     // grid points in the first side's order, kept when every side has them
     let mut keys: Vec<String> = vec![];
@@ -95,7 +95,7 @@ pub fn figures(sides: &[Side], axis: Option<&str>) -> Vec<Outcome> {
         }
     }
     if keys.is_empty() {
-        out.push(Outcome::Omitted {
+        out.push(Drawing::Omitted {
             title: "curves side by side".into(),
             why: "no grid point is common to every side".into(),
         });
@@ -112,11 +112,11 @@ pub fn figures(sides: &[Side], axis: Option<&str>) -> Vec<Outcome> {
         } else {
             key.clone()
         };
-        let reps = |s: &Side| -> Vec<Replica> {
+        let reps = |s: &Side| -> Vec<ReplicaRun> {
             s.data
                 .replicas
                 .iter()
-                .filter(|r| r.status == "done" && without_axis(&r.point.id, axis) == *key)
+                .filter(|r| r.row.status == "done" && without_axis(&r.point.id, axis) == *key)
                 .cloned()
                 .collect()
         };
@@ -124,7 +124,7 @@ pub fn figures(sides: &[Side], axis: Option<&str>) -> Vec<Outcome> {
             let mut series = vec![];
             for (si, s) in sides.iter().enumerate() {
                 let rs = reps(s);
-                let refs: Vec<&Replica> = rs.iter().collect();
+                let refs: Vec<&ReplicaRun> = rs.iter().collect();
                 let pts: Vec<_> = across(&s.data, &refs, f).into_iter().filter(|q| q.0 > 0.0).collect();
                 series.extend(curve(format!("{} ({} replicas)", s.label, rs.len()), si, &pts));
             }
@@ -143,7 +143,7 @@ pub fn figures(sides: &[Side], axis: Option<&str>) -> Vec<Outcome> {
         let mut series = vec![];
         for (si, s) in sides.iter().enumerate() {
             let rs = reps(s);
-            let refs: Vec<&Replica> = rs.iter().collect();
+            let refs: Vec<&ReplicaRun> = rs.iter().collect();
             if let Some((t, v)) = pooled(&s.data, &refs).into_iter().next_back() {
                 series.push(Series::new(
                     Kind::Line,
@@ -166,7 +166,7 @@ pub fn figures(sides: &[Side], axis: Option<&str>) -> Vec<Outcome> {
         ));
     }
     if keys.len() > SHOWN {
-        out.push(Outcome::Omitted {
+        out.push(Drawing::Omitted {
             title: format!("curves of the other {} grid points", keys.len() - SHOWN),
             why: format!("the page draws the first {SHOWN}; the differences below cover all"),
         });
@@ -227,13 +227,13 @@ pub fn jamming_rows(sides: &[Side]) -> Vec<[String; 5]> {
 }
 
 /// The page: figures, the jamming fits, and the differences table (`diffs`, as text).
-pub fn page(title: &str, sides: &[Side], outcomes: &[Outcome], diffs: &str) -> String {
+pub fn page(title: &str, sides: &[Side], outcomes: &[Drawing], diffs: &str) -> String {
     use std::fmt::Write;
     let esc = super::escape;
     let mut html = super::page_head(&format!("wetfoam compare: {title}"));
     let _ = writeln!(html, "<h1>wetfoam compare: {}</h1><ul>", esc(title));
     for (i, s) in sides.iter().enumerate() {
-        let done = s.data.replicas.iter().filter(|r| r.status == "done").count();
+        let done = s.data.replicas.iter().filter(|r| r.row.status == "done").count();
         let _ = writeln!(
             html,
             "<li>side {}: {} ({} replicas done of {})</li>",

@@ -4,7 +4,7 @@
 //! too (`store::results`).
 
 use crate::store::dataset::{column_f64, column_str, read_all};
-use crate::store::results::{TimeSeries, current_runs, replica_rows, timeseries};
+use crate::store::results::{RunRow, TimeSeries, current_runs, replica_rows, timeseries};
 use arrow_array::RecordBatch;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -68,23 +68,15 @@ fn axis_symbol(axis: &str) -> &str {
     }
 }
 
+/// A replica of the runs table with the grid point the figures group it by.
 #[derive(Clone, Debug)]
-pub struct Replica {
-    pub run_id: String,
+pub struct ReplicaRun {
     pub point: Point,
-    pub replica: usize,
-    pub status: String,
-    pub error: String,
-    pub end_reason: String,
-    pub t_final: f64,
-    pub t_end: f64,
-    pub wall_seconds: f64,
-    /// R̄, the unit of length.
-    pub mean_radius: f64,
+    pub row: RunRow,
 }
 
 #[derive(Clone, Debug)]
-pub struct Snapshot {
+pub struct SnapshotTable {
     pub t: f64,
     pub lx: f64,
     pub ly: f64,
@@ -133,12 +125,12 @@ pub type Modulus = (f64, f64, f64);
 #[derive(Default)]
 pub struct Data {
     /// Replicas of runs.parquet whose completion record (if the directory has records) exists.
-    pub replicas: Vec<Replica>,
+    pub replicas: Vec<ReplicaRun>,
     pub series: BTreeMap<String, TimeSeries>,
     /// Per replica and bits of t*: the counts of R/⟨R⟩ on the histograms table's bins,
     /// as (bin_lo, bin_hi, count).
     pub histograms: BTreeMap<String, BTreeMap<u64, Vec<Bin>>>,
-    pub snapshots: BTreeMap<String, Vec<Snapshot>>,
+    pub snapshots: BTreeMap<String, Vec<SnapshotTable>>,
     /// Per replica: (t*, d ln⟨R⟩/d ln t*).
     pub slopes: BTreeMap<String, Vec<(f64, f64)>>,
     /// Per (replica, bits of t*): (ω, G', G'').
@@ -155,24 +147,16 @@ fn col(b: &RecordBatch, name: &str) -> Result<Vec<f64>, String> {
 pub fn load(dir: &Path) -> Result<Data, String> {
     let mut d = Data::default();
     for run in current_runs(dir)? {
-        d.replicas.push(Replica {
+        d.replicas.push(ReplicaRun {
             point: Point {
                 phi: run.phi,
                 kappa: run.kappa,
                 eps_k: run.eps_k,
                 n: run.n,
-                dynamics: run.dynamics,
-                id: run.point_id,
+                dynamics: run.dynamics.clone(),
+                id: run.point_id.clone(),
             },
-            replica: run.replica,
-            status: run.status,
-            error: run.error,
-            end_reason: run.end_reason,
-            t_final: run.t_final,
-            t_end: run.t_end,
-            wall_seconds: run.wall_seconds,
-            mean_radius: run.mean_radius,
-            run_id: run.run_id,
+            row: run,
         });
     }
     if d.replicas.is_empty() {
@@ -181,8 +165,8 @@ pub fn load(dir: &Path) -> Result<Data, String> {
             dir.display()
         ));
     }
-    for r in d.replicas.iter().filter(|r| r.status == "done") {
-        let id = &r.run_id;
+    for r in d.replicas.iter().filter(|r| r.row.status == "done") {
+        let id = &r.row.run_id;
         if let Some(ts) = timeseries(dir, id)? {
             d.series.insert(id.clone(), ts);
         }
@@ -201,10 +185,10 @@ pub fn load(dir: &Path) -> Result<Data, String> {
                 .column_by_name("rattler")
                 .and_then(|c| c.as_any().downcast_ref::<arrow_array::BooleanArray>())
                 .map_or(vec![false; t.len()], |a| (0..a.len()).map(|i| a.value(i)).collect());
-            let mut snaps: Vec<Snapshot> = vec![];
+            let mut snaps: Vec<SnapshotTable> = vec![];
             for i in 0..t.len() {
                 if snaps.last().is_none_or(|s| s.t != t[i]) {
-                    snaps.push(Snapshot {
+                    snaps.push(SnapshotTable {
                         t: t[i],
                         lx: lx[i],
                         ly: ly[i],
@@ -299,9 +283,9 @@ pub fn load(dir: &Path) -> Result<Data, String> {
 
 impl Data {
     /// The grid points with their done replicas, in order.
-    pub fn points(&self) -> Vec<(Point, Vec<&Replica>)> {
-        let mut out: Vec<(Point, Vec<&Replica>)> = vec![];
-        for r in self.replicas.iter().filter(|r| r.status == "done") {
+    pub fn points(&self) -> Vec<(Point, Vec<&ReplicaRun>)> {
+        let mut out: Vec<(Point, Vec<&ReplicaRun>)> = vec![];
+        for r in self.replicas.iter().filter(|r| r.row.status == "done") {
             match out.iter_mut().find(|(p, _)| *p == r.point) {
                 Some((_, v)) => v.push(r),
                 None => out.push((r.point.clone(), vec![r])),
@@ -326,10 +310,10 @@ impl Data {
     }
 
     /// The per-replica fits of `quantity` of these replicas.
-    pub fn replica_fits<'a>(&'a self, quantity: &'a str, ids: &'a [&Replica]) -> impl Iterator<Item = &'a Fit> + 'a {
+    pub fn replica_fits<'a>(&'a self, quantity: &'a str, ids: &'a [&ReplicaRun]) -> impl Iterator<Item = &'a Fit> + 'a {
         self.fits
             .iter()
-            .filter(move |f| f.quantity == quantity && ids.iter().any(|r| r.run_id == f.run_id))
+            .filter(move |f| f.quantity == quantity && ids.iter().any(|r| r.row.run_id == f.run_id))
     }
 
     /// A fit across φ (no φ), e.g. `phi_c`, of the family of points `family` at κ.

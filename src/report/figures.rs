@@ -4,7 +4,7 @@
 //! collapse, and configuration pictures. Replica means are over the replicas that reached
 //! each output time; bands span the replicas' minimum to maximum.
 
-use super::data::{Data, Point, Replica};
+use super::data::{Data, Point, ReplicaRun};
 use super::plot::{self, Axis, Chart, Kind, Series, color};
 use crate::store::fits::interval_text;
 use crate::store::tables::phi_family;
@@ -21,7 +21,7 @@ pub struct Figure {
 }
 
 /// A figure, or why it is left out.
-pub enum Outcome {
+pub enum Drawing {
     Drawn(Figure),
     Omitted { title: String, why: String },
 }
@@ -31,20 +31,20 @@ const SIZE: (u32, u32) = (620, 420);
 /// The size of one panel of small multiples (the size distribution of each grid point).
 pub const PANEL: (u32, u32) = (330, 260);
 
-pub(super) fn drawn(id: String, chart: Chart, caption: String) -> Outcome {
+pub(super) fn drawn(id: String, chart: Chart, caption: String) -> Drawing {
     drawn_sized(id, chart, caption, SIZE)
 }
 
-fn drawn_sized(id: String, chart: Chart, caption: String, size: (u32, u32)) -> Outcome {
+fn drawn_sized(id: String, chart: Chart, caption: String, size: (u32, u32)) -> Drawing {
     match plot::svg(&chart, size) {
-        Ok(svg) => Outcome::Drawn(Figure {
+        Ok(svg) => Drawing::Drawn(Figure {
             id,
             title: chart.title.clone(),
             caption,
             data: chart_data(&chart),
             svg,
         }),
-        Err(why) => Outcome::Omitted {
+        Err(why) => Drawing::Omitted {
             title: chart.title,
             why,
         },
@@ -79,12 +79,12 @@ fn kappas(d: &Data) -> Vec<f64> {
 /// reached it: (t, mean, lo, hi, count).
 pub(super) fn across(
     d: &Data,
-    reps: &[&Replica],
+    reps: &[&ReplicaRun],
     f: impl Fn(&crate::store::results::TimeSeries, usize) -> f64,
 ) -> Vec<(f64, f64, f64, f64, usize)> {
     let mut at: BTreeMap<u64, Vec<f64>> = BTreeMap::new();
     for r in reps {
-        if let Some(s) = d.series.get(&r.run_id) {
+        if let Some(s) = d.series.get(&r.row.run_id) {
             for i in 0..s.t.len() {
                 let v = f(s, i);
                 if v.is_finite() {
@@ -108,7 +108,7 @@ pub(super) fn across(
 
 /// At one κ, each grid point's replicas and their mean (and range) of `f` at every output
 /// time t* > 0 (log-time figures), with the point's colour index.
-type MeanCurve<'a> = (usize, Point, Vec<&'a Replica>, Vec<(f64, f64, f64, f64, usize)>);
+type MeanCurve<'a> = (usize, Point, Vec<&'a ReplicaRun>, Vec<(f64, f64, f64, f64, usize)>);
 
 fn mean_curves<'a>(
     d: &'a Data,
@@ -161,7 +161,7 @@ fn power_line(slope: f64, lo: f64, hi: f64, pts: &[(f64, f64)]) -> Option<Vec<(f
 }
 
 /// The window of the per-replica fits of `quantity` at a point: [min lo, max hi].
-fn window(d: &Data, quantity: &str, reps: &[&Replica]) -> Option<(f64, f64)> {
+fn window(d: &Data, quantity: &str, reps: &[&ReplicaRun]) -> Option<(f64, f64)> {
     let w: Vec<(f64, f64)> = d
         .replica_fits(quantity, reps)
         .filter(|f| f.value.is_finite() && f.window_lo.is_finite() && f.window_hi.is_finite())
@@ -178,7 +178,7 @@ fn window(d: &Data, quantity: &str, reps: &[&Replica]) -> Option<(f64, f64)> {
 
 /// ⟨R⟩/⟨R⟩(0) (or N) against t* on log axes, one panel per κ, with the fitted exponent
 /// line and (for ⟨R⟩) τ_c marked where the curve reaches 1.5.
-fn growth(d: &Data, which: &str) -> Vec<Outcome> {
+fn growth(d: &Data, which: &str) -> Vec<Drawing> {
     let (ylabel, quantity, value): (&str, &str, fn(&crate::store::results::TimeSeries, usize) -> f64) = match which {
         "r" => ("⟨R⟩/⟨R⟩(0)", "alpha", |s, i| s.r[i] / s.r[0]),
         _ => ("bubbles N", "nu", |s, i| s.n[i]),
@@ -239,9 +239,9 @@ fn growth(d: &Data, which: &str) -> Vec<Outcome> {
     out
 }
 
-fn local_slopes(d: &Data) -> Vec<Outcome> {
+fn local_slopes(d: &Data) -> Vec<Drawing> {
     if d.slopes.is_empty() {
-        return vec![Outcome::Omitted {
+        return vec![Drawing::Omitted {
             title: "local slopes d ln⟨R⟩/d ln t*".into(),
             why: "no local_slopes.parquet: run `wetfoam fit` on the directory".into(),
         }];
@@ -252,7 +252,7 @@ fn local_slopes(d: &Data) -> Vec<Outcome> {
         for (i, (p, reps)) in d.points().into_iter().filter(|(p, _)| p.kappa == k).enumerate() {
             let mut at: BTreeMap<u64, Vec<f64>> = BTreeMap::new();
             for r in &reps {
-                for &(t, s) in d.slopes.get(&r.run_id).into_iter().flatten() {
+                for &(t, s) in d.slopes.get(&r.row.run_id).into_iter().flatten() {
                     if s.is_finite() && t > 0.0 {
                         at.entry(t.to_bits()).or_default().push(s);
                     }
@@ -280,10 +280,10 @@ fn local_slopes(d: &Data) -> Vec<Outcome> {
 }
 
 /// Pooled counts of the replicas per distribution time: t bits → (bin_lo, bin_hi, count).
-pub(super) fn pooled(d: &Data, reps: &[&Replica]) -> BTreeMap<u64, Vec<(f64, f64, f64)>> {
+pub(super) fn pooled(d: &Data, reps: &[&ReplicaRun]) -> BTreeMap<u64, Vec<(f64, f64, f64)>> {
     let mut at: BTreeMap<u64, Vec<(f64, f64, f64)>> = BTreeMap::new();
     for r in reps {
-        for (t, bins) in d.histograms.get(&r.run_id).into_iter().flatten() {
+        for (t, bins) in d.histograms.get(&r.row.run_id).into_iter().flatten() {
             let acc = at
                 .entry(*t)
                 .or_insert_with(|| bins.iter().map(|b| (b.0, b.1, 0.0)).collect());
@@ -308,9 +308,9 @@ fn bubbles(bins: &[(f64, f64, f64)]) -> usize {
     bins.iter().map(|b| b.2).sum::<f64>() as usize
 }
 
-fn distributions(d: &Data) -> Vec<Outcome> {
+fn distributions(d: &Data) -> Vec<Drawing> {
     if d.histograms.values().all(|v| v.is_empty()) {
-        return vec![Outcome::Omitted {
+        return vec![Drawing::Omitted {
             title: "size distributions".into(),
             why: "no histograms (no distribution times, or tables of an older wetfoam)".into(),
         }];
@@ -440,7 +440,7 @@ fn steps(bins: &[(f64, f64, f64)]) -> Steps {
 /// Small multiples: per grid point, the size distribution at the last distribution time
 /// (dashed: the candidate scaling form) over that of the time before it as a step
 /// histogram with Poisson error bars, once on a linear and once on a log axis (the tail).
-fn distribution_panels(d: &Data) -> Vec<Outcome> {
+fn distribution_panels(d: &Data) -> Vec<Drawing> {
     let mut out = vec![];
     for (pi, (p, reps)) in d.points().into_iter().enumerate() {
         let at = pooled(d, &reps);
@@ -498,7 +498,7 @@ fn distribution_panels(d: &Data) -> Vec<Outcome> {
 
 /// Per-point fits against φ, one series per κ and quantity (`quantities`: name and legend
 /// suffix): values with their 95% interval, lower bounds as triangles.
-fn against_phi(d: &Data, quantities: &[(&str, &str)], title: &str, ylabel: &str, log_y: bool) -> Outcome {
+fn against_phi(d: &Data, quantities: &[(&str, &str)], title: &str, ylabel: &str, log_y: bool) -> Drawing {
     drawn(
         format!("{}-phi", quantities[0].0),
         against_phi_chart(d, quantities, title, ylabel, log_y),
@@ -586,7 +586,7 @@ const ARREST_DODGE: f64 = 0.003;
 
 /// The fraction of replicas that arrested against φ, one curve per family (e.g. per N), with
 /// each family's boundary in the caption; only for directories with quasistatic replicas.
-fn arrest(d: &Data) -> Option<Outcome> {
+fn arrest(d: &Data) -> Option<Drawing> {
     if !d.fits.iter().any(|f| f.quantity == "arrest_fraction") {
         return None;
     }
@@ -627,7 +627,7 @@ fn arrest(d: &Data) -> Option<Outcome> {
     Some(drawn("arrest-phi".into(), chart, caption.join(" ")))
 }
 
-fn divergence(d: &Data) -> Vec<Outcome> {
+fn divergence(d: &Data) -> Vec<Drawing> {
     let mut out = vec![];
     for (ki, (family, k)) in d.phi_families().into_iter().enumerate() {
         let of = if family.is_empty() || family == format!("kappa={k}") {
@@ -640,7 +640,7 @@ fn divergence(d: &Data) -> Vec<Outcome> {
             d.sweep_fit("beta", &family, k),
             d.sweep_fit("tau_c_amplitude", &family, k),
         ) else {
-            out.push(Outcome::Omitted {
+            out.push(Drawing::Omitted {
                 title: format!("τ_c against φ − φ_c, {of}"),
                 why: "no divergence fit in fits.parquet (it needs several φ above the jamming bracket at κ = 0)".into(),
             });
@@ -704,7 +704,7 @@ fn divergence(d: &Data) -> Vec<Outcome> {
     out
 }
 
-fn coordination(d: &Data) -> Vec<Outcome> {
+fn coordination(d: &Data) -> Vec<Drawing> {
     let mut out = vec![];
     for (ki, k) in kappas(d).into_iter().enumerate() {
         // the rattler fraction: how a packing loses its film network (in both dynamics
@@ -742,11 +742,11 @@ fn coordination(d: &Data) -> Vec<Outcome> {
         // z exists only with a backbone: how many replicas still have one
         let lost = d.points().into_iter().filter(|(p, _)| p.kappa == k).any(|(_, reps)| {
             reps.iter()
-                .filter_map(|r| d.series.get(&r.run_id))
+                .filter_map(|r| d.series.get(&r.row.run_id))
                 .any(|s| s.z.iter().any(|z| z.is_nan()))
         });
         if !lost {
-            out.push(Outcome::Omitted {
+            out.push(Drawing::Omitted {
                 title: format!("replicas with a backbone, κ = {k}"),
                 why: "every replica keeps a backbone at every output".into(),
             });
@@ -777,7 +777,7 @@ fn coordination(d: &Data) -> Vec<Outcome> {
 }
 
 /// The two exchange channels: continuous-phase over film exchange against t*, per κ > 0.
-fn channels(d: &Data) -> Vec<Outcome> {
+fn channels(d: &Data) -> Vec<Drawing> {
     let mut out = vec![];
     for (ki, k) in kappas(d).into_iter().enumerate().filter(|(_, k)| *k > 0.0) {
         let mut series = vec![];
@@ -797,7 +797,7 @@ fn channels(d: &Data) -> Vec<Outcome> {
         ));
     }
     if out.is_empty() {
-        out.push(Outcome::Omitted {
+        out.push(Drawing::Omitted {
             title: "continuous-phase / film exchange".into(),
             why: "every grid point has κ = 0 (no continuous-phase exchange)".into(),
         });
@@ -807,7 +807,7 @@ fn channels(d: &Data) -> Vec<Outcome> {
 
 /// Film chord against overlap at t* = 0, one dot per replica: small overlaps ε give
 /// A ≈ 2 (R ε)^½, the paper's A ∝ Δφ^½.
-fn films(d: &Data) -> Outcome {
+fn films(d: &Data) -> Drawing {
     let mut series = vec![];
     let mut all = vec![];
     for (i, k) in kappas(d).into_iter().enumerate() {
@@ -818,7 +818,7 @@ fn films(d: &Data) -> Outcome {
             .filter(|(p, _)| p.kappa == k)
             .flat_map(|(_, reps)| {
                 reps.into_iter()
-                    .filter_map(|r| d.series.get(&r.run_id).map(|s| (s, r.mean_radius)))
+                    .filter_map(|r| d.series.get(&r.row.run_id).map(|s| (s, r.row.mean_radius)))
             })
             .filter(|(s, rbar)| !s.t.is_empty() && s.t[0] == 0.0 && *rbar > 0.0)
             .map(|(s, rbar)| (s.overlap[0] / rbar, s.chord[0] / rbar))
@@ -862,9 +862,9 @@ fn films(d: &Data) -> Outcome {
     )
 }
 
-fn moduli(d: &Data) -> Vec<Outcome> {
+fn moduli(d: &Data) -> Vec<Drawing> {
     if d.moduli.is_empty() {
-        return vec![Outcome::Omitted {
+        return vec![Drawing::Omitted {
             title: "G'(ω) and G''(ω)".into(),
             why: "no moduli in this sweep (it has no [mechanics] section)".into(),
         }];
@@ -874,7 +874,7 @@ fn moduli(d: &Data) -> Vec<Outcome> {
         // mean over replicas per (age, ω)
         let mut at: BTreeMap<u64, BTreeMap<u64, Vec<(f64, f64)>>> = BTreeMap::new();
         for ((id, t), rows) in &d.moduli {
-            if reps.iter().any(|r| &r.run_id == id) {
+            if reps.iter().any(|r| &r.row.run_id == id) {
                 for &(w, g1, g2) in rows {
                     at.entry(*t).or_default().entry(w.to_bits()).or_default().push((g1, g2));
                 }
@@ -951,9 +951,9 @@ fn crossing(g1: &[(f64, f64)], g2: &[(f64, f64)]) -> Vec<(f64, f64)> {
         .collect()
 }
 
-fn relaxation(d: &Data) -> Vec<Outcome> {
+fn relaxation(d: &Data) -> Vec<Drawing> {
     if d.mechanics.is_empty() {
-        return vec![Outcome::Omitted {
+        return vec![Drawing::Omitted {
             title: "τ_r against age".into(),
             why: "no mechanics table in this sweep".into(),
         }];
@@ -975,7 +975,7 @@ fn relaxation(d: &Data) -> Vec<Outcome> {
         let mut at: BTreeMap<u64, Vec<f64>> = BTreeMap::new();
         for m in &d.mechanics {
             // a state that is not a stable minimum (a saddle) is left out of means and collapse
-            if reps.iter().any(|r| r.run_id == m.run_id) && m.tau_r.is_finite() && m.stable {
+            if reps.iter().any(|r| r.row.run_id == m.run_id) && m.tau_r.is_finite() && m.stable {
                 at.entry(m.t.to_bits()).or_default().push(m.tau_r);
             }
         }
@@ -1032,7 +1032,7 @@ fn relaxation(d: &Data) -> Vec<Outcome> {
         format!("Mean over replicas per grid point.{axis_note}{note}"),
     ));
     if collapse.is_empty() {
-        out.push(Outcome::Omitted {
+        out.push(Drawing::Omitted {
             title: "collapse of τ_r".into(),
             why: "no collapse exponent β (or no φ_c) in fits.parquet".into(),
         });
@@ -1053,16 +1053,16 @@ fn relaxation(d: &Data) -> Vec<Outcome> {
     out
 }
 
-fn pictures(d: &Data) -> Vec<Outcome> {
+fn pictures(d: &Data) -> Vec<Drawing> {
     let mut out = vec![];
     for (pi, (p, reps)) in d.points().into_iter().enumerate().take(8) {
-        let Some((rep, snaps)) = reps.iter().find_map(|r| d.snapshots.get(&r.run_id).map(|s| (r, s))) else {
+        let Some((rep, snaps)) = reps.iter().find_map(|r| d.snapshots.get(&r.row.run_id).map(|s| (r, s))) else {
             continue;
         };
         let (Some(first), Some(last)) = (snaps.first(), snaps.last()) else {
             continue;
         };
-        let mut frames: Vec<&super::data::Snapshot> = vec![first];
+        let mut frames: Vec<&super::data::SnapshotTable> = vec![first];
         if last.t != first.t {
             frames.push(last);
         }
@@ -1091,10 +1091,10 @@ fn pictures(d: &Data) -> Vec<Outcome> {
                 (s.lx, s.ly),
                 &disks,
                 (0.3, 2.0, "R/⟨R⟩"),
-                (rep.mean_radius, "R̄"),
+                (rep.row.mean_radius, "R̄"),
                 360,
             ) {
-                Ok(svg) => out.push(Outcome::Drawn(Figure {
+                Ok(svg) => out.push(Drawing::Drawn(Figure {
                     id,
                     title: title.clone(),
                     caption: "Bubbles in the periodic box (bubbles that cross its edge drawn where they \
@@ -1104,12 +1104,12 @@ fn pictures(d: &Data) -> Vec<Outcome> {
                     svg,
                     data: json!({ "bubbles": s.r.len(), "rattlers": rattlers }),
                 })),
-                Err(why) => out.push(Outcome::Omitted { title, why }),
+                Err(why) => out.push(Drawing::Omitted { title, why }),
             }
         }
     }
     if out.is_empty() {
-        out.push(Outcome::Omitted {
+        out.push(Drawing::Omitted {
             title: "configuration pictures".into(),
             why: "no snapshots in this sweep".into(),
         });
@@ -1118,7 +1118,7 @@ fn pictures(d: &Data) -> Vec<Outcome> {
 }
 
 /// Every figure of the report, in the order of the page.
-pub fn all(d: &Data) -> Vec<Outcome> {
+pub fn all(d: &Data) -> Vec<Drawing> {
     let mut out = vec![];
     out.extend(growth(d, "r"));
     out.extend(growth(d, "n"));
@@ -1143,7 +1143,7 @@ pub fn all(d: &Data) -> Vec<Outcome> {
         out.extend(divergence(d));
         out.extend(arrest(d));
     } else {
-        out.push(Outcome::Omitted {
+        out.push(Drawing::Omitted {
             title: "fits against φ".into(),
             why: "no fits.parquet: run `wetfoam fit` on the directory".into(),
         });

@@ -9,7 +9,7 @@ pub mod data;
 pub mod figures;
 pub mod plot;
 
-use figures::Outcome;
+use figures::Drawing;
 use std::fmt::Write;
 use std::path::Path;
 
@@ -53,12 +53,12 @@ fn warnings(d: &data::Data) -> Vec<String> {
         ));
     }
     for (p, reps) in d.points() {
-        let early: Vec<&&data::Replica> = reps
+        let early: Vec<&&data::ReplicaRun> = reps
             .iter()
-            .filter(|r| r.end_reason == "n_min" || r.end_reason == "box_limit")
+            .filter(|r| r.row.end_reason == "n_min" || r.row.end_reason == "box_limit")
             .collect();
         if !early.is_empty() {
-            let first = early.iter().map(|r| r.t_final).fold(f64::INFINITY, f64::min);
+            let first = early.iter().map(|r| r.row.t_final).fold(f64::INFINITY, f64::min);
             w.push(format!(
                 "{}: {} of {} replicas ended at n_min or the box limit (first at t* = {}): later means are over survivors only",
                 p.label(),
@@ -70,7 +70,7 @@ fn warnings(d: &data::Data) -> Vec<String> {
         // the local slope over the last third of the run, if it still drifts
         let mut last: Vec<(f64, f64)> = vec![];
         for r in &reps {
-            last.extend(d.slopes.get(&r.run_id).into_iter().flatten().copied());
+            last.extend(d.slopes.get(&r.row.run_id).into_iter().flatten().copied());
         }
         let tmax = last.iter().map(|x| x.0).fold(0.0, f64::max);
         let tail: Vec<f64> = last
@@ -170,9 +170,9 @@ pub(crate) fn page_head(title: &str) -> String {
 }
 
 /// A figure with its caption and the data it drew (for checks), or the note of why not.
-pub(crate) fn outcome_html(o: &Outcome) -> String {
+pub(crate) fn outcome_html(o: &Drawing) -> String {
     match o {
-        Outcome::Drawn(f) => {
+        Drawing::Drawn(f) => {
             let class = if f.id.starts_with("snapshot") {
                 " class=\"pic\""
             } else if f.id.starts_with("histogram-") {
@@ -188,7 +188,7 @@ pub(crate) fn outcome_html(o: &Outcome) -> String {
                 f.data.to_string().replace("</", "<\\/")
             )
         }
-        Outcome::Omitted { title, why } => format!(
+        Drawing::Omitted { title, why } => format!(
             "<p class=\"omitted\">Not drawn: {}: {}.</p>\n",
             escape(title),
             escape(why)
@@ -209,12 +209,12 @@ pub fn write(dir: &Path, out: &Path, plan: &PlanStatus) -> Result<Written, Strin
     let d = data::load(dir)?;
     let outcomes = figures::all(&d);
     let warn = warnings(&d);
-    let done = d.replicas.iter().filter(|r| r.status == "done").count();
-    let failed: Vec<&data::Replica> = d.replicas.iter().filter(|r| r.status != "done").collect();
+    let done = d.replicas.iter().filter(|r| r.row.status == "done").count();
+    let failed: Vec<&data::ReplicaRun> = d.replicas.iter().filter(|r| r.row.status != "done").collect();
     let wall: f64 = d
         .replicas
         .iter()
-        .map(|r| r.wall_seconds)
+        .map(|r| r.row.wall_seconds)
         .filter(|w| w.is_finite())
         .sum();
     let points = d.points();
@@ -241,7 +241,15 @@ pub fn write(dir: &Path, out: &Path, plan: &PlanStatus) -> Result<Written, Strin
     );
     let failures: Vec<String> = failed
         .iter()
-        .map(|r| format!("{} ({}, replica {}): {}", r.run_id, r.point.label(), r.replica, r.error))
+        .map(|r| {
+            format!(
+                "{} ({}, replica {}): {}",
+                r.row.run_id,
+                r.point.label(),
+                r.row.replica,
+                r.row.error
+            )
+        })
         .collect();
 
     let mut md = String::new();
@@ -279,10 +287,10 @@ pub fn write(dir: &Path, out: &Path, plan: &PlanStatus) -> Result<Written, Strin
     let _ = writeln!(md, "\n## Figures\n");
     for o in &outcomes {
         match o {
-            Outcome::Drawn(f) => {
+            Drawing::Drawn(f) => {
                 let _ = writeln!(md, "- {} (index.html#{})", f.title, f.id);
             }
-            Outcome::Omitted { title, why } => {
+            Drawing::Omitted { title, why } => {
                 let _ = writeln!(md, "- {title}: not drawn, {why}");
             }
         }
@@ -310,8 +318,8 @@ pub fn write(dir: &Path, out: &Path, plan: &PlanStatus) -> Result<Written, Strin
     let (mut n_fig, mut n_omit) = (0, 0);
     for o in &outcomes {
         match o {
-            Outcome::Drawn(_) => n_fig += 1,
-            Outcome::Omitted { .. } => n_omit += 1,
+            Drawing::Drawn(_) => n_fig += 1,
+            Drawing::Omitted { .. } => n_omit += 1,
         }
         html.push_str(&outcome_html(o));
     }

@@ -1,0 +1,262 @@
+//! The modules of src/ import one another one way: no module reaches, directly or through
+//! others, a module that reaches it (docs/DESIGN.md, "Layers"). Read from the source: every
+//! path `crate::…`, `super::…`, `self::…` or `wetfoam::…` outside comments is an edge to the
+//! deepest module it names; a strongly connected set of more than one module is a cycle.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+
+fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            rust_files(&p, out);
+        } else if p.extension().is_some_and(|x| x == "rs") {
+            out.push(p);
+        }
+    }
+}
+
+/// `src/engine/run.rs` → ["engine", "run"]; `mod.rs` names its folder; lib.rs and main.rs
+/// are the roots.
+fn module_of(src: &Path, file: &Path) -> Vec<String> {
+    let rel = file.strip_prefix(src).unwrap();
+    let mut parts: Vec<String> = rel.iter().map(|s| s.to_string_lossy().into_owned()).collect();
+    let last = parts.pop().unwrap();
+    let stem = last.trim_end_matches(".rs");
+    if !matches!(stem, "mod" | "lib" | "main") {
+        parts.push(stem.to_string());
+    }
+    parts
+}
+
+/// The code without `//` comments (doc comments cite paths that are not imports), without
+/// string literals, and without its unit tests (a `#[cfg(test)] mod` at the end of a file
+/// may use any module to build its cases; it is not part of the layers).
+fn code_only(text: &str) -> String {
+    let mut out = String::new();
+    let lines: Vec<&str> = text.lines().collect();
+    let end = (0..lines.len())
+        .find(|&k| {
+            lines[k].trim() == "#[cfg(test)]" && lines.get(k + 1).is_some_and(|l| l.trim_start().starts_with("mod "))
+        })
+        .unwrap_or(lines.len());
+    for line in &lines[..end] {
+        let mut in_str = false;
+        let mut prev = '\0';
+        let mut kept = String::new();
+        let chars: Vec<char> = line.chars().collect();
+        let mut i = 0;
+        while i < chars.len() {
+            let c = chars[i];
+            if !in_str && c == '/' && chars.get(i + 1) == Some(&'/') {
+                break;
+            }
+            if c == '"' && prev != '\\' {
+                in_str = !in_str;
+            } else if !in_str {
+                kept.push(c);
+            }
+            prev = c;
+            i += 1;
+        }
+        out.push_str(&kept);
+        out.push('\n');
+    }
+    out
+}
+
+/// Every path that starts at `crate`, `super`, `self` or `wetfoam`, as absolute segments,
+/// with a `{a, b::c}` group expanded one level.
+fn paths_in(code: &str, here: &[String]) -> Vec<Vec<String>> {
+    let bytes: Vec<char> = code.chars().collect();
+    let ident = |c: char| c.is_ascii_alphanumeric() || c == '_';
+    let mut found = vec![];
+    let mut i = 0;
+    while i < bytes.len() {
+        if !ident(bytes[i]) || (i > 0 && (ident(bytes[i - 1]) || bytes[i - 1] == ':')) {
+            i += 1;
+            continue;
+        }
+        let start = i;
+        while i < bytes.len() && ident(bytes[i]) {
+            i += 1;
+        }
+        let word: String = bytes[start..i].iter().collect();
+        let base: Option<Vec<String>> = match word.as_str() {
+            "crate" | "wetfoam" => Some(vec![]),
+            "self" => Some(here.to_vec()),
+            // a file's module and a mod.rs's folder both have their parent one level up
+            "super" => Some(here[..here.len().saturating_sub(1)].to_vec()),
+            _ => None,
+        };
+        let Some(mut segs) = base else { continue };
+        if bytes.get(i) != Some(&':') {
+            continue;
+        }
+        // follow `::name` and `::super`
+        let mut group = None;
+        while bytes.get(i) == Some(&':') && bytes.get(i + 1) == Some(&':') {
+            i += 2;
+            if bytes.get(i) == Some(&'{') {
+                let close = (i..bytes.len()).find(|&j| bytes[j] == '}').unwrap_or(bytes.len());
+                group = Some(bytes[i + 1..close].iter().collect::<String>());
+                i = close;
+                break;
+            }
+            let s = i;
+            while i < bytes.len() && ident(bytes[i]) {
+                i += 1;
+            }
+            let name: String = bytes[s..i].iter().collect();
+            if name == "super" {
+                segs.pop();
+            } else if !name.is_empty() {
+                segs.push(name);
+            }
+        }
+        match group {
+            None => found.push(segs),
+            Some(g) => {
+                for item in g.split(',') {
+                    let mut p = segs.clone();
+                    p.extend(
+                        item.trim()
+                            .split("::")
+                            .map(|s| s.trim().to_string())
+                            .filter(|s| !s.is_empty() && s != "self"),
+                    );
+                    found.push(p);
+                }
+            }
+        }
+    }
+    found
+}
+
+/// Tarjan's strongly connected components of more than one node.
+fn cycles(graph: &BTreeMap<String, BTreeSet<String>>) -> Vec<Vec<String>> {
+    struct T<'a> {
+        g: &'a BTreeMap<String, BTreeSet<String>>,
+        index: BTreeMap<&'a str, usize>,
+        low: BTreeMap<&'a str, usize>,
+        stack: Vec<&'a str>,
+        on: BTreeSet<&'a str>,
+        out: Vec<Vec<String>>,
+    }
+    fn visit<'a>(t: &mut T<'a>, v: &'a str) {
+        let i = t.index.len();
+        t.index.insert(v, i);
+        t.low.insert(v, i);
+        t.stack.push(v);
+        t.on.insert(v);
+        if let Some(ws) = t.g.get(v) {
+            for w in ws {
+                let w = w.as_str();
+                if !t.index.contains_key(w) {
+                    visit(t, w);
+                    let l = t.low[w].min(t.low[v]);
+                    t.low.insert(v, l);
+                } else if t.on.contains(w) {
+                    let l = t.index[w].min(t.low[v]);
+                    t.low.insert(v, l);
+                }
+            }
+        }
+        if t.low[v] == t.index[v] {
+            let mut comp = vec![];
+            loop {
+                let w = t.stack.pop().unwrap();
+                t.on.remove(w);
+                comp.push(w.to_string());
+                if w == v {
+                    break;
+                }
+            }
+            if comp.len() > 1 {
+                comp.sort();
+                t.out.push(comp);
+            }
+        }
+    }
+    let mut t = T {
+        g: graph,
+        index: BTreeMap::new(),
+        low: BTreeMap::new(),
+        stack: vec![],
+        on: BTreeSet::new(),
+        out: vec![],
+    };
+    for v in graph.keys() {
+        if !t.index.contains_key(v.as_str()) {
+            visit(&mut t, v);
+        }
+    }
+    t.out
+}
+
+fn import_graph(src: &Path) -> BTreeMap<String, BTreeSet<String>> {
+    let mut files = vec![];
+    rust_files(src, &mut files);
+    let modules: BTreeSet<Vec<String>> = files.iter().map(|f| module_of(src, f)).collect();
+    let mut graph: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+    for f in &files {
+        let here = module_of(src, f);
+        let code = code_only(&std::fs::read_to_string(f).unwrap());
+        let node = here.join("::");
+        graph.entry(node.clone()).or_default();
+        for path in paths_in(&code, &here) {
+            // the deepest module the path names
+            let target = (0..=path.len())
+                .rev()
+                .map(|k| path[..k].to_vec())
+                .find(|p| modules.contains(p))
+                .unwrap_or_default();
+            // a path into a module's own items, or to the root, is no edge
+            if target == here || target.is_empty() {
+                continue;
+            }
+            graph.entry(node.clone()).or_default().insert(target.join("::"));
+        }
+    }
+    graph
+}
+
+#[test]
+fn no_module_imports_one_that_imports_it() {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let graph = import_graph(&src);
+    assert!(graph.len() > 50, "the source tree was read: {} modules", graph.len());
+    let found = cycles(&graph);
+    let shown: Vec<String> = found.iter().map(|c| c.join(" ↔ ")).collect();
+    assert!(found.is_empty(), "import cycles in src/:\n{}", shown.join("\n"));
+}
+
+/// The check finds what it is meant to find: a planted cycle through three modules, and
+/// `super::` resolved from a file and from a mod.rs.
+#[test]
+fn the_cycle_check_sees_a_planted_cycle() {
+    let dir = std::env::temp_dir().join(format!("wetfoam-layering-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(dir.join("a")).unwrap();
+    std::fs::write(dir.join("lib.rs"), "pub mod a;\npub mod b;\n").unwrap();
+    std::fs::write(dir.join("a/mod.rs"), "pub mod x;\npub mod y;\nuse crate::b::Thing;\n").unwrap();
+    std::fs::write(dir.join("a/x.rs"), "use super::y::Y; // crate::b is a comment\n").unwrap();
+    std::fs::write(dir.join("a/y.rs"), "fn f() -> super::super::b::Thing { todo!() }\n").unwrap();
+    std::fs::write(
+        dir.join("b.rs"),
+        "use crate::{a::x, c};\n#[cfg(test)]\nmod tests {\n    use crate::a::Z;\n}\n",
+    )
+    .unwrap();
+    let g = import_graph(&dir);
+    assert_eq!(g["a::x"], BTreeSet::from(["a::y".to_string()]));
+    assert_eq!(g["a::y"], BTreeSet::from(["b".to_string()]));
+    assert_eq!(g["a"], BTreeSet::from(["b".to_string()]));
+    // b's unit tests reach `a`, which is no edge
+    assert_eq!(g["b"], BTreeSet::from(["a::x".to_string()]));
+    assert_eq!(
+        cycles(&g),
+        vec![vec!["a::x".to_string(), "a::y".to_string(), "b".to_string()]]
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
