@@ -150,35 +150,57 @@ mod tests {
     use super::Cli;
     use clap::CommandFactory;
 
-    /// Every engine parameter is a flag of `wetfoam run` or is named here as set only in a
-    /// manifest (the preparation's numerics): a new parameter forgotten in cli/run.rs fails
-    /// this test instead of being silently unreachable.
+    /// Every engine parameter is reachable from `wetfoam run`: `--set KEY=VALUE` changes
+    /// it (numbers and flags to another value, choices to their default spelling), a word
+    /// that is no value of a choice is an error naming the key, and so is an unknown key.
     #[test]
-    fn every_parameter_is_a_run_flag_or_manifest_only() {
-        const MANIFEST_ONLY: [&str; 7] = [
-            "frozen_positions",
-            "contact_tol",
-            "phi_initial",
-            "compress_time",
-            "relax_dt",
-            "relax_max_iter",
-            "skin",
-        ];
-        let cli = Cli::command();
-        let run = cli.find_subcommand("run").expect("a run subcommand");
-        let flags: Vec<String> = run.get_arguments().map(|a| a.get_id().to_string()).collect();
-        let params = toml::Table::try_from(wetfoam::engine::params::ModelParams::default()).unwrap();
-        for k in params.keys() {
-            let flag = if k == "films" {
-                "no_films".to_string()
-            } else {
-                k.clone()
+    fn every_parameter_is_reachable_from_run() {
+        use wetfoam::engine::params::{ModelParams, PARAMETERS};
+        let parse = |sets: &[String]| {
+            let mut argv = vec!["wetfoam".to_string(), "run".into(), "--out".into(), "x".into()];
+            for s in sets {
+                argv.push("--set".into());
+                argv.push(s.clone());
+            }
+            let cli = <Cli as clap::Parser>::try_parse_from(argv).expect("the command line parses");
+            match cli.command {
+                super::Command::Run(a) => a.params(),
+                _ => unreachable!(),
+            }
+        };
+        let base = toml::Table::try_from(ModelParams::default()).unwrap();
+        for p in PARAMETERS {
+            let (text, expect) = match &base[p.name] {
+                toml::Value::Float(x) => (format!("{}", x * 1.5 + 1.0), toml::Value::Float(x * 1.5 + 1.0)),
+                toml::Value::Integer(i) => (format!("{}", i + 1), toml::Value::Integer(i + 1)),
+                toml::Value::Boolean(b) => (format!("{}", !b), toml::Value::Boolean(!b)),
+                toml::Value::String(s) => {
+                    let bad = parse(&[format!("{}=no_such_choice", p.name)]).unwrap_err().to_string();
+                    assert!(bad.contains(p.name), "{bad}");
+                    (s.clone(), toml::Value::String(s.clone()))
+                }
+                other => panic!("`{}` is {other:?}", p.name),
             };
-            assert!(
-                flags.contains(&flag) || MANIFEST_ONLY.contains(&k.as_str()),
-                "parameter `{k}` is neither a flag of `wetfoam run` nor listed as manifest-only"
-            );
+            let got = parse(&[format!("{}={text}", p.name)]).unwrap_or_else(|e| panic!("--set {}: {e}", p.name));
+            let got = toml::Table::try_from(ModelParams { seed: 0, ..got }).unwrap();
+            assert_eq!(got[p.name], expect, "--set {}={text}", p.name);
         }
+        let seed = parse(&["seed=18446744073709551615".into()]).unwrap();
+        assert_eq!(seed.seed, u64::MAX);
+        let unknown = parse(&["skni=0.4".into()]).unwrap_err().to_string();
+        assert!(
+            unknown.contains("no parameter `skni`") && unknown.contains("skin"),
+            "{unknown}"
+        );
+        // a flag and a later --set of the same key: the --set holds
+        let both = <Cli as clap::Parser>::try_parse_from([
+            "wetfoam", "run", "--out", "x", "--tol", "1e-5", "--set", "tol=2e-5",
+        ])
+        .unwrap();
+        let super::Command::Run(a) = both.command else {
+            unreachable!()
+        };
+        assert_eq!(a.params().unwrap().tol, 2e-5);
     }
 
     /// Every subcommand and every flag or argument of every subcommand has a description in

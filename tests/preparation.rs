@@ -1,10 +1,10 @@
-//! The preparation reads exactly `PREPARATION_PARAMETERS` (and the seed): paired sweeps key
+//! The preparation reads exactly `preparation_parameters()` (and the seed): paired sweeps key
 //! their seeds and the preparation cache on that list, so a parameter missing from it would
 //! silently pair replicas whose packings differ. Every other parameter is changed here in
 //! turn, and the prepared packing must stay the same to the bit.
 
 use wetfoam::engine::params::ModelParams;
-use wetfoam::engine::params::PREPARATION_PARAMETERS;
+use wetfoam::engine::params::preparation_parameters;
 use wetfoam::engine::prepare::prepare;
 
 fn base() -> ModelParams {
@@ -56,12 +56,13 @@ fn only_the_listed_parameters_shape_the_packing() {
     let p = base();
     let reference = packing(&p);
     let table = toml::Table::try_from(&p).unwrap();
-    for k in PREPARATION_PARAMETERS {
+    let listed = preparation_parameters();
+    for &k in &listed {
         assert!(table.contains_key(k), "`{k}` is listed but is no parameter");
     }
     let mut tried = vec![];
     for (k, v) in &table {
-        if k == "seed" || PREPARATION_PARAMETERS.contains(&k.as_str()) {
+        if k == "seed" || listed.contains(&k.as_str()) {
             continue;
         }
         let mut t = table.clone();

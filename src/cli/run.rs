@@ -6,7 +6,9 @@ use clap::Args;
 use std::path::PathBuf;
 use std::time::Instant;
 use wetfoam::engine::observe::Schedule;
-use wetfoam::engine::params::{Balance, DynamicsMode, Integrator, MeanField, ModelParams, Relax, RemovalBy};
+use wetfoam::engine::params::{
+    Balance, DynamicsMode, Integrator, MeanField, ModelParams, PARAMETERS, Relax, RemovalBy, parameter,
+};
 use wetfoam::engine::run::End;
 use wetfoam::store::{self, tables};
 use wetfoam::sweep::checkpointed::{Checkpointing, Ended, run_checkpointed};
@@ -102,6 +104,12 @@ pub struct RunArgs {
     /// same criterion with fewer force evaluations; docs/quasistatic.md).
     #[arg(long, value_parser = engine_value::<Balance>, default_value_t = d().balance)]
     pub balance: Balance,
+    /// Any engine parameter by its manifest key, applied after the flags above (repeatable):
+    /// `--set skin=0.4`, `--set balance=lbfgs`, `--set relax_max_iter=500000`. The dedicated
+    /// flags are aliases of the keys they name; `wetfoam schema` lists every key (the
+    /// parameter columns of `runs`).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
     /// Seconds between checkpoints (OUT/checkpoints/<run_id>.ckpt; 0: only on SIGTERM/SIGINT, which
     /// stop the run with exit code 75). Running the same command again resumes, bit-identically.
     #[arg(long, default_value_t = 300.0, value_name = "SECONDS")]
@@ -195,9 +203,59 @@ fn differing_keys(kept: &str, p: &ModelParams) -> Vec<String> {
         .collect()
 }
 
+/// `p` with one `KEY=VALUE` of `--set` applied: the key is a parameter's manifest key, the
+/// value TOML (a bare word is read as a string, so `balance=lbfgs` needs no quotes; an
+/// integer is accepted where a number is expected).
+fn apply_set(p: ModelParams, kv: &str) -> Result<ModelParams> {
+    let Some((key, value)) = kv.split_once('=') else {
+        bail!("`--set {kv}`: expected KEY=VALUE, e.g. `--set skin=0.4`");
+    };
+    let (key, value) = (key.trim(), value.trim());
+    if key == "seed" {
+        let seed = value
+            .parse::<u64>()
+            .map_err(|e| anyhow::anyhow!("`--set seed={value}`: expected an unsigned integer ({e})"))?;
+        return Ok(ModelParams { seed, ..p });
+    }
+    if parameter(key).is_none() {
+        let known: Vec<&str> = PARAMETERS.iter().map(|q| q.name).collect();
+        bail!("`--set {kv}`: no parameter `{key}` (known: seed, {})", known.join(", "));
+    }
+    // the seed spans u64, TOML integers do not: it is carried aside
+    let seed = p.seed;
+    let mut t = toml::Table::try_from(ModelParams { seed: 0, ..p }).expect("parameters serialise");
+    let parsed = format!("v = {value}")
+        .parse::<toml::Table>()
+        .ok()
+        .and_then(|mut v| v.remove("v"))
+        .unwrap_or_else(|| toml::Value::String(value.to_string()));
+    let parsed = match (&t[key], parsed) {
+        (toml::Value::Float(_), toml::Value::Integer(i)) => toml::Value::Float(i as f64),
+        (_, v) => v,
+    };
+    t.insert(key.to_string(), parsed);
+    let q: ModelParams = t
+        .try_into()
+        .map_err(|e: toml::de::Error| anyhow::anyhow!("`--set {kv}`: {}", e.message()))?;
+    Ok(ModelParams { seed, ..q })
+}
+
+/// How the user names a parameter on this command line: its flag if it has one, else
+/// `--set KEY`.
+fn spelled(name: &str) -> String {
+    let long = name.replace('_', "-");
+    let cmd = RunArgs::augment_args(clap::Command::new("run"));
+    if cmd.get_arguments().any(|a| a.get_long() == Some(long.as_str())) {
+        format!("--{long}")
+    } else {
+        format!("--set {name}")
+    }
+}
+
 impl RunArgs {
-    pub fn params(&self) -> ModelParams {
-        ModelParams {
+    /// The parameters of the flags, then of every `--set` in order.
+    pub fn params(&self) -> Result<ModelParams> {
+        let flags = ModelParams {
             phi: self.phi,
             kappa: self.kappa,
             n: self
@@ -222,7 +280,8 @@ impl RunArgs {
             integrator: self.integrator,
             threads: self.threads,
             ..ModelParams::default()
-        }
+        };
+        self.set.iter().try_fold(flags, |p, kv| apply_set(p, kv))
     }
 
     pub fn schedule(&self) -> Schedule {
@@ -241,15 +300,10 @@ pub fn main(a: RunArgs) -> Result<Exit> {
     // first, so that a signal arriving at once is already a checkpointed stop
     let stop = super::stop_flag()?;
     let every = super::checkpoint_period(a.checkpoint_every)?;
-    let p = a.params();
+    let p = a.params()?;
     // the validator every path shares, told in the flag the user typed
     if let Err(e) = p.validate() {
-        bail!(
-            "`--{}` = {}: expected {}",
-            e.name.replace('_', "-"),
-            e.value,
-            e.expected
-        );
+        bail!("`{}` = {}: expected {}", spelled(e.name), e.value, e.expected);
     }
     let sched = a.schedule();
     if let Err(e) = sched.check(p.t_end).and_then(|()| sched.check_size(p.n)) {

@@ -4,21 +4,138 @@ use serde::{Deserialize, Serialize};
 
 pub use super::gas::MeanField;
 
-/// The parameters `prepare` reads besides the seed: two replicas that agree in these and
-/// in their seed start from the same packing, bit for bit (tests/preparation.rs varies every
-/// other parameter and checks it). Paired sweeps derive seeds from them alone.
-pub const PREPARATION_PARAMETERS: [&str; 10] = [
-    "n",
-    "mean_radius",
-    "polydispersity",
-    "phi_initial",
-    "phi",
-    "compress_time",
-    "relax_dt",
-    "relax",
-    "relax_max_iter",
-    "skin",
+/// What a parameter's value contributes to a replica's identity (its run id) in one
+/// dynamics mode.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum InIdentity {
+    /// Its value.
+    Value,
+    /// The default's value, whatever it is: the parameter plays no role in this mode.
+    Default,
+    /// Nothing: ids of builds that lacked the parameter stay valid.
+    Omitted,
+    /// Nothing at its default, its value otherwise (a choice added later, whose default
+    /// keeps the ids of builds that had only that one).
+    OmittedAtDefault,
+}
+
+use InIdentity::{Default as AtDefault, Omitted, OmittedAtDefault, Value};
+
+/// One parameter, declared once: everything the columns of the runs table, run ids, the
+/// preparation key and `wetfoam run --set` need besides the `ModelParams` field itself.
+#[derive(Clone, Copy, Debug)]
+pub struct Parameter {
+    /// The field's name: its key in manifests, `--set` and its runs column.
+    pub name: &'static str,
+    /// Unit of its runs column (empty: a number without unit, a flag or a choice).
+    pub unit: &'static str,
+    /// Description of its runs column.
+    pub doc: &'static str,
+    /// Its part in run ids, overdamped and quasistatic.
+    pub identity: [InIdentity; 2],
+    /// Its position in the preparation key, if `prepare` reads it: two replicas that agree
+    /// in these and their seed start from the same packing, bit for bit
+    /// (tests/preparation.rs varies every other parameter and checks it); paired sweeps
+    /// derive seeds from them alone, in this order.
+    pub preparation: Option<u8>,
+}
+
+const fn param(name: &'static str, unit: &'static str, doc: &'static str) -> Parameter {
+    Parameter {
+        name,
+        unit,
+        doc,
+        identity: [Value, Value],
+        preparation: None,
+    }
+}
+
+impl Parameter {
+    const fn ids(self, overdamped: InIdentity, quasistatic: InIdentity) -> Parameter {
+        Parameter {
+            identity: [overdamped, quasistatic],
+            ..self
+        }
+    }
+    const fn prep(self, position: u8) -> Parameter {
+        Parameter {
+            preparation: Some(position),
+            ..self
+        }
+    }
+}
+
+/// Every `ModelParams` field but the seed (its own column, zeroed in identities), in the
+/// order of the runs table's columns; `tests` checks that it names each field once.
+pub const PARAMETERS: &[Parameter] = &[
+    param("phi", "", "target gas fraction φ0").prep(4),
+    param("kappa", "", "κ"),
+    param("n", "", "initial number of bubbles").prep(0),
+    param("mean_radius", "length", "R̄").prep(1),
+    param("polydispersity", "", "sd of initial radii / R̄").prep(2),
+    param("t_end", "t*", "requested end"),
+    param("n_min", "", "run ends below this many bubbles"),
+    param("tol", "length", "Heun absolute tolerance"),
+    param("mean_field", "", "R_c form: harmonic | arithmetic | free_perimeter"),
+    param("removal", "", "vanishing threshold read as volume | radius"),
+    param("removal_threshold", "length² or length", "vanishing threshold"),
+    param("eps_k", "", "ε_K = K / R̄² per unit mechanical time").ids(Value, AtDefault),
+    param("films", "", "thin-film exchange on"),
+    param("frozen_positions", "", "positions frozen during coarsening"),
+    param("contact_tol", "", "overlap above which a pair is a contact"),
+    param("phi_initial", "", "gas fraction of the random placement").prep(3),
+    param("compress_time", "mechanical time", "duration of the compression").prep(5),
+    param("relax_dt", "mechanical time", "step of compression and relaxation").prep(6),
+    param("relax", "", "relaxation method: paper | fire").prep(7),
+    param("skin", "R̄", "Verlet skin").prep(9),
+    param(
+        "dynamics",
+        "",
+        "overdamped (positions and volumes coupled by eps_k) | quasistatic (positions at force balance, eps_k plays no role)",
+    )
+    .ids(Omitted, Value),
+    param(
+        "balance",
+        "",
+        "quasistatic: the relaxation to force balance, fire | lbfgs; no role when overdamped",
+    )
+    .ids(Omitted, OmittedAtDefault),
+    param(
+        "integrator",
+        "",
+        "overdamped: heun (the model's) | rkc (stabilised Runge–Kutta–Chebyshev); no role when quasistatic",
+    )
+    .ids(OmittedAtDefault, Omitted),
+    param(
+        "force_tol",
+        "",
+        "quasistatic: force balance when max|F| <= force_tol × mean contact force",
+    )
+    .ids(Omitted, Value),
+    param("wall_time_limit", "s", "wall-time budget of the replica (0 = none)"),
+    param("relax_max_iter", "", "cap on the preparation's relaxation iterations").prep(8),
+    param(
+        "threads",
+        "",
+        "threads of the replica's pair sums (results are identical for any count)",
+    )
+    .ids(Omitted, Omitted),
 ];
+
+/// The parameter of this name.
+pub fn parameter(name: &str) -> Option<&'static Parameter> {
+    PARAMETERS.iter().find(|p| p.name == name)
+}
+
+/// The parameters `prepare` reads besides the seed, in the preparation key's order.
+pub fn preparation_parameters() -> Vec<&'static str> {
+    let mut v: Vec<(u8, &str)> = PARAMETERS
+        .iter()
+        .filter_map(|p| p.preparation.map(|k| (k, p.name)))
+        .collect();
+    v.sort();
+    v.into_iter().map(|(_, n)| n).collect()
+}
 
 /// How the vanishing threshold of docs/model.md, "Vanishing bubbles" is read.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -382,45 +499,47 @@ impl ModelParams {
     }
 
     /// The parameters that decide a replica's results, as TOML, for identities (run ids):
-    /// the seed is zeroed; ε_K plays no role in the quasistatic mode, so it is set to its
-    /// default there; the quasistatic-only keys are left out for the overdamped mode, whose
-    /// ids are therefore those of builds that had no quasistatic mode.
+    /// one `key = value` line per field in the field order, the seed zeroed, each
+    /// parameter's part as its `PARAMETERS` row says for this dynamics mode (ε_K plays no
+    /// role in the quasistatic mode; the quasistatic-only keys are left out for the
+    /// overdamped mode, whose ids are therefore those of builds that had no quasistatic
+    /// mode; the thread count changes no result).
     pub fn identity_toml(&self) -> String {
-        let mut canon = ModelParams {
-            seed: 0,
-            ..self.clone()
+        let mode = match self.dynamics {
+            DynamicsMode::Overdamped => 0,
+            DynamicsMode::Quasistatic => 1,
         };
-        if canon.dynamics == DynamicsMode::Quasistatic {
-            canon.eps_k = DEFAULT_EPS_K;
-            canon.integrator = Integrator::Heun;
-        }
-        let text = toml::to_string(&canon).expect("parameters serialise");
-        // a flat table: one `key = value` line per field; Heun's replicas keep the ids of
-        // builds that had one integrator, FIRE's those of builds that had one relaxation;
-        // the thread count changes no result
-        let lines = text.lines().filter(|l| {
-            !l.starts_with("integrator = \"heun\"")
-                && !l.starts_with("balance = \"fire\"")
-                && !l.starts_with("threads =")
-        });
-        if canon.dynamics == DynamicsMode::Quasistatic {
-            return lines.map(|l| format!("{l}\n")).collect();
-        }
-        lines
-            .filter(|l| !l.starts_with("dynamics =") && !l.starts_with("force_tol =") && !l.starts_with("balance ="))
-            .map(|l| format!("{l}\n"))
+        let lines = |p: &ModelParams| -> Vec<(String, String)> {
+            let text = toml::to_string(&ModelParams { seed: 0, ..p.clone() }).expect("parameters serialise");
+            text.lines()
+                .map(|l| (l.split(" = ").next().unwrap_or_default().to_string(), format!("{l}\n")))
+                .collect()
+        };
+        let defaults = lines(&ModelParams::default());
+        let default_of = |key: &str| defaults.iter().find(|(k, _)| k == key).map(|(_, l)| l.clone());
+        lines(self)
+            .into_iter()
+            .filter_map(|(key, line)| {
+                let role = parameter(&key).map_or(Value, |p| p.identity[mode]);
+                match role {
+                    Value => Some(line),
+                    AtDefault => default_of(&key),
+                    Omitted => None,
+                    OmittedAtDefault => (default_of(&key).as_ref() != Some(&line)).then_some(line),
+                }
+            })
             .collect()
     }
 
     /// Canonical `key = value` lines of the parameters the preparation reads
-    /// (`PREPARATION_PARAMETERS`), seed excluded: what a paired sweep keys seeds on.
+    /// (`preparation_parameters`), seed excluded: what a paired sweep keys seeds on.
     pub fn preparation_toml(&self) -> String {
         let all = toml::Table::try_from(ModelParams {
             seed: 0,
             ..self.clone()
         })
         .expect("parameters serialise");
-        PREPARATION_PARAMETERS
+        preparation_parameters()
             .iter()
             .map(|k| format!("{k} = {}\n", all[*k]))
             .collect()
@@ -434,5 +553,65 @@ impl ModelParams {
     /// Gas exchange constant K = ε_K R̄² (docs/model.md, "Gas exchange", mechanical time units).
     pub fn k_gas(&self) -> f64 {
         self.eps_k * self.mean_radius * self.mean_radius
+    }
+}
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `PARAMETERS` declares every field but the seed, once each, and its preparation
+    /// positions are 0, 1, … without gaps.
+    #[test]
+    fn every_field_is_declared_once() {
+        let fields: Vec<String> = toml::Table::try_from(ModelParams::default())
+            .unwrap()
+            .keys()
+            .filter(|k| k.as_str() != "seed")
+            .cloned()
+            .collect();
+        let mut declared: Vec<String> = PARAMETERS.iter().map(|p| p.name.to_string()).collect();
+        declared.sort();
+        let mut sorted = fields.clone();
+        sorted.sort();
+        assert_eq!(declared, sorted);
+        let mut prep: Vec<u8> = PARAMETERS.iter().filter_map(|p| p.preparation).collect();
+        prep.sort();
+        assert_eq!(prep, (0..prep.len() as u8).collect::<Vec<_>>());
+    }
+
+    /// The identity and preparation keys of four configurations (both modes, choices at
+    /// and off their defaults, threads, a seed), as the builds before `PARAMETERS` wrote
+    /// them: run ids and paired seeds stay valid.
+    #[test]
+    fn identity_and_preparation_keys_are_pinned() {
+        let cases = [
+            ModelParams::default(),
+            ModelParams {
+                integrator: Integrator::Rkc,
+                threads: 4,
+                balance: Balance::Lbfgs,
+                force_tol: 0.5,
+                ..ModelParams::default()
+            },
+            ModelParams {
+                dynamics: DynamicsMode::Quasistatic,
+                eps_k: 1e-5,
+                integrator: Integrator::Rkc,
+                threads: 3,
+                ..ModelParams::default()
+            },
+            ModelParams {
+                dynamics: DynamicsMode::Quasistatic,
+                balance: Balance::Lbfgs,
+                seed: 9,
+                ..ModelParams::default()
+            },
+        ];
+        let got: String = cases
+            .iter()
+            .map(|c| format!("CASE\n{}\nPREP\n{}\n", c.identity_toml(), c.preparation_toml()))
+            .collect();
+        let pinned = include_str!("../../tests/fixtures/identity-keys.txt");
+        assert_eq!(got, pinned);
     }
 }

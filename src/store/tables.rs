@@ -3,7 +3,7 @@
 //! the coarsening clock t* = K t / R̄².
 
 use super::table::Table;
-use crate::engine::params::ModelParams;
+use crate::engine::params::{ModelParams, PARAMETERS, Parameter};
 use crate::engine::run::RunOutput;
 use crate::mechanics::response::Response;
 
@@ -473,61 +473,6 @@ pub fn mechanics(id: &str, damping: &str, states: &[(f64, Result<Response, Strin
     )
 }
 
-/// Unit and description of every `ModelParams` field as a column of the runs table, in the
-/// order the columns appear. The values come from the parameters' serialised form
-/// (`runs_parameters`), so the table cannot drop a parameter that a run id hashes: a field
-/// missing here stops the build of the table, and `every_parameter_has_a_column` finds it
-/// first. `seed` has its own UInt64 column.
-pub const PARAMETER_COLUMNS: &[(&str, &str, &str)] = &[
-    ("phi", "", "target gas fraction φ0"),
-    ("kappa", "", "κ"),
-    ("n", "", "initial number of bubbles"),
-    ("mean_radius", "length", "R̄"),
-    ("polydispersity", "", "sd of initial radii / R̄"),
-    ("t_end", "t*", "requested end"),
-    ("n_min", "", "run ends below this many bubbles"),
-    ("tol", "length", "Heun absolute tolerance"),
-    ("mean_field", "", "R_c form: harmonic | arithmetic | free_perimeter"),
-    ("removal", "", "vanishing threshold read as volume | radius"),
-    ("removal_threshold", "length² or length", "vanishing threshold"),
-    ("eps_k", "", "ε_K = K / R̄² per unit mechanical time"),
-    ("films", "", "thin-film exchange on"),
-    ("frozen_positions", "", "positions frozen during coarsening"),
-    ("contact_tol", "", "overlap above which a pair is a contact"),
-    ("phi_initial", "", "gas fraction of the random placement"),
-    ("compress_time", "mechanical time", "duration of the compression"),
-    ("relax_dt", "mechanical time", "step of compression and relaxation"),
-    ("relax", "", "relaxation method: paper | fire"),
-    ("skin", "R̄", "Verlet skin"),
-    (
-        "dynamics",
-        "",
-        "overdamped (positions and volumes coupled by eps_k) | quasistatic (positions at force balance, eps_k plays no role)",
-    ),
-    (
-        "balance",
-        "",
-        "quasistatic: the relaxation to force balance, fire | lbfgs; no role when overdamped",
-    ),
-    (
-        "integrator",
-        "",
-        "overdamped: heun (the model's) | rkc (stabilised Runge–Kutta–Chebyshev); no role when quasistatic",
-    ),
-    (
-        "force_tol",
-        "",
-        "quasistatic: force balance when max|F| <= force_tol × mean contact force",
-    ),
-    ("wall_time_limit", "s", "wall-time budget of the replica (0 = none)"),
-    ("relax_max_iter", "", "cap on the preparation's relaxation iterations"),
-    (
-        "threads",
-        "",
-        "threads of the replica's pair sums (results are identical for any count)",
-    ),
-];
-
 /// The parameters as (key, value) maps, seed left out (TOML integers are signed, seeds are
 /// not: it is zeroed before serialising and removed after).
 fn parameter_values(params: &ModelParams) -> toml::Table {
@@ -546,17 +491,13 @@ impl Table {
     fn parameters(mut self, rows: &[(RunInfo<'_>, &RunOutput)]) -> Table {
         let values: Vec<toml::Table> = rows.iter().map(|(i, _)| parameter_values(i.params)).collect();
         let shape = parameter_values(&ModelParams::default());
-        if let Some(key) = shape
-            .keys()
-            .find(|k| !PARAMETER_COLUMNS.iter().any(|c| c.0 == k.as_str()))
-        {
-            panic!("ModelParams field `{key}` has no entry in store::tables::PARAMETER_COLUMNS");
-        }
-        for &(name, unit, doc) in PARAMETER_COLUMNS {
+        // one column per row of the engine's parameter declarations, in their order (a field
+        // without a row fails `params::tests` before it gets here)
+        for &Parameter { name, unit, doc, .. } in PARAMETERS {
             let value = |t: &toml::Table| {
                 t.get(name)
                     .cloned()
-                    .unwrap_or_else(|| panic!("PARAMETER_COLUMNS names `{name}`, which ModelParams has not"))
+                    .unwrap_or_else(|| panic!("params::PARAMETERS names `{name}`, which ModelParams has not"))
             };
             let column = values.iter().map(value);
             self = match value(&shape) {
@@ -891,7 +832,7 @@ pub fn schema_pages() -> Vec<(&'static str, String)> {
            from checkpoints (checkpoints/<run_id>.ckpt while it runs; they are not results).\n\nTables: timeseries, distributions, histograms, snapshots, runs (per replica, by `wetfoam run` and\n\
          `wetfoam sweep`); fits, local_slopes (by `wetfoam fit`); moduli, mechanics (by sweeps with a\n\
          [mechanics] section, in moduli/ and mechanics/ part files).\n",
-            prep = crate::engine::params::PREPARATION_PARAMETERS.join(", ")
+            prep = crate::engine::params::preparation_parameters().join(", ")
         ),
     ));
     out
@@ -906,7 +847,7 @@ mod tests {
     #[test]
     fn every_parameter_has_a_column() {
         let keys: Vec<String> = parameter_values(&ModelParams::default()).keys().cloned().collect();
-        let mut cols: Vec<String> = PARAMETER_COLUMNS.iter().map(|c| c.0.to_string()).collect();
+        let mut cols: Vec<String> = PARAMETERS.iter().map(|c| c.name.to_string()).collect();
         cols.sort();
         let mut sorted = keys.clone();
         sorted.sort();
