@@ -14,6 +14,7 @@ pub mod schema;
 pub mod slurm;
 pub mod status;
 pub mod sweep;
+pub mod watch;
 
 /// The first SIGTERM or SIGINT sets the flag (checkpoint and stop); a second one ends the
 /// process at once (exit 1), in case stopping takes too long for whoever sent it.

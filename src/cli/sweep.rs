@@ -98,7 +98,6 @@ pub fn main(a: SweepArgs) -> Result<Exit> {
         only,
         skip_failed: a.skip_failed,
         claim: a.claim,
-        quiet: a.quiet,
         checkpoint_every,
         runs_every: std::time::Duration::try_from_secs_f64(a.runs_every).map_err(|_| {
             anyhow::anyhow!(
@@ -111,7 +110,7 @@ pub fn main(a: SweepArgs) -> Result<Exit> {
     if a.dry_run {
         return dry_run(&m, &plan, &o);
     }
-    let r = match exec::run_sweep(&m, &src, &plan, &o) {
+    let r = match exec::run_sweep(&m, &src, &plan, &o, &super::watch::Shown::new(a.quiet)) {
         Ok(r) => r,
         // refused before any work: nothing to resume
         Err(e) if e.before_any_work() => anyhow::bail!("sweep {} refused, nothing was run: {e}", m.name),

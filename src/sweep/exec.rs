@@ -8,6 +8,7 @@ use super::checkpointed::{Checkpointing, Ended, run_checkpointed};
 use super::expand::Replica;
 use super::manifest::{Manifest, MechanicsSpec, Pairing};
 use super::preparations::PreparationCache;
+use super::watch::{SweepWatch, TurnEnd};
 use crate::engine::foam::Foam;
 use crate::engine::run::Coarsening;
 use crate::engine::run::RunOutput;
@@ -16,11 +17,9 @@ use crate::mechanics::response::{Response, ResponseSpec, respond};
 use crate::store::dataset::{Dataset, PartState};
 use crate::store::lock::DirLock;
 use crate::store::{StoreError, tables};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
-use std::io::IsTerminal;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -37,7 +36,6 @@ pub struct Options {
     /// Work in a directory that holds another sweep's results or files wetfoam does not
     /// write (they are left as they are).
     pub claim: bool,
-    pub quiet: bool,
     /// Write a running replica's checkpoint this often (None: only when stopped).
     pub checkpoint_every: Option<Duration>,
     /// Rewrite `runs.parquet` at most this often while replicas end, so that `fit`,
@@ -90,9 +88,6 @@ impl SweepError {
         )
     }
 }
-
-/// How often a sweep whose log is not a terminal prints a progress line.
-const HEARTBEAT: Duration = Duration::from_secs(180);
 
 /// The part tables a replica of this manifest has besides the long ones.
 pub fn expected_tables(m: &Manifest) -> &'static [&'static str] {
@@ -309,15 +304,20 @@ pub fn refusal(m: &Manifest, o: &Options) -> Option<SweepError> {
 
 /// Run the plan (or, with `o.shard`, its share): a local sweep locks the directory, writes the
 /// manifest and assembles `runs.parquet`; a shard writes only its own replicas' files.
-pub fn run_sweep(m: &Manifest, src: &str, plan: &[Replica], o: &Options) -> Result<Report, SweepError> {
+pub fn run_sweep(
+    m: &Manifest,
+    src: &str,
+    plan: &[Replica],
+    o: &Options,
+    watch: &dyn SweepWatch,
+) -> Result<Report, SweepError> {
     let started = Instant::now();
     if !o.claim {
         Dataset::open(&o.out).ownership(&m.name).map_err(SweepError::NotOurs)?;
     }
     let ds = Dataset::create(&o.out)?;
-    let full_plan = plan;
     let shard_plan;
-    let (lock, plan) = match o.shard {
+    let (lock, shard) = match o.shard {
         None => {
             let lock = DirLock::acquire(&o.out)?;
             ds.clean_temporaries()?;
@@ -334,216 +334,130 @@ pub fn run_sweep(m: &Manifest, src: &str, plan: &[Replica], o: &Options) -> Resu
             (None, &shard_plan[..])
         }
     };
-
-    let selected = plan
+    let selected = shard
         .iter()
         .filter(|r| o.only.as_ref().is_none_or(|s| s.contains(&r.run_id)))
         .count();
-    let todo = pending(m, plan, &ds, o);
-    let mut report = Report {
-        planned: selected,
-        skipped: selected - todo.len(),
-        ..Report::default()
-    };
-
-    // the bar advances by cost, so that its ETA weighs the expensive replicas that run first
-    const UNITS: u64 = 10_000;
-    let total_cost: f64 = todo.iter().map(|r| r.cost()).sum::<f64>().max(f64::MIN_POSITIVE);
-    let done_cost = Mutex::new(0.0f64);
-    let pb = ProgressBar::new(UNITS);
-    let tty = std::io::stderr().is_terminal();
-    if o.quiet || !tty {
-        pb.set_draw_target(ProgressDrawTarget::hidden());
-    }
-    pb.set_style(
-        ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {msg} · ETA {eta} (by cost and t*/t_end)")
-            .expect("valid template")
-            .progress_chars("=> "),
-    );
-    let (done, failed, running) = (AtomicUsize::new(0), AtomicUsize::new(0), AtomicUsize::new(0));
-    let n_todo = todo.len();
-    let counts = || {
-        let (d, f) = (done.load(Ordering::Relaxed), failed.load(Ordering::Relaxed));
-        format!(
-            "{}/{n_todo} ended · {d} ok · {f} failed · {} running",
-            d + f,
-            running.load(Ordering::Relaxed)
-        )
-    };
-    let msg = |pb: &ProgressBar| pb.set_message(counts());
-    // the cost done so far: that of ended replicas, plus each running replica's cost times
-    // the fraction t*/t_end it has reached (stored as f64 bits, one slot per replica)
-    let partial: Vec<AtomicU64> = (0..todo.len()).map(|_| AtomicU64::new(0)).collect();
-    let cost_done = || {
-        *done_cost.lock().expect("lock")
-            + partial
-                .iter()
-                .map(|c| f64::from_bits(c.load(Ordering::Relaxed)))
-                .sum::<f64>()
-    };
-    // remaining time from the cost done so far (unknown before any replica has progressed)
-    let eta = || {
-        let f = cost_done() / total_cost;
-        if f <= 0.0 {
-            "unknown".to_string()
-        } else {
-            super::select::duration(started.elapsed().as_secs_f64() * (1.0 - f) / f)
-        }
-    };
-    let stamp = || {
-        let s = started.elapsed().as_secs();
-        format!("[+{:02}:{:02}:{:02}]", s / 3600, s / 60 % 60, s % 60)
-    };
-    msg(&pb);
-    let failures = Mutex::new(vec![]);
-    let suspended = Mutex::new(vec![]);
-    let discarded = Mutex::new(vec![]);
-    let not_started = AtomicUsize::new(0);
+    let todo = pending(m, shard, &ds, o);
     // paired replicas share their packings: each is prepared once, by whichever needs it first
     let cache = match m.pairing {
         Pairing::Preparation => Some(PreparationCache::new(&o.out)?),
         Pairing::None => None,
     };
-    let reused = AtomicUsize::new(0);
-    let store_error: Mutex<Option<StoreError>> = Mutex::new(None);
-    let lock_lost = Mutex::new(None);
+    let turns = Turns::default();
     // set by a signal, or by a failed write (a full disk): the running replicas checkpoint
     // and stop rather than compute for hours what could not be stored
     let stop = o.stop.clone().unwrap_or_default();
-    let log = &|line: String| {
-        if o.quiet {
-        } else if tty {
-            pb.println(line)
-        } else {
-            crate::errln!("{line}")
-        }
-    };
+    let log = &|line: String| watch.note(line);
     let shared = Shared {
         m,
         ds: &ds,
         o,
         log,
         stop: &stop,
-        discarded: &discarded,
+        discarded: &turns.discarded,
         cache: cache.as_ref(),
-        reused: &reused,
+        reused: &turns.reused,
     };
     let pool = rayon::ThreadPoolBuilder::new().num_threads(o.jobs.max(1)).build()?;
-    let finished = AtomicBool::new(false);
-    std::thread::scope(|scope| {
-        // a log that is not a terminal gets a line every HEARTBEAT even while long replicas run
-        if !tty && !o.quiet {
-            scope.spawn(|| {
-                let mut last = Instant::now();
-                while !finished.load(Ordering::Relaxed) {
-                    std::thread::sleep(Duration::from_millis(200));
-                    if last.elapsed() >= HEARTBEAT {
-                        last = Instant::now();
-                        log(format!("{} {} · ETA {}", stamp(), counts(), eta()));
+    watch.begin(&todo);
+    let last_assembly = Mutex::new(Instant::now());
+    pool.install(|| {
+        todo.par_iter().enumerate().for_each(|(k, r)| {
+            if let Some(Err(e)) = lock.as_ref().map(DirLock::still_held) {
+                watch.note(format!("  {e}"));
+                stop.store(true, Ordering::Relaxed);
+                turns.lock_lost.lock().expect("lock").get_or_insert(e);
+            }
+            if stop.load(Ordering::Relaxed) {
+                turns.not_started.fetch_add(1, Ordering::Relaxed);
+                return;
+            }
+            watch.started(k);
+            let t0 = Instant::now();
+            let res = run_one(&shared, r, &|f| watch.advanced(k, f));
+            if o.shard.is_none() && matches!(res, Ok(Turn::Done) | Ok(Turn::Failed(_))) {
+                // one writer at a time; the table is replaced atomically under readers
+                let mut last = last_assembly.lock().expect("lock");
+                if last.elapsed() >= o.runs_every {
+                    if let Err(e) = assemble(m, plan, &ds) {
+                        watch.note(format!("  runs.parquet not refreshed (it is at the end): {e}"));
                     }
+                    *last = Instant::now();
                 }
-            });
-        }
-        let last_assembly = Mutex::new(Instant::now());
-        pool.install(|| {
-            todo.par_iter().enumerate().for_each(|(k, r)| {
-                if let Some(Err(e)) = lock.as_ref().map(DirLock::still_held) {
-                    log(format!("  {e}"));
+            }
+            let seconds = t0.elapsed().as_secs_f64();
+            match res {
+                Ok(Turn::Done) => watch.ended(k, TurnEnd::Done, seconds),
+                Ok(Turn::Suspended(t_star)) => {
+                    watch.ended(k, TurnEnd::Suspended(t_star), seconds);
+                    turns.suspended.lock().expect("lock").push((r.run_id.clone(), t_star));
+                }
+                Ok(Turn::Failed(e)) => {
+                    watch.ended(k, TurnEnd::Failed(&e), seconds);
+                    turns
+                        .failures
+                        .lock()
+                        .expect("lock")
+                        .push((r.run_id.clone(), r.point_label(), e));
+                }
+                Err(e) => {
+                    watch.ended(k, TurnEnd::StoreError(&e.to_string()), seconds);
                     stop.store(true, Ordering::Relaxed);
-                    lock_lost.lock().expect("lock").get_or_insert(e);
+                    turns.store_error.lock().expect("lock").get_or_insert(e);
                 }
-                if stop.load(Ordering::Relaxed) {
-                    not_started.fetch_add(1, Ordering::Relaxed);
-                    return;
-                }
-                running.fetch_add(1, Ordering::Relaxed);
-                msg(&pb);
-                let t0 = Instant::now();
-                let progress = |f: f64| {
-                    partial[k].store((r.cost() * f).to_bits(), Ordering::Relaxed);
-                    pb.set_position((cost_done() / total_cost * UNITS as f64) as u64);
-                };
-                let res = run_one(&shared, r, &progress);
-                partial[k].store(0, Ordering::Relaxed);
-                running.fetch_sub(1, Ordering::Relaxed);
-                *done_cost.lock().expect("lock") += r.cost();
-                if o.shard.is_none() && matches!(res, Ok(Turn::Done) | Ok(Turn::Failed(_))) {
-                    // one writer at a time; the table is replaced atomically under readers
-                    let mut last = last_assembly.lock().expect("lock");
-                    if last.elapsed() >= o.runs_every {
-                        if let Err(e) = assemble(m, full_plan, &ds) {
-                            log(format!("  runs.parquet not refreshed (it is at the end): {e}"));
-                        }
-                        *last = Instant::now();
-                    }
-                }
-                match res {
-                    Ok(Turn::Done) => {
-                        done.fetch_add(1, Ordering::Relaxed);
-                        if !tty {
-                            log(format!(
-                                "{} {} · done {} {} replica {} ({:.1} s) · ETA {}",
-                                stamp(),
-                                counts(),
-                                r.run_id,
-                                r.point_label(),
-                                r.replica,
-                                t0.elapsed().as_secs_f64(),
-                                eta()
-                            ));
-                        }
-                    }
-                    Ok(Turn::Suspended(t_star)) => {
-                        log(format!("  checkpointed {} at t* = {t_star:.6}", r.run_id));
-                        suspended.lock().expect("lock").push((r.run_id.clone(), t_star));
-                    }
-                    Ok(Turn::Failed(e)) => {
-                        failed.fetch_add(1, Ordering::Relaxed);
-                        log(format!(
-                            "  FAILED {} {} replica {}: {e}",
-                            r.run_id,
-                            r.point_label(),
-                            r.replica
-                        ));
-                        failures
-                            .lock()
-                            .expect("lock")
-                            .push((r.run_id.clone(), r.point_label(), e));
-                    }
-                    Err(e) => {
-                        log(format!("  STORE ERROR {}: {e}", r.run_id));
-                        stop.store(true, Ordering::Relaxed);
-                        store_error.lock().expect("lock").get_or_insert(e);
-                    }
-                }
-                pb.set_position((cost_done() / total_cost * UNITS as f64) as u64);
-                msg(&pb);
-            })
-        });
-        finished.store(true, Ordering::Relaxed);
+            }
+        })
     });
-    pb.finish_and_clear();
-    if let Some(e) = store_error.into_inner().expect("lock") {
-        return Err(e.into());
+    watch.finish();
+    if o.shard.is_none()
+        && turns.store_error.lock().expect("lock").is_none()
+        && turns.lock_lost.lock().expect("lock").is_none()
+    {
+        assemble(m, plan, &ds)?;
     }
-    if let Some(e) = lock_lost.into_inner().expect("lock") {
-        return Err(e.into());
+    turns.report(selected, todo.len(), started)
+}
+
+/// What the replicas' turns left for the sweep's report, gathered from the worker threads.
+#[derive(Default)]
+struct Turns {
+    failures: Mutex<Vec<(String, String, String)>>,
+    suspended: Mutex<Vec<(String, f64)>>,
+    discarded: Mutex<Vec<(String, String)>>,
+    not_started: AtomicUsize,
+    reused: AtomicUsize,
+    store_error: Mutex<Option<StoreError>>,
+    lock_lost: Mutex<Option<crate::store::lock::LockError>>,
+}
+
+impl Turns {
+    fn report(self, selected: usize, todo: usize, started: Instant) -> Result<Report, SweepError> {
+        if let Some(e) = self.store_error.into_inner().expect("lock") {
+            return Err(e.into());
+        }
+        if let Some(e) = self.lock_lost.into_inner().expect("lock") {
+            return Err(e.into());
+        }
+        let sorted = |mut v: Vec<(String, String)>| {
+            v.sort();
+            v
+        };
+        let mut failed = self.failures.into_inner().expect("lock");
+        failed.sort();
+        let mut suspended = self.suspended.into_inner().expect("lock");
+        suspended.sort_by(|a, b| a.0.cmp(&b.0));
+        let not_started = self.not_started.into_inner();
+        Ok(Report {
+            planned: selected,
+            skipped: selected - todo,
+            ran: todo - not_started - suspended.len(),
+            failed,
+            suspended,
+            not_started,
+            reused_preparations: self.reused.into_inner(),
+            discarded_checkpoints: sorted(self.discarded.into_inner().expect("lock")),
+            wall_seconds: started.elapsed().as_secs_f64(),
+        })
     }
-    if o.shard.is_none() {
-        assemble(m, full_plan, &ds)?;
-    }
-    let mut f = failures.into_inner().expect("lock");
-    f.sort();
-    report.failed = f;
-    let mut sus = suspended.into_inner().expect("lock");
-    sus.sort_by(|a, b| a.0.cmp(&b.0));
-    report.suspended = sus;
-    report.not_started = not_started.into_inner();
-    report.reused_preparations = reused.into_inner();
-    report.ran = todo.len() - report.not_started - report.suspended.len();
-    let mut d = discarded.into_inner().expect("lock");
-    d.sort();
-    report.discarded_checkpoints = d;
-    report.wall_seconds = started.elapsed().as_secs_f64();
-    Ok(report)
 }

@@ -407,200 +407,18 @@ pub fn parse(file: &str, src: &str) -> Result<Manifest, ManifestError> {
             ),
         ));
     }
-    let sweep = raw.sweep.get_ref();
-    let name = sweep.name.get_ref().clone();
-    let name_ok = !name.is_empty()
-        && name.len() <= 100
-        && name != "."
-        && name != ".."
-        && name.chars().all(|c| c.is_ascii_alphanumeric() || "._-".contains(c))
-        && !name.starts_with('.');
-    if !name_ok {
-        return Err(cx.err_at(
-            sweep.name.span().start,
-            format!("`name` = {:?}: expected 1–100 characters from A–Z a–z 0–9 . _ - not starting with '.' (it becomes a directory name)", crate::store::owned::shorten(&name, 80)),
-        ));
-    }
-    if *sweep.seed.get_ref() < 0 {
-        return Err(cx.err_at(sweep.seed.span().start, "`seed`: expected an integer >= 0"));
-    }
-    let pairing = match &sweep.pairing {
-        None => Pairing::default(),
-        Some(v) => match v.get_ref().as_str() {
-            "preparation" => Pairing::Preparation,
-            "none" => Pairing::None,
-            other => {
-                return Err(cx.err_at(
-                    v.span().start,
-                    format!("`pairing` = {other:?}: expected \"preparation\" (the default) or \"none\""),
-                ));
-            }
-        },
-    };
+    let (name, pairing) = cx.sweep_section(raw.sweep.get_ref())?;
     let defaults = parameter_defaults();
     let mut lines = BTreeMap::new();
-    let mut model = defaults.clone();
-    for (k, v) in &raw.model {
-        cx.check_param(k, v.get_ref(), &defaults)?;
-        lines.insert(k.get_ref().clone(), cx.line(k.span().start));
-        model.insert(k.get_ref().clone(), v.get_ref().clone());
-    }
-    let is_float = |k: &str| matches!(defaults.get(k), Some(Value::Float(_)));
-    let mut replicas = None;
-    let mut axes = vec![];
-    for (k, v) in raw.grid.get_ref() {
-        let key = k.get_ref();
-        if key == "replicas" {
-            match v.get_ref() {
-                Value::Integer(r) if *r >= 1 && *r <= 100_000 => replicas = Some(*r as usize),
-                _ => return Err(cx.err_at(k.span().start, "`replicas`: expected an integer from 1 to 100000")),
-            }
-            continue;
-        }
-        let vals = cx.axis(key, v, is_float(key))?;
-        for val in &vals {
-            cx.check_param(k, &val.to_toml(), &defaults)?;
-        }
-        lines.insert(key.clone(), cx.line(k.span().start));
-        axes.push((key.clone(), vals));
-    }
-    let replicas = replicas.ok_or_else(|| cx.err_at(raw.grid.span().start, "[grid] needs `replicas = <count>`"))?;
-    lines.insert("[grid]".into(), cx.line(raw.grid.span().start));
-    let mut overrides = vec![];
-    for o in &raw.overrides {
-        let line = cx.line(o.span().start);
-        let r = o.get_ref();
-        if r.set.is_empty() {
-            return Err(cx.err_at(o.span().start, "[[override]] `set` is empty"));
-        }
-        let mut when = vec![];
-        for (k, v) in &r.when {
-            if !defaults.contains_key(k.get_ref()) {
-                return Err(cx.err_at(
-                    k.span().start,
-                    format!("[[override]] `where` names unknown parameter `{}`", k.get_ref()),
-                ));
-            }
-            when.push((k.get_ref().clone(), cx.scalar(k.get_ref(), v, is_float(k.get_ref()))?));
-        }
-        let mut set = toml::Table::new();
-        for (k, v) in &r.set {
-            if axes.iter().any(|(a, _)| a == k.get_ref()) {
-                return Err(cx.err_at(
-                    k.span().start,
-                    format!(
-                        "[[override]] `set` changes the grid axis `{}`: two grid points would become one replica set; change the axis values instead",
-                        k.get_ref()
-                    ),
-                ));
-            }
-            cx.check_param(k, v.get_ref(), &defaults)?;
-            set.insert(k.get_ref().clone(), v.get_ref().clone());
-        }
-        overrides.push(Override { when, set, line });
-    }
-    let mut schedule = Schedule::default();
-    if let Some(o) = &raw.output {
-        lines.insert("[output]".into(), cx.line(o.span().start));
-        let o = o.get_ref();
-        if let Some(n) = &o.n_log {
-            lines.insert("n_log".into(), cx.line(n.span().start));
-            if *n.get_ref() < 0 {
-                return Err(cx.err_at(n.span().start, "`n_log`: expected an integer >= 0"));
-            }
-            schedule.n_log = *n.get_ref() as usize;
-        }
-        for (name, v, target) in [
-            ("t_first", &o.t_first, &mut schedule.t_first),
-            ("dt_linear", &o.dt_linear, &mut schedule.dt_linear),
-        ] {
-            if let Some(x) = v {
-                lines.insert(name.into(), cx.line(x.span().start));
-                let ok =
-                    x.get_ref().is_finite() && (*x.get_ref() > 0.0 || (name == "dt_linear" && *x.get_ref() == 0.0));
-                if !ok {
-                    return Err(cx.err_at(
-                        x.span().start,
-                        format!(
-                            "`{name}`: expected a finite number > 0{}",
-                            if name == "dt_linear" { " (or 0 for none)" } else { "" }
-                        ),
-                    ));
-                }
-                *target = *x.get_ref();
-            }
-        }
-        for (name, v, target) in [
-            (
-                "distribution_times",
-                &o.distribution_times,
-                &mut schedule.distribution_times,
-            ),
-            ("snapshot_times", &o.snapshot_times, &mut schedule.snapshot_times),
-        ] {
-            if let Some(ts) = v {
-                lines.insert(name.into(), cx.line(ts.span().start));
-                if let Some(t) = ts.get_ref().iter().find(|t| !(t.is_finite() && **t >= 0.0)) {
-                    return Err(cx.err_at(
-                        ts.span().start,
-                        format!("`{name}`: times must be finite and >= 0, found {t}"),
-                    ));
-                }
-                *target = ts.get_ref().clone();
-            }
-        }
-    }
-    let mut mechanics = None;
-    if let Some(mspec) = &raw.mechanics {
-        let r = mspec.get_ref();
-        lines.insert("ages".into(), cx.line(r.ages.span().start));
-        if r.ages.get_ref().is_empty() {
-            return Err(cx.err_at(r.ages.span().start, "`ages`: expected at least one age"));
-        }
-        if let Some(t) = r.ages.get_ref().iter().find(|t| !(t.is_finite() && **t >= 0.0)) {
-            return Err(cx.err_at(
-                r.ages.span().start,
-                format!("`ages`: ages must be finite and >= 0, found {t}"),
-            ));
-        }
-        let o = r.omega.get_ref();
-        if !(o.from > 0.0 && o.to >= o.from && o.to.is_finite() && (1..=10_000).contains(&o.n)) {
-            return Err(cx.err_at(
-                r.omega.span().start,
-                "`omega`: expected { from > 0, to >= from, n from 1 to 10000 }",
-            ));
-        }
-        let b = match &r.b {
-            Some(b) if !(b.get_ref().is_finite() && *b.get_ref() > 0.0) => {
-                return Err(cx.err_at(b.span().start, "`b`: expected a finite number > 0"));
-            }
-            Some(b) => *b.get_ref(),
-            None => 1.0,
-        };
-        let name = r
-            .damping
-            .as_ref()
-            .map_or("contact".to_string(), |d| d.get_ref().clone());
-        let damping = match name.as_str() {
-            "contact" => crate::mechanics::matrices::Damping::contact(b),
-            "mean_field" => crate::mechanics::matrices::Damping::MeanField { b },
-            other => {
-                let at = r.damping.as_ref().map_or(mspec.span().start, |d| d.span().start);
-                return Err(cx.err_at(
-                    at,
-                    format!("`damping` = {other:?}: expected \"contact\" or \"mean_field\""),
-                ));
-            }
-        };
-        // the engine records a snapshot at every mechanics age
-        schedule.snapshot_times.extend(r.ages.get_ref().iter().copied());
-        mechanics = Some(MechanicsSpec {
-            ages: r.ages.get_ref().clone(),
-            omegas: crate::mechanics::modulus::log_grid(o.from, o.to, o.n as usize),
-            damping,
-            damping_name: name,
-        });
-    }
+    let model = cx.model_section(&raw.model, &defaults, &mut lines)?;
+    let (replicas, axes) = cx.grid_section(&raw.grid, &defaults, &mut lines)?;
+    let overrides = cx.override_sections(&raw.overrides, &axes, &defaults)?;
+    let mut schedule = cx.output_section(raw.output.as_ref(), &mut lines)?;
+    let mechanics = match &raw.mechanics {
+        Some(m) => Some(cx.mechanics_section(m, &mut schedule, &mut lines)?),
+        None => None,
+    };
+    let sweep = raw.sweep.get_ref();
     Ok(Manifest {
         file: file.to_string(),
         name,
@@ -617,6 +435,257 @@ pub fn parse(file: &str, src: &str) -> Result<Manifest, ManifestError> {
         lines,
         set_by: BTreeMap::new(),
     })
+}
+
+/// The manifest's line of each key, for errors found after parsing.
+type Lines = BTreeMap<String, usize>;
+
+/// Whether `k` is a parameter whose values are numbers (an integer there means a float).
+fn is_float(defaults: &toml::Table, k: &str) -> bool {
+    matches!(defaults.get(k), Some(Value::Float(_)))
+}
+
+impl Ctx<'_> {
+    /// [sweep]: the name (a directory name), the seed, the pairing.
+    fn sweep_section(&self, sweep: &RawSweep) -> Result<(String, Pairing), ManifestError> {
+        let name = sweep.name.get_ref().clone();
+        let name_ok = !name.is_empty()
+            && name.len() <= 100
+            && name != "."
+            && name != ".."
+            && name.chars().all(|c| c.is_ascii_alphanumeric() || "._-".contains(c))
+            && !name.starts_with('.');
+        if !name_ok {
+            return Err(self.err_at(
+                sweep.name.span().start,
+                format!("`name` = {:?}: expected 1–100 characters from A–Z a–z 0–9 . _ - not starting with '.' (it becomes a directory name)", crate::store::owned::shorten(&name, 80)),
+            ));
+        }
+        if *sweep.seed.get_ref() < 0 {
+            return Err(self.err_at(sweep.seed.span().start, "`seed`: expected an integer >= 0"));
+        }
+        let pairing = match &sweep.pairing {
+            None => Pairing::default(),
+            Some(v) => match v.get_ref().as_str() {
+                "preparation" => Pairing::Preparation,
+                "none" => Pairing::None,
+                other => {
+                    return Err(self.err_at(
+                        v.span().start,
+                        format!("`pairing` = {other:?}: expected \"preparation\" (the default) or \"none\""),
+                    ));
+                }
+            },
+        };
+        Ok((name, pairing))
+    }
+
+    /// [model]: every key a parameter with a valid value, over the defaults.
+    fn model_section(
+        &self,
+        raw: &BTreeMap<Spanned<String>, Spanned<Value>>,
+        defaults: &toml::Table,
+        lines: &mut Lines,
+    ) -> Result<toml::Table, ManifestError> {
+        let mut model = defaults.clone();
+        for (k, v) in raw {
+            self.check_param(k, v.get_ref(), defaults)?;
+            lines.insert(k.get_ref().clone(), self.line(k.span().start));
+            model.insert(k.get_ref().clone(), v.get_ref().clone());
+        }
+        Ok(model)
+    }
+
+    /// [grid]: the replica count and the axes, each value a valid one of its parameter.
+    #[allow(clippy::type_complexity)]
+    fn grid_section(
+        &self,
+        grid: &Spanned<BTreeMap<Spanned<String>, Spanned<Value>>>,
+        defaults: &toml::Table,
+        lines: &mut Lines,
+    ) -> Result<(usize, Vec<(String, Vec<AxisValue>)>), ManifestError> {
+        let mut replicas = None;
+        let mut axes = vec![];
+        for (k, v) in grid.get_ref() {
+            let key = k.get_ref();
+            if key == "replicas" {
+                match v.get_ref() {
+                    Value::Integer(r) if *r >= 1 && *r <= 100_000 => replicas = Some(*r as usize),
+                    _ => return Err(self.err_at(k.span().start, "`replicas`: expected an integer from 1 to 100000")),
+                }
+                continue;
+            }
+            let vals = self.axis(key, v, is_float(defaults, key))?;
+            for val in &vals {
+                self.check_param(k, &val.to_toml(), defaults)?;
+            }
+            lines.insert(key.clone(), self.line(k.span().start));
+            axes.push((key.clone(), vals));
+        }
+        let replicas = replicas.ok_or_else(|| self.err_at(grid.span().start, "[grid] needs `replicas = <count>`"))?;
+        lines.insert("[grid]".into(), self.line(grid.span().start));
+        Ok((replicas, axes))
+    }
+
+    /// [[override]]: each a condition on parameters and values to set, never a grid axis.
+    fn override_sections(
+        &self,
+        raw: &[Spanned<RawOverride>],
+        axes: &[(String, Vec<AxisValue>)],
+        defaults: &toml::Table,
+    ) -> Result<Vec<Override>, ManifestError> {
+        let mut overrides = vec![];
+        for o in raw {
+            let line = self.line(o.span().start);
+            let r = o.get_ref();
+            if r.set.is_empty() {
+                return Err(self.err_at(o.span().start, "[[override]] `set` is empty"));
+            }
+            let mut when = vec![];
+            for (k, v) in &r.when {
+                if !defaults.contains_key(k.get_ref()) {
+                    return Err(self.err_at(
+                        k.span().start,
+                        format!("[[override]] `where` names unknown parameter `{}`", k.get_ref()),
+                    ));
+                }
+                when.push((
+                    k.get_ref().clone(),
+                    self.scalar(k.get_ref(), v, is_float(defaults, k.get_ref()))?,
+                ));
+            }
+            let mut set = toml::Table::new();
+            for (k, v) in &r.set {
+                if axes.iter().any(|(a, _)| a == k.get_ref()) {
+                    return Err(self.err_at(
+                        k.span().start,
+                        format!(
+                            "[[override]] `set` changes the grid axis `{}`: two grid points would become one replica set; change the axis values instead",
+                            k.get_ref()
+                        ),
+                    ));
+                }
+                self.check_param(k, v.get_ref(), defaults)?;
+                set.insert(k.get_ref().clone(), v.get_ref().clone());
+            }
+            overrides.push(Override { when, set, line });
+        }
+        Ok(overrides)
+    }
+
+    /// [output]: the output schedule over its defaults.
+    fn output_section(&self, raw: Option<&Spanned<RawOutput>>, lines: &mut Lines) -> Result<Schedule, ManifestError> {
+        let mut schedule = Schedule::default();
+        if let Some(o) = raw {
+            lines.insert("[output]".into(), self.line(o.span().start));
+            let o = o.get_ref();
+            if let Some(n) = &o.n_log {
+                lines.insert("n_log".into(), self.line(n.span().start));
+                if *n.get_ref() < 0 {
+                    return Err(self.err_at(n.span().start, "`n_log`: expected an integer >= 0"));
+                }
+                schedule.n_log = *n.get_ref() as usize;
+            }
+            for (name, v, target) in [
+                ("t_first", &o.t_first, &mut schedule.t_first),
+                ("dt_linear", &o.dt_linear, &mut schedule.dt_linear),
+            ] {
+                if let Some(x) = v {
+                    lines.insert(name.into(), self.line(x.span().start));
+                    let ok =
+                        x.get_ref().is_finite() && (*x.get_ref() > 0.0 || (name == "dt_linear" && *x.get_ref() == 0.0));
+                    if !ok {
+                        return Err(self.err_at(
+                            x.span().start,
+                            format!(
+                                "`{name}`: expected a finite number > 0{}",
+                                if name == "dt_linear" { " (or 0 for none)" } else { "" }
+                            ),
+                        ));
+                    }
+                    *target = *x.get_ref();
+                }
+            }
+            for (name, v, target) in [
+                (
+                    "distribution_times",
+                    &o.distribution_times,
+                    &mut schedule.distribution_times,
+                ),
+                ("snapshot_times", &o.snapshot_times, &mut schedule.snapshot_times),
+            ] {
+                if let Some(ts) = v {
+                    lines.insert(name.into(), self.line(ts.span().start));
+                    if let Some(t) = ts.get_ref().iter().find(|t| !(t.is_finite() && **t >= 0.0)) {
+                        return Err(self.err_at(
+                            ts.span().start,
+                            format!("`{name}`: times must be finite and >= 0, found {t}"),
+                        ));
+                    }
+                    *target = ts.get_ref().clone();
+                }
+            }
+        }
+        Ok(schedule)
+    }
+
+    /// [mechanics]: the ages, the frequency grid and the damping; each age is added to the
+    /// snapshot times, since the response is measured on snapshots.
+    fn mechanics_section(
+        &self,
+        mspec: &Spanned<RawMechanics>,
+        schedule: &mut Schedule,
+        lines: &mut Lines,
+    ) -> Result<MechanicsSpec, ManifestError> {
+        let r = mspec.get_ref();
+        lines.insert("ages".into(), self.line(r.ages.span().start));
+        if r.ages.get_ref().is_empty() {
+            return Err(self.err_at(r.ages.span().start, "`ages`: expected at least one age"));
+        }
+        if let Some(t) = r.ages.get_ref().iter().find(|t| !(t.is_finite() && **t >= 0.0)) {
+            return Err(self.err_at(
+                r.ages.span().start,
+                format!("`ages`: ages must be finite and >= 0, found {t}"),
+            ));
+        }
+        let o = r.omega.get_ref();
+        if !(o.from > 0.0 && o.to >= o.from && o.to.is_finite() && (1..=10_000).contains(&o.n)) {
+            return Err(self.err_at(
+                r.omega.span().start,
+                "`omega`: expected { from > 0, to >= from, n from 1 to 10000 }",
+            ));
+        }
+        let b = match &r.b {
+            Some(b) if !(b.get_ref().is_finite() && *b.get_ref() > 0.0) => {
+                return Err(self.err_at(b.span().start, "`b`: expected a finite number > 0"));
+            }
+            Some(b) => *b.get_ref(),
+            None => 1.0,
+        };
+        let name = r
+            .damping
+            .as_ref()
+            .map_or("contact".to_string(), |d| d.get_ref().clone());
+        let damping = match name.as_str() {
+            "contact" => crate::mechanics::matrices::Damping::contact(b),
+            "mean_field" => crate::mechanics::matrices::Damping::MeanField { b },
+            other => {
+                let at = r.damping.as_ref().map_or(mspec.span().start, |d| d.span().start);
+                return Err(self.err_at(
+                    at,
+                    format!("`damping` = {other:?}: expected \"contact\" or \"mean_field\""),
+                ));
+            }
+        };
+        // the engine records a snapshot at every mechanics age
+        schedule.snapshot_times.extend(r.ages.get_ref().iter().copied());
+        Ok(MechanicsSpec {
+            ages: r.ages.get_ref().clone(),
+            omegas: crate::mechanics::modulus::log_grid(o.from, o.to, o.n as usize),
+            damping,
+            damping_name: name,
+        })
+    }
 }
 
 /// Read a manifest file's text (size-capped): its name as errors show it, and the text.

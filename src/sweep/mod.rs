@@ -11,3 +11,4 @@ pub mod select;
 pub mod sets;
 pub mod shard;
 pub mod slurm;
+pub mod watch;

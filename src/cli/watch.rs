@@ -1,0 +1,212 @@
+//! How `wetfoam sweep` shows a sweep in progress: on a terminal, a bar that advances by
+//! cost (so that its ETA weighs the expensive replicas, which run first) with notes above
+//! it; in a log, a timestamped line per replica and a heartbeat every `HEARTBEAT` while
+//! long replicas run.
+
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::io::IsTerminal;
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex, OnceLock};
+use std::time::{Duration, Instant};
+use wetfoam::sweep::expand::Replica;
+use wetfoam::sweep::watch::{SweepWatch, TurnEnd};
+
+/// How often a sweep whose log is not a terminal prints a progress line.
+const HEARTBEAT: Duration = Duration::from_secs(180);
+
+/// The bar's length: it advances by cost, in these units.
+const UNITS: u64 = 10_000;
+
+/// The replicas of the turn and what is known of their progress.
+struct Board {
+    /// run_id, point label, replica number and estimated cost of each replica to run.
+    replicas: Vec<(String, String, usize, f64)>,
+    total_cost: f64,
+    /// Each running replica's cost times the fraction t*/t_end it has reached (f64 bits).
+    partial: Vec<AtomicU64>,
+    done_cost: Mutex<f64>,
+}
+
+struct State {
+    started: Instant,
+    quiet: bool,
+    tty: bool,
+    pb: ProgressBar,
+    board: OnceLock<Board>,
+    done: AtomicUsize,
+    failed: AtomicUsize,
+    running: AtomicUsize,
+    finished: AtomicBool,
+}
+
+impl State {
+    fn counts(&self) -> String {
+        let n = self.board.get().map_or(0, |b| b.replicas.len());
+        let (d, f) = (self.done.load(Ordering::Relaxed), self.failed.load(Ordering::Relaxed));
+        format!(
+            "{}/{n} ended · {d} ok · {f} failed · {} running",
+            d + f,
+            self.running.load(Ordering::Relaxed)
+        )
+    }
+
+    /// The fraction of the turn's cost done: ended replicas, plus the running ones' share.
+    fn fraction(&self) -> f64 {
+        let Some(b) = self.board.get() else { return 0.0 };
+        let partial: f64 = b
+            .partial
+            .iter()
+            .map(|c| f64::from_bits(c.load(Ordering::Relaxed)))
+            .sum();
+        (*b.done_cost.lock().expect("lock") + partial) / b.total_cost
+    }
+
+    /// Remaining time from the cost done so far (unknown before any replica progressed).
+    fn eta(&self) -> String {
+        let f = self.fraction();
+        if f <= 0.0 {
+            "unknown".to_string()
+        } else {
+            wetfoam::sweep::select::duration(self.started.elapsed().as_secs_f64() * (1.0 - f) / f)
+        }
+    }
+
+    fn stamp(&self) -> String {
+        let s = self.started.elapsed().as_secs();
+        format!("[+{:02}:{:02}:{:02}]", s / 3600, s / 60 % 60, s % 60)
+    }
+
+    fn log(&self, line: String) {
+        if self.quiet {
+        } else if self.tty {
+            self.pb.println(line)
+        } else {
+            wetfoam::errln!("{line}")
+        }
+    }
+
+    fn redraw(&self) {
+        self.pb.set_position((self.fraction() * UNITS as f64) as u64);
+        self.pb.set_message(self.counts());
+    }
+}
+
+/// The bar on a terminal, lines in a log, nothing with `--quiet`.
+pub struct Shown {
+    state: Arc<State>,
+    heartbeat: Mutex<Option<std::thread::JoinHandle<()>>>,
+}
+
+impl Shown {
+    pub fn new(quiet: bool) -> Shown {
+        let tty = std::io::stderr().is_terminal();
+        let pb = ProgressBar::new(UNITS);
+        if quiet || !tty {
+            pb.set_draw_target(ProgressDrawTarget::hidden());
+        }
+        pb.set_style(
+            ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {msg} · ETA {eta} (by cost and t*/t_end)")
+                .expect("valid template")
+                .progress_chars("=> "),
+        );
+        Shown {
+            state: Arc::new(State {
+                started: Instant::now(),
+                quiet,
+                tty,
+                pb,
+                board: OnceLock::new(),
+                done: AtomicUsize::new(0),
+                failed: AtomicUsize::new(0),
+                running: AtomicUsize::new(0),
+                finished: AtomicBool::new(false),
+            }),
+            heartbeat: Mutex::new(None),
+        }
+    }
+}
+
+impl SweepWatch for Shown {
+    fn begin(&self, replicas: &[&Replica]) {
+        let s = &self.state;
+        let board = Board {
+            replicas: replicas
+                .iter()
+                .map(|r| (r.run_id.clone(), r.point_label(), r.replica, r.cost()))
+                .collect(),
+            total_cost: replicas.iter().map(|r| r.cost()).sum::<f64>().max(f64::MIN_POSITIVE),
+            partial: replicas.iter().map(|_| AtomicU64::new(0)).collect(),
+            done_cost: Mutex::new(0.0),
+        };
+        let _ = s.board.set(board);
+        s.redraw();
+        // a log that is not a terminal gets a line every HEARTBEAT even while long replicas run
+        if !s.tty && !s.quiet {
+            let s = Arc::clone(s);
+            *self.heartbeat.lock().expect("lock") = Some(std::thread::spawn(move || {
+                let mut last = Instant::now();
+                while !s.finished.load(Ordering::Relaxed) {
+                    std::thread::sleep(Duration::from_millis(200));
+                    if last.elapsed() >= HEARTBEAT {
+                        last = Instant::now();
+                        s.log(format!("{} {} · ETA {}", s.stamp(), s.counts(), s.eta()));
+                    }
+                }
+            }));
+        }
+    }
+
+    fn started(&self, _k: usize) {
+        self.state.running.fetch_add(1, Ordering::Relaxed);
+        self.state.redraw();
+    }
+
+    fn advanced(&self, k: usize, fraction: f64) {
+        let s = &self.state;
+        if let Some(b) = s.board.get() {
+            b.partial[k].store((b.replicas[k].3 * fraction).to_bits(), Ordering::Relaxed);
+        }
+        s.pb.set_position((s.fraction() * UNITS as f64) as u64);
+    }
+
+    fn ended(&self, k: usize, how: TurnEnd<'_>, seconds: f64) {
+        let s = &self.state;
+        let Some(b) = s.board.get() else { return };
+        let (id, point, replica, cost) = &b.replicas[k];
+        b.partial[k].store(0, Ordering::Relaxed);
+        s.running.fetch_sub(1, Ordering::Relaxed);
+        *b.done_cost.lock().expect("lock") += cost;
+        match how {
+            TurnEnd::Done => {
+                s.done.fetch_add(1, Ordering::Relaxed);
+                if !s.tty {
+                    s.log(format!(
+                        "{} {} · done {id} {point} replica {replica} ({seconds:.1} s) · ETA {}",
+                        s.stamp(),
+                        s.counts(),
+                        s.eta()
+                    ));
+                }
+            }
+            TurnEnd::Suspended(t_star) => s.log(format!("  checkpointed {id} at t* = {t_star:.6}")),
+            TurnEnd::Failed(e) => {
+                s.failed.fetch_add(1, Ordering::Relaxed);
+                s.log(format!("  FAILED {id} {point} replica {replica}: {e}"));
+            }
+            TurnEnd::StoreError(e) => s.log(format!("  STORE ERROR {id}: {e}")),
+        }
+        s.redraw();
+    }
+
+    fn note(&self, line: String) {
+        self.state.log(line);
+    }
+
+    fn finish(&self) {
+        self.state.finished.store(true, Ordering::Relaxed);
+        if let Some(h) = self.heartbeat.lock().expect("lock").take() {
+            let _ = h.join();
+        }
+        self.state.pb.finish_and_clear();
+    }
+}
