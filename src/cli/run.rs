@@ -316,39 +316,7 @@ pub fn main(a: RunArgs) -> Result<Exit> {
     // a single run is replica 0 of its own one-point sweep: the sweep's id scheme and layout
     let id = wetfoam::sweep::expand::run_id(&p, &sched, None, 0);
     let ds = store::dataset::Dataset::create(&a.out)?;
-    // one run per directory: with --force an earlier one is replaced; without it another
-    // run's files (finished, or a checkpoint of an interrupted one) are refused, naming the
-    // parameters that differ, so that a resume with one flag changed never destroys work
-    let others: Vec<String> = ds.stored_ids().into_iter().filter(|o| *o != id).collect();
-    if !a.force && !others.is_empty() {
-        let kept = store::owned::read_capped(&a.out.join("params.toml")).ok();
-        let differ = kept.as_deref().map(|k| differing_keys(k, &p)).unwrap_or_default();
-        bail!(
-            "{} holds run {} of other parameters{}: nothing was changed; rerun with those values to resume it, pass --force to replace it, or choose another --out",
-            a.out.display(),
-            others[0],
-            if differ.is_empty() {
-                String::new()
-            } else {
-                format!(" ({})", differ.join(", "))
-            }
-        );
-    }
-    for other in ds.stored_ids().into_iter().filter(|o| a.force || *o != id) {
-        if ds.remove_replica(&other)? > 0 && other != id {
-            wetfoam::errln!("  removed the files of run {other} (--force): this directory now holds run {id}");
-        }
-    }
-    if a.force {
-        // and what was derived from it
-        let derived = store::dataset::DERIVED_TABLES.iter().copied();
-        for f in ["runs.parquet", "report/index.html", "report/summary.md"]
-            .into_iter()
-            .chain(derived)
-        {
-            store::atomic::remove_if_present(&a.out.join(f))?;
-        }
-    }
+    claim_out(&a, &ds, &id, &p)?;
     // written first, so that an interrupted run's directory says which parameters it holds
     store::atomic::write_bytes(&a.out.join("params.toml"), toml::to_string(&p)?.as_bytes())?;
     wetfoam::errln!(
@@ -368,25 +336,7 @@ pub fn main(a: RunArgs) -> Result<Exit> {
             r0 = s.mean_r;
         }
         if !quiet {
-            wetfoam::errln!(
-                "  t* = {:>10.4}  N = {:>6}  <R>/<R>0 = {:.4}  z = {}  residual = {:.2e}  dt = {}  [{:.1} s]",
-                s.t_star,
-                s.n,
-                s.mean_r / r0,
-                // no backbone, no step yet: nothing to show
-                if s.z.is_nan() {
-                    "– (no backbone)".to_string()
-                } else {
-                    format!("{:.3}", s.z)
-                },
-                s.residual_rel,
-                if s.steps.mean_dt().is_nan() {
-                    "–".to_string()
-                } else {
-                    format!("{:.3e}", s.steps.mean_dt())
-                },
-                started.elapsed().as_secs_f64()
-            );
+            wetfoam::errln!("{}", progress_line(s, r0, started.elapsed().as_secs_f64()));
         }
     };
     let ckpt = ds.checkpoint(&id);
@@ -410,17 +360,97 @@ pub fn main(a: RunArgs) -> Result<Exit> {
             return Ok(Exit::Checkpointed);
         }
     };
+    write_results(&ds, &id, &p, &out, wall, turn_started)?;
+    summarise(&id, &p, &out, wall);
+    wetfoam::outln!("  output         {}", a.out.display());
+    if let End::Failed(e) = &out.end {
+        wetfoam::errln!("error: the run failed: {e}");
+        return Ok(Exit::Incomplete);
+    }
+    Ok(Exit::Success)
+}
+
+/// One run per directory: with --force an earlier one is replaced, with what was derived
+/// from it; without it another run's files (finished, or a checkpoint of an interrupted
+/// one) are refused, naming the parameters that differ, so that a resume with one flag
+/// changed never destroys work.
+fn claim_out(a: &RunArgs, ds: &store::dataset::Dataset, id: &str, p: &ModelParams) -> Result<()> {
+    let others: Vec<String> = ds.stored_ids().into_iter().filter(|o| *o != *id).collect();
+    if !a.force && !others.is_empty() {
+        let kept = store::owned::read_capped(&a.out.join("params.toml")).ok();
+        let differ = kept.as_deref().map(|k| differing_keys(k, p)).unwrap_or_default();
+        bail!(
+            "{} holds run {} of other parameters{}: nothing was changed; rerun with those values to resume it, pass --force to replace it, or choose another --out",
+            a.out.display(),
+            others[0],
+            if differ.is_empty() {
+                String::new()
+            } else {
+                format!(" ({})", differ.join(", "))
+            }
+        );
+    }
+    for other in ds.stored_ids().into_iter().filter(|o| a.force || *o != *id) {
+        if ds.remove_replica(&other)? > 0 && other != *id {
+            wetfoam::errln!("  removed the files of run {other} (--force): this directory now holds run {id}");
+        }
+    }
+    if a.force {
+        // and what was derived from it
+        let derived = store::dataset::DERIVED_TABLES.iter().copied();
+        for f in ["runs.parquet", "report/index.html", "report/summary.md"]
+            .into_iter()
+            .chain(derived)
+        {
+            store::atomic::remove_if_present(&a.out.join(f))?;
+        }
+    }
+    Ok(())
+}
+
+/// A progress line of the run: t*, N, ⟨R⟩ growth, z, the force residual, the mean step.
+fn progress_line(s: &wetfoam::engine::observe::Sample, r0: f64, seconds: f64) -> String {
+    format!(
+        "  t* = {:>10.4}  N = {:>6}  <R>/<R>0 = {:.4}  z = {}  residual = {:.2e}  dt = {}  [{:.1} s]",
+        s.t_star,
+        s.n,
+        s.mean_r / r0,
+        // no backbone, no step yet: nothing to show
+        if s.z.is_nan() {
+            "– (no backbone)".to_string()
+        } else {
+            format!("{:.3}", s.z)
+        },
+        s.residual_rel,
+        if s.steps.mean_dt().is_nan() {
+            "–".to_string()
+        } else {
+            format!("{:.3e}", s.steps.mean_dt())
+        },
+        seconds
+    )
+}
+
+/// The replica's tables, the runs table of the one-point dataset, then the checkpoint gone.
+fn write_results(
+    ds: &store::dataset::Dataset,
+    id: &str,
+    p: &ModelParams,
+    out: &wetfoam::engine::run::RunOutput,
+    wall: f64,
+    turn_started: u64,
+) -> Result<()> {
     let md = vec![
         ("wetfoam.version".to_string(), env!("CARGO_PKG_VERSION").to_string()),
         ("wetfoam.schema_version".to_string(), tables::SCHEMA_VERSION.to_string()),
-        ("wetfoam.run_id".to_string(), id.clone()),
+        ("wetfoam.run_id".to_string(), id.to_string()),
         ("wetfoam.seed".to_string(), p.seed.to_string()),
     ];
     let provenance = tables::Provenance::here(turn_started);
     let info = tables::RunInfo {
-        run_id: &id,
+        run_id: id,
         point: tables::SINGLE_POINT,
-        params: &p,
+        params: p,
         wall_seconds: wall,
         sweep: "",
         replica: 0,
@@ -428,15 +458,20 @@ pub fn main(a: RunArgs) -> Result<Exit> {
         provenance: &provenance,
     };
     let parts = [
-        tables::timeseries(&id, &out),
-        tables::distributions(&id, &out),
-        tables::histograms(&id, &out),
-        tables::snapshots(&id, &out),
+        tables::timeseries(id, out),
+        tables::distributions(id, out),
+        tables::histograms(id, out),
+        tables::snapshots(id, out),
     ];
-    ds.write_replica(&id, &parts, &tables::runs(&[(info, &out)]), &md)?;
-    ds.assemble_runs(std::slice::from_ref(&id), &md)?;
+    ds.write_replica(id, &parts, &tables::runs(&[(info, out)]), &md)?;
+    ds.assemble_runs(&[id.to_string()], &md)?;
     // the results are written: the checkpoint has served
-    ds.remove_checkpoint(&id)?;
+    ds.remove_checkpoint(id)?;
+    Ok(())
+}
+
+/// The run's summary on stdout: end, bubbles, ⟨R⟩, gas drift, z, preparation and steps.
+fn summarise(id: &str, p: &ModelParams, out: &wetfoam::engine::run::RunOutput, wall: f64) {
     let (first, last) = (out.samples.first(), out.samples.last());
     wetfoam::outln!(
         "run {id} ended by {} at t* = {:.4} after {:.1} s",
@@ -498,10 +533,4 @@ pub fn main(a: RunArgs) -> Result<Exit> {
             wetfoam::outln!("  arrest         at t* = {t:.4}");
         }
     }
-    wetfoam::outln!("  output         {}", a.out.display());
-    if let End::Failed(e) = &out.end {
-        wetfoam::errln!("error: the run failed: {e}");
-        return Ok(Exit::Incomplete);
-    }
-    Ok(Exit::Success)
 }
