@@ -165,89 +165,125 @@ pub fn load(dir: &Path) -> Result<Data, String> {
             dir.display()
         ));
     }
-    for r in d.replicas.iter().filter(|r| r.row.status == "done") {
-        let id = &r.row.run_id;
+    let done: Vec<String> = d
+        .replicas
+        .iter()
+        .filter(|r| r.row.status == "done")
+        .map(|r| r.row.run_id.clone())
+        .collect();
+    for id in &done {
         if let Some(ts) = timeseries(dir, id)? {
             d.series.insert(id.clone(), ts);
         }
         if let Some(b) = replica_rows(dir, "histograms", id)? {
-            let [t, lo, hi, c] = ["t_star", "bin_lo", "bin_hi", "count"].map(|c| col(&b, c));
-            let (t, lo, hi, c) = (t?, lo?, hi?, c?);
-            let h = d.histograms.entry(id.clone()).or_default();
-            for i in 0..t.len() {
-                h.entry(t[i].to_bits()).or_default().push((lo[i], hi[i], c[i]));
-            }
+            d.histograms.insert(id.clone(), histograms(&b)?);
         }
         if let Some(b) = replica_rows(dir, "snapshots", id)? {
-            let [t, lx, ly, x, y, rad] = ["t_star", "lx", "ly", "x", "y", "radius"].map(|c| col(&b, c));
-            let (t, lx, ly, x, y, rad) = (t?, lx?, ly?, x?, y?, rad?);
-            let rattler: Vec<bool> = b
-                .column_by_name("rattler")
-                .and_then(|c| c.as_any().downcast_ref::<arrow_array::BooleanArray>())
-                .map_or(vec![false; t.len()], |a| (0..a.len()).map(|i| a.value(i)).collect());
-            let mut snaps: Vec<SnapshotTable> = vec![];
-            for i in 0..t.len() {
-                if snaps.last().is_none_or(|s| s.t != t[i]) {
-                    snaps.push(SnapshotTable {
-                        t: t[i],
-                        lx: lx[i],
-                        ly: ly[i],
-                        x: vec![],
-                        y: vec![],
-                        r: vec![],
-                        rattler: vec![],
-                    });
-                }
-                let s = snaps.last_mut().expect("pushed");
-                s.x.push(x[i]);
-                s.y.push(y[i]);
-                s.r.push(rad[i]);
-                s.rattler.push(rattler[i]);
-            }
-            d.snapshots.insert(id.clone(), snaps);
+            d.snapshots.insert(id.clone(), snapshots(&b)?);
         }
         if let Some(b) = replica_rows(dir, "moduli", id)? {
-            let [t, w, g1, g2] = ["t_star", "omega", "g1", "g2"].map(|c| col(&b, c));
-            let (t, w, g1, g2) = (t?, w?, g1?, g2?);
-            for i in 0..t.len() {
-                d.moduli
-                    .entry((id.clone(), t[i].to_bits()))
-                    .or_default()
-                    .push((w[i], g1[i], g2[i]));
-            }
+            d.add_moduli(id, &b)?;
         }
         if let Some(b) = replica_rows(dir, "mechanics", id)? {
-            let [t, tau, gs] = ["t_star", "tau_r", "g_static"].map(|c| col(&b, c));
-            let (t, tau, gs) = (t?, tau?, gs?);
-            let stable = b
-                .column_by_name("stable")
-                .and_then(|c| c.as_any().downcast_ref::<arrow_array::BooleanArray>());
-            for i in 0..t.len() {
-                d.mechanics.push(Mechanics {
-                    run_id: id.clone(),
-                    t: t[i],
-                    tau_r: tau[i],
-                    g_static: gs[i],
-                    stable: stable.map_or(gs[i] >= 0.0, |a| a.value(i)),
-                });
-            }
+            d.add_mechanics(id, &b)?;
         }
     }
     let slopes = dir.join("local_slopes.parquet");
     if slopes.exists() {
-        let b = read_all(&slopes).map_err(|e| e.to_string())?;
-        let (id, t, s) = (column_str(&b, "run_id")?, col(&b, "t_star")?, col(&b, "slope_r")?);
-        for i in 0..id.len() {
-            d.slopes.entry(id[i].clone()).or_default().push((t[i], s[i]));
-        }
+        d.add_slopes(&read_all(&slopes).map_err(|e| e.to_string())?)?;
     }
     let fits = dir.join("fits.parquet");
     if fits.exists() {
         d.has_fits = true;
-        let b = read_all(&fits).map_err(|e| e.to_string())?;
-        let [q, id, est, note] = ["quantity", "run_id", "estimate", "note"].map(|c| column_str(&b, c));
+        d.add_fits(&read_all(&fits).map_err(|e| e.to_string())?)?;
+    }
+    Ok(d)
+}
+
+/// One replica's histograms by time (the bits of t*): (bin low, bin high, count) each.
+fn histograms(b: &RecordBatch) -> Result<BTreeMap<u64, Vec<Bin>>, String> {
+    let mut h: BTreeMap<u64, Vec<Bin>> = BTreeMap::new();
+    let [t, lo, hi, c] = ["t_star", "bin_lo", "bin_hi", "count"].map(|c| col(b, c));
+    let (t, lo, hi, c) = (t?, lo?, hi?, c?);
+    for i in 0..t.len() {
+        h.entry(t[i].to_bits()).or_default().push((lo[i], hi[i], c[i]));
+    }
+    Ok(h)
+}
+
+/// One replica's snapshots, in time order.
+fn snapshots(b: &RecordBatch) -> Result<Vec<SnapshotTable>, String> {
+    let [t, lx, ly, x, y, rad] = ["t_star", "lx", "ly", "x", "y", "radius"].map(|c| col(b, c));
+    let (t, lx, ly, x, y, rad) = (t?, lx?, ly?, x?, y?, rad?);
+    let rattler: Vec<bool> = b
+        .column_by_name("rattler")
+        .and_then(|c| c.as_any().downcast_ref::<arrow_array::BooleanArray>())
+        .map_or(vec![false; t.len()], |a| (0..a.len()).map(|i| a.value(i)).collect());
+    let mut snaps: Vec<SnapshotTable> = vec![];
+    for i in 0..t.len() {
+        if snaps.last().is_none_or(|s| s.t != t[i]) {
+            snaps.push(SnapshotTable {
+                t: t[i],
+                lx: lx[i],
+                ly: ly[i],
+                x: vec![],
+                y: vec![],
+                r: vec![],
+                rattler: vec![],
+            });
+        }
+        let s = snaps.last_mut().expect("pushed");
+        s.x.push(x[i]);
+        s.y.push(y[i]);
+        s.r.push(rad[i]);
+        s.rattler.push(rattler[i]);
+    }
+    Ok(snaps)
+}
+
+impl Data {
+    fn add_moduli(&mut self, id: &str, b: &RecordBatch) -> Result<(), String> {
+        let [t, w, g1, g2] = ["t_star", "omega", "g1", "g2"].map(|c| col(b, c));
+        let (t, w, g1, g2) = (t?, w?, g1?, g2?);
+        for i in 0..t.len() {
+            self.moduli
+                .entry((id.to_string(), t[i].to_bits()))
+                .or_default()
+                .push((w[i], g1[i], g2[i]));
+        }
+        Ok(())
+    }
+
+    fn add_mechanics(&mut self, id: &str, b: &RecordBatch) -> Result<(), String> {
+        let [t, tau, gs] = ["t_star", "tau_r", "g_static"].map(|c| col(b, c));
+        let (t, tau, gs) = (t?, tau?, gs?);
+        let stable = b
+            .column_by_name("stable")
+            .and_then(|c| c.as_any().downcast_ref::<arrow_array::BooleanArray>());
+        for i in 0..t.len() {
+            self.mechanics.push(Mechanics {
+                run_id: id.to_string(),
+                t: t[i],
+                tau_r: tau[i],
+                g_static: gs[i],
+                stable: stable.map_or(gs[i] >= 0.0, |a| a.value(i)),
+            });
+        }
+        Ok(())
+    }
+
+    fn add_slopes(&mut self, b: &RecordBatch) -> Result<(), String> {
+        let (id, t, s) = (column_str(b, "run_id")?, col(b, "t_star")?, col(b, "slope_r")?);
+        for i in 0..id.len() {
+            self.slopes.entry(id[i].clone()).or_default().push((t[i], s[i]));
+        }
+        Ok(())
+    }
+
+    fn add_fits(&mut self, b: &RecordBatch) -> Result<(), String> {
+        let [q, id, est, note] = ["quantity", "run_id", "estimate", "note"].map(|c| column_str(b, c));
         let (q, id, est, note) = (q?, id?, est?, note?);
-        let point_ids = column_str(&b, "point_id").unwrap_or_else(|_| vec![String::new(); q.len()]);
+        let point_ids = column_str(b, "point_id").unwrap_or_else(|_| vec![String::new(); q.len()]);
         let [phi, kappa, v, lo, hi, wlo, whi, nr] = [
             "phi",
             "kappa",
@@ -258,10 +294,10 @@ pub fn load(dir: &Path) -> Result<Data, String> {
             "window_hi",
             "n_replicas",
         ]
-        .map(|c| col(&b, c));
+        .map(|c| col(b, c));
         let (phi, kappa, v, lo, hi, wlo, whi, nr) = (phi?, kappa?, v?, lo?, hi?, wlo?, whi?, nr?);
         for i in 0..q.len() {
-            d.fits.push(Fit {
+            self.fits.push(Fit {
                 quantity: q[i].clone(),
                 run_id: id[i].clone(),
                 point_id: point_ids[i].clone(),
@@ -277,8 +313,8 @@ pub fn load(dir: &Path) -> Result<Data, String> {
                 n_replicas: nr[i],
             });
         }
+        Ok(())
     }
-    Ok(d)
 }
 
 impl Data {

@@ -207,147 +207,203 @@ pub fn write(dir: &Path, out: &Path, plan: &PlanStatus) -> Result<Written, Strin
     };
     let mut ledger = crate::store::owned::Ledger::claim(out, "report", legacy, &[])?;
     let d = data::load(dir)?;
-    let outcomes = figures::all(&d);
-    let warn = warnings(&d);
-    let done = d.replicas.iter().filter(|r| r.row.status == "done").count();
-    let failed: Vec<&data::ReplicaRun> = d.replicas.iter().filter(|r| r.row.status != "done").collect();
-    let wall: f64 = d
-        .replicas
-        .iter()
-        .map(|r| r.row.wall_seconds)
-        .filter(|w| w.is_finite())
-        .sum();
-    let points = d.points();
-
-    // what both the page and summary.md open with
-    let title = if plan.sweep.is_empty() {
-        dir.display().to_string()
-    } else {
-        plan.sweep.clone()
-    };
-    let orphans = if plan.orphans > 0 {
-        format!(" ({} orphans of earlier manifests left out)", plan.orphans)
-    } else {
-        String::new()
-    };
-    let counts = format!(
-        "{} grid points · replicas: {} planned, {done} done, {} failed, {} missing{orphans} · engine time used: {:.1} h ({:.0} s)",
-        points.len(),
-        plan.planned.max(d.replicas.len()),
-        failed.len(),
-        plan.missing,
-        wall / 3600.0,
-        wall
-    );
-    let failures: Vec<String> = failed
-        .iter()
-        .map(|r| {
-            format!(
-                "{} ({}, replica {}): {}",
-                r.row.run_id,
-                r.point.label(),
-                r.row.replica,
-                r.row.error
-            )
-        })
-        .collect();
-
-    let mut md = String::new();
-    let _ = writeln!(md, "# wetfoam report: {title}\n\n{counts}\n");
-    for (p, reps) in &points {
-        let _ = writeln!(md, "- {}: {} replicas", figures::describe(p), reps.len());
-    }
-    if !failures.is_empty() {
-        let _ = writeln!(md, "\n## Failed replicas\n");
-        for f in &failures {
-            let _ = writeln!(md, "- {f}");
-        }
-    }
-    let _ = writeln!(md, "\n## Warnings\n");
-    for w in &warn {
-        let _ = writeln!(md, "- {w}");
-    }
-    let rows = fits_rows(&d);
-    let _ = writeln!(md, "\n## Fits\n");
-    if rows.is_empty() {
-        let _ = writeln!(md, "No fits.parquet: run `wetfoam fit {}` first.", dir.display());
-    } else {
-        let _ = writeln!(
-            md,
-            "| quantity | φ | κ | value | 95% interval | note |\n|---|---|---|---|---|---|"
-        );
-        for r in &rows {
-            let _ = writeln!(
-                md,
-                "| {} |",
-                r.iter().map(|c| c.replace('|', "/")).collect::<Vec<_>>().join(" | ")
-            );
-        }
-    }
-    let _ = writeln!(md, "\n## Figures\n");
-    for o in &outcomes {
-        match o {
-            Drawing::Drawn(f) => {
-                let _ = writeln!(md, "- {} (index.html#{})", f.title, f.id);
-            }
-            Drawing::Omitted { title, why } => {
-                let _ = writeln!(md, "- {title}: not drawn, {why}");
-            }
-        }
-    }
-
-    let mut html = page_head(&format!("wetfoam report: {title}"));
-    let _ = writeln!(
-        html,
-        "<h1>wetfoam report: {}</h1>\n<p>{}</p>",
-        escape(&title),
-        escape(&counts)
-    );
-    if !failures.is_empty() {
-        let _ = writeln!(html, "<h2>Failed replicas</h2><ul>");
-        for f in &failures {
-            let _ = writeln!(html, "<li>{}</li>", escape(f));
-        }
-        let _ = writeln!(html, "</ul>");
-    }
-    let _ = writeln!(html, "<h2>Warnings</h2><ul>");
-    for w in &warn {
-        let _ = writeln!(html, "<li class=\"warn\">{}</li>", escape(w));
-    }
-    let _ = writeln!(html, "</ul><h2>Figures</h2>");
-    let (mut n_fig, mut n_omit) = (0, 0);
-    for o in &outcomes {
-        match o {
-            Drawing::Drawn(_) => n_fig += 1,
-            Drawing::Omitted { .. } => n_omit += 1,
-        }
-        html.push_str(&outcome_html(o));
-    }
-    let _ = writeln!(html, "<h2>Fits</h2>");
-    if rows.is_empty() {
-        let _ = writeln!(html, "<p>No fits.parquet: run <code>wetfoam fit</code> first.</p>");
-    } else {
-        let _ = writeln!(
-            html,
-            "<table><tr><th>quantity</th><th>φ</th><th>κ</th><th>value</th><th>95% interval</th><th>note</th></tr>"
-        );
-        for r in &rows {
-            let _ = writeln!(
-                html,
-                "<tr>{}</tr>",
-                r.iter().map(|c| format!("<td>{}</td>", escape(c))).collect::<String>()
-            );
-        }
-        let _ = writeln!(html, "</table>");
-    }
-    let _ = writeln!(html, "</body></html>");
-
+    let page = Page::of(dir, &d, plan);
+    let html = page.index_html();
+    let md = page.summary_md();
     for (name, text) in [("index.html", &html), ("summary.md", &md)] {
         ledger.write(name, text.as_bytes())?;
     }
+    let count = |drawn: bool| {
+        page.outcomes
+            .iter()
+            .filter(|o| matches!(o, Drawing::Drawn(_)) == drawn)
+            .count()
+    };
     Ok(Written {
-        figures: n_fig,
-        omitted: n_omit,
-        warnings: warn,
+        figures: count(true),
+        omitted: count(false),
+        warnings: page.warnings,
     })
+}
+
+/// What the page and summary.md say, in the order they say it.
+struct Page {
+    dir: String,
+    title: String,
+    /// Grid points, replicas planned, done, failed, missing, engine time.
+    counts: String,
+    /// One line per grid point: what it is and how many replicas it has.
+    points: Vec<String>,
+    failures: Vec<String>,
+    warnings: Vec<String>,
+    /// The fits table's rows (quantity, φ, κ, value, interval, note).
+    fits: Vec<[String; 6]>,
+    outcomes: Vec<Drawing>,
+}
+
+impl Page {
+    fn of(dir: &Path, d: &data::Data, plan: &PlanStatus) -> Page {
+        let done = d.replicas.iter().filter(|r| r.row.status == "done").count();
+        let failed: Vec<&data::ReplicaRun> = d.replicas.iter().filter(|r| r.row.status != "done").collect();
+        let wall: f64 = d
+            .replicas
+            .iter()
+            .map(|r| r.row.wall_seconds)
+            .filter(|w| w.is_finite())
+            .sum();
+        let points = d.points();
+        let title = if plan.sweep.is_empty() {
+            dir.display().to_string()
+        } else {
+            plan.sweep.clone()
+        };
+        let orphans = if plan.orphans > 0 {
+            format!(" ({} orphans of earlier manifests left out)", plan.orphans)
+        } else {
+            String::new()
+        };
+        let counts = format!(
+            "{} grid points · replicas: {} planned, {done} done, {} failed, {} missing{orphans} · engine time used: {:.1} h ({:.0} s)",
+            points.len(),
+            plan.planned.max(d.replicas.len()),
+            failed.len(),
+            plan.missing,
+            wall / 3600.0,
+            wall
+        );
+        let failures = failed
+            .iter()
+            .map(|r| {
+                format!(
+                    "{} ({}, replica {}): {}",
+                    r.row.run_id,
+                    r.point.label(),
+                    r.row.replica,
+                    r.row.error
+                )
+            })
+            .collect();
+        Page {
+            dir: dir.display().to_string(),
+            title,
+            counts,
+            points: points
+                .iter()
+                .map(|(p, reps)| format!("{}: {} replicas", figures::describe(p), reps.len()))
+                .collect(),
+            failures,
+            warnings: warnings(d),
+            fits: fits_rows(d),
+            outcomes: figures::all(d),
+        }
+    }
+
+    fn summary_md(&self) -> String {
+        let Page {
+            dir,
+            title,
+            counts,
+            failures,
+            warnings: warn,
+            fits: rows,
+            outcomes,
+            ..
+        } = self;
+        let mut md = String::new();
+        let _ = writeln!(md, "# wetfoam report: {title}\n\n{counts}\n");
+        for p in &self.points {
+            let _ = writeln!(md, "- {p}");
+        }
+        if !failures.is_empty() {
+            let _ = writeln!(md, "\n## Failed replicas\n");
+            for f in failures {
+                let _ = writeln!(md, "- {f}");
+            }
+        }
+        let _ = writeln!(md, "\n## Warnings\n");
+        for w in warn {
+            let _ = writeln!(md, "- {w}");
+        }
+        let _ = writeln!(md, "\n## Fits\n");
+        if rows.is_empty() {
+            let _ = writeln!(md, "No fits.parquet: run `wetfoam fit {}` first.", dir);
+        } else {
+            let _ = writeln!(
+                md,
+                "| quantity | φ | κ | value | 95% interval | note |\n|---|---|---|---|---|---|"
+            );
+            for r in rows {
+                let _ = writeln!(
+                    md,
+                    "| {} |",
+                    r.iter().map(|c| c.replace('|', "/")).collect::<Vec<_>>().join(" | ")
+                );
+            }
+        }
+        let _ = writeln!(md, "\n## Figures\n");
+        for o in outcomes {
+            match o {
+                Drawing::Drawn(f) => {
+                    let _ = writeln!(md, "- {} (index.html#{})", f.title, f.id);
+                }
+                Drawing::Omitted { title, why } => {
+                    let _ = writeln!(md, "- {title}: not drawn, {why}");
+                }
+            }
+        }
+        md
+    }
+
+    fn index_html(&self) -> String {
+        let Page {
+            title,
+            counts,
+            failures,
+            warnings: warn,
+            fits: rows,
+            outcomes,
+            ..
+        } = self;
+        let mut html = page_head(&format!("wetfoam report: {title}"));
+        let _ = writeln!(
+            html,
+            "<h1>wetfoam report: {}</h1>\n<p>{}</p>",
+            escape(title),
+            escape(counts)
+        );
+        if !failures.is_empty() {
+            let _ = writeln!(html, "<h2>Failed replicas</h2><ul>");
+            for f in failures {
+                let _ = writeln!(html, "<li>{}</li>", escape(f));
+            }
+            let _ = writeln!(html, "</ul>");
+        }
+        let _ = writeln!(html, "<h2>Warnings</h2><ul>");
+        for w in warn {
+            let _ = writeln!(html, "<li class=\"warn\">{}</li>", escape(w));
+        }
+        let _ = writeln!(html, "</ul><h2>Figures</h2>");
+        for o in outcomes {
+            html.push_str(&outcome_html(o));
+        }
+        let _ = writeln!(html, "<h2>Fits</h2>");
+        if rows.is_empty() {
+            let _ = writeln!(html, "<p>No fits.parquet: run <code>wetfoam fit</code> first.</p>");
+        } else {
+            let _ = writeln!(
+                html,
+                "<table><tr><th>quantity</th><th>φ</th><th>κ</th><th>value</th><th>95% interval</th><th>note</th></tr>"
+            );
+            for r in rows {
+                let _ = writeln!(
+                    html,
+                    "<tr>{}</tr>",
+                    r.iter().map(|c| format!("<td>{}</td>", escape(c))).collect::<String>()
+                );
+            }
+            let _ = writeln!(html, "</table>");
+        }
+        let _ = writeln!(html, "</body></html>");
+        html
+    }
 }
