@@ -13,6 +13,7 @@
 use super::load::GridKey;
 use super::rows::row;
 use crate::store::fits::FitRow;
+use crate::store::fits::quantity;
 use statrs::distribution::{Beta, ContinuousCDF};
 
 /// χ²₁ 95% quantile: the profile-likelihood interval's height.
@@ -47,7 +48,7 @@ pub fn clopper_pearson(k: usize, n: usize) -> (f64, f64) {
 /// The per-point row.
 pub(super) fn fraction_row(key: &GridKey, t: Tally) -> FitRow {
     let mut r = row(
-        "arrest_fraction",
+        quantity::ARREST_FRACTION,
         key,
         "",
         t.arrested as f64 / t.total as f64,
@@ -161,7 +162,7 @@ pub fn boundary(points: &[(f64, Tally)]) -> Boundary {
 pub(super) fn boundary_row(family: &GridKey, points: &[(f64, Tally)]) -> FitRow {
     let method = "phi where the arrest fraction falls through 1/2: logistic law 1/(1+exp((phi-phi_a)/w)), binomial maximum likelihood with w profiled out, 95% profile-likelihood interval";
     let total: usize = points.iter().map(|p| p.1.total).sum();
-    let mut r = row("arrest_boundary", family, "", f64::NAN, method);
+    let mut r = row(quantity::ARREST_BOUNDARY, family, "", f64::NAN, method);
     r.n_replicas = total as u64;
     match boundary(points) {
         Boundary::Beyond(why) => r.note = why.into(),

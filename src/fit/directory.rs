@@ -11,6 +11,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use super::censoring::Censoring;
+use crate::store::fits::quantity;
 
 /// Fit everything in a results directory; also returns the local slopes.
 /// `phi_c` fixes φ_c for the β collapse; otherwise the divergence fit's φ_c is used.
@@ -44,8 +45,8 @@ pub fn fit_directory(
         if key.kappa == 0.0 {
             let d = kappa0.entry(family).or_default();
             let e = d.entry(key.phi.to_bits()).or_insert((key.phi, vec![], vec![]));
-            e.1.extend(g.events_of("tau_c"));
-            e.2.extend(g.events_of("tau_c_nr"));
+            e.1.extend(g.events_of(quantity::TAU_C));
+            e.2.extend(g.events_of(quantity::TAU_C_NR));
         }
     }
     rows.extend(arrest_rows(&series));
@@ -67,7 +68,7 @@ pub fn fit_directory(
     if mech.is_dir() {
         let fitted = rows
             .iter()
-            .find(|r| r.quantity == "phi_c" && r.value.is_finite())
+            .find(|r| r.quantity == quantity::PHI_C && r.value.is_finite())
             .map(|r| r.value);
         rows.push(beta_collapse(dir, &mech, phi_c.or(fitted), &series)?);
     }

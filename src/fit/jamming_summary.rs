@@ -8,6 +8,7 @@ use super::load::{GridKey, ReplicaData};
 use super::rows::row;
 use crate::store::dataset::{column_f64, column_str, read_all};
 use crate::store::fits::FitRow;
+use crate::store::fits::quantity;
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -26,8 +27,8 @@ pub(super) fn brackets(family: &GridKey, classes: &[(f64, &str)]) -> Vec<FitRow>
         .fold(f64::NAN, f64::min);
     let mut rows = vec![];
     for (q, v, what) in [
-        ("phi_c_bracket_low", low, "highest phi that unjams"),
-        ("phi_c_bracket_high", high, "lowest phi that stays jammed"),
+        (quantity::PHI_C_BRACKET_LOW, low, "highest phi that unjams"),
+        (quantity::PHI_C_BRACKET_HIGH, high, "lowest phi that stays jammed"),
     ] {
         let mut r = row(q, family, "", v, what);
         r.n_replicas = 0;
@@ -66,8 +67,8 @@ pub(super) fn divergence_rows(
             .collect();
         return match divergence(&kept, bootstrap, seed) {
             Ok(d) => [
-                ("phi_c", d.phi_c, d.se_phi_c, d.ci_phi_c),
-                ("beta", d.beta, d.se_beta, d.ci_beta),
+                (quantity::PHI_C, d.phi_c, d.se_phi_c, d.ci_phi_c),
+                (quantity::BETA, d.beta, d.se_beta, d.ci_beta),
                 // the prefactor A, so that the fitted curve can be drawn
                 ("tau_c_amplitude", d.amplitude, f64::NAN, (f64::NAN, f64::NAN)),
             ]
@@ -86,8 +87,8 @@ pub(super) fn divergence_rows(
     let method = "tau_c = A (phi - phi_c)^-beta: censored maximum likelihood of ln tau_c (replicas that ended first are bounds), profiled over phi_c; 95% profile-likelihood interval, bootstrap standard error";
     match censored_divergence(samples, bootstrap, seed) {
         Ok(d) => [
-            ("phi_c", d.phi_c, d.se_phi_c, d.ci_phi_c, d.loo_phi_c, d.ci_phi_c_loo),
-            ("beta", d.beta, d.se_beta, d.ci_beta, d.loo_beta, d.ci_beta_loo),
+            (quantity::PHI_C, d.phi_c, d.se_phi_c, d.ci_phi_c, d.loo_phi_c, d.ci_phi_c_loo),
+            (quantity::BETA, d.beta, d.se_beta, d.ci_beta, d.loo_beta, d.ci_beta_loo),
             // the prefactor A, so that the fitted curve can be drawn
             ("tau_c_amplitude", d.amplitude, f64::NAN, (f64::NAN, f64::NAN), f64::NAN, (f64::NAN, f64::NAN)),
         ]
@@ -100,7 +101,7 @@ pub(super) fn divergence_rows(
             }
             // an end the profile ran into is where the search stopped, not a bound the
             // data set: it is open (null), and so is the widened interval there
-            if q == "phi_c" {
+            if q == quantity::PHI_C {
                 if d.open_high {
                     (r.ci_high, r.ci_high_loo) = (f64::NAN, f64::NAN);
                 }
@@ -113,13 +114,13 @@ pub(super) fn divergence_rows(
                 r.censored_by = format!("{} of {total} replicas bounded", d.bounded);
             }
             let mut notes = vec![format!("scatter of ln tau_c {:.3}", d.sigma)];
-            if d.open_high && q == "phi_c" {
+            if d.open_high && q == quantity::PHI_C {
                 notes.push(
                     "interval open above (ci_high null): it reaches the smallest phi, so phi_c just below it is not excluded"
                         .into(),
                 );
             }
-            if d.open_low && q == "phi_c" {
+            if d.open_low && q == quantity::PHI_C {
                 notes.push("interval open below (ci_low null): the profile found no lower bound".into());
             }
             if d.loo_outside {
@@ -150,7 +151,7 @@ pub(super) fn beta_collapse(
     series: &[ReplicaData],
 ) -> Result<FitRow, String> {
     let method = "minimise the pairwise log-log dispersion of (t* dphi^beta, tau_r dphi^beta); width where it doubles";
-    let mut r = row("beta_collapse", &GridKey::none(), "", f64::NAN, method);
+    let mut r = row(quantity::BETA_COLLAPSE, &GridKey::none(), "", f64::NAN, method);
     r.n_replicas = 0;
     let Some(phi_c) = phi_c else {
         r.note = "no phi_c: fit the kappa = 0 divergence first or pass --phi-c".into();
@@ -244,11 +245,11 @@ mod tests {
             d.ci_phi_c
         );
         let rows = divergence_rows(&GridKey::none(), &samples, "", 0, 0, Censoring::Bounds);
-        let pc = rows.iter().find(|r| r.quantity == "phi_c").unwrap();
+        let pc = rows.iter().find(|r| r.quantity == quantity::PHI_C).unwrap();
         assert!(pc.ci_high.is_nan() && pc.ci_high_loo.is_nan(), "{pc:?}");
         assert!(pc.ci_low.is_finite() && pc.ci_low < pc.value, "{pc:?}");
         assert!(pc.note.contains("interval open above"), "{}", pc.note);
-        let beta = rows.iter().find(|r| r.quantity == "beta").unwrap();
+        let beta = rows.iter().find(|r| r.quantity == quantity::BETA).unwrap();
         assert!(beta.ci_low.is_finite() && beta.ci_high.is_finite());
     }
 }

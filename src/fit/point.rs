@@ -8,6 +8,7 @@ use super::rows::{km_summary, row, summarise};
 use super::scaling::{ks_distance, ks_p_value};
 use crate::store::dataset::{column_f64, column_str, read_all};
 use crate::store::fits::FitRow;
+use crate::store::fits::quantity;
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -40,10 +41,10 @@ impl Group {
 
 /// The event quantities, whose replica values may be bounds.
 const EVENTS: [(&str, &str); 4] = [
-    ("tau_c", "<R> reaching 1.5 <R>(0)"),
-    ("tau_c_nr", "<R>_nr reaching 1.5 <R>_nr(0)"),
-    ("tau_c_n", "N falling to N(0)/1.5^2"),
-    ("z_cross", "z dropping below 4"),
+    (quantity::TAU_C, "<R> reaching 1.5 <R>(0)"),
+    (quantity::TAU_C_NR, "<R>_nr reaching 1.5 <R>_nr(0)"),
+    (quantity::TAU_C_N, "N falling to N(0)/1.5^2"),
+    (quantity::Z_CROSS, "z dropping below 4"),
 ];
 
 /// The summary rows of one grid point, and its jamming class (stays_jammed | unjams |
@@ -56,14 +57,14 @@ pub(super) fn summarise_point(
 ) -> (Vec<FitRow>, &'static str) {
     let mut rows = vec![];
     for q in [
-        "tau_c",
-        "tau_c_nr",
-        "tau_c_n",
-        "alpha",
-        "nu",
-        "alpha_plus_nu_over_d",
-        "z_cross",
-        "z_below_fraction",
+        quantity::TAU_C,
+        quantity::TAU_C_NR,
+        quantity::TAU_C_N,
+        quantity::ALPHA,
+        quantity::NU,
+        quantity::ALPHA_PLUS_NU_OVER_D,
+        quantity::Z_CROSS,
+        quantity::Z_BELOW_FRACTION,
     ] {
         if censoring == Censoring::Bounds
             && let Some((_, event)) = EVENTS.iter().find(|e| e.0 == q)
@@ -72,7 +73,7 @@ pub(super) fn summarise_point(
             continue;
         }
         let mut r = summarise(q, key, &g.values_of(q), g.total, "mean over replicas, 95% t interval");
-        if q == "z_below_fraction" {
+        if q == quantity::Z_BELOW_FRACTION {
             // a fraction of time: the t interval is cut to the values a fraction can take
             (r.ci_low, r.ci_high) = (r.ci_low.max(0.0), r.ci_high.min(1.0));
             r.method = "mean over replicas, 95% t interval cut to [0, 1]".into();
@@ -80,8 +81,8 @@ pub(super) fn summarise_point(
         rows.push(r);
     }
     let crossed = g.values_of("crossed");
-    let frac = g.values_of("z_below_fraction");
-    let arrested = g.values_of("arrested");
+    let frac = g.values_of(quantity::Z_BELOW_FRACTION);
+    let arrested = g.values_of(quantity::ARRESTED);
     let class = if crossed.iter().all(|&c| c == 0.0) {
         "stays_jammed"
     } else if crossed.iter().all(|&c| c == 1.0) && frac.iter().zip(&arrested).all(|(&f, &a)| f > 0.5 || a == 1.0) {
@@ -90,7 +91,7 @@ pub(super) fn summarise_point(
         "fluctuates"
     };
     let mut r = row(
-        "jamming",
+        quantity::JAMMING,
         key,
         "",
         crossed.iter().sum::<f64>() / crossed.len() as f64,

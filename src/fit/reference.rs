@@ -268,6 +268,7 @@ pub fn render(diffs: &[Diff]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::store::fits::quantity;
 
     fn point(q: &str, value: f64, stderr: f64) -> FitRow {
         let key = crate::fit::load::GridKey {
@@ -289,15 +290,15 @@ mod tests {
     fn statistical_check_gates_on_combined_standard_errors() {
         let reference = from_rows(
             &[
-                point("alpha", 0.30, 0.03),
-                point("beta", 1.0, 0.03),
+                point(quantity::ALPHA, 0.30, 0.03),
+                point(quantity::BETA, 1.0, 0.03),
                 point("bracket", 0.88, f64::NAN),
             ],
             "",
         );
         let now = [
-            point("alpha", 0.30 + 3.9 * 0.05, 0.04),
-            point("beta", 1.0 - 4.1 * 0.05, 0.04),
+            point(quantity::ALPHA, 0.30 + 3.9 * 0.05, 0.04),
+            point(quantity::BETA, 1.0 - 4.1 * 0.05, 0.04),
             point("bracket", 0.86, f64::NAN),
         ];
         let d = check_statistical(&reference, &now, STATISTICAL_SIGMAS);
@@ -314,7 +315,7 @@ mod tests {
         assert!(d[2].ok && !d[2].gated && d[2].z.is_none(), "{:?}", d[2]);
         assert!(check(&reference, &now).iter().all(|d| !d.ok));
         // an interval stands in for a missing standard error: (hi − lo) / (2 · 1.96)
-        let mut km = point("tau_c", 10.0, f64::NAN);
+        let mut km = point(quantity::TAU_C, 10.0, f64::NAN);
         (km.ci_low, km.ci_high) = (10.0 - 1.96, 10.0 + 1.96);
         let r = from_rows(&[km.clone()], "");
         assert!((r.quantity[0].uncertainty().unwrap() - 1.0).abs() < 1e-12);

@@ -8,6 +8,7 @@ use super::load::ReplicaData;
 use super::lsq::t95;
 use super::point::Group;
 use super::rows::{event_row, obs_of, row};
+use crate::store::fits::quantity;
 use crate::store::fits::{FitRow, LocalSlope};
 
 /// Why a replica has no α or ν: it never reached τ_c.
@@ -23,8 +24,12 @@ pub(super) fn fit_replica(s: &ReplicaData, g: &mut Group, rows: &mut Vec<FitRow>
     let tc_n = coarsening_time_from_count(&s.ts.t, &s.ts.n);
     let m_tc = format!("first t* with <R> >= {TAU_C_FACTOR} <R>(0), interpolated in ln t*");
     let m_tc_n = format!("first t* with N <= N(0)/{TAU_C_FACTOR}^2, interpolated in ln t* (tau_c from the count)");
-    for (q, v) in [("tau_c", tc), ("tau_c_nr", tc_nr), ("tau_c_n", tc_n)] {
-        let r = event_row(q, s, v, if q == "tau_c_n" { &m_tc_n } else { &m_tc });
+    for (q, v) in [
+        (quantity::TAU_C, tc),
+        (quantity::TAU_C_NR, tc_nr),
+        (quantity::TAU_C_N, tc_n),
+    ] {
+        let r = event_row(q, s, v, if q == quantity::TAU_C_N { &m_tc_n } else { &m_tc });
         if let Some(v) = v {
             g.value(q, v);
         }
@@ -41,7 +46,7 @@ pub(super) fn fit_replica(s: &ReplicaData, g: &mut Group, rows: &mut Vec<FitRow>
     match late {
         Ok(e) => {
             let method = "OLS of ln y on ln t* over t* >= max(3 tau_c, t_end/10), N >= n_min";
-            for (q, f) in [("alpha", e.alpha), ("nu", e.nu)] {
+            for (q, f) in [(quantity::ALPHA, e.alpha), (quantity::NU, e.nu)] {
                 let mut r = row(q, &s.key, &s.run_id, f.slope, method);
                 r.stderr = f.se_slope;
                 let h = t95(f.points - 2) * f.se_slope;
@@ -52,7 +57,7 @@ pub(super) fn fit_replica(s: &ReplicaData, g: &mut Group, rows: &mut Vec<FitRow>
             }
             let c = e.alpha.slope + e.nu.slope / 2.0;
             let mut r = row(
-                "alpha_plus_nu_over_d",
+                quantity::ALPHA_PLUS_NU_OVER_D,
                 &s.key,
                 &s.run_id,
                 c,
@@ -60,11 +65,11 @@ pub(super) fn fit_replica(s: &ReplicaData, g: &mut Group, rows: &mut Vec<FitRow>
             );
             r.stderr = (e.alpha.se_slope.powi(2) + (e.nu.se_slope / 2.0).powi(2)).sqrt();
             (r.window_lo, r.window_hi) = (e.t_lo, e.t_hi);
-            g.value("alpha_plus_nu_over_d", c);
+            g.value(quantity::ALPHA_PLUS_NU_OVER_D, c);
             rows.push(r);
         }
         Err(e) => {
-            for q in ["alpha", "nu"] {
+            for q in [quantity::ALPHA, quantity::NU] {
                 let mut r = row(q, &s.key, &s.run_id, f64::NAN, "OLS of ln y on ln t*");
                 r.note = e.clone();
                 rows.push(r);
@@ -72,22 +77,22 @@ pub(super) fn fit_replica(s: &ReplicaData, g: &mut Group, rows: &mut Vec<FitRow>
         }
     }
     let (zc, below) = z_crossing(&s.ts.t, &s.ts.z);
-    rows.push(event_row("z_cross", s, zc, "first t* with z < 4, linear in t*"));
-    g.event("z_cross", obs_of(zc, s));
+    rows.push(event_row(quantity::Z_CROSS, s, zc, "first t* with z < 4, linear in t*"));
+    g.event(quantity::Z_CROSS, obs_of(zc, s));
     rows.push(row(
-        "z_below_fraction",
+        quantity::Z_BELOW_FRACTION,
         &s.key,
         &s.run_id,
         below,
         "fraction of the t* span with z < 4",
     ));
-    g.value("z_below_fraction", below);
+    g.value(quantity::Z_BELOW_FRACTION, below);
     g.value("crossed", if zc.is_some() { 1.0 } else { 0.0 });
     // an arrested replica (quasistatic, κ = 0) has unjammed for good, however little of
     // its run was left after the crossing
-    g.value("arrested", if s.end_reason == "arrested" { 1.0 } else { 0.0 });
+    g.value(quantity::ARRESTED, if s.end_reason == "arrested" { 1.0 } else { 0.0 });
     if let Some(v) = zc {
-        g.value("z_cross", v);
+        g.value(quantity::Z_CROSS, v);
     }
     for (t, sr, sn) in local_slope(&s.ts.t, &s.ts.r, &s.ts.n) {
         slopes.push(LocalSlope {

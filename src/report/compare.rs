@@ -8,6 +8,7 @@
 use super::data::{Data, Fit, ReplicaRun};
 use super::figures::{Drawing, across, curve, density, drawn, per_phi, pooled};
 use super::plot::{Axis, Chart, Kind, Series, color};
+use crate::store::fits::quantity;
 use crate::store::results::TimeSeries;
 use std::collections::BTreeMap;
 
@@ -171,7 +172,7 @@ pub fn figures(sides: &[Side], axis: Option<&str>) -> Vec<Drawing> {
             why: format!("the page draws the first {SHOWN}; the differences below cover all"),
         });
     }
-    for (q, ylabel, log_y) in [("alpha", "α", false), ("tau_c", "τ_c (t*)", true)] {
+    for (q, ylabel, log_y) in [(quantity::ALPHA, "α", false), (quantity::TAU_C, "τ_c (t*)", true)] {
         let mut series = vec![];
         for (si, s) in sides.iter().enumerate() {
             let mut by_kappa: BTreeMap<u64, Vec<&Fit>> = BTreeMap::new();
@@ -208,7 +209,10 @@ pub fn jamming_rows(sides: &[Side]) -> Vec<[String; 5]> {
     let mut rows = vec![];
     for s in sides {
         for f in s.data.fits.iter().filter(|f| {
-            f.run_id.is_empty() && (f.quantity == "phi_c" || f.quantity == "beta" || f.quantity == "arrest_boundary")
+            f.run_id.is_empty()
+                && (f.quantity == quantity::PHI_C
+                    || f.quantity == quantity::BETA
+                    || f.quantity == quantity::ARREST_BOUNDARY)
         }) {
             rows.push([
                 s.label.clone(),

@@ -7,6 +7,7 @@
 use super::data::{Data, Point, ReplicaRun};
 use super::plot::{self, Axis, Chart, Kind, Series, color};
 use crate::store::fits::interval_text;
+use crate::store::fits::quantity;
 use crate::store::tables::phi_family;
 use serde_json::json;
 use std::collections::BTreeMap;
@@ -180,8 +181,8 @@ fn window(d: &Data, quantity: &str, reps: &[&ReplicaRun]) -> Option<(f64, f64)> 
 /// line and (for ⟨R⟩) τ_c marked where the curve reaches 1.5.
 fn growth(d: &Data, which: &str) -> Vec<Drawing> {
     let (ylabel, quantity, value): (&str, &str, fn(&crate::store::results::TimeSeries, usize) -> f64) = match which {
-        "r" => ("⟨R⟩/⟨R⟩(0)", "alpha", |s, i| s.r[i] / s.r[0]),
-        _ => ("bubbles N", "nu", |s, i| s.n[i]),
+        "r" => ("⟨R⟩/⟨R⟩(0)", quantity::ALPHA, |s, i| s.r[i] / s.r[0]),
+        _ => ("bubbles N", quantity::NU, |s, i| s.n[i]),
     };
     let mut out = vec![];
     for (ki, k) in kappas(d).into_iter().enumerate() {
@@ -193,7 +194,7 @@ fn growth(d: &Data, which: &str) -> Vec<Drawing> {
             if let (Some(f), Some((lo, hi))) = (d.point_fit(quantity, &p), window(d, quantity, &reps))
                 && let Some(line) = power_line(f.value, lo, hi, &xy)
             {
-                let sym = if quantity == "alpha" { "α" } else { "ν" };
+                let sym = if quantity == quantity::ALPHA { "α" } else { "ν" };
                 series.push(Series::new(
                     Kind::Fit,
                     Some(format!("{sym} = {:.3} ({})", f.value, p.label_within_kappa())),
@@ -202,7 +203,7 @@ fn growth(d: &Data, which: &str) -> Vec<Drawing> {
                 ));
             }
             if which == "r"
-                && let Some(f) = d.point_fit("tau_c", &p).filter(|f| f.value.is_finite())
+                && let Some(f) = d.point_fit(quantity::TAU_C, &p).filter(|f| f.value.is_finite())
             {
                 let kind = if f.estimate == "lower_bound" {
                     Kind::LowerBounds
@@ -587,13 +588,13 @@ const ARREST_DODGE: f64 = 0.003;
 /// The fraction of replicas that arrested against φ, one curve per family (e.g. per N), with
 /// each family's boundary in the caption; only for directories with quasistatic replicas.
 fn arrest(d: &Data) -> Option<Drawing> {
-    if !d.fits.iter().any(|f| f.quantity == "arrest_fraction") {
+    if !d.fits.iter().any(|f| f.quantity == quantity::ARREST_FRACTION) {
         return None;
     }
     let mut caption = vec![
         "Per grid point, from fits.parquet: the fraction of replicas whose gas exchange stopped (arrested), with its Clopper–Pearson 95% interval.".to_string(),
     ];
-    for f in d.fits.iter().filter(|f| f.quantity == "arrest_boundary") {
+    for f in d.fits.iter().filter(|f| f.quantity == quantity::ARREST_BOUNDARY) {
         let who = family_label(&f.point_id, f.kappa);
         caption.push(if f.value.is_finite() {
             format!(
@@ -607,7 +608,7 @@ fn arrest(d: &Data) -> Option<Drawing> {
     }
     let mut chart = against_phi_chart(
         d,
-        &[("arrest_fraction", "")],
+        &[(quantity::ARREST_FRACTION, "")],
         "fraction of replicas that arrest against φ",
         "arrested fraction",
         false,
@@ -636,8 +637,8 @@ fn divergence(d: &Data) -> Vec<Drawing> {
             family.clone()
         };
         let (Some(pc), Some(beta), Some(amp)) = (
-            d.sweep_fit("phi_c", &family, k),
-            d.sweep_fit("beta", &family, k),
+            d.sweep_fit(quantity::PHI_C, &family, k),
+            d.sweep_fit(quantity::BETA, &family, k),
             d.sweep_fit("tau_c_amplitude", &family, k),
         ) else {
             out.push(Drawing::Omitted {
@@ -648,7 +649,7 @@ fn divergence(d: &Data) -> Vec<Drawing> {
         };
         let mut series = vec![];
         let mut xs = vec![];
-        for (i, q) in ["tau_c", "tau_c_nr"].into_iter().enumerate() {
+        for (i, q) in [quantity::TAU_C, quantity::TAU_C_NR].into_iter().enumerate() {
             let rows: Vec<_> = d
                 .fits
                 .iter()
@@ -658,7 +659,7 @@ fn divergence(d: &Data) -> Vec<Drawing> {
                 .collect();
             let (vals, bounds): (Vec<_>, Vec<_>) = rows.into_iter().partition(|f| f.estimate != "lower_bound");
             xs.extend(vals.iter().chain(&bounds).map(|f| f.phi - pc.value));
-            let name = if q == "tau_c" { "τ_c" } else { "τ_c^nr" };
+            let name = if q == quantity::TAU_C { "τ_c" } else { "τ_c^nr" };
             series.push(Series::new(
                 Kind::Points,
                 Some(name.into()),
@@ -968,8 +969,11 @@ fn relaxation(d: &Data) -> Vec<Drawing> {
     let beta = d
         .fits
         .iter()
-        .find(|f| f.quantity == "beta_collapse" && f.value.is_finite());
-    let phi_c = d.fits.iter().find(|f| f.quantity == "phi_c" && f.value.is_finite());
+        .find(|f| f.quantity == quantity::BETA_COLLAPSE && f.value.is_finite());
+    let phi_c = d
+        .fits
+        .iter()
+        .find(|f| f.quantity == quantity::PHI_C && f.value.is_finite());
     let mut series = vec![];
     for (i, (p, reps)) in d.points().into_iter().enumerate() {
         let mut at: BTreeMap<u64, Vec<f64>> = BTreeMap::new();
@@ -1128,14 +1132,14 @@ pub fn all(d: &Data) -> Vec<Drawing> {
     if d.has_fits {
         out.push(against_phi(
             d,
-            &[("alpha", "")],
+            &[(quantity::ALPHA, "")],
             "growth exponent α against φ",
             "α",
             false,
         ));
         out.push(against_phi(
             d,
-            &[("tau_c", ""), ("tau_c_n", ", from N")],
+            &[(quantity::TAU_C, ""), (quantity::TAU_C_N, ", from N")],
             "coarsening time τ_c against φ (from ⟨R⟩ and from N)",
             "τ_c (t*)",
             true,

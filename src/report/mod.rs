@@ -9,6 +9,7 @@ pub mod data;
 pub mod figures;
 pub mod plot;
 
+use crate::store::fits::quantity;
 use figures::Drawing;
 use std::fmt::Write;
 use std::path::Path;
@@ -144,7 +145,7 @@ fn fits_rows(d: &data::Data) -> Vec<[String; 6]> {
             };
             let ci = crate::store::fits::interval_text(f.ci_low, f.ci_high, plot::short);
             let at = |x: f64| if x.is_finite() { x.to_string() } else { "–".into() };
-            if f.quantity == "jamming" {
+            if f.quantity == quantity::JAMMING {
                 // the class is the result; the fraction behind it goes with the interval
                 let why = format!("{v} of the replicas had z < 4 at some t*, interval {ci}");
                 return [

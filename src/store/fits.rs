@@ -3,6 +3,45 @@
 
 use super::table::Table;
 
+/// The names of the fitted quantities (`FitRow::quantity`), declared once beside the table
+/// that holds them; the fit layer writes them, report and compare read them.
+pub mod quantity {
+    /// τ_c: the first t* with ⟨R⟩ ≥ 1.5 ⟨R⟩(0) (`fit::coarsening`).
+    pub const TAU_C: &str = "tau_c";
+    /// τ_c from ⟨R⟩ over the non-rattlers.
+    pub const TAU_C_NR: &str = "tau_c_nr";
+    /// τ_c from N.
+    pub const TAU_C_N: &str = "tau_c_n";
+    /// The growth exponent α of ⟨R⟩ ∝ t*^α.
+    pub const ALPHA: &str = "alpha";
+    /// The decay exponent ν of N ∝ t*^−ν.
+    pub const NU: &str = "nu";
+    /// The first t* with z < 4.
+    pub const Z_CROSS: &str = "z_cross";
+    /// The fraction of t* with z < 4.
+    pub const Z_BELOW_FRACTION: &str = "z_below_fraction";
+    /// φ_c of the power-law divergence of τ_c.
+    pub const PHI_C: &str = "phi_c";
+    /// The highest φ whose replicas all reached τ_c.
+    pub const PHI_C_BRACKET_LOW: &str = "phi_c_bracket_low";
+    /// The lowest φ none of whose replicas reached τ_c.
+    pub const PHI_C_BRACKET_HIGH: &str = "phi_c_bracket_high";
+    /// The exponent β of the divergence of τ_c at φ_c.
+    pub const BETA: &str = "beta";
+    /// The exponent β that collapses the τ_r curves.
+    pub const BETA_COLLAPSE: &str = "beta_collapse";
+    /// The fraction of replicas with z < 4 at some t*.
+    pub const JAMMING: &str = "jamming";
+    /// The fraction of replicas that arrested (quasistatic).
+    pub const ARREST_FRACTION: &str = "arrest_fraction";
+    /// The gas fraction φ_a where arrest stops, from the arrest fractions.
+    pub const ARREST_BOUNDARY: &str = "arrest_boundary";
+    /// α + ν/d, which vanishes when gas is conserved in a scaling state.
+    pub const ALPHA_PLUS_NU_OVER_D: &str = "alpha_plus_nu_over_d";
+    /// Per replica: 1 when it arrested, else 0 (its point's mean is `ARREST_FRACTION`).
+    pub const ARRESTED: &str = "arrested";
+}
+
 /// One fitted number. Grid-point rows have an empty `run_id` (null in the table); NaN is
 /// written as null.
 #[derive(Clone, Debug, PartialEq)]
@@ -238,7 +277,7 @@ pub fn fits_wide(rows: &[FitRow]) -> Table {
         "stays_jammed | unjams | fluctuates (null when not classified)",
         points
             .iter()
-            .map(|(_, rs)| find(rs, "jamming").map_or("", |r| r.note.as_str())),
+            .map(|(_, rs)| find(rs, quantity::JAMMING).map_or("", |r| r.note.as_str())),
     );
     for w in WIDE {
         let get = |f: fn(&FitRow) -> f64| {
