@@ -11,6 +11,7 @@ use wetfoam::engine::prepare::prepare;
 use wetfoam::engine::removal::remove_vanishing;
 use wetfoam::engine::rkc::Rkc;
 use wetfoam::engine::space::PeriodicBox;
+use wetfoam::engine::stepper::OverdampedIntegrator;
 
 /// Two overlapping bubbles relaxing apart: the gap u = S − d obeys du/dt = −2 F0 u / S,
 /// so d(T) = S − u0 exp(−2 F0 T / S). Returns |d(T) − exact| at tolerance `tol`.
@@ -40,9 +41,9 @@ fn two_bubble_error_with(tol: f64, chebyshev: bool) -> f64 {
     let mut t = 0.0;
     while t < t_end {
         let h = if chebyshev {
-            rkc.step(&dy, &mut foam, &mut list, t_end - t)
+            rkc.advance(&dy, &mut foam, &mut list, t_end - t)
         } else {
-            heun.step(&dy, &mut foam, &mut list, t_end - t)
+            heun.advance(&dy, &mut foam, &mut list, t_end - t)
         }
         .unwrap();
         t = if h >= t_end - t { t_end } else { t + h };
@@ -112,7 +113,7 @@ fn chebyshev_steps_beyond_heuns_stability_limit_and_conserves_gas() {
     let mut map = vec![];
     let mut longest = 0.0f64;
     for _ in 0..300 {
-        let h = rkc.step(&dy, &mut foam, &mut list, f64::INFINITY).unwrap();
+        let h = rkc.advance(&dy, &mut foam, &mut list, f64::INFINITY).unwrap();
         longest = longest.max(h);
         if remove_vanishing(&mut foam, p.removal, p.removal_threshold, &mut map) > 0 {
             list.follow_removal(&map);
@@ -136,7 +137,7 @@ fn check_list_along_run(p: &ModelParams, steps: usize) -> (usize, u64) {
     let mut new_contacts = 0;
     let mut prev = brute_force_contacts(&foam.pos, &foam.radius, &foam.bx);
     for k in 0..steps {
-        heun.step(&dy, &mut foam, &mut list, f64::INFINITY).unwrap();
+        heun.advance(&dy, &mut foam, &mut list, f64::INFINITY).unwrap();
         if remove_vanishing(&mut foam, p.removal, p.removal_threshold, &mut map) > 0 {
             list.follow_removal(&map);
             prev.clear();

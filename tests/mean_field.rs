@@ -12,6 +12,7 @@ use wetfoam::engine::params::{MeanField, ModelParams};
 use wetfoam::engine::partition::NeighbourList;
 use wetfoam::engine::removal::remove_vanishing;
 use wetfoam::engine::space::PeriodicBox;
+use wetfoam::engine::stepper::OverdampedIntegrator;
 
 const Z: f64 = 0.00713079332;
 
@@ -105,7 +106,7 @@ fn scaling_state_keeps_its_shape_and_rc_cubed_grows_at_2c_over_9pi() {
     for k in 1..=20 {
         let target = t_total * k as f64 / 20.0;
         while t < target {
-            t += heun.step(&dy, &mut foam, &mut list, target - t).unwrap();
+            t += heun.advance(&dy, &mut foam, &mut list, target - t).unwrap();
             if target - t < 1e-12 * t_total {
                 t = target;
             }

@@ -14,7 +14,7 @@ use wetfoam::engine::partition::NeighbourList;
 use wetfoam::engine::prepare::{draw_radii, prepare, random_foam};
 use wetfoam::engine::removal::remove_vanishing;
 use wetfoam::engine::simd::Exec;
-use wetfoam::engine::stepper::StepStats;
+use wetfoam::engine::stepper::{OverdampedIntegrator, StepStats};
 
 #[derive(Args, Debug)]
 #[command(
@@ -277,7 +277,7 @@ fn timed_heun(
     let mut heun = Heun::new(p.relax_dt, p.tol);
     let mut map = Vec::new();
     let mut step = |foam: &mut wetfoam::engine::foam::Foam, heun: &mut Heun, list: &mut NeighbourList| -> Result<()> {
-        heun.step(dy, foam, list, f64::INFINITY)?;
+        heun.advance(dy, foam, list, f64::INFINITY)?;
         if remove_vanishing(foam, p.removal, p.removal_threshold, &mut map) > 0 {
             list.follow_removal(&map);
         }
@@ -392,7 +392,7 @@ fn coarsening(n: usize, steps: usize, time_preparation: bool, threads: usize, qu
                     rkc: &mut wetfoam::engine::rkc::Rkc,
                     list: &mut NeighbourList|
      -> Result<()> {
-        rkc.step(&dy, foam, list, f64::INFINITY)?;
+        rkc.advance(&dy, foam, list, f64::INFINITY)?;
         if remove_vanishing(foam, p.removal, p.removal_threshold, &mut map) > 0 {
             list.follow_removal(&map);
         }

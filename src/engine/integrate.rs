@@ -8,9 +8,9 @@
 
 use super::dynamics::{Dynamics, RatesScratch};
 use super::foam::{Foam, radius_of};
-use super::params::{DynamicsMode, Integrator, ModelParams};
+use super::params::Integrator;
 use super::partition::NeighbourList;
-use super::stepper::{StepError, StepStats, Stepper};
+use super::stepper::{OverdampedIntegrator, StepError, StepStats};
 
 /// The step-size controller of docs/model.md, "Integration": the next step is h · this, from the error
 /// estimate `err` of a step against the tolerance.
@@ -86,9 +86,14 @@ impl Heun {
         self.dvol1.resize(n, 0.0);
         self.rad2.resize(n, 0.0);
     }
+}
 
-    /// Take one accepted step of at most `h_cap`; returns the step taken.
-    pub fn step(
+impl OverdampedIntegrator for Heun {
+    const INTEGRATOR: Integrator = Integrator::Heun;
+    fn start(first_step: f64, tol: f64) -> Self {
+        Heun::new(first_step, tol)
+    }
+    fn advance(
         &mut self,
         dy: &Dynamics,
         foam: &mut Foam,
@@ -199,33 +204,7 @@ impl Heun {
             return Ok(h);
         }
     }
-}
-
-impl Stepper for Heun {
-    fn chosen(p: &ModelParams) -> bool {
-        p.dynamics == DynamicsMode::Overdamped && p.integrator == Integrator::Heun
-    }
-    fn new_for(p: &ModelParams) -> Self {
-        Heun::new(p.relax_dt, p.tol)
-    }
-    fn dynamics(&self, p: &ModelParams) -> Dynamics {
-        Dynamics::from_params(p)
-    }
-    fn clock_per_t_star(&self, p: &ModelParams) -> f64 {
-        1.0 / p.eps_k
-    }
-    fn step(
-        &mut self,
-        dy: &Dynamics,
-        _f0: f64,
-        foam: &mut Foam,
-        list: &mut NeighbourList,
-        _t: f64,
-        h_cap: f64,
-    ) -> Result<f64, StepError> {
-        Heun::step(self, dy, foam, list, h_cap)
-    }
-    fn stats(&mut self) -> &mut StepStats {
+    fn statistics(&mut self) -> &mut StepStats {
         &mut self.stats
     }
 }

@@ -23,9 +23,9 @@ use super::dynamics::{Dynamics, RatesScratch};
 use super::energy::largest_curvature;
 use super::foam::{Foam, radius_of};
 use super::integrate::DT_FLOOR;
-use super::params::{DynamicsMode, Integrator, ModelParams};
+use super::params::Integrator;
 use super::partition::NeighbourList;
-use super::stepper::{StepError, StepStats, Stepper};
+use super::stepper::{OverdampedIntegrator, StepError, StepStats};
 
 /// Damping of the Chebyshev polynomial: widens the strip of damped modes around the real
 /// axis at a small cost in stability length (the published choice).
@@ -169,9 +169,86 @@ impl Rkc {
             w: Work::default(),
         }
     }
+}
 
-    /// Take one accepted step of at most `h_cap`; returns the step taken.
-    pub fn step(
+/// The stages of one step of size h; the state is left untouched. Returns the error
+/// estimate, or None when a stage made a volume ≤ 0. Y_j lives in slot j mod 3.
+fn stages(
+    w: &mut Work,
+    evaluations: &mut u64,
+    dy: &Dynamics,
+    foam: &Foam,
+    list: &mut NeighbourList,
+    h: f64,
+    c: &Coefficients,
+) -> Result<Option<f64>, StepError> {
+    let n = foam.len();
+    w.pos[0][..n].copy_from_slice(&foam.pos);
+    w.vol[0][..n].copy_from_slice(&foam.vol);
+    {
+        let [p0, p1, _] = &mut w.pos;
+        let [v0, v1, _] = &mut w.vol;
+        for k in 0..n {
+            p1[k] = [
+                p0[k][0] + c.mu_t1 * h * w.f0_vel[k][0],
+                p0[k][1] + c.mu_t1 * h * w.f0_vel[k][1],
+            ];
+            v1[k] = v0[k] + c.mu_t1 * h * w.f0_dvol[k];
+        }
+    }
+    for j in 2..=c.s {
+        let (before, prev, cur) = ((j - 2) % 3, (j - 1) % 3, j % 3);
+        if !w.rates_at(prev, dy, foam, list)? {
+            return Ok(None);
+        }
+        *evaluations += 1;
+        let (mu, nu, mu_t, gamma_t) = c.stages[j - 2];
+        let keep = 1.0 - mu - nu;
+        // Y_j = keep Y0 + μ Y_{j−1} + ν Y_{j−2} + h (μ̃ F_{j−1} + γ̃ F0), into the slot of
+        // Y_{j−3}; Y0 is read from the state itself (slot 0 is overwritten at j = 3)
+        for k in 0..n {
+            let (y1, y2) = (w.pos[prev][k], w.pos[before][k]);
+            let y0 = foam.pos[k];
+            w.pos[cur][k] = [
+                keep * y0[0] + mu * y1[0] + nu * y2[0] + h * (mu_t * w.vel[k][0] + gamma_t * w.f0_vel[k][0]),
+                keep * y0[1] + mu * y1[1] + nu * y2[1] + h * (mu_t * w.vel[k][1] + gamma_t * w.f0_vel[k][1]),
+            ];
+            let (v1, v2) = (w.vol[prev][k], w.vol[before][k]);
+            w.vol[cur][k] = keep * foam.vol[k] + mu * v1 + nu * v2 + h * (mu_t * w.dvol[k] + gamma_t * w.f0_dvol[k]);
+        }
+    }
+    // F(y_next) for the error estimate
+    let last = c.s % 3;
+    if !w.rates_at(last, dy, foam, list)? {
+        return Ok(None);
+    }
+    *evaluations += 1;
+    let mut err = 0.0f64;
+    let mut finite = true;
+    for k in 0..n {
+        let (y, y1) = (foam.pos[k], w.pos[last][k]);
+        let e = |a: f64, b: f64, fa: f64, fb: f64| ((12.0 * (a - b) + 6.0 * h * (fa + fb)) / 15.0).abs();
+        let ex = e(y[0], y1[0], w.f0_vel[k][0], w.vel[k][0]);
+        let ey = e(y[1], y1[1], w.f0_vel[k][1], w.vel[k][1]);
+        let ev = e(foam.vol[k], w.vol[last][k], w.f0_dvol[k], w.dvol[k]);
+        let er = ev / (2.0 * std::f64::consts::PI * w.rad[k]);
+        finite &= (ex + ey + er).is_finite();
+        let m = if ex > ey { ex } else { ey };
+        let m = if er > m { er } else { m };
+        err = if m > err { m } else { err };
+    }
+    if !finite {
+        return Err(StepError::NonFinite(f64::NAN));
+    }
+    Ok(Some(err))
+}
+
+impl OverdampedIntegrator for Rkc {
+    const INTEGRATOR: Integrator = Integrator::Rkc;
+    fn start(first_step: f64, tol: f64) -> Self {
+        Rkc::new(first_step, tol)
+    }
+    fn advance(
         &mut self,
         dy: &Dynamics,
         foam: &mut Foam,
@@ -262,105 +339,7 @@ impl Rkc {
             }
         }
     }
-}
-
-/// The stages of one step of size h; the state is left untouched. Returns the error
-/// estimate, or None when a stage made a volume ≤ 0. Y_j lives in slot j mod 3.
-fn stages(
-    w: &mut Work,
-    evaluations: &mut u64,
-    dy: &Dynamics,
-    foam: &Foam,
-    list: &mut NeighbourList,
-    h: f64,
-    c: &Coefficients,
-) -> Result<Option<f64>, StepError> {
-    let n = foam.len();
-    w.pos[0][..n].copy_from_slice(&foam.pos);
-    w.vol[0][..n].copy_from_slice(&foam.vol);
-    {
-        let [p0, p1, _] = &mut w.pos;
-        let [v0, v1, _] = &mut w.vol;
-        for k in 0..n {
-            p1[k] = [
-                p0[k][0] + c.mu_t1 * h * w.f0_vel[k][0],
-                p0[k][1] + c.mu_t1 * h * w.f0_vel[k][1],
-            ];
-            v1[k] = v0[k] + c.mu_t1 * h * w.f0_dvol[k];
-        }
-    }
-    for j in 2..=c.s {
-        let (before, prev, cur) = ((j - 2) % 3, (j - 1) % 3, j % 3);
-        if !w.rates_at(prev, dy, foam, list)? {
-            return Ok(None);
-        }
-        *evaluations += 1;
-        let (mu, nu, mu_t, gamma_t) = c.stages[j - 2];
-        let keep = 1.0 - mu - nu;
-        // Y_j = keep Y0 + μ Y_{j−1} + ν Y_{j−2} + h (μ̃ F_{j−1} + γ̃ F0), into the slot of
-        // Y_{j−3}; Y0 is read from the state itself (slot 0 is overwritten at j = 3)
-        for k in 0..n {
-            let (y1, y2) = (w.pos[prev][k], w.pos[before][k]);
-            let y0 = foam.pos[k];
-            w.pos[cur][k] = [
-                keep * y0[0] + mu * y1[0] + nu * y2[0] + h * (mu_t * w.vel[k][0] + gamma_t * w.f0_vel[k][0]),
-                keep * y0[1] + mu * y1[1] + nu * y2[1] + h * (mu_t * w.vel[k][1] + gamma_t * w.f0_vel[k][1]),
-            ];
-            let (v1, v2) = (w.vol[prev][k], w.vol[before][k]);
-            w.vol[cur][k] = keep * foam.vol[k] + mu * v1 + nu * v2 + h * (mu_t * w.dvol[k] + gamma_t * w.f0_dvol[k]);
-        }
-    }
-    // F(y_next) for the error estimate
-    let last = c.s % 3;
-    if !w.rates_at(last, dy, foam, list)? {
-        return Ok(None);
-    }
-    *evaluations += 1;
-    let mut err = 0.0f64;
-    let mut finite = true;
-    for k in 0..n {
-        let (y, y1) = (foam.pos[k], w.pos[last][k]);
-        let e = |a: f64, b: f64, fa: f64, fb: f64| ((12.0 * (a - b) + 6.0 * h * (fa + fb)) / 15.0).abs();
-        let ex = e(y[0], y1[0], w.f0_vel[k][0], w.vel[k][0]);
-        let ey = e(y[1], y1[1], w.f0_vel[k][1], w.vel[k][1]);
-        let ev = e(foam.vol[k], w.vol[last][k], w.f0_dvol[k], w.dvol[k]);
-        let er = ev / (2.0 * std::f64::consts::PI * w.rad[k]);
-        finite &= (ex + ey + er).is_finite();
-        let m = if ex > ey { ex } else { ey };
-        let m = if er > m { er } else { m };
-        err = if m > err { m } else { err };
-    }
-    if !finite {
-        return Err(StepError::NonFinite(f64::NAN));
-    }
-    Ok(Some(err))
-}
-
-impl Stepper for Rkc {
-    fn chosen(p: &ModelParams) -> bool {
-        p.dynamics == DynamicsMode::Overdamped && p.integrator == Integrator::Rkc
-    }
-    fn new_for(p: &ModelParams) -> Self {
-        Rkc::new(p.relax_dt, p.tol)
-    }
-    fn dynamics(&self, p: &ModelParams) -> Dynamics {
-        Dynamics::from_params(p)
-    }
-    fn clock_per_t_star(&self, p: &ModelParams) -> f64 {
-        1.0 / p.eps_k
-    }
-    fn step(
-        &mut self,
-        dy: &Dynamics,
-        _f0: f64,
-        foam: &mut Foam,
-        list: &mut NeighbourList,
-        _t: f64,
-        h_cap: f64,
-    ) -> Result<f64, StepError> {
-        Rkc::step(self, dy, foam, list, h_cap)
-    }
-    fn stats(&mut self) -> &mut StepStats {
+    fn statistics(&mut self) -> &mut StepStats {
         &mut self.stats
     }
 }

@@ -9,7 +9,7 @@
 
 use super::dynamics::Dynamics;
 use super::foam::Foam;
-use super::params::ModelParams;
+use super::params::{DynamicsMode, Integrator, ModelParams};
 use super::partition::{BoxTooSmall, NeighbourList};
 
 /// One dynamics mode's stepping.
@@ -24,12 +24,16 @@ pub trait Stepper {
     where
         Self: Sized;
 
-    /// The terms this mode integrates: the coupled overdamped equations of motion, or the
-    /// gas exchange alone at frozen positions in the quasistatic limit.
-    fn dynamics(&self, p: &ModelParams) -> Dynamics;
+    /// The terms this mode integrates; by default the coupled overdamped equations of
+    /// motion (the quasistatic limit integrates the gas exchange alone).
+    fn dynamics(&self, p: &ModelParams) -> Dynamics {
+        Dynamics::from_params(p)
+    }
 
-    /// Clock units per unit t*: 1/ε_K in mechanical time, 1 where the clock is t*.
-    fn clock_per_t_star(&self, p: &ModelParams) -> f64;
+    /// Clock units per unit t*; by default 1/ε_K, the clock being mechanical time.
+    fn clock_per_t_star(&self, p: &ModelParams) -> f64 {
+        1.0 / p.eps_k
+    }
 
     /// Take one accepted step of at most `h_cap` clock units from clock time `t`; returns
     /// the step taken.
@@ -58,6 +62,46 @@ pub trait Stepper {
     /// When coarsening arrested, as of clock `t`; only a mode that can tell says so.
     fn arrested(&self, _t: f64) -> Option<f64> {
         None
+    }
+}
+
+/// An integrator of the coupled overdamped equations (Heun, RKC2): a `Stepper` once it
+/// names its `integrator` value, how it starts and how it steps. Both start at the
+/// preparation's step and take the model's tolerance.
+pub trait OverdampedIntegrator {
+    const INTEGRATOR: Integrator;
+    fn start(first_step: f64, tol: f64) -> Self;
+    /// One accepted step of at most `h_cap` mechanical time; returns the step taken.
+    fn advance(
+        &mut self,
+        dy: &Dynamics,
+        foam: &mut Foam,
+        list: &mut NeighbourList,
+        h_cap: f64,
+    ) -> Result<f64, StepError>;
+    fn statistics(&mut self) -> &mut StepStats;
+}
+
+impl<T: OverdampedIntegrator> Stepper for T {
+    fn chosen(p: &ModelParams) -> bool {
+        p.dynamics == DynamicsMode::Overdamped && p.integrator == T::INTEGRATOR
+    }
+    fn new_for(p: &ModelParams) -> Self {
+        T::start(p.relax_dt, p.tol)
+    }
+    fn step(
+        &mut self,
+        dy: &Dynamics,
+        _f0: f64,
+        foam: &mut Foam,
+        list: &mut NeighbourList,
+        _t: f64,
+        h_cap: f64,
+    ) -> Result<f64, StepError> {
+        self.advance(dy, foam, list, h_cap)
+    }
+    fn stats(&mut self) -> &mut StepStats {
+        self.statistics()
     }
 }
 
