@@ -313,3 +313,61 @@ fn runs_table_follows_a_sweep_in_progress() {
     let o = Command::new(BIN).args(["fit", "--quiet"]).arg(&out).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
+
+/// A sweep's log, when it is not a terminal, has a timestamped line per replica with the
+/// running counts (the binary's watcher, fed by the library's events), a FAILED line naming
+/// a failed replica, and nothing with --quiet.
+#[test]
+fn the_log_of_a_sweep_tells_each_replica() {
+    let logged = |m: &Path, out: &Path, extra: &[&str]| {
+        Command::new(BIN)
+            .arg("sweep")
+            .args(extra)
+            .arg(m)
+            .arg("--out")
+            .arg(out)
+            .output()
+            .unwrap()
+    };
+    let (_dir, m, out) = setup("log");
+    let o = logged(&m, &out, &["--jobs", "2", "--where", "kappa=0"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let err = String::from_utf8_lossy(&o.stderr);
+    let done: Vec<&str> = err.lines().filter(|l| l.contains(" · done ")).collect();
+    assert_eq!(done.len(), 4, "{err}");
+    assert!(
+        done.iter()
+            .all(|l| l.starts_with("[+00:") && l.contains(" ok · 0 failed")),
+        "{err}"
+    );
+    assert!(err.contains("4/4 ended · 4 ok · 0 failed · 0 running"), "{err}");
+    // a wall-time budget no replica can keep: each fails, and the log says which
+    let (_dir2, m2, out2) = setup("log-failed");
+    let o = logged(
+        &m2,
+        &out2,
+        &[
+            "--jobs",
+            "1",
+            "--where",
+            "kappa=0.2,phi=0.88",
+            "--set",
+            "model.wall_time_limit=1e-9",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(3), "{}", String::from_utf8_lossy(&o.stderr));
+    let err = String::from_utf8_lossy(&o.stderr);
+    let failed: Vec<&str> = err.lines().filter(|l| l.trim_start().starts_with("FAILED ")).collect();
+    assert_eq!(failed.len(), 2, "{err}");
+    assert!(
+        failed
+            .iter()
+            .all(|l| l.contains("kappa=0.2 phi=0.88") && l.contains("wall-time")),
+        "{err}"
+    );
+    let (_dir3, m3, out3) = setup("log-quiet");
+    let o = common::sweep_output(&m3, &out3, &["--jobs", "1", "--where", "phi=0.9,kappa=0"]);
+    // (`common::sweep_output` passes --quiet)
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!String::from_utf8_lossy(&o.stderr).contains(" · done "));
+}
