@@ -107,85 +107,14 @@ pub fn quote_path(what: &'static str, p: &Path) -> Result<String, UnsafeValue> {
 
 /// The array script and the merge script.
 pub fn scripts(s: &SlurmSpec) -> Result<(String, String), UnsafeValue> {
-    token("sweep name", &s.sweep)?;
-    let limit = time(&s.time)?;
-    if limit == 0 {
-        return Err(UnsafeValue {
-            what: "time",
-            value: s.time.clone(),
-            expected: "a time limit above zero, such as 90 (minutes) or 12:00:00",
-        });
-    }
-    if s.signal_lead >= limit {
-        return Err(UnsafeValue {
-            what: "signal lead",
-            value: s.signal_lead.to_string(),
-            expected: "fewer seconds than the time limit (the warning comes this long before it)",
-        });
-    }
-    if let Some(p) = &s.partition {
-        token("partition", p)?;
-    }
-    if let Some(a) = &s.account {
-        token("account", a)?;
-    }
-    if !(1..=1000).contains(&s.tasks) {
-        return Err(UnsafeValue {
-            what: "task count",
-            value: s.tasks.to_string(),
-            expected: "1 to 1000 (sites cap arrays at MaxArraySize = 1001)",
-        });
-    }
-    if !(1..=1024).contains(&s.cpus_per_task) {
-        return Err(UnsafeValue {
-            what: "cpus per task",
-            value: s.cpus_per_task.to_string(),
-            expected: "1 to 1024",
-        });
-    }
+    check_spec(s)?;
     let (bin, manifest, out) = (
         quote_path("wetfoam path", &s.wetfoam)?,
         quote_path("manifest path", &s.manifest)?,
         quote_path("output path", &s.out)?,
     );
-    // #SBATCH lines are not shell: quoting does not apply there, so the log path must be plain
-    let logs = s.out.join("slurm");
-    let logs_str = logs.to_str().unwrap_or("");
-    if logs_str.contains('%') {
-        return Err(UnsafeValue {
-            what: "output path",
-            value: s.out.display().to_string(),
-            expected: "a path without '%' (Slurm expands %j, %A, … in #SBATCH --output, so the logs would land elsewhere)",
-        });
-    }
-    if logs_str
-        .chars()
-        .any(|c| c.is_whitespace() || "'\"$`\\;&|<>(){}*?#".contains(c))
-    {
-        return Err(UnsafeValue {
-            what: "output path",
-            value: s.out.display().to_string(),
-            expected: "a path without spaces or shell metacharacters (it appears in #SBATCH --output)",
-        });
-    }
-    for arg in &s.sbatch_args {
-        // one #SBATCH line each: an option, no line break, nothing Slurm would not parse
-        let ok = arg.starts_with('-') && !arg.chars().any(|c| c.is_control()) && arg.len() <= 200;
-        if !ok {
-            return Err(UnsafeValue {
-                what: "sbatch argument",
-                value: arg.clone(),
-                expected: "an sbatch option such as --mem=8G or --qos=long, on one line",
-            });
-        }
-    }
-    if s.preamble.contains('\0') {
-        return Err(UnsafeValue {
-            what: "preamble",
-            value: "(file contents)".into(),
-            expected: "a text file of shell lines",
-        });
-    }
+    let logs = log_dir(s)?;
+    let logs_str = logs.as_str();
     let head = |job: &str| {
         let mut h = format!(
             "#!/bin/bash\n#SBATCH --job-name=wetfoam-{}{job}\n#SBATCH --time={}\n",
@@ -254,4 +183,88 @@ pub fn scripts(s: &SlurmSpec) -> Result<(String, String), UnsafeValue> {
         head("-merge")
     );
     Ok((array, merge))
+}
+
+/// Every value that goes into a script is one Slurm and the shell read as meant.
+fn check_spec(s: &SlurmSpec) -> Result<(), UnsafeValue> {
+    token("sweep name", &s.sweep)?;
+    let limit = time(&s.time)?;
+    if limit == 0 {
+        return Err(UnsafeValue {
+            what: "time",
+            value: s.time.clone(),
+            expected: "a time limit above zero, such as 90 (minutes) or 12:00:00",
+        });
+    }
+    if s.signal_lead >= limit {
+        return Err(UnsafeValue {
+            what: "signal lead",
+            value: s.signal_lead.to_string(),
+            expected: "fewer seconds than the time limit (the warning comes this long before it)",
+        });
+    }
+    if let Some(p) = &s.partition {
+        token("partition", p)?;
+    }
+    if let Some(a) = &s.account {
+        token("account", a)?;
+    }
+    if !(1..=1000).contains(&s.tasks) {
+        return Err(UnsafeValue {
+            what: "task count",
+            value: s.tasks.to_string(),
+            expected: "1 to 1000 (sites cap arrays at MaxArraySize = 1001)",
+        });
+    }
+    if !(1..=1024).contains(&s.cpus_per_task) {
+        return Err(UnsafeValue {
+            what: "cpus per task",
+            value: s.cpus_per_task.to_string(),
+            expected: "1 to 1024",
+        });
+    }
+    for arg in &s.sbatch_args {
+        // one #SBATCH line each: an option, no line break, nothing Slurm would not parse
+        let ok = arg.starts_with('-') && !arg.chars().any(|c| c.is_control()) && arg.len() <= 200;
+        if !ok {
+            return Err(UnsafeValue {
+                what: "sbatch argument",
+                value: arg.clone(),
+                expected: "an sbatch option such as --mem=8G or --qos=long, on one line",
+            });
+        }
+    }
+    if s.preamble.contains('\0') {
+        return Err(UnsafeValue {
+            what: "preamble",
+            value: "(file contents)".into(),
+            expected: "a text file of shell lines",
+        });
+    }
+    Ok(())
+}
+
+/// The folder of the jobs' logs, as it appears in `#SBATCH --output`.
+fn log_dir(s: &SlurmSpec) -> Result<String, UnsafeValue> {
+    // #SBATCH lines are not shell: quoting does not apply there, so the log path must be plain
+    let logs = s.out.join("slurm");
+    let logs_str = logs.to_str().unwrap_or("");
+    if logs_str.contains('%') {
+        return Err(UnsafeValue {
+            what: "output path",
+            value: s.out.display().to_string(),
+            expected: "a path without '%' (Slurm expands %j, %A, … in #SBATCH --output, so the logs would land elsewhere)",
+        });
+    }
+    if logs_str
+        .chars()
+        .any(|c| c.is_whitespace() || "'\"$`\\;&|<>(){}*?#".contains(c))
+    {
+        return Err(UnsafeValue {
+            what: "output path",
+            value: s.out.display().to_string(),
+            expected: "a path without spaces or shell metacharacters (it appears in #SBATCH --output)",
+        });
+    }
+    Ok(logs_str.to_string())
 }
