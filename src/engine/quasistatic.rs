@@ -211,29 +211,11 @@ impl Quasistatic {
                 break Err(StepError::Underflow(h, STEP_FLOOR));
             }
             // 1. predictor: volumes, then positions along the previous path
-            trial.bx = foam.bx;
-            trial.vol.clear();
-            trial
-                .vol
-                .extend(foam.vol.iter().zip(&self.dvol0).map(|(v, g)| v + h * g));
-            if trial.vol.iter().any(|&v| v <= 0.0) {
+            if !self.predict(foam, &mut trial, h) {
                 self.stats.rejected_volume += 1;
                 self.h = h * 0.5;
                 continue;
             }
-            trial.radius.clear();
-            trial.radius.extend(trial.vol.iter().map(|&v| radius_of(v)));
-            match &self.prev {
-                Some((x_prev, h_prev)) if x_prev.len() == n => {
-                    let s = h / h_prev;
-                    for ((q, x), xp) in self.predicted.iter_mut().zip(&foam.pos).zip(x_prev) {
-                        *q = [x[0] + s * (x[0] - xp[0]), x[1] + s * (x[1] - xp[1])];
-                    }
-                }
-                _ => self.predicted.copy_from_slice(&foam.pos),
-            }
-            trial.pos.clear();
-            trial.pos.extend_from_slice(&self.predicted);
             // 2. a jump of x*(R): bracket it down to EVENT_STEP. Above EVENT_STEP the
             // relaxation gives up as soon as a bubble has moved that far (the step will be
             // cut anyway), which spares the long relaxations that follow a jump.
@@ -279,17 +261,7 @@ impl Quasistatic {
                 &mut self.dvol1,
                 &mut self.scratch,
             );
-            let half = 0.5 * h;
-            let (mut err, mut positive) = (0.0f64, true);
-            for k in 0..n {
-                let v2 = foam.vol[k] + half * (self.dvol0[k] + self.dvol1[k]);
-                positive &= v2 > 0.0;
-                let r2 = radius_of(v2.max(0.0));
-                self.rad2[k] = r2;
-                let e = (r2 - trial.radius[k]).abs();
-                // NaN-propagating maximum
-                err = if e > err || e.is_nan() { e } else { err };
-            }
+            let (err, positive) = self.correct(foam, &trial, h);
             if !err.is_finite() {
                 break Err(StepError::NonFinite(err));
             }
@@ -305,16 +277,7 @@ impl Quasistatic {
                 continue;
             }
             // 4. accept: volumes V2, positions from x1, balanced again at R2
-            let x0 = std::mem::take(&mut foam.pos);
-            foam.pos = std::mem::take(&mut trial.pos);
-            for k in 0..n {
-                foam.vol[k] += half * (self.dvol0[k] + self.dvol1[k]);
-            }
-            foam.radius.copy_from_slice(&self.rad2);
-            self.prev = if jumped { None } else { Some((x0, h)) };
-            if jumped {
-                self.stats.rearrangements += 1;
-            }
+            self.accept(foam, &mut trial, h, jumped);
             let r = relax.minimize(f0, foam, list)?;
             let s = &mut self.stats;
             s.relax_iterations += r.iterations as u64;
@@ -328,6 +291,68 @@ impl Quasistatic {
         trial.pos.clear();
         self.trial = Some(trial);
         result
+    }
+
+    /// The predictor of a step of `h` into `trial`: volumes V0 + h dV0 and their radii, and
+    /// positions continued along the previous step's path (the secant), or kept. False when
+    /// a volume would not be positive.
+    fn predict(&mut self, foam: &Foam, trial: &mut Foam, h: f64) -> bool {
+        trial.bx = foam.bx;
+        trial.vol.clear();
+        trial
+            .vol
+            .extend(foam.vol.iter().zip(&self.dvol0).map(|(v, g)| v + h * g));
+        if trial.vol.iter().any(|&v| v <= 0.0) {
+            return false;
+        }
+        trial.radius.clear();
+        trial.radius.extend(trial.vol.iter().map(|&v| radius_of(v)));
+        match &self.prev {
+            Some((x_prev, h_prev)) if x_prev.len() == foam.len() => {
+                let s = h / h_prev;
+                for ((q, x), xp) in self.predicted.iter_mut().zip(&foam.pos).zip(x_prev) {
+                    *q = [x[0] + s * (x[0] - xp[0]), x[1] + s * (x[1] - xp[1])];
+                }
+            }
+            _ => self.predicted.copy_from_slice(&foam.pos),
+        }
+        trial.pos.clear();
+        trial.pos.extend_from_slice(&self.predicted);
+        true
+    }
+
+    /// The corrector's radii R2 from V0 + h/2 (dV0 + dV1) into `rad2`, and the error
+    /// estimate max_i |R2_i − R1_i| (NaN-propagating); false when a corrected volume is not
+    /// positive.
+    fn correct(&mut self, foam: &Foam, trial: &Foam, h: f64) -> (f64, bool) {
+        let half = 0.5 * h;
+        let (mut err, mut positive) = (0.0f64, true);
+        for k in 0..foam.len() {
+            let v2 = foam.vol[k] + half * (self.dvol0[k] + self.dvol1[k]);
+            positive &= v2 > 0.0;
+            let r2 = radius_of(v2.max(0.0));
+            self.rad2[k] = r2;
+            let e = (r2 - trial.radius[k]).abs();
+            // NaN-propagating maximum
+            err = if e > err || e.is_nan() { e } else { err };
+        }
+        (err, positive)
+    }
+
+    /// Take the step: volumes V2, radii R2, positions from the trial's relaxation; the old
+    /// positions become the secant's previous point unless the packing rearranged.
+    fn accept(&mut self, foam: &mut Foam, trial: &mut Foam, h: f64, jumped: bool) {
+        let half = 0.5 * h;
+        let x0 = std::mem::take(&mut foam.pos);
+        foam.pos = std::mem::take(&mut trial.pos);
+        for k in 0..foam.len() {
+            foam.vol[k] += half * (self.dvol0[k] + self.dvol1[k]);
+        }
+        foam.radius.copy_from_slice(&self.rad2);
+        self.prev = if jumped { None } else { Some((x0, h)) };
+        if jumped {
+            self.stats.rearrangements += 1;
+        }
     }
 }
 
