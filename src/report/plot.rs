@@ -482,79 +482,14 @@ fn draw(
     }
     for s in &c.series {
         let pts = mapped(c, s);
-        let col = s.color;
-        let px = |x: f64, y: f64| chart.backend_coord(&(x, y));
-        match s.kind {
-            Kind::Line | Kind::Fit => {
-                let v: Vec<_> = pts.iter().map(|p| px(p.0, p.1)).collect();
-                marks.extend(v.iter().map(|&(x, y)| (x, y, 1)));
-                segments.extend(v.windows(2).map(|w| (w[0], w[1])));
-            }
-            Kind::Points => marks.extend(pts.iter().map(|p| {
-                let (x, y) = px(p.0, p.1);
-                (x, y, 5)
-            })),
-            Kind::LowerBounds | Kind::Crosses | Kind::Rings => marks.extend(pts.iter().map(|p| {
-                let (x, y) = px(p.0, p.1);
-                (x, y, 7)
-            })),
-            Kind::Band => {
-                for p in &pts {
-                    for y in [p.2, p.3] {
-                        let (x, y) = px(p.0, y);
-                        marks.push((x, y, 0));
-                    }
-                }
-            }
-            Kind::ErrorBars => {
-                for p in &pts {
-                    let (x, y) = px(p.0, p.1);
-                    let (lo, hi) = (px(p.0, p.2), px(p.0, p.3));
-                    marks.extend([(x, y, 5), (lo.0, lo.1, 1), (hi.0, hi.1, 1)]);
-                    segments.push((lo, hi));
-                }
-            }
-        }
-        match s.kind {
-            Kind::Line => {
-                chart.draw_series(LineSeries::new(pts.iter().map(|p| (p.0, p.1)), col.stroke_width(2)))?;
-            }
-            Kind::Fit => {
-                chart.draw_series(DashedLineSeries::new(
-                    pts.iter().map(|p| (p.0, p.1)),
-                    9,
-                    5,
-                    col.stroke_width(3),
-                ))?;
-            }
-            Kind::Points => {
-                chart.draw_series(pts.iter().map(|p| Circle::new((p.0, p.1), 4, col.filled())))?;
-            }
-            Kind::LowerBounds => {
-                chart.draw_series(
-                    pts.iter()
-                        .map(|p| TriangleMarker::new((p.0, p.1), 6, col.stroke_width(2))),
-                )?;
-            }
-            Kind::Rings => {
-                chart.draw_series(pts.iter().map(|p| Circle::new((p.0, p.1), 7, col.stroke_width(2))))?;
-            }
-            Kind::Crosses => {
-                chart.draw_series(pts.iter().map(|p| Cross::new((p.0, p.1), 6, BLACK.stroke_width(2))))?;
-            }
-            Kind::Band => {
-                let mut poly: Vec<(f64, f64)> = pts.iter().map(|p| (p.0, p.2)).collect();
-                poly.extend(pts.iter().rev().map(|p| (p.0, p.3)));
-                chart.draw_series(std::iter::once(Polygon::new(poly, col.mix(0.18).filled())))?;
-            }
-            Kind::ErrorBars => {
-                chart.draw_series(
-                    pts.iter()
-                        .map(|p| PathElement::new(vec![(p.0, p.2), (p.0, p.3)], col.stroke_width(1))),
-                )?;
-                chart.draw_series(pts.iter().map(|p| Circle::new((p.0, p.1), 4, col.filled())))?;
-            }
-        }
+        footprint(
+            &s.kind,
+            &pts,
+            |x, y| chart.backend_coord(&(x, y)),
+            &mut marks,
+            &mut segments,
+        );
+        plot_series(&mut chart, &s.kind, &pts, s.color)?;
     }
     if entries.is_empty() {
         return Ok(true);
@@ -563,27 +498,129 @@ fn draw(
     let at = if outside {
         (xr.end + 10, yr.start)
     } else {
-        let candidates = [
-            (xr.end - 6 - lw, yr.start + 6),
-            (xr.start + 6, yr.start + 6),
-            (xr.end - 6 - lw, yr.end - 6 - lh),
-            (xr.start + 6, yr.end - 6 - lh),
-        ];
-        let free = candidates
-            .into_iter()
-            .filter(|&(bx, by)| {
-                !marks
-                    .iter()
-                    .any(|&(x, y, r)| x + r >= bx && x - r <= bx + lw && y + r >= by && y - r <= by + lh)
-            })
-            .min_by_key(|&(bx, by)| crossings(&segments, (bx, by, lw, lh)));
-        match free {
+        match free_corner(&marks, &segments, (xr, yr), (lw, lh)) {
             Some(at) => at,
             None => return Ok(false),
         }
     };
     draw_legend(root, &entries, at, (lw, lh))?;
     Ok(true)
+}
+
+/// What a series covers on the plot, in pixels: its vertices and markers (x, y, radius) and
+/// the segments of its lines, which the legend must not hide.
+fn footprint(
+    kind: &Kind,
+    pts: &[(f64, f64, f64, f64)],
+    px: impl Fn(f64, f64) -> (i32, i32),
+    marks: &mut Vec<(i32, i32, i32)>,
+    segments: &mut Vec<Segment>,
+) {
+    match kind {
+        Kind::Line | Kind::Fit => {
+            let v: Vec<_> = pts.iter().map(|p| px(p.0, p.1)).collect();
+            marks.extend(v.iter().map(|&(x, y)| (x, y, 1)));
+            segments.extend(v.windows(2).map(|w| (w[0], w[1])));
+        }
+        Kind::Points => marks.extend(pts.iter().map(|p| {
+            let (x, y) = px(p.0, p.1);
+            (x, y, 5)
+        })),
+        Kind::LowerBounds | Kind::Crosses | Kind::Rings => marks.extend(pts.iter().map(|p| {
+            let (x, y) = px(p.0, p.1);
+            (x, y, 7)
+        })),
+        Kind::Band => {
+            for p in pts {
+                for y in [p.2, p.3] {
+                    let (x, y) = px(p.0, y);
+                    marks.push((x, y, 0));
+                }
+            }
+        }
+        Kind::ErrorBars => {
+            for p in pts {
+                let (x, y) = px(p.0, p.1);
+                let (lo, hi) = (px(p.0, p.2), px(p.0, p.3));
+                marks.extend([(x, y, 5), (lo.0, lo.1, 1), (hi.0, hi.1, 1)]);
+                segments.push((lo, hi));
+            }
+        }
+    }
+}
+
+/// One series drawn in its kind's style.
+fn plot_series(
+    chart: &mut ChartContext<'_, SVGBackend<'_>, Cartesian2d<Ticked, Ticked>>,
+    kind: &Kind,
+    pts: &[(f64, f64, f64, f64)],
+    col: RGBColor,
+) -> Result<(), Box<dyn std::error::Error>> {
+    match kind {
+        Kind::Line => {
+            chart.draw_series(LineSeries::new(pts.iter().map(|p| (p.0, p.1)), col.stroke_width(2)))?;
+        }
+        Kind::Fit => {
+            chart.draw_series(DashedLineSeries::new(
+                pts.iter().map(|p| (p.0, p.1)),
+                9,
+                5,
+                col.stroke_width(3),
+            ))?;
+        }
+        Kind::Points => {
+            chart.draw_series(pts.iter().map(|p| Circle::new((p.0, p.1), 4, col.filled())))?;
+        }
+        Kind::LowerBounds => {
+            chart.draw_series(
+                pts.iter()
+                    .map(|p| TriangleMarker::new((p.0, p.1), 6, col.stroke_width(2))),
+            )?;
+        }
+        Kind::Rings => {
+            chart.draw_series(pts.iter().map(|p| Circle::new((p.0, p.1), 7, col.stroke_width(2))))?;
+        }
+        Kind::Crosses => {
+            chart.draw_series(pts.iter().map(|p| Cross::new((p.0, p.1), 6, BLACK.stroke_width(2))))?;
+        }
+        Kind::Band => {
+            let mut poly: Vec<(f64, f64)> = pts.iter().map(|p| (p.0, p.2)).collect();
+            poly.extend(pts.iter().rev().map(|p| (p.0, p.3)));
+            chart.draw_series(std::iter::once(Polygon::new(poly, col.mix(0.18).filled())))?;
+        }
+        Kind::ErrorBars => {
+            chart.draw_series(
+                pts.iter()
+                    .map(|p| PathElement::new(vec![(p.0, p.2), (p.0, p.3)], col.stroke_width(1))),
+            )?;
+            chart.draw_series(pts.iter().map(|p| Circle::new((p.0, p.1), 4, col.filled())))?;
+        }
+    }
+    Ok(())
+}
+
+/// The first corner of the plot area (top right, top left, bottom right, bottom left) where
+/// a legend of `(lw, lh)` covers no mark, preferring the one fewest lines cross.
+fn free_corner(
+    marks: &[(i32, i32, i32)],
+    segments: &[Segment],
+    (xr, yr): (std::ops::Range<i32>, std::ops::Range<i32>),
+    (lw, lh): (i32, i32),
+) -> Option<(i32, i32)> {
+    let candidates = [
+        (xr.end - 6 - lw, yr.start + 6),
+        (xr.start + 6, yr.start + 6),
+        (xr.end - 6 - lw, yr.end - 6 - lh),
+        (xr.start + 6, yr.end - 6 - lh),
+    ];
+    candidates
+        .into_iter()
+        .filter(|&(bx, by)| {
+            !marks
+                .iter()
+                .any(|&(x, y, r)| x + r >= bx && x - r <= bx + lw && y + r >= by && y - r <= by + lh)
+        })
+        .min_by_key(|&(bx, by)| crossings(segments, (bx, by, lw, lh)))
 }
 
 /// How many segments pass through a box (x, y, w, h), by sampling each along its length.
