@@ -1,7 +1,8 @@
 //! The modules of src/ import one another one way: no module reaches, directly or through
-//! others, a module that reaches it (docs/DESIGN.md, the paragraph after the layer list). Read from the source: every
-//! path `crate::…`, `super::…`, `self::…` or `wetfoam::…` outside comments is an edge to the
-//! deepest module it names; a strongly connected set of more than one module is a cycle.
+//! others, a module that reaches it (docs/DESIGN.md, the paragraph after the layer list).
+//! Read from the source: every path `crate::…`, `super::…`, `self::…` or `wetfoam::…`
+//! outside comments is an edge to the deepest module it names; a strongly connected set of
+//! more than one module is a cycle.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
