@@ -377,36 +377,9 @@ pub fn run_sweep(
             let t0 = Instant::now();
             let res = run_one(&shared, r, &|f| watch.advanced(k, f));
             if o.shard.is_none() && matches!(res, Ok(Turn::Done) | Ok(Turn::Failed(_))) {
-                // one writer at a time; the table is replaced atomically under readers
-                let mut last = last_assembly.lock().expect("lock");
-                if last.elapsed() >= o.runs_every {
-                    if let Err(e) = assemble(m, plan, &ds) {
-                        watch.note(format!("  runs.parquet not refreshed (it is at the end): {e}"));
-                    }
-                    *last = Instant::now();
-                }
+                refresh_runs(m, plan, &ds, o.runs_every, &last_assembly, watch);
             }
-            let seconds = t0.elapsed().as_secs_f64();
-            match res {
-                Ok(Turn::Done) => watch.ended(k, TurnEnd::Done, seconds),
-                Ok(Turn::Suspended(t_star)) => {
-                    watch.ended(k, TurnEnd::Suspended(t_star), seconds);
-                    turns.suspended.lock().expect("lock").push((r.run_id.clone(), t_star));
-                }
-                Ok(Turn::Failed(e)) => {
-                    watch.ended(k, TurnEnd::Failed(&e), seconds);
-                    turns
-                        .failures
-                        .lock()
-                        .expect("lock")
-                        .push((r.run_id.clone(), r.point_label(), e));
-                }
-                Err(e) => {
-                    watch.ended(k, TurnEnd::StoreError(&e.to_string()), seconds);
-                    stop.store(true, Ordering::Relaxed);
-                    turns.store_error.lock().expect("lock").get_or_insert(e);
-                }
-            }
+            turns.record(k, r, res, t0.elapsed().as_secs_f64(), watch, &stop);
         })
     });
     watch.finish();
@@ -431,7 +404,58 @@ struct Turns {
     lock_lost: Mutex<Option<crate::store::lock::LockError>>,
 }
 
+/// Rewrite runs.parquet if the last rewrite is `every` ago, so that readers see the replicas
+/// ended so far (one writer at a time; the table is replaced atomically under readers).
+fn refresh_runs(
+    m: &Manifest,
+    plan: &[Replica],
+    ds: &Dataset,
+    every: Duration,
+    last: &Mutex<Instant>,
+    watch: &dyn SweepWatch,
+) {
+    let mut last = last.lock().expect("lock");
+    if last.elapsed() >= every {
+        if let Err(e) = assemble(m, plan, ds) {
+            watch.note(format!("  runs.parquet not refreshed (it is at the end): {e}"));
+        }
+        *last = Instant::now();
+    }
+}
+
 impl Turns {
+    /// How replica `k`'s turn ended, told to the watcher and kept for the report; a store
+    /// error also stops the sweep.
+    fn record(
+        &self,
+        k: usize,
+        r: &Replica,
+        res: Result<Turn, StoreError>,
+        seconds: f64,
+        watch: &dyn SweepWatch,
+        stop: &AtomicBool,
+    ) {
+        match res {
+            Ok(Turn::Done) => watch.ended(k, TurnEnd::Done, seconds),
+            Ok(Turn::Suspended(t_star)) => {
+                watch.ended(k, TurnEnd::Suspended(t_star), seconds);
+                self.suspended.lock().expect("lock").push((r.run_id.clone(), t_star));
+            }
+            Ok(Turn::Failed(e)) => {
+                watch.ended(k, TurnEnd::Failed(&e), seconds);
+                self.failures
+                    .lock()
+                    .expect("lock")
+                    .push((r.run_id.clone(), r.point_label(), e));
+            }
+            Err(e) => {
+                watch.ended(k, TurnEnd::StoreError(&e.to_string()), seconds);
+                stop.store(true, Ordering::Relaxed);
+                self.store_error.lock().expect("lock").get_or_insert(e);
+            }
+        }
+    }
+
     fn report(self, selected: usize, todo: usize, started: Instant) -> Result<Report, SweepError> {
         if let Some(e) = self.store_error.into_inner().expect("lock") {
             return Err(e.into());
