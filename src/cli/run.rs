@@ -224,12 +224,7 @@ fn apply_set(p: ModelParams, kv: &str) -> Result<ModelParams> {
     // the seed spans u64, TOML integers do not: it is carried aside
     let seed = p.seed;
     let mut t = toml::Table::try_from(ModelParams { seed: 0, ..p }).expect("parameters serialise");
-    let parsed = format!("v = {value}")
-        .parse::<toml::Table>()
-        .ok()
-        .and_then(|mut v| v.remove("v"))
-        .unwrap_or_else(|| toml::Value::String(value.to_string()));
-    let parsed = match (&t[key], parsed) {
+    let parsed = match (&t[key], wetfoam::sweep::sets::set_value(value)) {
         (toml::Value::Float(_), toml::Value::Integer(i)) => toml::Value::Float(i as f64),
         (_, v) => v,
     };

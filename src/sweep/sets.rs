@@ -8,6 +8,16 @@ use super::manifest::{Manifest, ManifestError, parse, read};
 use std::collections::BTreeMap;
 use toml::Value;
 
+/// The value of a `--set KEY=VALUE`: TOML, or a bare word read as a string (so that
+/// `balance=lbfgs` needs no quotes). `wetfoam sweep`, `plan` and `run` read it alike.
+pub fn set_value(raw: &str) -> Value {
+    format!("v = {}", raw.trim())
+        .parse::<toml::Table>()
+        .ok()
+        .and_then(|mut t| t.remove("v"))
+        .unwrap_or_else(|| Value::String(raw.trim().to_string()))
+}
+
 /// Apply `--set key.path=value` overrides to a manifest's text: the value is read as a TOML
 /// value (`500`, `[0, 0.1]`, `"fire"`), or as a string when it is not one (`fire`). Returns
 /// the effective manifest, which is what is recorded and hashed.
@@ -34,11 +44,7 @@ pub fn apply_sets(file: &str, src: &str, sets: &[String]) -> Result<String, Mani
         if keys.iter().any(|k| k.is_empty()) {
             return Err(err(format!("--set {s:?}: empty key in {path:?}")));
         }
-        let value = format!("v = {}", raw.trim())
-            .parse::<toml::Table>()
-            .ok()
-            .and_then(|mut t| t.remove("v"))
-            .unwrap_or_else(|| Value::String(raw.trim().to_string()));
+        let value = set_value(raw);
         if keys.len() == 2 && keys[0] == "model" && doc.get("grid").and_then(|g| g.get(keys[1])).is_some() {
             return Err(err(format!(
                 "--set {}: `{}` is a grid axis of this manifest, so [model] does not set it; set the axis instead, e.g. --set 'grid.{}=[…]'",
