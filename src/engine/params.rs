@@ -38,6 +38,35 @@ pub struct Parameter {
     /// (tests/preparation.rs varies every other parameter and checks it); paired sweeps
     /// derive seeds from them alone, in this order.
     pub preparation: Option<u8>,
+    /// The values it accepts on its own (`ModelParams::validate`; relations between
+    /// parameters are checked there too), if it is a number with a bound.
+    pub domain: Option<Domain>,
+}
+
+/// The values a numeric parameter accepts: the test and the phrase an error shows.
+#[derive(Clone, Copy, Debug)]
+pub struct Domain {
+    pub ok: fn(f64) -> bool,
+    pub expected: &'static str,
+}
+
+fn positive(x: f64) -> bool {
+    x.is_finite() && x > 0.0
+}
+fn non_negative(x: f64) -> bool {
+    x.is_finite() && x >= 0.0
+}
+fn open_unit(x: f64) -> bool {
+    x.is_finite() && x > 0.0 && x < 1.0
+}
+fn below_one(x: f64) -> bool {
+    x.is_finite() && (0.0..1.0).contains(&x)
+}
+fn at_least_two(x: f64) -> bool {
+    x >= 2.0
+}
+fn thread_count(x: f64) -> bool {
+    (1.0..=1024.0).contains(&x)
 }
 
 const fn param(name: &'static str, unit: &'static str, doc: &'static str) -> Parameter {
@@ -47,6 +76,7 @@ const fn param(name: &'static str, unit: &'static str, doc: &'static str) -> Par
         doc,
         identity: [Value, Value],
         preparation: None,
+        domain: None,
     }
 }
 
@@ -63,31 +93,37 @@ impl Parameter {
             ..self
         }
     }
+    const fn within(self, ok: fn(f64) -> bool, expected: &'static str) -> Parameter {
+        Parameter {
+            domain: Some(Domain { ok, expected }),
+            ..self
+        }
+    }
 }
 
 /// Every `ModelParams` field but the seed (its own column, zeroed in identities), in the
 /// order of the runs table's columns; `tests` checks that it names each field once.
 pub const PARAMETERS: &[Parameter] = &[
-    param("phi", "", "target gas fraction φ0").prep(4),
-    param("kappa", "", "κ"),
-    param("n", "", "initial number of bubbles").prep(0),
-    param("mean_radius", "length", "R̄").prep(1),
-    param("polydispersity", "", "sd of initial radii / R̄").prep(2),
-    param("t_end", "t*", "requested end"),
+    param("phi", "", "target gas fraction φ0").prep(4).within(open_unit, "a number in (0, 1)"),
+    param("kappa", "", "κ").within(non_negative, "a finite number >= 0"),
+    param("n", "", "initial number of bubbles").prep(0).within(at_least_two, "an integer >= 2"),
+    param("mean_radius", "length", "R̄").prep(1).within(positive, "a finite number > 0"),
+    param("polydispersity", "", "sd of initial radii / R̄").prep(2).within(below_one, "a number in [0, 1)"),
+    param("t_end", "t*", "requested end").within(positive, "a finite number > 0"),
     param("n_min", "", "run ends below this many bubbles"),
-    param("tol", "length", "Heun absolute tolerance"),
+    param("tol", "length", "Heun absolute tolerance").within(positive, "a finite number > 0"),
     param("mean_field", "", "R_c form: harmonic | arithmetic | free_perimeter"),
     param("removal", "", "vanishing threshold read as volume | radius"),
-    param("removal_threshold", "length² or length", "vanishing threshold"),
-    param("eps_k", "", "ε_K = K / R̄² per unit mechanical time").ids(Value, AtDefault),
+    param("removal_threshold", "length² or length", "vanishing threshold").within(positive, "a finite number > 0"),
+    param("eps_k", "", "ε_K = K / R̄² per unit mechanical time").ids(Value, AtDefault).within(positive, "a finite number > 0"),
     param("films", "", "thin-film exchange on"),
     param("frozen_positions", "", "positions frozen during coarsening"),
-    param("contact_tol", "", "overlap above which a pair is a contact"),
+    param("contact_tol", "", "overlap above which a pair is a contact").within(non_negative, "a finite number >= 0"),
     param("phi_initial", "", "gas fraction of the random placement").prep(3),
-    param("compress_time", "mechanical time", "duration of the compression").prep(5),
-    param("relax_dt", "mechanical time", "step of compression and relaxation").prep(6),
+    param("compress_time", "mechanical time", "duration of the compression").prep(5).within(non_negative, "a finite number >= 0"),
+    param("relax_dt", "mechanical time", "step of compression and relaxation").prep(6).within(positive, "a finite number > 0"),
     param("relax", "", "relaxation method: paper | fire").prep(7),
-    param("skin", "R̄", "Verlet skin").prep(9),
+    param("skin", "R̄", "Verlet skin").prep(9).within(positive, "a finite number > 0 (in units of mean_radius)"),
     param(
         "dynamics",
         "",
@@ -111,15 +147,15 @@ pub const PARAMETERS: &[Parameter] = &[
         "",
         "quasistatic: force balance when max|F| <= force_tol × mean contact force",
     )
-    .ids(Omitted, Value),
-    param("wall_time_limit", "s", "wall-time budget of the replica (0 = none)"),
+    .ids(Omitted, Value).within(open_unit, "a number in (0, 1) (max residual force / mean contact force)"),
+    param("wall_time_limit", "s", "wall-time budget of the replica (0 = none)").within(non_negative, "seconds >= 0 (0 = no limit)"),
     param("relax_max_iter", "", "cap on the preparation's relaxation iterations").prep(8),
     param(
         "threads",
         "",
         "threads of the replica's pair sums (results are identical for any count)",
     )
-    .ids(Omitted, Omitted),
+    .ids(Omitted, Omitted).within(thread_count, "an integer in [1, 1024]"),
 ];
 
 /// The parameter of this name.
@@ -358,41 +394,44 @@ pub struct ParamError {
     pub expected: &'static str,
 }
 
+/// `Ok` when `ok`, otherwise the error naming the parameter, its value and what it expects.
+fn check(ok: bool, name: &'static str, value: f64, expected: &'static str) -> Result<(), ParamError> {
+    if ok {
+        Ok(())
+    } else {
+        Err(ParamError {
+            name,
+            value: value.to_string(),
+            expected,
+        })
+    }
+}
+
 impl ModelParams {
-    /// Check every parameter against its domain; the first violation is returned.
+    /// Check every parameter against its domain (its `PARAMETERS` row), then the relations
+    /// between parameters; the first violation is returned.
     pub fn validate(&self) -> Result<(), ParamError> {
-        fn check(ok: bool, name: &'static str, value: f64, expected: &'static str) -> Result<(), ParamError> {
-            if ok {
-                Ok(())
-            } else {
-                Err(ParamError {
-                    name,
-                    value: value.to_string(),
-                    expected,
-                })
-            }
+        // the seed (a u64, beyond TOML's integers) has no domain
+        let numbers = ModelParams {
+            seed: 0,
+            ..self.clone()
+        };
+        let values = toml::Table::try_from(numbers).unwrap_or_else(|e| panic!("parameters serialise: {e}"));
+        for p in PARAMETERS {
+            let Some(domain) = p.domain else { continue };
+            let value = match values.get(p.name) {
+                Some(toml::Value::Float(x)) => *x,
+                Some(toml::Value::Integer(i)) => *i as f64,
+                other => panic!("parameter {} with a domain is not a number: {other:?}", p.name),
+            };
+            check((domain.ok)(value), p.name, value, domain.expected)?;
         }
+        self.validate_relations()
+    }
+
+    /// The bounds that involve more than one parameter, or the machine.
+    fn validate_relations(&self) -> Result<(), ParamError> {
         let fin = |x: f64| x.is_finite();
-        // φ ≥ 1 is no foam, and the continuous-phase term (∝ 1 − φ) would change sign
-        check(
-            fin(self.phi) && self.phi > 0.0 && self.phi < 1.0,
-            "phi",
-            self.phi,
-            "a number in (0, 1)",
-        )?;
-        check(
-            fin(self.kappa) && self.kappa >= 0.0,
-            "kappa",
-            self.kappa,
-            "a finite number >= 0",
-        )?;
-        check(self.n >= 2, "n", self.n as f64, "an integer >= 2")?;
-        check(
-            (1..=1024).contains(&self.threads),
-            "threads",
-            self.threads as f64,
-            "an integer in [1, 1024]",
-        )?;
         check(
             self.n <= MAX_BUBBLES,
             "n",
@@ -404,31 +443,6 @@ impl ModelParams {
             "n",
             self.n as f64,
             "at least n_min (a run ends as soon as fewer than n_min bubbles are left)",
-        )?;
-        check(
-            fin(self.mean_radius) && self.mean_radius > 0.0,
-            "mean_radius",
-            self.mean_radius,
-            "a finite number > 0",
-        )?;
-        check(
-            fin(self.polydispersity) && (0.0..1.0).contains(&self.polydispersity),
-            "polydispersity",
-            self.polydispersity,
-            "a number in [0, 1)",
-        )?;
-        check(
-            fin(self.t_end) && self.t_end > 0.0,
-            "t_end",
-            self.t_end,
-            "a finite number > 0",
-        )?;
-        check(fin(self.tol) && self.tol > 0.0, "tol", self.tol, "a finite number > 0")?;
-        check(
-            fin(self.removal_threshold) && self.removal_threshold > 0.0,
-            "removal_threshold",
-            self.removal_threshold,
-            "a finite number > 0",
         )?;
         // a threshold at or above the mean bubble would remove the whole packing at t* = 0
         let mean_bubble = match self.removal {
@@ -442,18 +456,6 @@ impl ModelParams {
             "below the mean initial bubble (π R̄² for removal = volume, R̄ for removal = radius)",
         )?;
         check(
-            fin(self.eps_k) && self.eps_k > 0.0,
-            "eps_k",
-            self.eps_k,
-            "a finite number > 0",
-        )?;
-        check(
-            fin(self.contact_tol) && self.contact_tol >= 0.0,
-            "contact_tol",
-            self.contact_tol,
-            "a finite number >= 0",
-        )?;
-        check(
             !(fin(self.phi_initial) && self.phi <= self.phi_initial),
             "phi",
             self.phi,
@@ -464,38 +466,7 @@ impl ModelParams {
             "phi_initial",
             self.phi_initial,
             "a number in (0, phi]",
-        )?;
-        check(
-            fin(self.compress_time) && self.compress_time >= 0.0,
-            "compress_time",
-            self.compress_time,
-            "a finite number >= 0",
-        )?;
-        check(
-            fin(self.relax_dt) && self.relax_dt > 0.0,
-            "relax_dt",
-            self.relax_dt,
-            "a finite number > 0",
-        )?;
-        check(
-            fin(self.skin) && self.skin > 0.0,
-            "skin",
-            self.skin,
-            "a finite number > 0 (in units of mean_radius)",
-        )?;
-        check(
-            fin(self.wall_time_limit) && self.wall_time_limit >= 0.0,
-            "wall_time_limit",
-            self.wall_time_limit,
-            "seconds >= 0 (0 = no limit)",
-        )?;
-        check(
-            fin(self.force_tol) && self.force_tol > 0.0 && self.force_tol < 1.0,
-            "force_tol",
-            self.force_tol,
-            "a number in (0, 1) (max residual force / mean contact force)",
-        )?;
-        Ok(())
+        )
     }
 
     /// The parameters that decide a replica's results, as TOML, for identities (run ids):
@@ -577,6 +548,34 @@ mod tests {
         let mut prep: Vec<u8> = PARAMETERS.iter().filter_map(|p| p.preparation).collect();
         prep.sort();
         assert_eq!(prep, (0..prep.len() as u8).collect::<Vec<_>>());
+    }
+
+    /// Every parameter with a domain is refused, by its name and with its domain's phrase,
+    /// when it alone leaves that domain (NaN for a real number, 0 for a count).
+    #[test]
+    fn each_domain_refuses_its_parameter() {
+        let defaults = toml::Table::try_from(ModelParams {
+            seed: 0,
+            ..ModelParams::default()
+        })
+        .unwrap();
+        let mut checked = 0;
+        for p in PARAMETERS {
+            let Some(domain) = p.domain else { continue };
+            let mut t = defaults.clone();
+            let bad = match t[p.name] {
+                toml::Value::Float(_) => toml::Value::Float(f64::NAN),
+                toml::Value::Integer(_) => toml::Value::Integer(0),
+                ref other => panic!("{}: {other:?}", p.name),
+            };
+            t.insert(p.name.to_string(), bad);
+            let params: ModelParams = t.try_into().unwrap();
+            let e = params.validate().expect_err(p.name);
+            assert_eq!((e.name, e.expected), (p.name, domain.expected));
+            checked += 1;
+        }
+        assert!(checked >= 16, "{checked} parameters with a domain");
+        ModelParams::default().validate().unwrap();
     }
 
     /// The identity and preparation keys of four configurations (both modes, choices at

@@ -3,6 +3,7 @@
 //! the coarsening clock t* = K t / R̄².
 
 use super::table::Table;
+use crate::engine::observe::Sample;
 use crate::engine::params::{ModelParams, PARAMETERS, Parameter};
 use crate::engine::run::RunOutput;
 use crate::mechanics::response::Response;
@@ -71,7 +72,7 @@ fn rep(id: &str, n: usize) -> impl Iterator<Item = &str> {
 pub fn timeseries(id: &str, o: &RunOutput) -> Table {
     let s = &o.samples;
     let n = s.len();
-    Table::new("timeseries", "One row per replica and output time.")
+    let t = Table::new("timeseries", "One row per replica and output time.")
         .str("run_id", "", "replica identity (joins `runs`)", rep(id, n))
         .f64("t_star", "t*", "coarsening time K t / R̄²", s.iter().map(|x| x.t_star))
         .count("n", "", "number of bubbles", s.iter().map(|x| x.n as u64))
@@ -102,7 +103,16 @@ pub fn timeseries(id: &str, o: &RunOutput) -> Table {
             "",
             "(Σ V − Σ V(0)) / Σ V(0): 0 to round-off for conserving R_c forms",
             s.iter().map(|x| x.volume_drift),
-        )
+        );
+    let t = backbone_columns(t, s);
+    let t = stress_columns(t, s);
+    let t = step_columns(t, s);
+    exchange_columns(t, s)
+}
+
+/// The timeseries' columns of the contact network: coordination and rattlers.
+fn backbone_columns(t: Table, s: &[Sample]) -> Table {
+    t
         .f64_or_null(
             "z",
             "",
@@ -133,7 +143,11 @@ pub fn timeseries(id: &str, o: &RunOutput) -> Table {
             "contacts among non-rattlers",
             s.iter().map(|x| x.backbone_contacts as u64),
         )
-        .f64("energy", "F0 · length", "elastic energy U", s.iter().map(|x| x.energy))
+}
+
+/// The timeseries' columns of stress and force balance.
+fn stress_columns(t: Table, s: &[Sample]) -> Table {
+    t.f64("energy", "F0 · length", "elastic energy U", s.iter().map(|x| x.energy))
         .f64(
             "pressure",
             "F0 / length",
@@ -164,6 +178,11 @@ pub fn timeseries(id: &str, o: &RunOutput) -> Table {
             "mean residual force / mean contact force (null without contacts)",
             s.iter().map(|x| x.mean_residual_rel),
         )
+}
+
+/// The timeseries' columns of the integrator's work since the previous row.
+fn step_columns(t: Table, s: &[Sample]) -> Table {
+    t
         .count(
             "removed",
             "",
@@ -224,6 +243,11 @@ pub fn timeseries(id: &str, o: &RunOutput) -> Table {
             "neighbour-list builds so far",
             s.iter().map(|x| x.neighbour_builds),
         )
+}
+
+/// The timeseries' columns of the gas exchange through its two channels.
+fn exchange_columns(t: Table, s: &[Sample]) -> Table {
+    t
         .f64(
             "film_exchange",
             "length² / t*",
@@ -541,12 +565,7 @@ pub fn legacy_point_id(kappa: f64, n: f64, eps_k: f64, phi: f64) -> String {
 
 /// One row per replica: parameters, provenance and outcome.
 pub fn runs(rows: &[(RunInfo<'_>, &RunOutput)]) -> Table {
-    let first = |o: &RunOutput, f: fn(&crate::engine::observe::Sample) -> f64| o.samples.first().map_or(f64::NAN, f);
-    let last = |o: &RunOutput, f: fn(&crate::engine::observe::Sample) -> f64| o.samples.last().map_or(f64::NAN, f);
-    let prep =
-        |o: &RunOutput, f: fn(&crate::engine::prepare::Preparation) -> f64| o.preparation.as_ref().map_or(f64::NAN, f);
-    Table::new(
-        "runs",
+    let t = Table::new(        "runs",
         "One row per replica: every parameter, provenance and how the run ended.",
     )
     .str("run_id", "", "replica identity", rows.iter().map(|(i, _)| i.run_id))
@@ -574,7 +593,17 @@ pub fn runs(rows: &[(RunInfo<'_>, &RunOutput)]) -> Table {
         "seed of the replica's ChaCha8 stream",
         rows.iter().map(|(i, _)| i.params.seed),
     )
-    .parameters(rows)
+    .parameters(rows);
+    let t = outcome_columns(t, rows);
+    let t = work_columns(t, rows);
+    provenance_columns(t, rows)
+}
+
+/// The runs table's columns of how a replica ended.
+fn outcome_columns(t: Table, rows: &[(RunInfo<'_>, &RunOutput)]) -> Table {
+    let first = |o: &RunOutput, f: fn(&Sample) -> f64| o.samples.first().map_or(f64::NAN, f);
+    let last = |o: &RunOutput, f: fn(&Sample) -> f64| o.samples.last().map_or(f64::NAN, f);
+    t
     .str(
         "status",
         "",
@@ -636,7 +665,13 @@ pub fn runs(rows: &[(RunInfo<'_>, &RunOutput)]) -> Table {
         "⟨R⟩ at the end",
         rows.iter().map(|(_, o)| last(o, |s| s.mean_r)),
     )
-    .count(
+}
+
+/// The runs table's columns of the preparation's and the coarsening's work.
+fn work_columns(t: Table, rows: &[(RunInfo<'_>, &RunOutput)]) -> Table {
+    let prep =
+        |o: &RunOutput, f: fn(&crate::engine::prepare::Preparation) -> f64| o.preparation.as_ref().map_or(f64::NAN, f);
+    t.count(
         "relax_iterations",
         "",
         "iterations of the relaxation",
@@ -666,8 +701,7 @@ pub fn runs(rows: &[(RunInfo<'_>, &RunOutput)]) -> Table {
         "steps_rejected",
         "",
         "rejected coarsening steps",
-        rows.iter()
-            .map(|(_, o)| o.steps.rejected()),
+        rows.iter().map(|(_, o)| o.steps.rejected()),
     )
     .count(
         "relax_iterations_coarsening",
@@ -681,6 +715,11 @@ pub fn runs(rows: &[(RunInfo<'_>, &RunOutput)]) -> Table {
         "quasistatic: accepted steps across which the packing rearranged",
         rows.iter().map(|(_, o)| o.steps.rearrangements),
     )
+}
+
+/// The runs table's columns of provenance: not part of the deterministic data, except the versions.
+fn provenance_columns(t: Table, rows: &[(RunInfo<'_>, &RunOutput)]) -> Table {
+    t
     .f64(
         "wall_seconds",
         "s",
