@@ -320,99 +320,29 @@ impl Relaxation for Lbfgs {
         let mut f_new = vec![[0.0f64; 2]; n];
         let mut x_old = vec![[0.0f64; 2]; n];
         let mut dir = vec![[0.0f64; 2]; n];
-        // correction pairs s = Δx, y = Δ∇E = −ΔF with 1/(y·s): a ring of `memory` slots,
-        // `len` of them filled, the newest at `head`
-        let m = self.memory.max(1);
-        let mut ring_s = vec![vec![[0.0f64; 2]; n]; m];
-        let mut ring_y = vec![vec![[0.0f64; 2]; n]; m];
-        let mut rho = vec![0.0f64; m];
-        let (mut head, mut len) = (0usize, 0usize);
-        let mut alpha = vec![0.0f64; m];
-        let eval = |foam: &Foam, list: &mut NeighbourList, f: &mut Vec<[f64; 2]>| -> Result<ContactSums, BoxTooSmall> {
-            list.ensure(&foam.pos, &foam.radius, &foam.bx)?;
-            Ok(forces::<true>(&foam.pos, &foam.radius, &foam.bx, &list.pairs, f0, f))
-        };
+        let mut history = History::new(self.memory.max(1), n);
         let converged_now = |f: &[[f64; 2]], s: &ContactSums| balanced(f, s, floor, self.ftol);
-        let mut s = eval(foam, list, &mut f)?;
+        let mut s = eval_forces(f0, foam, list, &mut f)?;
         let mut it = 1usize;
         let mut converged = converged_now(&f, &s);
         let mut stalled = false;
         while !converged && it < self.max_iter {
-            // two-loop recursion: dir = H F, H the inverse-Hessian estimate
-            dir.copy_from_slice(&f);
-            let slot = |k: usize| (head + m - k) % m; // k = 0: the newest
-            for k in 0..len {
-                let j = slot(k);
-                alpha[j] = rho[j] * dot(&ring_s[j], &dir);
-                for (d, y) in dir.iter_mut().zip(&ring_y[j]) {
-                    d[0] -= alpha[j] * y[0];
-                    d[1] -= alpha[j] * y[1];
-                }
-            }
-            if len > 0 {
-                let j = slot(0);
-                let gamma = 1.0 / (rho[j] * dot(&ring_y[j], &ring_y[j]));
-                dir.iter_mut().for_each(|d| *d = [gamma * d[0], gamma * d[1]]);
-            }
-            for k in (0..len).rev() {
-                let j = slot(k);
-                let beta = rho[j] * dot(&ring_y[j], &dir);
-                for (d, s) in dir.iter_mut().zip(&ring_s[j]) {
-                    d[0] += (alpha[j] - beta) * s[0];
-                    d[1] += (alpha[j] - beta) * s[1];
-                }
-            }
-            let mut slope = dot(&f, &dir);
-            if slope <= 0.0 || len == 0 {
-                // not a descent direction (or the first step): steepest descent
-                len = 0;
-                dir.copy_from_slice(&f);
-                slope = dot(&f, &dir);
-            }
+            let slope = history.direction(&f, &mut dir);
             // cap the largest move
             let longest = max_force(&dir);
-            let mut step = if longest > 0.0 {
+            let step = if longest > 0.0 {
                 (self.max_move * f0 / longest).min(1.0)
             } else {
                 1.0
             };
             x_old.copy_from_slice(&foam.pos);
-            let e0 = s.energy;
-            let mut accepted = None;
-            for _ in 0..30 {
-                for ((p, x), d) in foam.pos.iter_mut().zip(&x_old).zip(&dir) {
-                    *p = [x[0] + step * d[0], x[1] + step * d[1]];
-                }
-                let s1 = eval(foam, list, &mut f_new)?;
-                it += 1;
-                if s1.energy <= e0 - 1e-4 * step * slope {
-                    accepted = Some(s1);
-                    break;
-                }
-                step *= 0.5;
-            }
-            let Some(s1) = accepted else {
+            let Some(s1) = backtrack(f0, foam, list, &x_old, &dir, step, s.energy, slope, &mut f_new, &mut it)? else {
                 // no decrease to round-off: back to the last point, FIRE finishes
                 foam.pos.copy_from_slice(&x_old);
                 stalled = true;
                 break;
             };
-            // the correction pair, into the next slot
-            let j = (head + 1) % m;
-            let mut sy = 0.0;
-            for i in 0..n {
-                let sk = [foam.pos[i][0] - x_old[i][0], foam.pos[i][1] - x_old[i][1]];
-                let yk = [f[i][0] - f_new[i][0], f[i][1] - f_new[i][1]];
-                sy += sk[0] * yk[0] + sk[1] * yk[1];
-                ring_s[j][i] = sk;
-                ring_y[j][i] = yk;
-            }
-            if sy > 1e-300 {
-                (head, len, rho[j]) = (j, (len + 1).min(m), 1.0 / sy);
-            } else if len == m {
-                // slot j held the oldest pair, now overwritten: drop it
-                len -= 1;
-            }
+            history.push(&foam.pos, &x_old, &f, &f_new);
             std::mem::swap(&mut f, &mut f_new);
             s = s1;
             converged = converged_now(&f, &s);
@@ -437,4 +367,122 @@ impl Relaxation for Lbfgs {
             residual: max_force(&f) / s.mean_contact_force(),
         })
     }
+}
+
+/// Forces and sums at the foam's positions (the list brought up to date first).
+fn eval_forces(f0: f64, foam: &Foam, list: &mut NeighbourList, f: &mut [[f64; 2]]) -> Result<ContactSums, BoxTooSmall> {
+    list.ensure(&foam.pos, &foam.radius, &foam.bx)?;
+    Ok(forces::<true>(&foam.pos, &foam.radius, &foam.bx, &list.pairs, f0, f))
+}
+
+/// L-BFGS's correction pairs s = Δx, y = Δ∇E = −ΔF with 1/(y·s): a ring of `memory`
+/// slots, `len` of them filled, the newest at `head`.
+struct History {
+    s: Vec<Vec<[f64; 2]>>,
+    y: Vec<Vec<[f64; 2]>>,
+    rho: Vec<f64>,
+    alpha: Vec<f64>,
+    head: usize,
+    len: usize,
+}
+
+impl History {
+    fn new(memory: usize, n: usize) -> Self {
+        History {
+            s: vec![vec![[0.0f64; 2]; n]; memory],
+            y: vec![vec![[0.0f64; 2]; n]; memory],
+            rho: vec![0.0; memory],
+            alpha: vec![0.0; memory],
+            head: 0,
+            len: 0,
+        }
+    }
+
+    /// The search direction into `dir` by the two-loop recursion, dir = H F with H the
+    /// inverse-Hessian estimate, or steepest descent when that is no descent direction (or
+    /// no pair is stored yet); returns the slope F·dir.
+    fn direction(&mut self, f: &[[f64; 2]], dir: &mut [[f64; 2]]) -> f64 {
+        let m = self.s.len();
+        dir.copy_from_slice(f);
+        let slot = |k: usize| (self.head + m - k) % m; // k = 0: the newest
+        for k in 0..self.len {
+            let j = slot(k);
+            self.alpha[j] = self.rho[j] * dot(&self.s[j], dir);
+            for (d, y) in dir.iter_mut().zip(&self.y[j]) {
+                d[0] -= self.alpha[j] * y[0];
+                d[1] -= self.alpha[j] * y[1];
+            }
+        }
+        if self.len > 0 {
+            let j = slot(0);
+            let gamma = 1.0 / (self.rho[j] * dot(&self.y[j], &self.y[j]));
+            dir.iter_mut().for_each(|d| *d = [gamma * d[0], gamma * d[1]]);
+        }
+        for k in (0..self.len).rev() {
+            let j = slot(k);
+            let beta = self.rho[j] * dot(&self.y[j], dir);
+            for (d, s) in dir.iter_mut().zip(&self.s[j]) {
+                d[0] += (self.alpha[j] - beta) * s[0];
+                d[1] += (self.alpha[j] - beta) * s[1];
+            }
+        }
+        let slope = dot(f, dir);
+        if slope <= 0.0 || self.len == 0 {
+            self.len = 0;
+            dir.copy_from_slice(f);
+            return dot(f, dir);
+        }
+        slope
+    }
+
+    /// Store the pair of the step from `x_old` (forces `f`) to `x` (forces `f_new`), into
+    /// the next slot; a pair with y·s at round-off is not kept.
+    fn push(&mut self, x: &[[f64; 2]], x_old: &[[f64; 2]], f: &[[f64; 2]], f_new: &[[f64; 2]]) {
+        let m = self.s.len();
+        let j = (self.head + 1) % m;
+        let mut sy = 0.0;
+        for i in 0..x.len() {
+            let sk = [x[i][0] - x_old[i][0], x[i][1] - x_old[i][1]];
+            let yk = [f[i][0] - f_new[i][0], f[i][1] - f_new[i][1]];
+            sy += sk[0] * yk[0] + sk[1] * yk[1];
+            self.s[j][i] = sk;
+            self.y[j][i] = yk;
+        }
+        if sy > 1e-300 {
+            (self.head, self.len, self.rho[j]) = (j, (self.len + 1).min(m), 1.0 / sy);
+        } else if self.len == m {
+            // slot j held the oldest pair, now overwritten: drop it
+            self.len -= 1;
+        }
+    }
+}
+
+/// Backtracking Armijo line search from `x_old` along `dir`, starting at `step` and halving
+/// up to 30 times: the sums at the accepted point (positions in `foam`, forces in `f_new`),
+/// or none when the energy did not decrease; each trial counts in `it`.
+#[allow(clippy::too_many_arguments)]
+fn backtrack(
+    f0: f64,
+    foam: &mut Foam,
+    list: &mut NeighbourList,
+    x_old: &[[f64; 2]],
+    dir: &[[f64; 2]],
+    mut step: f64,
+    e0: f64,
+    slope: f64,
+    f_new: &mut [[f64; 2]],
+    it: &mut usize,
+) -> Result<Option<ContactSums>, BoxTooSmall> {
+    for _ in 0..30 {
+        for ((p, x), d) in foam.pos.iter_mut().zip(x_old).zip(dir) {
+            *p = [x[0] + step * d[0], x[1] + step * d[1]];
+        }
+        let s1 = eval_forces(f0, foam, list, f_new)?;
+        *it += 1;
+        if s1.energy <= e0 - 1e-4 * step * slope {
+            return Ok(Some(s1));
+        }
+        step *= 0.5;
+    }
+    Ok(None)
 }
