@@ -23,7 +23,7 @@
 use super::dynamics::{Dynamics, RatesScratch};
 use super::foam::{Foam, radius_of};
 use super::integrate::step_factor;
-use super::minimize::{Fire, Lbfgs, Relaxation};
+use super::minimize::{Fire, Lbfgs, RelaxReport, Relaxation};
 use super::params::{Balance, DynamicsMode, ModelParams};
 use super::partition::NeighbourList;
 use super::stepper::{StepError, StepStats, Stepper};
@@ -179,29 +179,7 @@ impl Quasistatic {
         t_star: f64,
         h_cap: f64,
     ) -> Result<f64, StepError> {
-        self.balance(f0, foam, list)?;
-        let n = foam.len();
-        for v in [&mut self.dvol0, &mut self.dvol1, &mut self.rad2] {
-            v.resize(n, 0.0);
-        }
-        self.vel.resize(n, [0.0; 2]);
-        self.predicted.resize(n, [0.0; 2]);
-        list.ensure(&foam.pos, &foam.radius, &foam.bx)?;
-        gas.rates(
-            &foam.pos,
-            &foam.radius,
-            &foam.bx,
-            list,
-            &mut self.vel,
-            &mut self.dvol0,
-            &mut self.scratch,
-        );
-        let exchange = self.dvol0.iter().map(|g| g.abs()).sum::<f64>() / (n as f64 * f0 * f0);
-        if exchange < ARREST_EXCHANGE {
-            self.low_since.get_or_insert(t_star);
-        } else {
-            self.low_since = None;
-        }
+        self.begin(gas, f0, foam, list, t_star)?;
         let relax = self.relaxer();
         let mut trial = self.trial.take().unwrap_or_else(|| foam.clone());
         let result = loop {
@@ -216,30 +194,8 @@ impl Quasistatic {
                 self.h = h * 0.5;
                 continue;
             }
-            // 2. a jump of x*(R): bracket it down to EVENT_STEP. Above EVENT_STEP the
-            // relaxation gives up as soon as a bubble has moved that far (the step will be
-            // cut anyway), which spares the long relaxations that follow a jump.
-            let limit = REARRANGEMENT_DISPLACEMENT * f0;
-            let predicted = &self.predicted;
-            let far = |x: &[[f64; 2]]| moved_beyond(predicted, x) > limit;
-            let mut r = if h > EVENT_STEP {
-                relax.minimize_until(f0, &mut trial, list, &mut |x| far(x))?
-            } else {
-                relax.minimize(f0, &mut trial, list)?
-            };
-            self.stats.relax_iterations += r.iterations as u64;
-            // At or below EVENT_STEP a relaxation that does not converge is an avalanche the
-            // step cannot avoid: the balanced state itself is marginal, so a shorter step
-            // starts the same avalanche (halving then ran the step down to underflow).
-            // Continue it from where it stopped instead.
-            for _ in 0..RELAX_CONTINUATIONS {
-                if r.converged || h > EVENT_STEP {
-                    break;
-                }
-                r = relax.minimize(f0, &mut trial, list)?;
-                self.stats.relax_iterations += r.iterations as u64;
-            }
-            let jumped = far(&trial.pos);
+            // 2. relax to x*(R1); a jump of x*(R) is bracketed down to EVENT_STEP
+            let (r, jumped) = self.relax_trial(relax.as_ref(), f0, &mut trial, list, h)?;
             if jumped && h > EVENT_STEP {
                 self.stats.rejected_rearrangement += 1;
                 self.h = (h * 0.25).max(EVENT_STEP);
@@ -291,6 +247,80 @@ impl Quasistatic {
         trial.pos.clear();
         self.trial = Some(trial);
         result
+    }
+
+    /// The start of a step: the foam balanced, the workspace sized, the rates G0 at x0 and
+    /// the arrest clock advanced by them.
+    fn begin(
+        &mut self,
+        gas: &Dynamics,
+        f0: f64,
+        foam: &mut Foam,
+        list: &mut NeighbourList,
+        t_star: f64,
+    ) -> Result<(), StepError> {
+        self.balance(f0, foam, list)?;
+        let n = foam.len();
+        for v in [&mut self.dvol0, &mut self.dvol1, &mut self.rad2] {
+            v.resize(n, 0.0);
+        }
+        self.vel.resize(n, [0.0; 2]);
+        self.predicted.resize(n, [0.0; 2]);
+        list.ensure(&foam.pos, &foam.radius, &foam.bx)?;
+        gas.rates(
+            &foam.pos,
+            &foam.radius,
+            &foam.bx,
+            list,
+            &mut self.vel,
+            &mut self.dvol0,
+            &mut self.scratch,
+        );
+        let exchange = self.dvol0.iter().map(|g| g.abs()).sum::<f64>() / (n as f64 * f0 * f0);
+        if exchange < ARREST_EXCHANGE {
+            self.low_since.get_or_insert(t_star);
+        } else {
+            self.low_since = None;
+        }
+        Ok(())
+    }
+
+    /// The relaxation of a step of `h` from the predicted positions in `trial`, and whether
+    /// it moved a bubble farther than `REARRANGEMENT_DISPLACEMENT` R̄ from the prediction
+    /// (x* jumped). Above `EVENT_STEP` it gives up as soon as a bubble has moved that far
+    /// (the step will be cut anyway), which spares the long relaxations that follow a
+    /// jump; at or below, one that does not converge is continued.
+    fn relax_trial(
+        &mut self,
+        relax: &dyn Relaxation,
+        f0: f64,
+        trial: &mut Foam,
+        list: &mut NeighbourList,
+        h: f64,
+    ) -> Result<(RelaxReport, bool), StepError> {
+        let limit = REARRANGEMENT_DISPLACEMENT * f0;
+        let predicted = &self.predicted;
+        let far = |x: &[[f64; 2]]| moved_beyond(predicted, x) > limit;
+        let mut r = if h > EVENT_STEP {
+            relax.minimize_until(f0, trial, list, &mut |x| far(x))?
+        } else {
+            relax.minimize(f0, trial, list)?
+        };
+        let mut iterations = r.iterations as u64;
+        // At or below EVENT_STEP a relaxation that does not converge is an avalanche the
+        // step cannot avoid: the balanced state itself is marginal, so a shorter step
+        // starts the same avalanche (halving then ran the step down to underflow).
+        // Continue it from where it stopped instead.
+        for _ in 0..RELAX_CONTINUATIONS {
+            if r.converged || h > EVENT_STEP {
+                break;
+            }
+            r = relax.minimize(f0, trial, list)?;
+            iterations += r.iterations as u64;
+        }
+        let jumped = far(&trial.pos);
+        self.stats.relax_iterations += iterations;
+        Ok((r, jumped))
     }
 
     /// The predictor of a step of `h` into `trial`: volumes V0 + h dV0 and their radii, and
