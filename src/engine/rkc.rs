@@ -243,18 +243,11 @@ fn stages(
     Ok(Some(err))
 }
 
-impl OverdampedIntegrator for Rkc {
-    const INTEGRATOR: Integrator = Integrator::Rkc;
-    fn start(first_step: f64, tol: f64) -> Self {
-        Rkc::new(first_step, tol)
-    }
-    fn advance(
-        &mut self,
-        dy: &Dynamics,
-        foam: &mut Foam,
-        list: &mut NeighbourList,
-        h_cap: f64,
-    ) -> Result<f64, StepError> {
+impl Rkc {
+    /// The start of a step: the spectral radius λ (re-estimated every `RESTIMATE` accepted
+    /// steps or when the count changed), the workspace sized, and F(y0) unless the last
+    /// step left it (first same as last).
+    fn begin(&mut self, dy: &Dynamics, foam: &Foam, list: &mut NeighbourList) -> Result<(), StepError> {
         let n = foam.len();
         list.ensure(&foam.pos, &foam.radius, &foam.bx)?;
         if self.lambda == 0.0 || self.lambda_n != n || self.stats.accepted >= self.lambda_at + RESTIMATE {
@@ -287,6 +280,24 @@ impl OverdampedIntegrator for Rkc {
             );
             self.evaluations += 1;
         }
+        Ok(())
+    }
+}
+
+impl OverdampedIntegrator for Rkc {
+    const INTEGRATOR: Integrator = Integrator::Rkc;
+    fn start(first_step: f64, tol: f64) -> Self {
+        Rkc::new(first_step, tol)
+    }
+    fn advance(
+        &mut self,
+        dy: &Dynamics,
+        foam: &mut Foam,
+        list: &mut NeighbourList,
+        h_cap: f64,
+    ) -> Result<f64, StepError> {
+        let n = foam.len();
+        self.begin(dy, foam, list)?;
         self.fsal = None;
         loop {
             let capped = self.dt >= h_cap;

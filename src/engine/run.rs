@@ -5,7 +5,7 @@
 use super::dynamics::Dynamics;
 use super::foam::Foam;
 use super::integrate::DT_FLOOR;
-use super::observe::{Distribution, Sample, Schedule, Snapshot, distribution, exchange, sample, snapshot};
+use super::observe::{Distribution, Sample, Schedule, Snapshot, Stop, distribution, exchange, sample, snapshot};
 use super::params::ModelParams;
 use super::partition::{BoxTooSmall, NeighbourList};
 use super::prepare::{Preparation, prepare};
@@ -175,33 +175,14 @@ impl Coarsening {
         let stops = schedule.stops(p.t_end);
         let to_clock = self.stepper.get().clock_per_t_star(p);
         let mut new_index = Vec::new();
-        let end = 'run: loop {
+        let end = loop {
             // the quasistatic state is observed at force balance
             if let Err(e) = self.stepper.get_mut().balance(f0, &mut self.foam, &mut self.list) {
                 break end_on(e.into());
             }
             // record every stop we are at
-            while self.next < stops.len() && self.t >= stops[self.next].t_star * to_clock {
-                let st = stops[self.next];
-                match self.observe(st.t_star, f0, p, &mut force) {
-                    Ok(s) => {
-                        progress(&s);
-                        self.samples.push(s);
-                    }
-                    Err(e) => break 'run end_on(e.into()),
-                }
-                if st.distribution {
-                    self.distributions.push(distribution(st.t_star, &self.foam));
-                }
-                if st.snapshot {
-                    self.snapshots
-                        .push(snapshot(st.t_star, &self.foam, &self.list.pairs, p.contact_tol));
-                }
-                // the integrator's statistics are those since the last sample
-                let stats = self.stepper.get_mut().stats();
-                self.steps.absorb(stats);
-                *stats = StepStats::default();
-                self.next += 1;
+            if let Err(e) = self.record_stops(&stops, to_clock, f0, p, &mut force, progress) {
+                break end_on(e);
             }
             if self.next >= stops.len() {
                 break End::TEnd;
@@ -221,22 +202,8 @@ impl Coarsening {
                 Ok(h) => h,
                 Err(e) => break end_on(e.into()),
             };
-            // land exactly on the stop when the step was cut to reach it, or when it ended
-            // within round-off of it (a remaining sliver below the step floor would otherwise
-            // end the run with a step-size underflow)
-            let t = self.t;
-            let snap = 1e-12 * t_next.abs().max(1.0) + DT_FLOOR;
-            self.t = if h >= t_next - t || t_next - (t + h) <= snap {
-                t_next
-            } else {
-                t + h
-            };
-            let gone = remove_vanishing(&mut self.foam, p.removal, p.removal_threshold, &mut new_index);
-            if gone > 0 {
-                self.removed += gone;
-                self.list.follow_removal(&new_index);
-                self.stepper.get_mut().radii_changed();
-            }
+            self.land(h, t_next);
+            self.remove_vanished(p, &mut new_index);
             // a clock read costs nothing beside a step over every pair
             self.seconds = seconds + started.elapsed().as_secs_f64();
             if p.wall_time_limit > 0.0 && self.seconds > p.wall_time_limit {
@@ -250,6 +217,63 @@ impl Coarsening {
             }
         };
         Outcome::Finished(Box::new(self.finish(end, p, schedule, f0, &mut force)))
+    }
+
+    /// Record a sample (and the distributions and snapshots due) at every stop the clock
+    /// has reached; the integrator's statistics restart at each.
+    fn record_stops(
+        &mut self,
+        stops: &[Stop],
+        to_clock: f64,
+        f0: f64,
+        p: &ModelParams,
+        force: &mut Vec<[f64; 2]>,
+        progress: &mut dyn FnMut(&Sample),
+    ) -> Result<(), RunError> {
+        while self.next < stops.len() && self.t >= stops[self.next].t_star * to_clock {
+            let st = stops[self.next];
+            let s = self.observe(st.t_star, f0, p, force)?;
+            progress(&s);
+            self.samples.push(s);
+            if st.distribution {
+                self.distributions.push(distribution(st.t_star, &self.foam));
+            }
+            if st.snapshot {
+                self.snapshots
+                    .push(snapshot(st.t_star, &self.foam, &self.list.pairs, p.contact_tol));
+            }
+            // the integrator's statistics are those since the last sample
+            let stats = self.stepper.get_mut().stats();
+            self.steps.absorb(stats);
+            *stats = StepStats::default();
+            self.next += 1;
+        }
+        Ok(())
+    }
+
+    /// Advance the clock by the step `h` taken towards the stop at `t_next`: exactly onto
+    /// the stop when the step was cut to reach it, or when it ended within round-off of it
+    /// (a remaining sliver below the step floor would otherwise end the run with a
+    /// step-size underflow).
+    fn land(&mut self, h: f64, t_next: f64) {
+        let t = self.t;
+        let snap = 1e-12 * t_next.abs().max(1.0) + DT_FLOOR;
+        self.t = if h >= t_next - t || t_next - (t + h) <= snap {
+            t_next
+        } else {
+            t + h
+        };
+    }
+
+    /// Remove the bubbles that vanished (the removal rule), and tell the list and the
+    /// stepper.
+    fn remove_vanished(&mut self, p: &ModelParams, new_index: &mut Vec<u32>) {
+        let gone = remove_vanishing(&mut self.foam, p.removal, p.removal_threshold, new_index);
+        if gone > 0 {
+            self.removed += gone;
+            self.list.follow_removal(new_index);
+            self.stepper.get_mut().radii_changed();
+        }
     }
 
     fn observe(
