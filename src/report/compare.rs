@@ -83,7 +83,31 @@ type Value = fn(&TimeSeries, usize) -> f64;
 /// The page's figures.
 pub fn figures(sides: &[Side], axis: Option<&str>) -> Vec<Drawing> {
     let mut out = vec![];
-    // grid points in the first side's order, kept when every side has them
+    let keys = common_points(sides, axis);
+    if keys.is_empty() {
+        out.push(Drawing::Omitted {
+            title: "curves side by side".into(),
+            why: "no grid point is common to every side".into(),
+        });
+    }
+    const SHOWN: usize = 6;
+    for (ki, key) in keys.iter().enumerate().take(SHOWN) {
+        out.extend(point_figures(sides, axis, key, ki));
+    }
+    if keys.len() > SHOWN {
+        out.push(Drawing::Omitted {
+            title: format!("curves of the other {} grid points", keys.len() - SHOWN),
+            why: format!("the page draws the first {SHOWN}; the differences below cover all"),
+        });
+    }
+    for (q, ylabel, log_y) in [(quantity::ALPHA, "α", false), (quantity::TAU_C, "τ_c (t*)", true)] {
+        out.push(against_phi(sides, q, ylabel, log_y));
+    }
+    out
+}
+
+/// The grid points (without `axis`) in the first side's order that every side has.
+fn common_points(sides: &[Side], axis: Option<&str>) -> Vec<String> {
     let mut keys: Vec<String> = vec![];
     for (p, _) in sides[0].data.points() {
         let k = without_axis(&p.id, axis);
@@ -95,113 +119,107 @@ pub fn figures(sides: &[Side], axis: Option<&str>) -> Vec<Drawing> {
             keys.push(k);
         }
     }
-    if keys.is_empty() {
-        out.push(Drawing::Omitted {
-            title: "curves side by side".into(),
-            why: "no grid point is common to every side".into(),
-        });
-    }
-    const SHOWN: usize = 6;
+    keys
+}
+
+/// The growth curves (⟨R⟩, N, z) and the last distribution of one common grid point, the
+/// `ki`-th, one colour per side.
+fn point_figures(sides: &[Side], axis: Option<&str>, key: &str, ki: usize) -> Vec<Drawing> {
+    let mut out = vec![];
     let quantities: [(&str, &str, Value, bool); 3] = [
         ("r", "⟨R⟩/⟨R⟩(0)", |s, i| s.r[i] / s.r[0], true),
         ("n", "bubbles N", |s, i| s.n[i], true),
         ("z", "z (mean contacts of non-rattlers)", |s, i| s.z[i], false),
     ];
-    for (ki, key) in keys.iter().enumerate().take(SHOWN) {
-        let label = if key.is_empty() {
-            "the sweep".to_string()
-        } else {
-            key.clone()
-        };
-        let reps = |s: &Side| -> Vec<ReplicaRun> {
-            s.data
-                .replicas
-                .iter()
-                .filter(|r| r.row.status == "done" && without_axis(&r.point.id, axis) == *key)
-                .cloned()
-                .collect()
-        };
-        for (id, ylabel, f, log_y) in quantities {
-            let mut series = vec![];
-            for (si, s) in sides.iter().enumerate() {
-                let rs = reps(s);
-                let refs: Vec<&ReplicaRun> = rs.iter().collect();
-                let pts: Vec<_> = across(&s.data, &refs, f).into_iter().filter(|q| q.0 > 0.0).collect();
-                series.extend(curve(format!("{} ({} replicas)", s.label, rs.len()), si, &pts));
-            }
-            out.push(drawn(
-                format!("compare-{id}-{ki}"),
-                Chart {
-                    title: format!("{ylabel}, {label}"),
-                    x: Axis::log("t*"),
-                    y: if log_y { Axis::log(ylabel) } else { Axis::lin(ylabel) },
-                    series,
-                    hlines: vec![],
-                },
-                "Replica mean (band: replica range), one colour per side.".into(),
-            ));
-        }
+    let label = if key.is_empty() {
+        "the sweep".to_string()
+    } else {
+        key.to_string()
+    };
+    let reps = |s: &Side| -> Vec<ReplicaRun> {
+        s.data
+            .replicas
+            .iter()
+            .filter(|r| r.row.status == "done" && without_axis(&r.point.id, axis) == *key)
+            .cloned()
+            .collect()
+    };
+    for (id, ylabel, f, log_y) in quantities {
         let mut series = vec![];
         for (si, s) in sides.iter().enumerate() {
             let rs = reps(s);
             let refs: Vec<&ReplicaRun> = rs.iter().collect();
-            if let Some((t, v)) = pooled(&s.data, &refs).into_iter().next_back() {
-                series.push(Series::new(
-                    Kind::Line,
-                    Some(format!("{} (t* = {})", s.label, super::plot::short(f64::from_bits(t)))),
-                    color(si),
-                    density(&v),
-                ));
-            }
+            let pts: Vec<_> = across(&s.data, &refs, f).into_iter().filter(|q| q.0 > 0.0).collect();
+            series.extend(curve(format!("{} ({} replicas)", s.label, rs.len()), si, &pts));
         }
         out.push(drawn(
-            format!("compare-p-{ki}"),
+            format!("compare-{id}-{ki}"),
             Chart {
-                title: format!("R/⟨R⟩ at the last time, {label}"),
-                x: Axis::lin("R/⟨R⟩"),
-                y: Axis::lin("probability density"),
-                series,
-                hlines: vec![],
-            },
-            "Pooled over each side's replicas at its last distribution time.".into(),
-        ));
-    }
-    if keys.len() > SHOWN {
-        out.push(Drawing::Omitted {
-            title: format!("curves of the other {} grid points", keys.len() - SHOWN),
-            why: format!("the page draws the first {SHOWN}; the differences below cover all"),
-        });
-    }
-    for (q, ylabel, log_y) in [(quantity::ALPHA, "α", false), (quantity::TAU_C, "τ_c (t*)", true)] {
-        let mut series = vec![];
-        for (si, s) in sides.iter().enumerate() {
-            let mut by_kappa: BTreeMap<u64, Vec<&Fit>> = BTreeMap::new();
-            for f in s
-                .data
-                .fits
-                .iter()
-                .filter(|f| f.quantity == q && f.run_id.is_empty() && f.phi.is_finite() && f.value.is_finite())
-            {
-                by_kappa.entry(f.kappa.to_bits()).or_default().push(f);
-            }
-            for (kj, (k, rows)) in by_kappa.into_iter().enumerate() {
-                let name = format!("{}, κ = {}", s.label, f64::from_bits(k));
-                series.extend(per_phi(&name, color(si + kj * sides.len()), rows));
-            }
-        }
-        out.push(drawn(
-            format!("compare-{q}-phi"),
-            Chart {
-                title: format!("{ylabel} against φ, side by side"),
-                x: Axis::lin("gas fraction φ"),
+                title: format!("{ylabel}, {label}"),
+                x: Axis::log("t*"),
                 y: if log_y { Axis::log(ylabel) } else { Axis::lin(ylabel) },
                 series,
                 hlines: vec![],
             },
-            "Per-point fits of each side with their 95% intervals; triangles are lower bounds.".into(),
+            "Replica mean (band: replica range), one colour per side.".into(),
         ));
     }
+    let mut series = vec![];
+    for (si, s) in sides.iter().enumerate() {
+        let rs = reps(s);
+        let refs: Vec<&ReplicaRun> = rs.iter().collect();
+        if let Some((t, v)) = pooled(&s.data, &refs).into_iter().next_back() {
+            series.push(Series::new(
+                Kind::Line,
+                Some(format!("{} (t* = {})", s.label, super::plot::short(f64::from_bits(t)))),
+                color(si),
+                density(&v),
+            ));
+        }
+    }
+    out.push(drawn(
+        format!("compare-p-{ki}"),
+        Chart {
+            title: format!("R/⟨R⟩ at the last time, {label}"),
+            x: Axis::lin("R/⟨R⟩"),
+            y: Axis::lin("probability density"),
+            series,
+            hlines: vec![],
+        },
+        "Pooled over each side's replicas at its last distribution time.".into(),
+    ));
     out
+}
+
+/// A per-point fit `q` against φ, one curve per side and κ.
+fn against_phi(sides: &[Side], q: &str, ylabel: &str, log_y: bool) -> Drawing {
+    let mut series = vec![];
+    for (si, s) in sides.iter().enumerate() {
+        let mut by_kappa: BTreeMap<u64, Vec<&Fit>> = BTreeMap::new();
+        for f in s
+            .data
+            .fits
+            .iter()
+            .filter(|f| f.quantity == q && f.run_id.is_empty() && f.phi.is_finite() && f.value.is_finite())
+        {
+            by_kappa.entry(f.kappa.to_bits()).or_default().push(f);
+        }
+        for (kj, (k, rows)) in by_kappa.into_iter().enumerate() {
+            let name = format!("{}, κ = {}", s.label, f64::from_bits(k));
+            series.extend(per_phi(&name, color(si + kj * sides.len()), rows));
+        }
+    }
+    drawn(
+        format!("compare-{q}-phi"),
+        Chart {
+            title: format!("{ylabel} against φ, side by side"),
+            x: Axis::lin("gas fraction φ"),
+            y: if log_y { Axis::log(ylabel) } else { Axis::lin(ylabel) },
+            series,
+            hlines: vec![],
+        },
+        "Per-point fits of each side with their 95% intervals; triangles are lower bounds.".into(),
+    )
 }
 
 /// The jamming fits of each side (φ_c, β), as table rows.
