@@ -137,7 +137,7 @@ pub(super) fn scaling_rows(dir: &Path, series: &[ReplicaData]) -> Result<Vec<Fit
         for w in times.windows(2) {
             let ((t1, a), (t2, b)) = (&w[0], &w[1]);
             let d = ks_distance(a, b);
-            let mut r = row("ks_successive", &GridKey::from_group(&gk), "", d, method);
+            let mut r = row(quantity::KS_SUCCESSIVE, &GridKey::from_group(&gk), "", d, method);
             (r.window_lo, r.window_hi, r.gof) = (*t1, *t2, ks_p_value(d, a.len(), b.len()));
             r.n_replicas = reps.len() as u64;
             r.note = format!(

@@ -309,6 +309,37 @@ fn bubbles(bins: &[(f64, f64, f64)]) -> usize {
     bins.iter().map(|b| b.2).sum::<f64>() as usize
 }
 
+/// The caption of one point's size distributions, with the Kolmogorov–Smirnov distances
+/// between successive times where `fit` gave them.
+fn distribution_caption(d: &Data, p: &Point) -> String {
+    let ks: Vec<String> = d
+        .fits
+        .iter()
+        .filter(|f| {
+            f.quantity == quantity::KS_SUCCESSIVE && f.run_id.is_empty() && f.phi == p.phi && f.kappa == p.kappa
+        })
+        .map(|f| {
+            format!(
+                "{:.3} (t* {} → {})",
+                f.value,
+                plot::short(f.window_lo),
+                plot::short(f.window_hi)
+            )
+        })
+        .collect();
+    let ks = if ks.is_empty() {
+        String::new()
+    } else {
+        format!(
+            " Kolmogorov–Smirnov distance between successive times: {}.",
+            ks.join(", ")
+        )
+    };
+    format!(
+        "Pooled over replicas from the histograms table (bins of 0.1 on [0, 3)); curves that collapse at late times mark the scaling state.{ks}"
+    )
+}
+
 fn distributions(d: &Data) -> Vec<Drawing> {
     if d.histograms.values().all(|v| v.is_empty()) {
         return vec![Drawing::Omitted {
@@ -349,20 +380,7 @@ fn distributions(d: &Data) -> Vec<Drawing> {
                 series,
                 hlines: vec![],
             },
-            {
-                let ks: Vec<String> = d
-                    .fits
-                    .iter()
-                    .filter(|f| f.quantity == "ks_successive" && f.run_id.is_empty() && f.phi == p.phi && f.kappa == p.kappa)
-                    .map(|f| format!("{:.3} (t* {} → {})", f.value, plot::short(f.window_lo), plot::short(f.window_hi)))
-                    .collect();
-                let ks = if ks.is_empty() {
-                    String::new()
-                } else {
-                    format!(" Kolmogorov–Smirnov distance between successive times: {}.", ks.join(", "))
-                };
-                format!("Pooled over replicas from the histograms table (bins of 0.1 on [0, 3)); curves that collapse at late times mark the scaling state.{ks}")
-            },
+            distribution_caption(d, p),
         ));
     }
     // the last distribution time, one curve per κ, at the highest φ every κ has
@@ -952,6 +970,39 @@ fn crossing(g1: &[(f64, f64)], g2: &[(f64, f64)]) -> Vec<(f64, f64)> {
         .collect()
 }
 
+/// τ_r per age, the mean over the replicas `reps` of one grid point; a state that is not a
+/// stable minimum (a saddle) is left out of means and collapse.
+fn mean_tau_r(d: &Data, reps: &[&ReplicaRun]) -> Vec<(f64, f64)> {
+    let mut at: BTreeMap<u64, Vec<f64>> = BTreeMap::new();
+    for m in &d.mechanics {
+        if reps.iter().any(|r| r.row.run_id == m.run_id) && m.tau_r.is_finite() && m.stable {
+            at.entry(m.t.to_bits()).or_default().push(m.tau_r);
+        }
+    }
+    at.into_iter()
+        .map(|(t, v)| (f64::from_bits(t), v.iter().sum::<f64>() / v.len() as f64))
+        .collect()
+}
+
+/// The age axis of the τ_r curves, and what the caption says of it. An age of 0 (the fresh
+/// packing) is kept: a symmetric log axis, linear up to the smallest positive age.
+fn age_axis(series: &[Series]) -> (Axis, String) {
+    let ages: Vec<f64> = series.iter().flat_map(|s| s.points.iter().map(|p| p.0)).collect();
+    let first = ages.iter().copied().filter(|&a| a > 0.0).fold(f64::INFINITY, f64::min);
+    if ages.contains(&0.0) {
+        let c = if first.is_finite() { first } else { 1.0 };
+        (
+            Axis::symlog("age t*", c),
+            format!(
+                " The age axis is logarithmic beyond t* = {} and linear below it, so that age 0 is drawn.",
+                plot::short(c)
+            ),
+        )
+    } else {
+        (Axis::log("age t*"), String::new())
+    }
+}
+
 fn relaxation(d: &Data) -> Vec<Drawing> {
     if d.mechanics.is_empty() {
         return vec![Drawing::Omitted {
@@ -976,17 +1027,7 @@ fn relaxation(d: &Data) -> Vec<Drawing> {
         .find(|f| f.quantity == quantity::PHI_C && f.value.is_finite());
     let mut series = vec![];
     for (i, (p, reps)) in d.points().into_iter().enumerate() {
-        let mut at: BTreeMap<u64, Vec<f64>> = BTreeMap::new();
-        for m in &d.mechanics {
-            // a state that is not a stable minimum (a saddle) is left out of means and collapse
-            if reps.iter().any(|r| r.row.run_id == m.run_id) && m.tau_r.is_finite() && m.stable {
-                at.entry(m.t.to_bits()).or_default().push(m.tau_r);
-            }
-        }
-        let pts: Vec<(f64, f64)> = at
-            .into_iter()
-            .map(|(t, v)| (f64::from_bits(t), v.iter().sum::<f64>() / v.len() as f64))
-            .collect();
+        let pts = mean_tau_r(d, &reps);
         if let (Some(b), Some(pc)) = (beta, phi_c)
             && p.phi > pc.value
         {
@@ -1008,22 +1049,7 @@ fn relaxation(d: &Data) -> Vec<Drawing> {
             unstable.len()
         )
     };
-    // an age of 0 (the fresh packing) is kept: a symmetric log axis, linear up to the
-    // smallest positive age
-    let ages: Vec<f64> = series.iter().flat_map(|s| s.points.iter().map(|p| p.0)).collect();
-    let first = ages.iter().copied().filter(|&a| a > 0.0).fold(f64::INFINITY, f64::min);
-    let (x, axis_note) = if ages.contains(&0.0) {
-        let c = if first.is_finite() { first } else { 1.0 };
-        (
-            Axis::symlog("age t*", c),
-            format!(
-                " The age axis is logarithmic beyond t* = {} and linear below it, so that age 0 is drawn.",
-                plot::short(c)
-            ),
-        )
-    } else {
-        (Axis::log("age t*"), String::new())
-    };
+    let (x, axis_note) = age_axis(&series);
     out.push(drawn(
         "tau-r".into(),
         Chart {

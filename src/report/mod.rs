@@ -37,6 +37,35 @@ fn escape(s: &str) -> String {
 }
 
 /// Warnings a careful reader needs before trusting the figures.
+/// A warning when the local slope d ln⟨R⟩/d ln t* of a point's replicas still drifts over
+/// the last two thirds of the run (t* ≥ t*_max/3).
+fn still_drifting(d: &data::Data, p: &data::Point, reps: &[&data::ReplicaRun]) -> Option<String> {
+    let mut last: Vec<(f64, f64)> = vec![];
+    for r in reps {
+        last.extend(d.slopes.get(&r.row.run_id).into_iter().flatten().copied());
+    }
+    let tmax = last.iter().map(|x| x.0).fold(0.0, f64::max);
+    let tail: Vec<f64> = last
+        .iter()
+        .filter(|x| x.0 >= tmax / 3.0 && x.1.is_finite())
+        .map(|x| x.1)
+        .collect();
+    if tail.len() >= 4 {
+        let (lo, hi) = tail
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+        if hi - lo > 0.2 {
+            return Some(format!(
+                "{}: the local slope d ln⟨R⟩/d ln t* still spans {:.2}–{:.2} over t* ≥ t*_max/3: not yet a scaling state",
+                p.label(),
+                lo,
+                hi
+            ));
+        }
+    }
+    None
+}
+
 fn warnings(d: &data::Data) -> Vec<String> {
     let mut w = vec![];
     let few: Vec<String> = d
@@ -68,30 +97,7 @@ fn warnings(d: &data::Data) -> Vec<String> {
                 plot::short(first)
             ));
         }
-        // the local slope over the last third of the run, if it still drifts
-        let mut last: Vec<(f64, f64)> = vec![];
-        for r in &reps {
-            last.extend(d.slopes.get(&r.row.run_id).into_iter().flatten().copied());
-        }
-        let tmax = last.iter().map(|x| x.0).fold(0.0, f64::max);
-        let tail: Vec<f64> = last
-            .iter()
-            .filter(|x| x.0 >= tmax / 3.0 && x.1.is_finite())
-            .map(|x| x.1)
-            .collect();
-        if tail.len() >= 4 {
-            let (lo, hi) = tail
-                .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
-            if hi - lo > 0.2 {
-                w.push(format!(
-                    "{}: the local slope d ln⟨R⟩/d ln t* still spans {:.2}–{:.2} over t* ≥ t*_max/3: not yet a scaling state",
-                    p.label(),
-                    lo,
-                    hi
-                ));
-            }
-        }
+        w.extend(still_drifting(d, &p, &reps));
     }
     let modes: std::collections::BTreeSet<String> = d
         .points()

@@ -749,6 +749,33 @@ pub fn bubbles(
          </linearGradient></defs>\n<g clip-path=\"url(#{id}-box)\">\n",
         c0.0, c0.1, c0.2, c1.0, c1.1, c1.2
     );
+    let frame = Frame { ox, oy, w, h, scale };
+    draw_disks(&mut s, id, (lx, ly), disks, (lo, hi), &frame);
+    let _ = writeln!(
+        s,
+        "</g>\n<rect x=\"{ox}\" y=\"{oy}\" width=\"{w:.2}\" height=\"{h:.2}\" fill=\"none\" stroke=\"black\"/>"
+    );
+    colour_bar(&mut s, id, (lo, hi, value_label), &frame);
+    scale_bar(&mut s, (unit, unit_name), &frame);
+    s.push_str("</svg>\n");
+    Ok(s)
+}
+
+/// Where a periodic box is drawn: its origin in pixels, its size and pixels per length.
+#[derive(Clone, Copy)]
+struct Frame {
+    ox: f64,
+    oy: f64,
+    w: f64,
+    h: f64,
+    scale: f64,
+}
+
+/// The disks into `s`, coloured by their values on (lo, hi), each with its periodic images
+/// where it crosses the box.
+fn draw_disks(s: &mut String, id: &str, (lx, ly): (f64, f64), disks: &[Disk], (lo, hi): (f64, f64), f: &Frame) {
+    use std::fmt::Write;
+    let Frame { ox, oy, w, h, scale } = *f;
     for (i, d) in disks.iter().enumerate() {
         let (x, y) = (d.x.rem_euclid(lx), d.y.rem_euclid(ly));
         let (px, py, pr) = (ox + x * scale, oy + h - y * scale, (d.r * scale).max(0.5));
@@ -780,11 +807,12 @@ pub fn bubbles(
             }
         }
     }
-    let _ = writeln!(
-        s,
-        "</g>\n<rect x=\"{ox}\" y=\"{oy}\" width=\"{w:.2}\" height=\"{h:.2}\" fill=\"none\" stroke=\"black\"/>"
-    );
-    // colour bar with round values of its quantity
+}
+
+/// The colour bar beside the box, with round values of its quantity.
+fn colour_bar(s: &mut String, id: &str, (lo, hi, value_label): (f64, f64, &str), f: &Frame) {
+    use std::fmt::Write;
+    let Frame { ox, oy, w, h, .. } = *f;
     let bx = ox + w + 22.0;
     let _ = writeln!(
         s,
@@ -805,7 +833,12 @@ pub fn bubbles(
             short(v)
         );
     }
-    // scale bar: the smallest round multiple of the unit at least 30 px long
+}
+
+/// The scale bar below the box: the smallest round multiple of the unit at least 30 px long.
+fn scale_bar(s: &mut String, (unit, unit_name): (f64, &str), f: &Frame) {
+    use std::fmt::Write;
+    let Frame { ox, oy, h, scale, .. } = *f;
     if unit > 0.0 && unit.is_finite() {
         let m = [1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0]
             .into_iter()
@@ -827,8 +860,6 @@ pub fn bubbles(
             escape(&name)
         );
     }
-    s.push_str("</svg>\n");
-    Ok(s)
 }
 
 #[cfg(test)]

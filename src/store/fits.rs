@@ -40,6 +40,9 @@ pub mod quantity {
     pub const ALPHA_PLUS_NU_OVER_D: &str = "alpha_plus_nu_over_d";
     /// Per replica: 1 when it arrested, else 0 (its point's mean is `ARREST_FRACTION`).
     pub const ARRESTED: &str = "arrested";
+    /// The Kolmogorov–Smirnov distance between the pooled size distributions of two
+    /// successive distribution times.
+    pub const KS_SUCCESSIVE: &str = "ks_successive";
 }
 
 /// One fitted number. Grid-point rows have an empty `run_id` (null in the table); NaN is
@@ -310,4 +313,29 @@ pub fn fits_wide(rows: &[FitRow]) -> Table {
             );
     }
     t
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The wide table's quantities (literals, for its column names) are the declared
+    /// quantity names, in this order: renaming one in `quantity` fails here.
+    #[test]
+    fn wide_quantities_are_the_declared_ones() {
+        use quantity::*;
+        let declared = [
+            TAU_C,
+            TAU_C_NR,
+            TAU_C_N,
+            ALPHA,
+            NU,
+            Z_CROSS,
+            Z_BELOW_FRACTION,
+            JAMMING,
+            ARREST_FRACTION,
+        ];
+        let wide: Vec<&str> = WIDE.iter().map(|w| w.quantity).collect();
+        assert_eq!(wide, declared);
+    }
 }
