@@ -3,7 +3,7 @@
 
 use super::censoring::Censoring;
 use super::censoring::Obs;
-use super::jamming::{censored_divergence, divergence};
+use super::jamming::{CensoredDivergence, censored_divergence, divergence};
 use super::load::{GridKey, ReplicaData};
 use super::rows::row;
 use crate::store::dataset::{column_f64, column_str, read_all};
@@ -52,95 +52,145 @@ pub(super) fn divergence_rows(
     seed: u64,
     censoring: Censoring,
 ) -> Vec<FitRow> {
-    let nan_key = family;
-    let total: u64 = samples.iter().map(|s| s.1.len() as u64).sum();
-    let failed = |method: &str, e: String| {
-        let mut r = row(&format!("phi_c{suffix}"), nan_key, "", f64::NAN, method);
-        r.note = e;
-        vec![r]
-    };
     if censoring == Censoring::Ignore {
-        let method = "tau_c = A (phi - phi_c)^-beta: profile over phi_c, OLS of ln(mean tau_c); replicas without tau_c dropped; bootstrap over replicas";
-        let kept: Vec<(f64, Vec<f64>)> = samples
-            .iter()
-            .map(|(p, o)| (*p, o.iter().filter(|x| x.observed).map(|x| x.t).collect()))
-            .collect();
-        return match divergence(&kept, bootstrap, seed) {
-            Ok(d) => [
-                (quantity::PHI_C, d.phi_c, d.se_phi_c, d.ci_phi_c),
-                (quantity::BETA, d.beta, d.se_beta, d.ci_beta),
-                // the prefactor A, so that the fitted curve can be drawn
-                ("tau_c_amplitude", d.amplitude, f64::NAN, (f64::NAN, f64::NAN)),
-            ]
-            .into_iter()
-            .map(|(q, v, se, ci)| {
-                let mut r = row(&format!("{q}{suffix}"), nan_key, "", v, method);
-                (r.stderr, r.ci_low, r.ci_high, r.gof) = (se, ci.0, ci.1, d.bootstrap as f64);
-                r.n_replicas = kept.iter().map(|s| s.1.len() as u64).sum();
-                r.note = "--censoring ignore: intervals ignore the replicas that ended before tau_c".into();
-                r
-            })
-            .collect(),
-            Err(e) => failed(method, e),
-        };
+        uncensored_rows(family, samples, suffix, bootstrap, seed)
+    } else {
+        censored_rows(family, samples, suffix, bootstrap, seed)
     }
-    let method = "tau_c = A (phi - phi_c)^-beta: censored maximum likelihood of ln tau_c (replicas that ended first are bounds), profiled over phi_c; 95% profile-likelihood interval, bootstrap standard error";
-    match censored_divergence(samples, bootstrap, seed) {
+}
+
+/// The row that says why the divergence could not be fitted.
+fn failed_row(family: &GridKey, suffix: &str, method: &str, e: String) -> Vec<FitRow> {
+    let mut r = row(&format!("phi_c{suffix}"), family, "", f64::NAN, method);
+    r.note = e;
+    vec![r]
+}
+
+/// `--censoring ignore`: the divergence of the replicas that reached τ_c.
+fn uncensored_rows(
+    family: &GridKey,
+    samples: &[(f64, Vec<Obs>)],
+    suffix: &str,
+    bootstrap: usize,
+    seed: u64,
+) -> Vec<FitRow> {
+    let method = "tau_c = A (phi - phi_c)^-beta: profile over phi_c, OLS of ln(mean tau_c); replicas without tau_c dropped; bootstrap over replicas";
+    let kept: Vec<(f64, Vec<f64>)> = samples
+        .iter()
+        .map(|(p, o)| (*p, o.iter().filter(|x| x.observed).map(|x| x.t).collect()))
+        .collect();
+    match divergence(&kept, bootstrap, seed) {
         Ok(d) => [
-            (quantity::PHI_C, d.phi_c, d.se_phi_c, d.ci_phi_c, d.loo_phi_c, d.ci_phi_c_loo),
-            (quantity::BETA, d.beta, d.se_beta, d.ci_beta, d.loo_beta, d.ci_beta_loo),
+            (quantity::PHI_C, d.phi_c, d.se_phi_c, d.ci_phi_c),
+            (quantity::BETA, d.beta, d.se_beta, d.ci_beta),
             // the prefactor A, so that the fitted curve can be drawn
-            ("tau_c_amplitude", d.amplitude, f64::NAN, (f64::NAN, f64::NAN), f64::NAN, (f64::NAN, f64::NAN)),
+            ("tau_c_amplitude", d.amplitude, f64::NAN, (f64::NAN, f64::NAN)),
         ]
         .into_iter()
-        .map(|(q, v, se, ci, loo, ci_loo)| {
-            let mut r = row(&format!("{q}{suffix}"), nan_key, "", v, method);
-            (r.stderr, r.ci_low, r.ci_high, r.gof, r.loo_shift) = (se, ci.0, ci.1, d.bootstrap as f64, loo);
-            if !loo.is_nan() {
-                (r.ci_low_loo, r.ci_high_loo) = ci_loo;
-            }
-            // an end the profile ran into is where the search stopped, not a bound the
-            // data set: it is open (null), and so is the widened interval there
-            if q == quantity::PHI_C {
-                if d.open_high {
-                    (r.ci_high, r.ci_high_loo) = (f64::NAN, f64::NAN);
-                }
-                if d.open_low {
-                    (r.ci_low, r.ci_low_loo) = (f64::NAN, f64::NAN);
-                }
-            }
-            r.n_replicas = total;
-            if d.bounded > 0 {
-                r.censored_by = format!("{} of {total} replicas bounded", d.bounded);
-            }
-            let mut notes = vec![format!("scatter of ln tau_c {:.3}", d.sigma)];
-            if d.open_high && q == quantity::PHI_C {
-                notes.push(
-                    "interval open above (ci_high null): it reaches the smallest phi, so phi_c just below it is not excluded"
-                        .into(),
-                );
-            }
-            if d.open_low && q == quantity::PHI_C {
-                notes.push("interval open below (ci_low null): the profile found no lower bound".into());
-            }
-            if d.loo_outside {
-                notes.push(format!(
-                    "WARNING: leaving one phi out moves phi_c by up to {:.2e} and beta by up to {:.3}, outside the interval",
-                    d.loo_phi_c, d.loo_beta
-                ));
-                if r.ci_low_loo.is_finite() || r.ci_high_loo.is_finite() {
-                    notes.push(format!(
-                        "widened to hold every leave-one-phi-out estimate: {} (ci_low_loo, ci_high_loo)",
-                        crate::store::fits::interval_text(r.ci_low_loo, r.ci_high_loo, |x| format!("{x:.4}"))
-                    ));
-                }
-            }
-            r.note = notes.join("; ");
+        .map(|(q, v, se, ci)| {
+            let mut r = row(&format!("{q}{suffix}"), family, "", v, method);
+            (r.stderr, r.ci_low, r.ci_high, r.gof) = (se, ci.0, ci.1, d.bootstrap as f64);
+            r.n_replicas = kept.iter().map(|s| s.1.len() as u64).sum();
+            r.note = "--censoring ignore: intervals ignore the replicas that ended before tau_c".into();
             r
         })
         .collect(),
-        Err(e) => failed(method, e),
+        Err(e) => failed_row(family, suffix, method, e),
     }
+}
+
+/// The divergence by censored maximum likelihood, every replica counted.
+fn censored_rows(
+    family: &GridKey,
+    samples: &[(f64, Vec<Obs>)],
+    suffix: &str,
+    bootstrap: usize,
+    seed: u64,
+) -> Vec<FitRow> {
+    let total: u64 = samples.iter().map(|s| s.1.len() as u64).sum();
+    let method = "tau_c = A (phi - phi_c)^-beta: censored maximum likelihood of ln tau_c (replicas that ended first are bounds), profiled over phi_c; 95% profile-likelihood interval, bootstrap standard error";
+    match censored_divergence(samples, bootstrap, seed) {
+        Ok(d) => [
+            (
+                quantity::PHI_C,
+                d.phi_c,
+                d.se_phi_c,
+                d.ci_phi_c,
+                d.loo_phi_c,
+                d.ci_phi_c_loo,
+            ),
+            (quantity::BETA, d.beta, d.se_beta, d.ci_beta, d.loo_beta, d.ci_beta_loo),
+            // the prefactor A, so that the fitted curve can be drawn
+            (
+                "tau_c_amplitude",
+                d.amplitude,
+                f64::NAN,
+                (f64::NAN, f64::NAN),
+                f64::NAN,
+                (f64::NAN, f64::NAN),
+            ),
+        ]
+        .into_iter()
+        .map(|(q, v, se, ci, loo, ci_loo)| censored_row(family, suffix, method, &d, total, (q, v, se, ci, loo, ci_loo)))
+        .collect(),
+        Err(e) => failed_row(family, suffix, method, e),
+    }
+}
+
+/// One quantity's row of the censored divergence: its intervals (an end the profile ran
+/// into is open), the leave-one-φ-out widening and the notes that explain them.
+#[allow(clippy::type_complexity)]
+fn censored_row(
+    family: &GridKey,
+    suffix: &str,
+    method: &str,
+    d: &CensoredDivergence,
+    total: u64,
+    (q, v, se, ci, loo, ci_loo): (&str, f64, f64, (f64, f64), f64, (f64, f64)),
+) -> FitRow {
+    let mut r = row(&format!("{q}{suffix}"), family, "", v, method);
+    (r.stderr, r.ci_low, r.ci_high, r.gof, r.loo_shift) = (se, ci.0, ci.1, d.bootstrap as f64, loo);
+    if !loo.is_nan() {
+        (r.ci_low_loo, r.ci_high_loo) = ci_loo;
+    }
+    // an end the profile ran into is where the search stopped, not a bound the
+    // data set: it is open (null), and so is the widened interval there
+    if q == quantity::PHI_C {
+        if d.open_high {
+            (r.ci_high, r.ci_high_loo) = (f64::NAN, f64::NAN);
+        }
+        if d.open_low {
+            (r.ci_low, r.ci_low_loo) = (f64::NAN, f64::NAN);
+        }
+    }
+    r.n_replicas = total;
+    if d.bounded > 0 {
+        r.censored_by = format!("{} of {total} replicas bounded", d.bounded);
+    }
+    let mut notes = vec![format!("scatter of ln tau_c {:.3}", d.sigma)];
+    if d.open_high && q == quantity::PHI_C {
+        notes.push(
+            "interval open above (ci_high null): it reaches the smallest phi, so phi_c just below it is not excluded"
+                .into(),
+        );
+    }
+    if d.open_low && q == quantity::PHI_C {
+        notes.push("interval open below (ci_low null): the profile found no lower bound".into());
+    }
+    if d.loo_outside {
+        notes.push(format!(
+            "WARNING: leaving one phi out moves phi_c by up to {:.2e} and beta by up to {:.3}, outside the interval",
+            d.loo_phi_c, d.loo_beta
+        ));
+        if r.ci_low_loo.is_finite() || r.ci_high_loo.is_finite() {
+            notes.push(format!(
+                "widened to hold every leave-one-phi-out estimate: {} (ci_low_loo, ci_high_loo)",
+                crate::store::fits::interval_text(r.ci_low_loo, r.ci_high_loo, |x| format!("{x:.4}"))
+            ));
+        }
+    }
+    r.note = notes.join("; ");
+    r
 }
 
 /// The collapse exponent β of τ_r(t*) curves, one per φ (means over replicas).
