@@ -298,7 +298,35 @@ pub fn censored_divergence(
     });
     let (phi_c, beta) = (pmin - delta, beta_hat);
     let ci_phi_c = (pmin - d_hi, pmin - d_lo);
-    // bootstrap over replicas within each φ, censoring kept with each replica
+    let (pcs, betas) = censored_bootstrap(&samples, bootstrap, seed);
+    let loo = leave_one_phi_out(&samples, (phi_c, beta), ci_phi_c, (b_lo, b_hi));
+    Ok(CensoredDivergence {
+        phi_c,
+        beta,
+        amplitude: fit.a.exp(),
+        sigma: fit.sigma,
+        log_lik: fit.log_lik,
+        points: samples.len(),
+        observed,
+        bounded: n - observed,
+        ci_phi_c,
+        ci_beta: (b_lo, b_hi),
+        open_high: at_small,
+        open_low: at_large,
+        ci_phi_c_loo: loo.ci_phi_c,
+        ci_beta_loo: loo.ci_beta,
+        se_phi_c: sample_sd(&pcs),
+        se_beta: sample_sd(&betas),
+        bootstrap: pcs.len(),
+        loo_phi_c: loo.shift_phi_c,
+        loo_beta: loo.shift_beta,
+        loo_outside: loo.outside,
+    })
+}
+
+/// φ_c and β of `bootstrap` seeded resamplings of replicas within each φ, censoring kept
+/// with each replica (resamplings the fit refuses are left out).
+fn censored_bootstrap(samples: &[(f64, Vec<Obs>)], bootstrap: usize, seed: u64) -> (Vec<f64>, Vec<f64>) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let (mut pcs, mut betas) = (vec![], vec![]);
     for _ in 0..bootstrap {
@@ -311,14 +339,37 @@ pub fn censored_divergence(
             betas.push(-f.b);
         }
     }
-    let sd = |v: &[f64]| {
-        if v.len() < 2 {
-            return f64::NAN;
-        }
-        let m = v.iter().sum::<f64>() / v.len() as f64;
-        (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
-    };
-    // leave one gas fraction out
+    (pcs, betas)
+}
+
+/// The sample standard deviation (NaN below two values).
+fn sample_sd(v: &[f64]) -> f64 {
+    if v.len() < 2 {
+        return f64::NAN;
+    }
+    let m = v.iter().sum::<f64>() / v.len() as f64;
+    (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
+}
+
+/// What leaving one gas fraction out does to the censored fit.
+struct LeaveOneOut {
+    /// The largest shifts of φ_c and β (NaN below 5 gas fractions).
+    shift_phi_c: f64,
+    shift_beta: f64,
+    /// Whether any estimate fell outside the interval.
+    outside: bool,
+    /// The intervals widened to hold every estimate.
+    ci_phi_c: (f64, f64),
+    ci_beta: (f64, f64),
+}
+
+/// Refit without each gas fraction in turn (from 5 of them up).
+fn leave_one_phi_out(
+    samples: &[(f64, Vec<Obs>)],
+    (phi_c, beta): (f64, f64),
+    ci_phi_c: (f64, f64),
+    (b_lo, b_hi): (f64, f64),
+) -> LeaveOneOut {
     let (mut loo_phi_c, mut loo_beta, mut loo_outside) = (f64::NAN, f64::NAN, false);
     let (mut ci_phi_c_loo, mut ci_beta_loo) = (ci_phi_c, (b_lo, b_hi));
     if samples.len() >= 5 {
@@ -341,26 +392,11 @@ pub fn censored_divergence(
         }
         (loo_phi_c, loo_beta) = (dp, db);
     }
-    Ok(CensoredDivergence {
-        phi_c,
-        beta,
-        amplitude: fit.a.exp(),
-        sigma: fit.sigma,
-        log_lik: fit.log_lik,
-        points: samples.len(),
-        observed,
-        bounded: n - observed,
-        ci_phi_c,
-        ci_beta: (b_lo, b_hi),
-        open_high: at_small,
-        open_low: at_large,
-        ci_phi_c_loo,
-        ci_beta_loo,
-        se_phi_c: sd(&pcs),
-        se_beta: sd(&betas),
-        bootstrap: pcs.len(),
-        loo_phi_c,
-        loo_beta,
-        loo_outside,
-    })
+    LeaveOneOut {
+        shift_phi_c: loo_phi_c,
+        shift_beta: loo_beta,
+        outside: loo_outside,
+        ci_phi_c: ci_phi_c_loo,
+        ci_beta: ci_beta_loo,
+    }
 }
