@@ -67,37 +67,7 @@ pub fn select(
     // per --where: (axis, its alternatives), sorted by axis
     let mut groups: Vec<Vec<(String, Want)>> = vec![];
     for w in wheres {
-        let mut conds: Vec<(String, Want)> = vec![];
-        for c in w.split(',').map(str::trim).filter(|c| !c.is_empty()) {
-            let (k, v) = c
-                .split_once('=')
-                .ok_or_else(|| format!("--where {c:?}: expected AXIS=VALUE, e.g. phi=0.9"))?;
-            let (k, v) = (k.trim(), v.trim());
-            let Some((_, values)) = axes.iter().find(|(a, _)| a == k) else {
-                let names: Vec<&str> = axes.iter().map(|(a, _)| a.as_str()).collect();
-                return Err(format!(
-                    "--where {c:?}: `{k}` is not an axis of this sweep (axes: {})",
-                    if names.is_empty() {
-                        "none".to_string()
-                    } else {
-                        names.join(", ")
-                    }
-                ));
-            };
-            for want in wants(c, v)? {
-                if !values.iter().any(|x| want.holds(x)) {
-                    let vals: Vec<String> = values.iter().map(|x| x.to_string()).collect();
-                    let what = match &want {
-                        Want::Value(v) => format!("no value {v}"),
-                        Want::Range(lo, hi) => format!("no value in {lo}..{hi}"),
-                    };
-                    return Err(format!("--where {c:?}: `{k}` has {what} (values: {})", vals.join(", ")));
-                }
-                conds.push((k.to_string(), want));
-            }
-        }
-        conds.sort_by(|a, b| a.0.cmp(&b.0));
-        groups.push(conds);
+        groups.push(conditions(w, axes)?);
     }
     for id in run_ids {
         if !plan.iter().any(|r| &r.run_id == id) {
@@ -125,27 +95,68 @@ pub fn select(
         .map(|r| r.run_id.clone())
         .collect();
     if chosen.is_empty() {
-        let values: Vec<String> = axes
-            .iter()
-            .map(|(a, v)| {
-                format!(
-                    "{a}: {}",
-                    v.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(", ")
-                )
-            })
-            .collect();
-        return Err(format!(
-            "the selection ({}) matches no replica of this plan (axes: {}); nothing was run",
-            wheres
-                .iter()
-                .map(|w| format!("--where {w}"))
-                .chain(run_ids.iter().map(|i| format!("--run-id {i}")))
-                .collect::<Vec<_>>()
-                .join(" "),
-            values.join("; ")
-        ));
+        return Err(matches_nothing(axes, wheres, run_ids));
     }
     Ok(Some(chosen))
+}
+
+/// One `--where`'s conditions: (axis, wanted value or range), sorted by axis, each checked
+/// against the sweep's axes and values.
+fn conditions(w: &str, axes: &[(String, Vec<AxisValue>)]) -> Result<Vec<(String, Want)>, String> {
+    let mut conds: Vec<(String, Want)> = vec![];
+    for c in w.split(',').map(str::trim).filter(|c| !c.is_empty()) {
+        let (k, v) = c
+            .split_once('=')
+            .ok_or_else(|| format!("--where {c:?}: expected AXIS=VALUE, e.g. phi=0.9"))?;
+        let (k, v) = (k.trim(), v.trim());
+        let Some((_, values)) = axes.iter().find(|(a, _)| a == k) else {
+            let names: Vec<&str> = axes.iter().map(|(a, _)| a.as_str()).collect();
+            return Err(format!(
+                "--where {c:?}: `{k}` is not an axis of this sweep (axes: {})",
+                if names.is_empty() {
+                    "none".to_string()
+                } else {
+                    names.join(", ")
+                }
+            ));
+        };
+        for want in wants(c, v)? {
+            if !values.iter().any(|x| want.holds(x)) {
+                let vals: Vec<String> = values.iter().map(|x| x.to_string()).collect();
+                let what = match &want {
+                    Want::Value(v) => format!("no value {v}"),
+                    Want::Range(lo, hi) => format!("no value in {lo}..{hi}"),
+                };
+                return Err(format!("--where {c:?}: `{k}` has {what} (values: {})", vals.join(", ")));
+            }
+            conds.push((k.to_string(), want));
+        }
+    }
+    conds.sort_by(|a, b| a.0.cmp(&b.0));
+    Ok(conds)
+}
+
+/// The error of a selection that matches no replica, with the axes' values.
+fn matches_nothing(axes: &[(String, Vec<AxisValue>)], wheres: &[String], run_ids: &[String]) -> String {
+    let values: Vec<String> = axes
+        .iter()
+        .map(|(a, v)| {
+            format!(
+                "{a}: {}",
+                v.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(", ")
+            )
+        })
+        .collect();
+    format!(
+        "the selection ({}) matches no replica of this plan (axes: {}); nothing was run",
+        wheres
+            .iter()
+            .map(|w| format!("--where {w}"))
+            .chain(run_ids.iter().map(|i| format!("--run-id {i}")))
+            .collect::<Vec<_>>()
+            .join(" "),
+        values.join("; ")
+    )
 }
 
 /// An axis value and a value typed on the command line: numbers compare canonically.
