@@ -34,6 +34,10 @@ fn module_of(src: &Path, file: &Path) -> Vec<String> {
 /// The code without `//` comments (doc comments cite paths that are not imports), without
 /// string literals, and without its unit tests (a `#[cfg(test)] mod` at the end of a file
 /// may use any module to build its cases; it is not part of the layers).
+fn is_ident(c: char) -> bool {
+    c.is_ascii_alphanumeric() || c == '_'
+}
+
 fn code_only(text: &str) -> String {
     let mut out = String::new();
     let lines: Vec<&str> = text.lines().collect();
@@ -42,28 +46,78 @@ fn code_only(text: &str) -> String {
             lines[k].trim() == "#[cfg(test)]" && lines.get(k + 1).is_some_and(|l| l.trim_start().starts_with("mod "))
         })
         .unwrap_or(lines.len());
-    for line in &lines[..end] {
-        let mut in_str = false;
-        let mut prev = '\0';
-        let mut kept = String::new();
-        let chars: Vec<char> = line.chars().collect();
-        let mut i = 0;
-        while i < chars.len() {
-            let c = chars[i];
-            if !in_str && c == '/' && chars.get(i + 1) == Some(&'/') {
-                break;
+    let chars: Vec<char> = lines[..end].join("\n").chars().collect();
+    let at = |k: usize| chars.get(k).copied().unwrap_or('\0');
+    let mut i = 0;
+    while i < chars.len() {
+        let c = chars[i];
+        match c {
+            // a line comment: up to the end of the line
+            '/' if at(i + 1) == '/' => {
+                while i < chars.len() && chars[i] != '\n' {
+                    i += 1;
+                }
             }
-            if c == '"' && prev != '\\' {
-                in_str = !in_str;
-            } else if !in_str {
-                kept.push(c);
+            // a block comment, nested as Rust nests them; its newlines are kept
+            '/' if at(i + 1) == '*' => {
+                let mut depth = 0;
+                while i < chars.len() {
+                    if at(i) == '/' && at(i + 1) == '*' {
+                        (depth, i) = (depth + 1, i + 2);
+                    } else if at(i) == '*' && at(i + 1) == '/' {
+                        (depth, i) = (depth - 1, i + 2);
+                        if depth == 0 {
+                            break;
+                        }
+                    } else {
+                        if chars[i] == '\n' {
+                            out.push('\n');
+                        }
+                        i += 1;
+                    }
+                }
             }
-            prev = c;
-            i += 1;
+            // a raw string r"…" or r#"…"#: no escapes, ends at the quote and as many #
+            'r' if (at(i + 1) == '"' || at(i + 1) == '#') && (i == 0 || !is_ident(at(i - 1))) => {
+                let mut hashes = 0;
+                let mut k = i + 1;
+                while at(k) == '#' {
+                    (hashes, k) = (hashes + 1, k + 1);
+                }
+                if at(k) != '"' {
+                    out.push(c);
+                    i += 1;
+                    continue;
+                }
+                k += 1;
+                while k < chars.len() && !(chars[k] == '"' && (1..=hashes).all(|h| at(k + h) == '#')) {
+                    k += 1;
+                }
+                i = k + 1 + hashes;
+            }
+            // a string, with its escapes
+            '"' => {
+                i += 1;
+                while i < chars.len() && chars[i] != '"' {
+                    i += if chars[i] == '\\' { 2 } else { 1 };
+                }
+                i += 1;
+            }
+            // a character literal ('"', '\'', '\\', 'x'); a lifetime ('a) is left as it is
+            '\'' if at(i + 1) == '\\' || at(i + 2) == '\'' => {
+                i += if at(i + 1) == '\\' { 2 } else { 1 };
+                while i < chars.len() && chars[i] != '\'' {
+                    i += 1;
+                }
+                i += 1;
+            }
+            _ => {
+                out.push(c);
+                i += 1;
+            }
         }
-        out.push_str(&kept);
-        out.push('\n');
     }
+    out.push('\n');
     out
 }
 
@@ -234,7 +288,9 @@ fn no_module_imports_one_that_imports_it() {
 }
 
 /// The check finds what it is meant to find: a planted cycle through three modules, and
-/// `super::` resolved from a file and from a mod.rs.
+/// `super::` resolved from a file and from a mod.rs; paths in comments (nested block
+/// comments too), strings over several lines, raw strings and after a `'"'` character
+/// literal are read as Rust reads them.
 #[test]
 fn the_cycle_check_sees_a_planted_cycle() {
     let dir = std::env::temp_dir().join(format!("wetfoam-layering-{}", std::process::id()));
@@ -242,7 +298,17 @@ fn the_cycle_check_sees_a_planted_cycle() {
     std::fs::create_dir_all(dir.join("a")).unwrap();
     std::fs::write(dir.join("lib.rs"), "pub mod a;\npub mod b;\n").unwrap();
     std::fs::write(dir.join("a/mod.rs"), "pub mod x;\npub mod y;\nuse crate::b::Thing;\n").unwrap();
-    std::fs::write(dir.join("a/x.rs"), "use super::y::Y; // crate::b is a comment\n").unwrap();
+    std::fs::write(
+        dir.join("a/x.rs"),
+        concat!(
+            "// crate::b is a comment\n",
+            "const Q: char = '\"'; use super::y::Y; const S: &str = \"a \\\" quote, crate::b\n",
+            "  and a second line: crate::b\";\n",
+            "/* a block comment: crate::b /* nested */ crate::b */\n",
+            "const R: &str = r#\"raw \" crate::b\"#; fn f<'a>(x: &'a str) {}\n",
+        ),
+    )
+    .unwrap();
     std::fs::write(dir.join("a/y.rs"), "fn f() -> super::super::b::Thing { todo!() }\n").unwrap();
     std::fs::write(
         dir.join("b.rs"),
