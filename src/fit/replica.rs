@@ -36,6 +36,37 @@ pub(super) fn fit_replica(s: &ReplicaData, g: &mut Group, rows: &mut Vec<FitRow>
         g.event(q, obs_of(v, s));
         rows.push(r);
     }
+    late_exponents(s, tc, g, rows);
+    let (zc, below) = z_crossing(&s.ts.t, &s.ts.z);
+    rows.push(event_row(quantity::Z_CROSS, s, zc, "first t* with z < 4, linear in t*"));
+    g.event(quantity::Z_CROSS, obs_of(zc, s));
+    rows.push(row(
+        quantity::Z_BELOW_FRACTION,
+        &s.key,
+        &s.run_id,
+        below,
+        "fraction of the t* span with z < 4",
+    ));
+    g.value(quantity::Z_BELOW_FRACTION, below);
+    g.value("crossed", if zc.is_some() { 1.0 } else { 0.0 });
+    // an arrested replica (quasistatic, κ = 0) has unjammed for good, however little of
+    // its run was left after the crossing
+    g.value(quantity::ARRESTED, if s.end_reason == "arrested" { 1.0 } else { 0.0 });
+    if let Some(v) = zc {
+        g.value(quantity::Z_CROSS, v);
+    }
+    for (t, sr, sn) in local_slope(&s.ts.t, &s.ts.r, &s.ts.n) {
+        slopes.push(LocalSlope {
+            run_id: s.run_id.clone(),
+            t_star: t,
+            slope_r: sr,
+            slope_n: sn,
+        });
+    }
+}
+
+/// α, ν and α + ν/D of one replica's late, coarsening state, from τ_c on.
+fn late_exponents(s: &ReplicaData, tc: Option<f64>, g: &mut Group, rows: &mut Vec<FitRow>) {
     // α and ν are exponents of the late, coarsening state: a replica that never reached
     // τ_c (an arrested packing, or one cut off by t_end) has no such state, and a slope
     // fitted to it would read as an exponent (docs/model.md, "Derived quantities")
@@ -75,31 +106,5 @@ pub(super) fn fit_replica(s: &ReplicaData, g: &mut Group, rows: &mut Vec<FitRow>
                 rows.push(r);
             }
         }
-    }
-    let (zc, below) = z_crossing(&s.ts.t, &s.ts.z);
-    rows.push(event_row(quantity::Z_CROSS, s, zc, "first t* with z < 4, linear in t*"));
-    g.event(quantity::Z_CROSS, obs_of(zc, s));
-    rows.push(row(
-        quantity::Z_BELOW_FRACTION,
-        &s.key,
-        &s.run_id,
-        below,
-        "fraction of the t* span with z < 4",
-    ));
-    g.value(quantity::Z_BELOW_FRACTION, below);
-    g.value("crossed", if zc.is_some() { 1.0 } else { 0.0 });
-    // an arrested replica (quasistatic, κ = 0) has unjammed for good, however little of
-    // its run was left after the crossing
-    g.value(quantity::ARRESTED, if s.end_reason == "arrested" { 1.0 } else { 0.0 });
-    if let Some(v) = zc {
-        g.value(quantity::Z_CROSS, v);
-    }
-    for (t, sr, sn) in local_slope(&s.ts.t, &s.ts.r, &s.ts.n) {
-        slopes.push(LocalSlope {
-            run_id: s.run_id.clone(),
-            t_star: t,
-            slope_r: sr,
-            slope_n: sn,
-        });
     }
 }

@@ -340,6 +340,48 @@ fn distribution_caption(d: &Data, p: &Point) -> String {
     )
 }
 
+/// The last distribution time, one curve per κ, at the highest φ every κ has (with two κ
+/// or more).
+fn last_by_kappa(d: &Data, points: &[(Point, Vec<&ReplicaRun>)]) -> Option<Drawing> {
+    let ks = kappas(d);
+    if ks.len() < 2 {
+        return None;
+    }
+    let phi = points
+        .iter()
+        .map(|(p, _)| p.phi)
+        .filter(|phi| {
+            ks.iter()
+                .all(|k| points.iter().any(|(p, _)| p.phi == *phi && p.kappa == *k))
+        })
+        .fold(None, |m: Option<f64>, x| Some(m.map_or(x, |m| m.max(x))))?;
+    let series = points
+        .iter()
+        .filter(|(p, _)| p.phi == phi)
+        .enumerate()
+        .filter_map(|(i, (p, reps))| {
+            let (t, v) = pooled(d, reps).into_iter().next_back()?;
+            Some(Series::new(
+                Kind::Line,
+                Some(format!("κ = {} (t* = {})", p.kappa, plot::short(f64::from_bits(t)))),
+                color(i),
+                density(&v),
+            ))
+        })
+        .collect();
+    Some(drawn(
+        "distribution-last".into(),
+        Chart {
+            title: format!("R/⟨R⟩ at the last distribution time, φ = {phi}"),
+            x: Axis::lin("R/⟨R⟩"),
+            y: Axis::lin("probability density"),
+            series,
+            hlines: vec![],
+        },
+        "One curve per κ at the last distribution time, pooled over replicas.".into(),
+    ))
+}
+
 fn distributions(d: &Data) -> Vec<Drawing> {
     if d.histograms.values().all(|v| v.is_empty()) {
         return vec![Drawing::Omitted {
@@ -383,46 +425,7 @@ fn distributions(d: &Data) -> Vec<Drawing> {
             distribution_caption(d, p),
         ));
     }
-    // the last distribution time, one curve per κ, at the highest φ every κ has
-    let ks = kappas(d);
-    if ks.len() > 1 {
-        let phis: Vec<f64> = points.iter().map(|(p, _)| p.phi).collect();
-        if let Some(phi) = phis
-            .iter()
-            .copied()
-            .filter(|phi| {
-                ks.iter()
-                    .all(|k| points.iter().any(|(p, _)| p.phi == *phi && p.kappa == *k))
-            })
-            .fold(None, |m: Option<f64>, x| Some(m.map_or(x, |m| m.max(x))))
-        {
-            let series = points
-                .iter()
-                .filter(|(p, _)| p.phi == phi)
-                .enumerate()
-                .filter_map(|(i, (p, reps))| {
-                    let (t, v) = pooled(d, reps).into_iter().next_back()?;
-                    Some(Series::new(
-                        Kind::Line,
-                        Some(format!("κ = {} (t* = {})", p.kappa, plot::short(f64::from_bits(t)))),
-                        color(i),
-                        density(&v),
-                    ))
-                })
-                .collect();
-            out.push(drawn(
-                "distribution-last".into(),
-                Chart {
-                    title: format!("R/⟨R⟩ at the last distribution time, φ = {phi}"),
-                    x: Axis::lin("R/⟨R⟩"),
-                    y: Axis::lin("probability density"),
-                    series,
-                    hlines: vec![],
-                },
-                "One curve per κ at the last distribution time, pooled over replicas.".into(),
-            ));
-        }
-    }
+    out.extend(last_by_kappa(d, &points));
     out
 }
 
