@@ -327,3 +327,57 @@ fn the_cycle_check_sees_a_planted_cycle() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The named types (struct, enum, union, trait and top-level type aliases) declared in
+/// `code`; associated types (indented `type`) are not names of the crate.
+fn declared_types(code: &str) -> Vec<String> {
+    let mut out = vec![];
+    for line in code.lines() {
+        let indented = line.starts_with(char::is_whitespace);
+        let mut words = line.split_whitespace().peekable();
+        while let Some(w) = words.peek() {
+            if *w == "pub" || w.starts_with("pub(") {
+                words.next();
+            } else {
+                break;
+            }
+        }
+        let (Some(kind), Some(name)) = (words.next(), words.next()) else {
+            continue;
+        };
+        let is_type = matches!(kind, "struct" | "enum" | "union" | "trait") || (kind == "type" && !indented);
+        if is_type {
+            let name: String = name.chars().take_while(|c| is_ident(*c)).collect();
+            out.push(name);
+        }
+    }
+    out
+}
+
+/// Every type name is declared once in the library and the binary (unit tests aside), so
+/// that a name says which notion it is.
+#[test]
+fn every_type_name_is_unique() {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let mut files = vec![];
+    rust_files(&src, &mut files);
+    let mut seen: BTreeMap<String, Vec<String>> = BTreeMap::new();
+    for f in &files {
+        for name in declared_types(&code_only(&std::fs::read_to_string(f).unwrap())) {
+            seen.entry(name).or_default().push(module_of(&src, f).join("::"));
+        }
+    }
+    assert!(seen.len() > 100, "the source tree was read: {} type names", seen.len());
+    let twice: Vec<String> = seen
+        .iter()
+        .filter(|(_, at)| at.len() > 1)
+        .map(|(name, at)| format!("{name}: {}", at.join(", ")))
+        .collect();
+    assert!(
+        twice.is_empty(),
+        "type names declared more than once:\n{}",
+        twice.join("\n")
+    );
+    let planted = declared_types("pub struct A;\npub(crate) enum B {}\ntrait C {\n    type D;\n}\ntype E = u8;\n");
+    assert_eq!(planted, ["A", "B", "C", "E"]);
+}

@@ -2,7 +2,7 @@
 //! fit each replica, summarise each grid point, then fit across grid points.
 
 use super::arrest::{Tally, boundary_row, fraction_row};
-use super::jamming_summary::{Divergence, beta_collapse, brackets, divergence_rows};
+use super::jamming_summary::{EventTimes, beta_collapse, brackets, divergence_rows};
 use super::load::{GridKey, GroupKey, load};
 use super::point::{Group, scaling_rows, summarise_point};
 use super::replica::fit_replica;
@@ -32,7 +32,7 @@ pub fn fit_directory(
     }
     // fits across φ run per family: the points that differ in φ alone, at one κ
     let mut classes: BTreeMap<(String, u64), Vec<(f64, &'static str)>> = BTreeMap::new();
-    let mut kappa0: BTreeMap<String, Divergence> = BTreeMap::new();
+    let mut kappa0: BTreeMap<String, EventTimes> = BTreeMap::new();
     for (gi, (gk, g)) in groups.iter().enumerate() {
         let key = GridKey::from_group(gk);
         let (point_rows, class) = summarise_point(&key, g, censoring, seed.wrapping_add(gi as u64));

@@ -41,7 +41,7 @@ pub(super) fn brackets(family: &GridKey, classes: &[(f64, &str)]) -> Vec<FitRow>
 }
 
 /// The event times of the κ = 0 points: per φ, τ_c and τ_c^nr of every replica.
-pub(super) type Divergence = BTreeMap<u64, (f64, Vec<Obs>, Vec<Obs>)>;
+pub(super) type EventTimes = BTreeMap<u64, (f64, Vec<Obs>, Vec<Obs>)>;
 
 /// φ_c and β of the κ = 0 divergence (suffix "" for τ_c, "_nr" for τ_c^nr).
 pub(super) fn divergence_rows(
