@@ -73,5 +73,7 @@ print("| family | quantity | value | 95% interval | note |")
 print("|---|---|---|---|---|")
 for r in fits.filter(pl.col("quantity").is_in(["arrest_boundary"])).iter_rows(named=True):
     v = "–" if r["value"] is None else f"{r['value']:.4f}"
-    ci = "–" if r["ci_low"] is None else f"[{r['ci_low']:.4f}, {r['ci_high']:.4f}]"
-    print(f"| {r['point_id']} | {r['quantity']} | {v} | {ci} | {r['note']} |")
+    # a side the data do not bound is null (open), as `wetfoam fit` writes it
+    side = lambda x: "open" if x is None else f"{x:.4f}"
+    ci = "–" if r["ci_low"] is None and r["ci_high"] is None else f"[{side(r['ci_low'])}, {side(r['ci_high'])}]"
+    print(f"| {r['point_id'] or '–'} | {r['quantity']} | {v} | {ci} | {r['note']} |")
