@@ -179,7 +179,12 @@ impl Quasistatic {
         t_star: f64,
         h_cap: f64,
     ) -> Result<f64, StepError> {
-        self.begin(gas, f0, foam, list, t_star)?;
+        let exchange = self.begin(gas, f0, foam, list)?;
+        if exchange < ARREST_EXCHANGE {
+            self.low_since.get_or_insert(t_star);
+        } else {
+            self.low_since = None;
+        }
         let relax = self.relaxer();
         let mut trial = self.trial.take().unwrap_or_else(|| foam.clone());
         let result = loop {
@@ -249,16 +254,10 @@ impl Quasistatic {
         result
     }
 
-    /// The start of a step: the foam balanced, the workspace sized, the rates G0 at x0 and
-    /// the arrest clock advanced by them.
-    fn begin(
-        &mut self,
-        gas: &Dynamics,
-        f0: f64,
-        foam: &mut Foam,
-        list: &mut NeighbourList,
-        t_star: f64,
-    ) -> Result<(), StepError> {
+    /// The start of a step: the foam balanced, the workspace sized and the rates G0 at x0;
+    /// returns the mean exchange per bubble, Σ|G0| / N in R̄² per unit t*, which the
+    /// arrest rule reads.
+    fn begin(&mut self, gas: &Dynamics, f0: f64, foam: &mut Foam, list: &mut NeighbourList) -> Result<f64, StepError> {
         self.balance(f0, foam, list)?;
         let n = foam.len();
         for v in [&mut self.dvol0, &mut self.dvol1, &mut self.rad2] {
@@ -276,13 +275,7 @@ impl Quasistatic {
             &mut self.dvol0,
             &mut self.scratch,
         );
-        let exchange = self.dvol0.iter().map(|g| g.abs()).sum::<f64>() / (n as f64 * f0 * f0);
-        if exchange < ARREST_EXCHANGE {
-            self.low_since.get_or_insert(t_star);
-        } else {
-            self.low_since = None;
-        }
-        Ok(())
+        Ok(self.dvol0.iter().map(|g| g.abs()).sum::<f64>() / (n as f64 * f0 * f0))
     }
 
     /// The relaxation of a step of `h` from the predicted positions in `trial`, and whether
