@@ -125,16 +125,15 @@ fn code_only(text: &str) -> String {
 /// with a `{a, b::c}` group expanded one level.
 fn paths_in(code: &str, here: &[String]) -> Vec<Vec<String>> {
     let bytes: Vec<char> = code.chars().collect();
-    let ident = |c: char| c.is_ascii_alphanumeric() || c == '_';
     let mut found = vec![];
     let mut i = 0;
     while i < bytes.len() {
-        if !ident(bytes[i]) || (i > 0 && (ident(bytes[i - 1]) || bytes[i - 1] == ':')) {
+        if !is_ident(bytes[i]) || (i > 0 && (is_ident(bytes[i - 1]) || bytes[i - 1] == ':')) {
             i += 1;
             continue;
         }
         let start = i;
-        while i < bytes.len() && ident(bytes[i]) {
+        while i < bytes.len() && is_ident(bytes[i]) {
             i += 1;
         }
         let word: String = bytes[start..i].iter().collect();
@@ -160,7 +159,7 @@ fn paths_in(code: &str, here: &[String]) -> Vec<Vec<String>> {
                 break;
             }
             let s = i;
-            while i < bytes.len() && ident(bytes[i]) {
+            while i < bytes.len() && is_ident(bytes[i]) {
                 i += 1;
             }
             let name: String = bytes[s..i].iter().collect();

@@ -49,6 +49,12 @@ pub struct RelaxReport {
     pub residual: f64,
 }
 
+/// Forces and sums at the foam's positions (the list brought up to date first).
+fn eval_forces(f0: f64, foam: &Foam, list: &mut NeighbourList, f: &mut [[f64; 2]]) -> Result<ContactSums, BoxTooSmall> {
+    list.ensure(&foam.pos, &foam.radius, &foam.bx)?;
+    Ok(forces::<true>(&foam.pos, &foam.radius, &foam.bx, &list.pairs, f0, f))
+}
+
 /// Residual max|F| / mean contact force, and the sums, at the current configuration.
 pub fn residual(
     f0: f64,
@@ -57,8 +63,7 @@ pub fn residual(
     force: &mut Vec<[f64; 2]>,
 ) -> Result<(f64, ContactSums), BoxTooSmall> {
     force.resize(foam.len(), [0.0; 2]);
-    list.ensure(&foam.pos, &foam.radius, &foam.bx)?;
-    let s = forces::<true>(&foam.pos, &foam.radius, &foam.bx, &list.pairs, f0, force);
+    let s = eval_forces(f0, foam, list, force)?;
     Ok((max_force(force) / s.mean_contact_force(), s))
 }
 
@@ -193,8 +198,7 @@ impl Relaxation for Fire {
         let (mut dt, mut alpha) = (self.dt0, self.alpha0);
         let (mut n_pos, mut n_neg) = (0usize, 0usize);
         let floor = ZERO_ENERGY_PER_BUBBLE * f0 * f0 * n as f64;
-        list.ensure(&foam.pos, &foam.radius, &foam.bx)?;
-        let mut s = forces::<true>(&foam.pos, &foam.radius, &foam.bx, &list.pairs, f0, &mut f);
+        let mut s = eval_forces(f0, foam, list, &mut f)?;
         let converged_now = |f: &[[f64; 2]], s: &ContactSums| balanced(f, s, floor, self.ftol);
         let mut it = 0;
         let mut converged = converged_now(&f, &s);
@@ -243,8 +247,7 @@ impl Relaxation for Fire {
                 p[0] += dt * v[0];
                 p[1] += dt * v[1];
             }
-            list.ensure(&foam.pos, &foam.radius, &foam.bx)?;
-            s = forces::<true>(&foam.pos, &foam.radius, &foam.bx, &list.pairs, f0, &mut f);
+            s = eval_forces(f0, foam, list, &mut f)?;
             converged = converged_now(&f, &s);
             if !converged && it % STOP_CHECK_EVERY == 0 && give_up(&foam.pos) {
                 break;
@@ -367,12 +370,6 @@ impl Relaxation for Lbfgs {
             residual: max_force(&f) / s.mean_contact_force(),
         })
     }
-}
-
-/// Forces and sums at the foam's positions (the list brought up to date first).
-fn eval_forces(f0: f64, foam: &Foam, list: &mut NeighbourList, f: &mut [[f64; 2]]) -> Result<ContactSums, BoxTooSmall> {
-    list.ensure(&foam.pos, &foam.radius, &foam.bx)?;
-    Ok(forces::<true>(&foam.pos, &foam.radius, &foam.bx, &list.pairs, f0, f))
 }
 
 /// L-BFGS's correction pairs s = Δx, y = Δ∇E = −ΔF with 1/(y·s): a ring of `memory`

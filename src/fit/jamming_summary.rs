@@ -52,29 +52,11 @@ pub(super) fn divergence_rows(
     seed: u64,
     censoring: Censoring,
 ) -> Vec<FitRow> {
-    let fit = DivergenceFit {
-        family,
-        samples,
-        suffix,
-        bootstrap,
-        seed,
-    };
     if censoring == Censoring::Ignore {
-        uncensored_rows(fit)
+        uncensored_rows(family, samples, suffix, bootstrap, seed)
     } else {
-        censored_rows(fit)
+        censored_rows(family, samples, suffix, bootstrap, seed)
     }
-}
-
-/// What a divergence fit reads: the family's key, its replicas' event times per φ, the
-/// suffix of the quantities' names, and the bootstrap's size and seed.
-#[derive(Clone, Copy)]
-struct DivergenceFit<'a> {
-    family: &'a GridKey,
-    samples: &'a [(f64, Vec<Obs>)],
-    suffix: &'a str,
-    bootstrap: usize,
-    seed: u64,
 }
 
 /// The row that says why the divergence could not be fitted.
@@ -85,8 +67,13 @@ fn failed_row(family: &GridKey, suffix: &str, method: &str, e: String) -> Vec<Fi
 }
 
 /// `--censoring ignore`: the divergence of the replicas that reached τ_c.
-fn uncensored_rows(fit: DivergenceFit<'_>) -> Vec<FitRow> {
-    let (family, samples, suffix, bootstrap, seed) = (fit.family, fit.samples, fit.suffix, fit.bootstrap, fit.seed);
+fn uncensored_rows(
+    family: &GridKey,
+    samples: &[(f64, Vec<Obs>)],
+    suffix: &str,
+    bootstrap: usize,
+    seed: u64,
+) -> Vec<FitRow> {
     let method = "tau_c = A (phi - phi_c)^-beta: profile over phi_c, OLS of ln(mean tau_c); replicas without tau_c dropped; bootstrap over replicas";
     let kept: Vec<(f64, Vec<f64>)> = samples
         .iter()
@@ -113,8 +100,13 @@ fn uncensored_rows(fit: DivergenceFit<'_>) -> Vec<FitRow> {
 }
 
 /// The divergence by censored maximum likelihood, every replica counted.
-fn censored_rows(fit: DivergenceFit<'_>) -> Vec<FitRow> {
-    let (family, samples, suffix, bootstrap, seed) = (fit.family, fit.samples, fit.suffix, fit.bootstrap, fit.seed);
+fn censored_rows(
+    family: &GridKey,
+    samples: &[(f64, Vec<Obs>)],
+    suffix: &str,
+    bootstrap: usize,
+    seed: u64,
+) -> Vec<FitRow> {
     let total: u64 = samples.iter().map(|s| s.1.len() as u64).sum();
     let method = "tau_c = A (phi - phi_c)^-beta: censored maximum likelihood of ln tau_c (replicas that ended first are bounds), profiled over phi_c; 95% profile-likelihood interval, bootstrap standard error";
     match censored_divergence(samples, bootstrap, seed) {

@@ -180,7 +180,8 @@ fn stress_columns(t: Table, s: &[Sample]) -> Table {
         )
 }
 
-/// The timeseries' columns of the integrator's work since the previous row.
+/// The timeseries' columns of removals, the integrator's work since the previous row and
+/// the neighbour list's rebuilds.
 fn step_columns(t: Table, s: &[Sample]) -> Table {
     t
         .count(
