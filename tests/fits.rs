@@ -4,7 +4,9 @@
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
+use std::collections::BTreeMap;
 use std::process::Command;
+use wetfoam::store::dataset::{column_f64, column_str, read_all};
 
 mod common;
 use wetfoam::fit::coarsening::{coarsening_time, exponents};
@@ -119,11 +121,11 @@ fn check_passes_unchanged_and_fails_edited_reference() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     // no replica reached τ_c (t_end = 8): α is null for each, with the reason, not a slope
-    let fits = wetfoam::store::dataset::read_all(&out.join("fits.parquet")).unwrap();
-    let q = wetfoam::store::dataset::column_str(&fits, "quantity").unwrap();
-    let run = wetfoam::store::dataset::column_str(&fits, "run_id").unwrap();
-    let v = wetfoam::store::dataset::column_f64(&fits, "value").unwrap();
-    let note = wetfoam::store::dataset::column_str(&fits, "note").unwrap();
+    let fits = read_all(&out.join("fits.parquet")).unwrap();
+    let q = column_str(&fits, "quantity").unwrap();
+    let run = column_str(&fits, "run_id").unwrap();
+    let v = column_f64(&fits, "value").unwrap();
+    let note = column_str(&fits, "note").unwrap();
     let alpha: Vec<usize> = (0..q.len())
         .filter(|&k| q[k] == "alpha" && !run[k].is_empty())
         .collect();
@@ -159,10 +161,10 @@ fn replicas_that_end_before_tau_c_are_bounds_and_empty_references_are_refused() 
     let (_dir, out) = tiny_sweep("c", 1.5, 3);
     let d = out.parent().unwrap();
     fit_ok(&out);
-    let fits = wetfoam::store::dataset::read_all(&out.join("fits.parquet")).unwrap();
-    let col = |c: &str| wetfoam::store::dataset::column_str(&fits, c).unwrap();
+    let fits = read_all(&out.join("fits.parquet")).unwrap();
+    let col = |c: &str| column_str(&fits, c).unwrap();
     let (q, id, est, by) = (col("quantity"), col("run_id"), col("estimate"), col("censored_by"));
-    let value = wetfoam::store::dataset::column_f64(&fits, "value").unwrap();
+    let value = column_f64(&fits, "value").unwrap();
     let tau: Vec<usize> = (0..q.len()).filter(|&k| q[k] == "tau_c").collect();
     assert_eq!(tau.len(), 4, "three replicas and the grid point");
     for &k in &tau {
@@ -182,7 +184,7 @@ fn replicas_that_end_before_tau_c_are_bounds_and_empty_references_are_refused() 
         assert_eq!(bound.value(k), est[k] == "lower_bound", "row {k} ({})", q[k]);
     }
     // fractions keep their intervals inside [0, 1]
-    let [lo, hi] = ["ci_low", "ci_high"].map(|c| wetfoam::store::dataset::column_f64(&fits, c).unwrap());
+    let [lo, hi] = ["ci_low", "ci_high"].map(|c| column_f64(&fits, c).unwrap());
     let fractions: Vec<usize> = (0..q.len())
         .filter(|&k| (q[k] == "jamming" || q[k].ends_with("fraction")) && !(lo[k].is_nan() && hi[k].is_nan()))
         .collect();
@@ -200,13 +202,13 @@ fn replicas_that_end_before_tau_c_are_bounds_and_empty_references_are_refused() 
         );
     }
     // the wide table: one row for the one grid point, each quantity as the long table has it
-    let wide = wetfoam::store::dataset::read_all(&out.join("fits_wide.parquet")).unwrap();
+    let wide = read_all(&out.join("fits_wide.parquet")).unwrap();
     assert_eq!(wide.num_rows(), 1);
     let note = col("note");
     let point = (0..q.len()).filter(|&k| id[k].is_empty() && !col("point_id")[k].is_empty());
     let mut compared = 0;
     for k in point {
-        if let Ok(w) = wetfoam::store::dataset::column_f64(&wide, &q[k]) {
+        if let Ok(w) = column_f64(&wide, &q[k]) {
             assert!(
                 w[0] == value[k] || (w[0].is_nan() && value[k].is_nan()),
                 "{}: {} against {}",
@@ -220,10 +222,7 @@ fn replicas_that_end_before_tau_c_are_bounds_and_empty_references_are_refused() 
             compared += 1;
         }
         if q[k] == "jamming" {
-            assert_eq!(
-                wetfoam::store::dataset::column_str(&wide, "jamming_class").unwrap()[0],
-                note[k]
-            );
+            assert_eq!(column_str(&wide, "jamming_class").unwrap()[0], note[k]);
         }
     }
     assert!(compared >= 8, "{compared} quantities compared");
@@ -250,9 +249,9 @@ fn fit_skips_a_replica_whose_completion_record_was_removed() {
     let (_dir, out) = tiny_sweep("s", 1.5, 2);
     let replicas = |out: &std::path::Path| {
         fit_ok(out);
-        let fits = wetfoam::store::dataset::read_all(&out.join("fits.parquet")).unwrap();
-        let q = wetfoam::store::dataset::column_str(&fits, "quantity").unwrap();
-        let id = wetfoam::store::dataset::column_str(&fits, "run_id").unwrap();
+        let fits = read_all(&out.join("fits.parquet")).unwrap();
+        let q = column_str(&fits, "quantity").unwrap();
+        let id = column_str(&fits, "run_id").unwrap();
         (0..q.len()).filter(|&k| q[k] == "tau_c" && !id[k].is_empty()).count()
     };
     assert_eq!(replicas(&out), 2);
@@ -304,4 +303,54 @@ fn check(out: &std::path::Path, reference: &std::path::Path) -> std::process::Ou
         .arg(reference)
         .output()
         .unwrap()
+}
+
+/// The record's rule for "coarsening stopped" (`stopped_fraction`, `stopped_boundary`)
+/// against what is known of each point: at κ = 0 an unjammed packing (φ = 0.80) stops in
+/// both modes, and in the quasistatic mode the rule agrees with the engine's arrest at every
+/// point; a jammed packing (φ = 0.90) and every packing with a continuous phase (κ = 0.1,
+/// through which rattlers exchange) go on. Each mode's κ = 0 family then has its boundary
+/// between the two gas fractions.
+#[test]
+fn coarsening_stopped_is_read_off_the_record_in_both_modes() {
+    let d = common::scratch("stopped-rule");
+    let m = d.join("m.toml");
+    std::fs::write(
+        &m,
+        "schema_version = 1\n[sweep]\nname = \"stopped\"\nseed = 5\n[model]\nn = 150\nt_end = 8.0\nn_min = 30\neps_k = 1e-4\ncompress_time = 20.0\n[grid]\ndynamics = [\"overdamped\", \"quasistatic\"]\nkappa = [0.0, 0.1]\nphi = [0.80, 0.90]\nreplicas = 1\n",
+    )
+    .unwrap();
+    let out = d.join("out");
+    common::sweep_ok(&m, &out, &[]);
+    fit_ok(&out);
+    let b = read_all(&out.join("fits.parquet")).unwrap();
+    let (q, point) = (column_str(&b, "quantity").unwrap(), column_str(&b, "point_id").unwrap());
+    let value = column_f64(&b, "value").unwrap();
+    let rows = |quantity: &str| -> BTreeMap<String, f64> {
+        (0..q.len())
+            .filter(|&i| q[i] == quantity)
+            .map(|i| (point[i].clone(), value[i]))
+            .collect()
+    };
+    let stopped = rows("stopped_fraction");
+    assert_eq!(stopped.len(), 8, "{stopped:?}");
+    for (p, v) in &stopped {
+        let want = if p.contains("kappa=0 ") && p.ends_with("phi=0.8") {
+            1.0
+        } else {
+            0.0
+        };
+        assert_eq!(*v, want, "stopped_fraction at {p}");
+    }
+    let arrest = rows("arrest_fraction");
+    assert_eq!(arrest.len(), 4, "{arrest:?}");
+    for (p, v) in &arrest {
+        assert_eq!(stopped[p], *v, "the two rules disagree at {p}");
+    }
+    let boundary = rows("stopped_boundary");
+    for mode in ["overdamped", "quasistatic"] {
+        let phi_a = boundary[&format!("dynamics={mode} kappa=0")];
+        assert!((phi_a - 0.85).abs() < 1e-3, "{mode}: {phi_a}");
+        assert!(boundary[&format!("dynamics={mode} kappa=0.1")].is_nan());
+    }
 }

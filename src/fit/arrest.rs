@@ -1,6 +1,9 @@
-//! Arrest of coarsening (docs/jamming.md): per grid point the fraction of replicas whose gas
-//! exchange stopped (`end_reason = arrested`, the quasistatic mode at κ = 0), and per family
-//! of points across φ the boundary φ_a where that fraction falls through one half.
+//! Where coarsening stops (docs/jamming.md): per grid point the fraction of replicas whose
+//! gas exchange stopped, and per family of points across φ the boundary φ_a where that
+//! fraction falls through one half. Two rules say when a replica stopped:
+//! - `ARREST`: the engine's (`end_reason = arrested`, quasistatic replicas only);
+//! - `STOPPED`: read off the record, the same for every mode, so that the overdamped mode's
+//!   boundary at finite ε_K can be set beside the limit's (`stopped`).
 //!
 //! The fraction's interval is Clopper–Pearson's (exact, inside [0, 1]). The boundary is the
 //! maximum-likelihood φ_a of a logistic law p(φ) = 1 / (1 + exp((φ − φ_a)/w)) over the
@@ -19,11 +22,52 @@ use statrs::distribution::{Beta, ContinuousCDF};
 /// χ²₁ 95% quantile: the profile-likelihood interval's height.
 const CHI2_95: f64 = 3.841_458_820_694_124;
 
-/// Replicas of one grid point: how many arrested, of how many.
+/// Replicas of one grid point: how many stopped (by the rule at hand), of how many.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Tally {
-    pub arrested: usize,
+    pub stopped: usize,
     pub total: usize,
+}
+
+/// A rule for "this replica stopped coarsening" and the names of its rows.
+pub(super) struct Rule {
+    pub fraction: &'static str,
+    pub boundary: &'static str,
+    /// What the fraction counts, for the rows' method.
+    what: &'static str,
+    /// The past participle the notes use ("3 of 4 arrested").
+    verb: &'static str,
+}
+
+/// The engine's arrest (quasistatic replicas).
+pub(super) const ARREST: Rule = Rule {
+    fraction: quantity::ARREST_FRACTION,
+    boundary: quantity::ARREST_BOUNDARY,
+    what: "replicas with end_reason arrested (gas exchange stopped)",
+    verb: "arrested",
+};
+
+/// Coarsening stopped by the record (every mode; `stopped`).
+pub(super) const STOPPED: Rule = Rule {
+    fraction: quantity::STOPPED_FRACTION,
+    boundary: quantity::STOPPED_BOUNDARY,
+    what: "replicas whose coarsening stopped (ended at t_end or arrested, exchange per bubble below 1e-3 Rbar^2 per t* at the last record)",
+    verb: "stopped",
+};
+
+/// The exchange per bubble, in R̄² per unit t*, below which the record says that coarsening
+/// has stopped: the quasistatic mode's arrest threshold (docs/quasistatic.md), which
+/// separates jammed packings (0.1–0.6) from arrested ones (about 1e-5).
+pub const STOPPED_EXCHANGE: f64 = 1e-3;
+
+/// Whether a replica's coarsening stopped within its run, from its record alone: it ran to
+/// t_end (or arrested), not to n_min or the box limit, and at its last record the gas
+/// exchange per bubble, (film + continuous) / (N R̄²), was below `STOPPED_EXCHANGE`. The
+/// overdamped mode never reaches exact force balance and so never arrests by the engine's
+/// rule; at κ = 0 a packing that has lost its backbone exchanges nothing, which this reads.
+/// `exchange` is Σ|dV/dt*| over films and the continuous phase, in length² per t*.
+pub fn stopped(end_reason: &str, exchange: f64, n: f64, mean_radius: f64) -> bool {
+    matches!(end_reason, "t_end" | "arrested") && exchange / (n * mean_radius * mean_radius) < STOPPED_EXCHANGE
 }
 
 /// The exact (Clopper–Pearson) 95% interval of a binomial fraction.
@@ -46,17 +90,12 @@ pub fn clopper_pearson(k: usize, n: usize) -> (f64, f64) {
 }
 
 /// The per-point row.
-pub(super) fn fraction_row(key: &GridKey, t: Tally) -> FitRow {
-    let mut r = row(
-        quantity::ARREST_FRACTION,
-        key,
-        "",
-        t.arrested as f64 / t.total as f64,
-        "fraction of replicas with end_reason arrested (gas exchange stopped); Clopper-Pearson 95% interval",
-    );
-    (r.ci_low, r.ci_high) = clopper_pearson(t.arrested, t.total);
+pub(super) fn fraction_row(rule: &Rule, key: &GridKey, t: Tally) -> FitRow {
+    let method = format!("fraction of {}; Clopper-Pearson 95% interval", rule.what);
+    let mut r = row(rule.fraction, key, "", t.stopped as f64 / t.total as f64, &method);
+    (r.ci_low, r.ci_high) = clopper_pearson(t.stopped, t.total);
     r.n_replicas = t.total as u64;
-    r.note = format!("{} of {} arrested", t.arrested, t.total);
+    r.note = format!("{} of {} {}", t.stopped, t.total, rule.verb);
     r
 }
 
@@ -72,7 +111,7 @@ fn log_likelihood(points: &[(f64, Tally)], phi_a: f64, w: f64) -> f64 {
             } else {
                 x.exp().ln_1p()
             };
-            let (k, n) = (t.arrested as f64, t.total as f64);
+            let (k, n) = (t.stopped as f64, t.total as f64);
             -k * softplus + (n - k) * (x - softplus)
         })
         .sum()
@@ -114,8 +153,8 @@ pub enum Boundary {
         open_low: bool,
         open_high: bool,
     },
-    /// Every replica arrested, or none did: the boundary lies beyond the scan.
-    Beyond(&'static str),
+    /// Every replica stopped (`all`), or none did: the boundary lies beyond the scan.
+    Beyond { all: bool },
 }
 
 /// Profile resolution in φ.
@@ -123,13 +162,10 @@ const PROFILE_STEP: f64 = 1e-4;
 
 /// The logistic boundary of `points` (φ, tally), φ ascending.
 pub fn boundary(points: &[(f64, Tally)]) -> Boundary {
-    let k: usize = points.iter().map(|p| p.1.arrested).sum();
+    let k: usize = points.iter().map(|p| p.1.stopped).sum();
     let n: usize = points.iter().map(|p| p.1.total).sum();
-    if k == 0 {
-        return Boundary::Beyond("no replica arrested: the boundary lies below the smallest phi");
-    }
-    if k == n {
-        return Boundary::Beyond("every replica arrested: the boundary lies above the largest phi");
+    if k == 0 || k == n {
+        return Boundary::Beyond { all: k == n };
     }
     let lo = points.first().map_or(0.0, |p| p.0) - 0.02;
     let hi = points.last().map_or(0.0, |p| p.0) + 0.02;
@@ -159,13 +195,21 @@ pub fn boundary(points: &[(f64, Tally)]) -> Boundary {
 }
 
 /// The family's boundary row (`family`: the family's key, κ set).
-pub(super) fn boundary_row(family: &GridKey, points: &[(f64, Tally)]) -> FitRow {
-    let method = "phi where the arrest fraction falls through 1/2: logistic law 1/(1+exp((phi-phi_a)/w)), binomial maximum likelihood with w profiled out, 95% profile-likelihood interval";
+pub(super) fn boundary_row(rule: &Rule, family: &GridKey, points: &[(f64, Tally)]) -> FitRow {
+    let method = format!(
+        "phi where the {} falls through 1/2: logistic law 1/(1+exp((phi-phi_a)/w)), binomial maximum likelihood with w profiled out, 95% profile-likelihood interval",
+        rule.fraction.replace('_', " ")
+    );
     let total: usize = points.iter().map(|p| p.1.total).sum();
-    let mut r = row(quantity::ARREST_BOUNDARY, family, "", f64::NAN, method);
+    let mut r = row(rule.boundary, family, "", f64::NAN, &method);
     r.n_replicas = total as u64;
     match boundary(points) {
-        Boundary::Beyond(why) => r.note = why.into(),
+        Boundary::Beyond { all: false } => {
+            r.note = format!("no replica {}: the boundary lies below the smallest phi", rule.verb)
+        }
+        Boundary::Beyond { all: true } => {
+            r.note = format!("every replica {}: the boundary lies above the largest phi", rule.verb)
+        }
         Boundary::Fitted {
             phi_a,
             ci,
@@ -195,8 +239,8 @@ pub(super) fn boundary_row(family: &GridKey, points: &[(f64, Tally)]) -> FitRow 
 mod tests {
     use super::*;
 
-    fn t(arrested: usize, total: usize) -> Tally {
-        Tally { arrested, total }
+    fn t(stopped: usize, total: usize) -> Tally {
+        Tally { stopped, total }
     }
 
     #[test]
@@ -266,7 +310,7 @@ mod tests {
             panic!("no fit")
         };
         assert!(open_low);
-        let r = boundary_row(&GridKey::none(), &points);
+        let r = boundary_row(&ARREST, &GridKey::none(), &points);
         assert!(
             r.ci_low.is_nan() && r.ci_high.is_finite() && r.value.is_finite(),
             "{r:?}"
@@ -274,15 +318,50 @@ mod tests {
         assert!(r.note.contains("open there"), "{}", r.note);
     }
 
+    /// The record's rule: only a replica that ran to t_end (or arrested) can have stopped,
+    /// and only with its exchange per bubble, in units of R̄², below the threshold.
+    #[test]
+    fn stopped_reads_the_exchange_per_bubble_in_units_of_rbar() {
+        let (n, rbar) = (400.0, 0.006);
+        let at = |per_bubble: f64| per_bubble * n * rbar * rbar;
+        assert!(stopped("t_end", at(1e-5), n, rbar));
+        assert!(stopped("arrested", at(0.0), n, rbar));
+        assert!(!stopped("t_end", at(1.01e-3), n, rbar));
+        // a jammed packing exchanges 0.1–0.6 R̄² per bubble and per t*
+        assert!(!stopped("t_end", at(0.1), n, rbar));
+        for end in ["n_min", "box_limit", "failed"] {
+            assert!(!stopped(end, 0.0, n, rbar), "{end}");
+        }
+        // a table without R̄ (NaN) says nothing stopped
+        assert!(!stopped("t_end", 0.0, n, f64::NAN));
+        // the threshold is the engine's arrest threshold, so both rules agree on arrest
+        assert_eq!(STOPPED_EXCHANGE, crate::engine::quasistatic::ARREST_EXCHANGE);
+    }
+
+    #[test]
+    fn the_notes_name_the_rule() {
+        let r = boundary_row(&STOPPED, &GridKey::none(), &[(0.9, t(0, 3)), (0.91, t(0, 2))]);
+        assert_eq!(r.quantity, quantity::STOPPED_BOUNDARY);
+        assert!(r.value.is_nan());
+        assert_eq!(r.note, "no replica stopped: the boundary lies below the smallest phi");
+        let r = boundary_row(&ARREST, &GridKey::none(), &[(0.9, t(3, 3))]);
+        assert_eq!(
+            r.note,
+            "every replica arrested: the boundary lies above the largest phi"
+        );
+        let r = fraction_row(&STOPPED, &GridKey::none(), t(1, 4));
+        assert_eq!((r.value, r.note.as_str()), (0.25, "1 of 4 stopped"));
+    }
+
     #[test]
     fn all_or_none_arrested_has_no_boundary() {
         assert!(matches!(
             boundary(&[(0.9, t(3, 3)), (0.91, t(2, 2))]),
-            Boundary::Beyond(_)
+            Boundary::Beyond { .. }
         ));
         assert!(matches!(
             boundary(&[(0.9, t(0, 3)), (0.91, t(0, 2))]),
-            Boundary::Beyond(_)
+            Boundary::Beyond { .. }
         ));
     }
 }

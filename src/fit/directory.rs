@@ -1,7 +1,7 @@
 //! `fit_directory`: every fit of a results directory, in four steps — load the tables,
 //! fit each replica, summarise each grid point, then fit across grid points.
 
-use super::arrest::{Tally, boundary_row, fraction_row};
+use super::arrest::{ARREST, Rule, STOPPED, Tally, boundary_row, fraction_row, stopped};
 use super::jamming_summary::{EventTimes, beta_collapse, brackets, divergence_rows};
 use super::load::{GridKey, GroupKey, load};
 use super::point::{Group, scaling_rows, summarise_point};
@@ -49,7 +49,15 @@ pub fn fit_directory(
             e.2.extend(g.events_of(quantity::TAU_C_NR));
         }
     }
-    rows.extend(arrest_rows(&series));
+    // the engine's arrest (quasistatic replicas), and the record's rule (every replica)
+    rows.extend(stop_rows(&series, &ARREST, |s| {
+        s.quasistatic.then(|| s.end_reason == "arrested")
+    }));
+    rows.extend(stop_rows(&series, &STOPPED, |s| {
+        let last = s.ts.t.len().checked_sub(1)?;
+        let exchange = s.ts.film[last] + s.ts.continuous[last];
+        Some(stopped(&s.end_reason, exchange, s.ts.n[last], s.mean_radius))
+    }));
     rows.extend(scaling_rows(dir, &series)?);
     for ((family, kb), classes) in &classes {
         rows.extend(brackets(&GridKey::family(family, f64::from_bits(*kb)), classes));
@@ -75,20 +83,26 @@ pub fn fit_directory(
     Ok((rows, slopes))
 }
 
-/// Arrest (quasistatic replicas only): the fraction per grid point, and the boundary per
-/// family of points across φ.
-fn arrest_rows(series: &[super::load::ReplicaData]) -> Vec<FitRow> {
+/// Where coarsening stops by `rule`: the fraction per grid point, and the boundary per
+/// family of points across φ. `stopped` says whether a replica stopped, or None when the
+/// rule does not apply to it (it is then not counted).
+fn stop_rows(
+    series: &[super::load::ReplicaData],
+    rule: &Rule,
+    stopped: impl Fn(&super::load::ReplicaData) -> Option<bool>,
+) -> Vec<FitRow> {
     let mut points: BTreeMap<GroupKey, Tally> = BTreeMap::new();
-    for s in series.iter().filter(|s| s.quasistatic) {
+    for s in series {
+        let Some(yes) = stopped(s) else { continue };
         let t = points.entry(s.key.group()).or_default();
         t.total += 1;
-        t.arrested += usize::from(s.end_reason == "arrested");
+        t.stopped += usize::from(yes);
     }
     let mut rows = vec![];
     let mut families: BTreeMap<(String, u64), Vec<(f64, Tally)>> = BTreeMap::new();
     for (gk, t) in &points {
         let key = GridKey::from_group(gk);
-        rows.push(fraction_row(&key, *t));
+        rows.push(fraction_row(rule, &key, *t));
         families
             .entry((key.phi_family(), key.kappa.to_bits()))
             .or_default()
@@ -96,7 +110,7 @@ fn arrest_rows(series: &[super::load::ReplicaData]) -> Vec<FitRow> {
     }
     for ((family, kb), mut pts) in families {
         pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-        rows.push(boundary_row(&GridKey::family(&family, f64::from_bits(kb)), &pts));
+        rows.push(boundary_row(rule, &GridKey::family(&family, f64::from_bits(kb)), &pts));
     }
     rows
 }

@@ -79,6 +79,8 @@ pub(super) struct ReplicaData {
     pub end_reason: String,
     /// Whether the replica ran in the quasistatic mode, the one that can arrest.
     pub quasistatic: bool,
+    /// R̄, the unit of length.
+    pub mean_radius: f64,
     pub ts: TimeSeries,
 }
 
@@ -101,6 +103,7 @@ pub(super) fn load(dir: &Path) -> Result<Vec<ReplicaData>, String> {
             n_min: run.n_min,
             t_final: run.t_final,
             quasistatic: run.dynamics == "quasistatic",
+            mean_radius: run.mean_radius,
             end_reason: run.end_reason,
             run_id: run.run_id,
             ts,

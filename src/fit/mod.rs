@@ -15,6 +15,8 @@
 //! | `tau_c_amplitude` (`_nr`) | κ = 0 | the prefactor A of that fit (for drawing the fitted curve; no interval) |
 //! | `arrest_fraction`   | grid point (quasistatic) | fraction of replicas that arrested, Clopper–Pearson interval (`arrest`) |
 //! | `arrest_boundary`   | family across φ (quasistatic) | φ_a where that fraction falls through ½: logistic maximum likelihood, profile-likelihood interval (`arrest`) |
+//! | `stopped_fraction`  | grid point (every mode) | fraction of replicas whose coarsening stopped by the record's rule (ran to t_end or arrested, exchange per bubble < 10⁻³ R̄²/t* at the last record), Clopper–Pearson interval (`arrest::stopped`) |
+//! | `stopped_boundary`  | family across φ | φ where `stopped_fraction` falls through ½, as `arrest_boundary` (`arrest`) |
 //! | `ks_successive`     | grid point, pair of distribution times | Kolmogorov–Smirnov distance of the pooled R/⟨R⟩ at two successive times (`window_lo`, `window_hi`), asymptotic p-value in `gof` (`scaling`) |
 //!
 //! `Censoring::Ignore` (`wetfoam fit --censoring ignore`) restores the earlier rules for the

@@ -36,6 +36,10 @@ pub mod quantity {
     pub const ARREST_FRACTION: &str = "arrest_fraction";
     /// The gas fraction φ_a where arrest stops, from the arrest fractions.
     pub const ARREST_BOUNDARY: &str = "arrest_boundary";
+    /// The fraction of replicas whose coarsening stopped, read off the record (every mode).
+    pub const STOPPED_FRACTION: &str = "stopped_fraction";
+    /// The gas fraction where that fraction falls through one half.
+    pub const STOPPED_BOUNDARY: &str = "stopped_boundary";
     /// α + ν/d, which vanishes when gas is conserved in a scaling state.
     pub const ALPHA_PLUS_NU_OVER_D: &str = "alpha_plus_nu_over_d";
     /// Per replica: 1 when it arrested, else 0 (its point's mean is `ARREST_FRACTION`).
@@ -242,6 +246,7 @@ const WIDE: &[WideQuantity] = wide_quantities![
     "z_below_fraction", "", "fraction of t* with z < 4";
     "jamming", "", "fraction of replicas with z < 4 at some t*";
     "arrest_fraction", "", "fraction of replicas that arrested (quasistatic)";
+    "stopped_fraction", "", "fraction of replicas whose coarsening stopped by the end of the run (any mode: exchange per bubble below 1e-3 Rbar^2 per t* at the last record)";
 ];
 
 /// fits.parquet's per-point rows turned wide: one row per grid point, a value, interval
@@ -334,6 +339,7 @@ mod tests {
             Z_BELOW_FRACTION,
             JAMMING,
             ARREST_FRACTION,
+            STOPPED_FRACTION,
         ];
         let wide: Vec<&str> = WIDE.iter().map(|w| w.quantity).collect();
         assert_eq!(wide, declared);
