@@ -353,4 +353,21 @@ fn coarsening_stopped_is_read_off_the_record_in_both_modes() {
         assert!((phi_a - 0.85).abs() < 1e-3, "{mode}: {phi_a}");
         assert!(boundary[&format!("dynamics={mode} kappa=0.1")].is_nan());
     }
+    // the report sets the overdamped boundary beside the quasistatic limit
+    let o = Command::new(env!("CARGO_BIN_EXE_wetfoam"))
+        .arg("report")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let html = std::fs::read_to_string(out.join("report/index.html")).unwrap();
+    let fig = &html[html.find("<figure id=\"stopped-eps-k\"").expect("the figure is drawn")..];
+    let fig = &fig[..fig.find("</figure>").unwrap()];
+    for want in [
+        "quasistatic limit",
+        "κ = 0, N = 150, ε_K = 0.0001: φ = 0.8500",
+        "κ = 0.1, N = 150, quasistatic: no replica stopped",
+    ] {
+        assert!(fig.contains(want), "{want:?} not in the figure");
+    }
 }

@@ -103,6 +103,8 @@ pub fn figures(sides: &[Side], axis: Option<&str>) -> Vec<Drawing> {
     for (q, ylabel, log_y) in [(quantity::ALPHA, "α", false), (quantity::TAU_C, "τ_c (t*)", true)] {
         out.push(against_phi(sides, q, ylabel, log_y));
     }
+    let data: Vec<&Data> = sides.iter().map(|s| &s.data).collect();
+    out.extend(super::figures::stopped_against_eps_k(&data));
     out
 }
 

@@ -649,6 +649,160 @@ fn arrest(d: &Data) -> Option<Drawing> {
     Some(drawn("arrest-phi".into(), chart, caption.join(" ")))
 }
 
+/// One family's `stopped_boundary` row with what its replicas say of it.
+struct StopBoundary<'a> {
+    row: &'a super::data::Fit,
+    eps_k: f64,
+    n: f64,
+    quasistatic: bool,
+    /// The family's smallest and largest φ (where a boundary beyond the scan is drawn).
+    phis: (f64, f64),
+}
+
+/// The `stopped_boundary` rows of `d`, each with its family's mode, ε_K, N and φ range
+/// (from the family's replicas; a row whose replicas are gone is left out).
+fn stop_boundaries(d: &Data) -> Vec<StopBoundary<'_>> {
+    let mut out = vec![];
+    for row in d.fits.iter().filter(|f| f.quantity == quantity::STOPPED_BOUNDARY) {
+        let of: Vec<&Point> = d
+            .replicas
+            .iter()
+            .map(|r| &r.point)
+            .filter(|p| p.kappa == row.kappa && phi_family(&p.id) == row.point_id)
+            .collect();
+        let Some(first) = of.first() else { continue };
+        let phis = of.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+            (a.min(p.phi), b.max(p.phi))
+        });
+        out.push(StopBoundary {
+            row,
+            eps_k: first.eps_k,
+            n: first.n,
+            quasistatic: first.dynamics == "quasistatic",
+            phis,
+        });
+    }
+    out
+}
+
+/// Where coarsening stops against ε_K (`stopped_boundary`, the record's rule, the same in
+/// both modes): per (κ, N) the overdamped families at their ε_K, with their intervals, and
+/// the quasistatic families' boundary across the plot as the limit (ε_K → 0). A boundary
+/// beyond a family's scan is drawn as a bound at its end. Drawn from one directory, or
+/// from the sides of a comparison together; only where an overdamped boundary has a
+/// quasistatic one or another ε_K to stand beside.
+pub(super) fn stopped_against_eps_k(sides: &[&Data]) -> Option<Drawing> {
+    let all: Vec<StopBoundary<'_>> = sides.iter().flat_map(|d| stop_boundaries(d)).collect();
+    let finite: Vec<&StopBoundary<'_>> = all.iter().filter(|b| !b.quasistatic && b.eps_k > 0.0).collect();
+    let mut eps: Vec<f64> = finite.iter().map(|b| b.eps_k).collect();
+    eps.sort_by(f64::total_cmp);
+    eps.dedup();
+    if finite.is_empty() || (eps.len() < 2 && all.iter().all(|b| !b.quasistatic)) {
+        return None;
+    }
+    // whole decades, with room on either side, so that the log axis has its labelled ticks
+    let span = (
+        10f64.powf((eps[0] / 2.0).log10().floor()),
+        10f64.powf((eps[eps.len() - 1] * 2.0).log10().ceil()),
+    );
+    let mut groups: Vec<(u64, u64)> = all.iter().map(|b| (b.row.kappa.to_bits(), b.n.to_bits())).collect();
+    groups.sort_unstable();
+    groups.dedup();
+    let mut series = vec![];
+    let mut caption = vec!["From fits.parquet: stopped_boundary, the φ where the fraction of replicas whose coarsening stopped by the end of the run falls through ½ (the same rule in both modes: the run reached t_end or arrested, and at its last record the gas exchange per bubble was below 10⁻³ R̄² per unit t*). Bars: 95% profile-likelihood intervals (to the value where open). ▽: no replica of the family stopped, the boundary lies below the triangle, at the family's smallest φ; △: every replica stopped, it lies above.".to_string()];
+    for (gi, (kb, nb)) in groups.iter().enumerate() {
+        series.extend(stop_series(
+            &all,
+            f64::from_bits(*kb),
+            f64::from_bits(*nb),
+            color(gi),
+            span,
+        ));
+    }
+    for b in &all {
+        let mode = if b.quasistatic {
+            "quasistatic".to_string()
+        } else {
+            format!("ε_K = {}", b.eps_k)
+        };
+        let r = b.row;
+        caption.push(if r.value.is_finite() {
+            format!(
+                "κ = {}, N = {}, {mode}: φ = {:.4} {}.",
+                r.kappa,
+                b.n,
+                r.value,
+                interval_text(r.ci_low, r.ci_high, |x| format!("{x:.4}"))
+            )
+        } else {
+            format!("κ = {}, N = {}, {mode}: {}.", r.kappa, b.n, r.note)
+        });
+    }
+    let chart = Chart {
+        title: "where coarsening stops, against ε_K".into(),
+        x: Axis::log("rate ratio ε_K"),
+        y: Axis::lin("gas fraction φ"),
+        series,
+        hlines: vec![],
+    };
+    Some(drawn("stopped-eps-k".into(), chart, caption.join(" ")))
+}
+
+/// The series of one (κ, N): the quasistatic limit as a band with its line across `span`,
+/// the overdamped boundaries as points with bars, and the bounds.
+fn stop_series(
+    all: &[StopBoundary<'_>],
+    kappa: f64,
+    n: f64,
+    c: plotters::style::RGBColor,
+    span: (f64, f64),
+) -> Vec<Series> {
+    let mut series = vec![];
+    let who = format!("κ = {kappa}, N = {n}");
+    let mine = |q: bool| {
+        all.iter()
+            .filter(move |b| b.quasistatic == q && b.row.kappa == kappa && b.n == n)
+    };
+    let bar = |r: &super::data::Fit| {
+        let lo = if r.ci_low.is_finite() { r.ci_low } else { r.value };
+        let hi = if r.ci_high.is_finite() { r.ci_high } else { r.value };
+        (lo, hi)
+    };
+    for b in mine(true).filter(|b| b.row.value.is_finite()) {
+        let v = b.row.value;
+        let mut band = Series::new(Kind::Band, None, c, vec![(span.0, v), (span.1, v)]);
+        band.spread = vec![bar(b.row); 2];
+        series.push(band);
+        let line = vec![(span.0, v), (span.1, v)];
+        series.push(Series::new(
+            Kind::Fit,
+            Some(format!("{who}, quasistatic limit")),
+            c,
+            line,
+        ));
+    }
+    let (mut fitted, mut below, mut above) = (vec![], vec![], vec![]);
+    for b in mine(false).filter(|b| b.eps_k > 0.0) {
+        if b.row.value.is_finite() {
+            fitted.push((b.eps_k, b.row.value, bar(b.row)));
+        } else if b.row.note.starts_with("no replica") {
+            below.push((b.eps_k, b.phis.0));
+        } else {
+            above.push((b.eps_k, b.phis.1));
+        }
+    }
+    let label = (!fitted.is_empty()).then(|| format!("{who}, overdamped"));
+    let mut bars = Series::new(Kind::ErrorBars, label, c, fitted.iter().map(|f| (f.0, f.1)).collect());
+    bars.spread = fitted.iter().map(|f| f.2).collect();
+    series.push(bars);
+    for (kind, pts, what) in [(Kind::UpperBounds, below, "below"), (Kind::LowerBounds, above, "above")] {
+        if !pts.is_empty() {
+            series.push(Series::new(kind, Some(format!("{who}, overdamped, {what}")), c, pts));
+        }
+    }
+    series
+}
+
 fn divergence(d: &Data) -> Vec<Drawing> {
     let mut out = vec![];
     for (ki, (family, k)) in d.phi_families().into_iter().enumerate() {
@@ -1175,6 +1329,7 @@ pub fn all(d: &Data) -> Vec<Drawing> {
         ));
         out.extend(divergence(d));
         out.extend(arrest(d));
+        out.extend(stopped_against_eps_k(&[d]));
     } else {
         out.push(Drawing::Omitted {
             title: "fits against φ".into(),

@@ -127,6 +127,8 @@ pub enum Kind {
     Points,
     /// Values that are lower bounds: upward triangles.
     LowerBounds,
+    /// Values that are upper bounds: downward triangles.
+    UpperBounds,
     /// A shaded band between `lo` and `hi` of each point.
     Band,
     /// Points with vertical bars from `lo` to `hi`.
@@ -526,7 +528,7 @@ fn footprint(
             let (x, y) = px(p.0, p.1);
             (x, y, 5)
         })),
-        Kind::LowerBounds | Kind::Crosses | Kind::Rings => marks.extend(pts.iter().map(|p| {
+        Kind::LowerBounds | Kind::UpperBounds | Kind::Crosses | Kind::Rings => marks.extend(pts.iter().map(|p| {
             let (x, y) = px(p.0, p.1);
             (x, y, 7)
         })),
@@ -547,6 +549,11 @@ fn footprint(
             }
         }
     }
+}
+
+/// The upper-bound marker, the lower bound's triangle turned over (pixel offsets).
+fn down_triangle(col: RGBColor) -> PathElement<(i32, i32)> {
+    PathElement::new(vec![(-6, -4), (6, -4), (0, 6), (-6, -4)], col.stroke_width(2))
 }
 
 /// One series drawn in its kind's style.
@@ -576,6 +583,9 @@ fn plot_series(
                 pts.iter()
                     .map(|p| TriangleMarker::new((p.0, p.1), 6, col.stroke_width(2))),
             )?;
+        }
+        Kind::UpperBounds => {
+            chart.draw_series(pts.iter().map(|p| EmptyElement::at((p.0, p.1)) + down_triangle(col)))?;
         }
         Kind::Rings => {
             chart.draw_series(pts.iter().map(|p| Circle::new((p.0, p.1), 7, col.stroke_width(2))))?;
@@ -666,6 +676,7 @@ fn draw_legend(
             }
             Kind::Points => root.draw(&Circle::new((mid, cy), 4, col.filled()))?,
             Kind::LowerBounds => root.draw(&TriangleMarker::new((mid, cy), 6, col.stroke_width(2)))?,
+            Kind::UpperBounds => root.draw(&(EmptyElement::at((mid, cy)) + down_triangle(col)))?,
             Kind::Crosses => root.draw(&Cross::new((mid, cy), 6, BLACK.stroke_width(2)))?,
             Kind::Rings => root.draw(&Circle::new((mid, cy), 7, col.stroke_width(2)))?,
             Kind::Band => root.draw(&Rectangle::new(
