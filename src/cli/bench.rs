@@ -201,12 +201,6 @@ fn kernels(sizes: &[usize]) -> Result<Exit> {
                 ..Exec::with_threads(2)
             }),
         ));
-        // the half list cut into chunks, each pair once, on 2 threads (what a replica on 2
-        // threads runs)
-        let mut split = list.clone();
-        split.set_split(Exec::with_threads(2).split_chunks());
-        kinds.push(("split half list, 2 threads".into(), Some(Exec::with_threads(2))));
-        let split_kind = kinds.len() - 1;
         let mut t_best = vec![f64::INFINITY; kinds.len()];
         for _ in 0..7 {
             for (k, (_, exec)) in kinds.iter().enumerate() {
@@ -218,11 +212,7 @@ fn kernels(sizes: &[usize]) -> Result<Exit> {
                                 forces::<false>(&foam.pos, &foam.radius, &foam.bx, &list.pairs, 1.0, &mut force);
                             }
                             Some(e) => gather::forces(
-                                if k == split_kind {
-                                    split.gathered()
-                                } else {
-                                    list.gathered()
-                                },
+                                list.gathered(),
                                 *e,
                                 &foam.pos,
                                 &foam.radius,
@@ -249,13 +239,6 @@ fn kernels(sizes: &[usize]) -> Result<Exit> {
             list.gathered().slots() as f64 / n as f64,
             list.pairs.len() as f64 / n as f64,
             100.0 * (1.0 - 2.0 * list.pairs.len() as f64 / list.gathered().slots() as f64)
-        );
-        let sp = &split.gathered().split;
-        wetfoam::outln!(
-            "N = {n:>7}  split half list: {} chunks, {} bubbles shared ({:.1}%)",
-            sp.chunks(),
-            sp.shared(),
-            100.0 * sp.shared() as f64 / n as f64
         );
     }
     Ok(Exit::Success)

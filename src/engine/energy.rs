@@ -119,27 +119,6 @@ pub fn max_force(force: &[[f64; 2]]) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// The separation r_i − r_j of a listed pair and its overlap, if it overlaps.
-#[inline(always)]
-pub(super) fn pair_overlap(
-    pos: &[[f64; 2]],
-    radius: &[f64],
-    bx: &PeriodicBox,
-    p: &Pair,
-) -> Option<(f64, f64, Overlap)> {
-    let (i, j) = (p.i as usize, p.j as usize);
-    let dx = pos[i][0] - pos[j][0] + p.sx as f64 * bx.lx;
-    let dy = pos[i][1] - pos[j][1] + p.sy as f64 * bx.ly;
-    Overlap::of(dx, dy, radius[i] + radius[j]).map(|ct| (dx, dy, ct))
-}
-
-/// The force F0 ε n on i of an overlapping pair at (dx, dy) (on j its negative).
-#[inline(always)]
-pub(super) fn pair_force(dx: f64, dy: f64, ct: &Overlap, f0: f64) -> [f64; 2] {
-    let c = ct.force_over_d(f0);
-    [c * dx, c * dy]
-}
-
 /// Forces on every bubble from the listed pairs; `force` is overwritten.
 /// With `SUMS` the energy and stress sums are accumulated as well.
 #[inline]
@@ -155,10 +134,13 @@ pub fn forces<const SUMS: bool>(
     let mut s = ContactSums::default();
     for p in pairs {
         let (i, j) = (p.i as usize, p.j as usize);
-        let Some((dx, dy, ct)) = pair_overlap(pos, radius, bx, p) else {
+        let dx = pos[i][0] - pos[j][0] + p.sx as f64 * bx.lx;
+        let dy = pos[i][1] - pos[j][1] + p.sy as f64 * bx.ly;
+        let Some(ct) = Overlap::of(dx, dy, radius[i] + radius[j]) else {
             continue;
         };
-        let [fx, fy] = pair_force(dx, dy, &ct, f0);
+        let c = ct.force_over_d(f0);
+        let (fx, fy) = (c * dx, c * dy);
         force[i][0] += fx;
         force[i][1] += fy;
         force[j][0] -= fx;

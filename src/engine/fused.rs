@@ -21,51 +21,37 @@ pub(super) fn fused_rates<const M: bool, const F: bool, const C: bool>(
 ) {
     acc.iter_mut().for_each(|a| *a = [0.0; 4]);
     for p in pairs {
-        let Some([fx, fy, q, chord]) = rate_terms::<M, F, C>(st, bx, p, f0, k) else {
+        let (i, j) = (p.i as usize, p.j as usize);
+        let (a, b) = (st[i], st[j]);
+        let dx = a[0] - b[0] + p.sx as f64 * bx.lx;
+        let dy = a[1] - b[1] + p.sy as f64 * bx.ly;
+        let (ri, rj) = (a[2], b[2]);
+        let Some(ct) = Overlap::of(dx, dy, ri + rj) else {
             continue;
         };
-        let ai = &mut acc[p.i as usize];
+        let (mut fx, mut fy, mut q, mut chord) = (0.0, 0.0, 0.0, 0.0);
+        if M {
+            // F0 ε n (docs/model.md, "Repulsion")
+            let c = ct.force_over_d(f0);
+            fx = c * dx;
+            fy = c * dy;
+        }
+        if F || C {
+            chord = chord_with_inverse(ct.d2, ct.inv_d, ri, rj);
+            if F {
+                // thin-film term, once per pair (antisymmetric, docs/model.md, "Gas exchange")
+                q = film_flux(k, chord, a[3], b[3]);
+            }
+        }
+        let ai = &mut acc[i];
         ai[0] += fx;
         ai[1] += fy;
         ai[2] += q;
         ai[3] += chord;
-        let aj = &mut acc[p.j as usize];
+        let aj = &mut acc[j];
         aj[0] -= fx;
         aj[1] -= fy;
         aj[2] -= q;
         aj[3] += chord;
     }
-}
-
-/// One listed pair's rate terms seen from i, `[F_x, F_y, thin-film flux, chord]` (j gets
-/// the first three negated and the chord as it is); None where it does not overlap.
-#[inline(always)]
-pub(super) fn rate_terms<const M: bool, const F: bool, const C: bool>(
-    st: &[[f64; 4]],
-    bx: &PeriodicBox,
-    p: &Pair,
-    f0: f64,
-    k: f64,
-) -> Option<[f64; 4]> {
-    let (i, j) = (p.i as usize, p.j as usize);
-    let (a, b) = (st[i], st[j]);
-    let dx = a[0] - b[0] + p.sx as f64 * bx.lx;
-    let dy = a[1] - b[1] + p.sy as f64 * bx.ly;
-    let (ri, rj) = (a[2], b[2]);
-    let ct = Overlap::of(dx, dy, ri + rj)?;
-    let (mut fx, mut fy, mut q, mut chord) = (0.0, 0.0, 0.0, 0.0);
-    if M {
-        // F0 ε n (docs/model.md, "Repulsion")
-        let c = ct.force_over_d(f0);
-        fx = c * dx;
-        fy = c * dy;
-    }
-    if F || C {
-        chord = chord_with_inverse(ct.d2, ct.inv_d, ri, rj);
-        if F {
-            // thin-film term, once per pair (antisymmetric, docs/model.md, "Gas exchange")
-            q = film_flux(k, chord, a[3], b[3]);
-        }
-    }
-    Some([fx, fy, q, chord])
 }

@@ -24,7 +24,7 @@
 //! set (Rust never fuses a multiply and an add unasked), so the scalar, AVX2 and AVX-512
 //! paths agree bit for bit with each other and with the fused loop; the tests compare them.
 
-use super::fused::{fused_rates, rate_terms};
+use super::fused::fused_rates;
 use super::partition::{Gathered, LANES, Pair};
 use super::simd::Exec;
 use super::space::PeriodicBox;
@@ -140,14 +140,6 @@ pub fn forces(
     let n = pos.len();
     assert!(radius.len() == n && force.len() == n, "one radius and force per bubble");
     if n == 0 {
-        return;
-    }
-    if let Some(pool) = exec.pool.filter(|_| g.split.fits(n, pairs.len())) {
-        let term = |p: &Pair| {
-            let (dx, dy, ct) = crate::engine::energy::pair_overlap(pos, radius, bx, p)?;
-            Some(crate::engine::energy::pair_force(dx, dy, &ct, f0))
-        };
-        super::split::pair_sums(&g.split, pool, pairs, [true, true], term, force);
         return;
     }
     if !exec.vectorised {
@@ -308,10 +300,7 @@ pub fn rates(
     type Fused = fn(&[[f64; 4]], &PeriodicBox, &[Pair], f64, f64, &mut [[f64; 4]]);
     macro_rules! go {
         ($m:literal, $f:literal, $c:literal) => {{
-            if let Some(pool) = exec.pool.filter(|_| g.split.fits(n, pairs.len())) {
-                let term = |p: &Pair| rate_terms::<$m, $f, $c>(st, bx, p, t.f0, t.k);
-                super::split::pair_sums(&g.split, pool, pairs, [true, true, true, false], term, acc);
-            } else if !exec.vectorised {
+            if !exec.vectorised {
                 let fused: Fused = fused_rates::<$m, $f, $c>;
                 fused(st, bx, pairs, t.f0, t.k, acc);
             } else {
@@ -519,59 +508,6 @@ mod tests {
                 }
             }
         }
-    }
-
-    /// On several threads each pair is evaluated once (`split`); the sums keep the serial
-    /// loop's bits whatever the number of chunks and threads, shared bubbles included.
-    #[test]
-    fn the_split_half_list_equals_the_scatter_bit_for_bit() {
-        let mut shared_seen = 0;
-        for (pos, radius, bx, mut list) in cases() {
-            let n = pos.len();
-            let st: Vec<[f64; 4]> = pos
-                .iter()
-                .zip(&radius)
-                .map(|(p, &r)| [p[0], p[1], r, 1.0 / r])
-                .collect();
-            let mut want_f = vec![[0.0; 2]; n];
-            scatter_forces::<false>(&pos, &radius, &bx, &list.pairs, 0.7, &mut want_f);
-            let mut want_r = vec![[0.0; 4]; n];
-            fused_rates::<true, true, true>(&st, &bx, &list.pairs, 0.6, 0.013, &mut want_r);
-            let terms = RateTerms {
-                f0: 0.6,
-                k: 0.013,
-                mobile: true,
-                films: true,
-                cover: true,
-            };
-            for chunks in [2, 3, 7] {
-                list.set_split(chunks);
-                let split = &list.gathered().split;
-                assert!(split.chunks() == chunks.min(list.pairs.len()) && split.shared() <= n);
-                shared_seen += split.shared();
-                for threads in [2, 3] {
-                    let exec = Exec::with_threads(threads);
-                    let mut got = vec![[f64::NAN; 2]; n];
-                    forces(list.gathered(), exec, &pos, &radius, &bx, &list.pairs, 0.7, &mut got);
-                    assert_eq!(
-                        bits(&got),
-                        bits(&want_f),
-                        "forces, n = {n}, {chunks} chunks, {threads} threads"
-                    );
-                    let mut got = vec![[f64::NAN; 4]; n];
-                    rates(list.gathered(), exec, &st, &bx, &list.pairs, terms, &mut got);
-                    assert_eq!(
-                        bits(&got),
-                        bits(&want_r),
-                        "rates, n = {n}, {chunks} chunks, {threads} threads"
-                    );
-                }
-            }
-        }
-        assert!(
-            shared_seen > 0,
-            "no bubble was shared: the test would not see the shared sums"
-        );
     }
 
     /// The gathered table lists each pair once from each side, in pair order, with the

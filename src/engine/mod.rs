@@ -10,7 +10,6 @@
 //! | pair force, energy, stress      | `energy`                       |
 //! | the pair kernels, vectorised    | `gather`                       |
 //! | the serial half-list loop       | `fused`                        |
-//! | the half list on several threads | `split`                       |
 //! | instruction set, threads        | `simd` (chosen by the binary)  |
 //! | chord A_ij                      | `chord`                        |
 //! | thin-film term, R_c forms       | `gas`                          |
@@ -45,6 +44,5 @@ pub mod rkc;
 pub mod run;
 pub mod simd;
 pub mod space;
-pub mod split;
 pub mod stepper;
 pub mod structure;

@@ -127,17 +127,6 @@ impl NeighbourList {
         }
     }
 
-    /// Cut the list into `chunks` chunks for the threads of a replica (`split`: each pair
-    /// evaluated once); below 2, none. Takes effect at once and at every rebuild.
-    pub fn set_split(&mut self, chunks: usize) {
-        if chunks != self.gathered.chunks {
-            self.gathered.chunks = chunks;
-            if self.gathering && self.ref_box.is_some() {
-                self.gathered.build(self.ref_pos.len(), &self.pairs);
-            }
-        }
-    }
-
     /// The pairs gathered per bubble (valid after `ensure` or `build` once `set_gathered`).
     pub fn gathered(&self) -> &Gathered {
         &self.gathered
@@ -366,9 +355,6 @@ pub struct Gathered {
     pub(super) sx: Vec<f32>,
     pub(super) sy: Vec<f32>,
     degree: Vec<u32>,
-    /// The half list cut into chunks for several threads (`split`); built when `chunks` ≥ 2.
-    pub split: super::split::Split,
-    chunks: usize,
 }
 
 impl Gathered {
@@ -386,11 +372,6 @@ impl Gathered {
     /// order of `pairs`.
     pub fn build(&mut self, n: usize, pairs: &[Pair]) {
         assert!(2 * pairs.len() < u32::MAX as usize, "slots fit in 32 bits");
-        self.split = if self.chunks >= 2 {
-            super::split::Split::build(n, pairs, self.chunks)
-        } else {
-            super::split::Split::default()
-        };
         self.bubbles = n;
         self.pairs = pairs.len();
         let groups = n.div_ceil(LANES);

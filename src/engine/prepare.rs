@@ -103,7 +103,6 @@ pub fn prepare(p: &ModelParams) -> Result<(Foam, Preparation), BoxTooSmall> {
     let f0 = p.mean_radius;
     let exec = Exec::with_threads(p.threads);
     list.set_gathered(exec.vectorised);
-    list.set_split(exec.split_chunks());
     let compress_steps = compress(f0, &mut foam, &mut list, p.phi, p.compress_time, p.relax_dt, exec)?;
     let relax = match p.relax {
         Relax::Paper => relax_paper(

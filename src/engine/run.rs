@@ -170,7 +170,6 @@ impl Coarsening {
         let dy = self.stepper.get().dynamics(p);
         // the vectorised kernels of a replica on several threads read a gathered table
         self.list.set_gathered(dy.exec.vectorised);
-        self.list.set_split(dy.exec.split_chunks());
         let f0 = p.mean_radius;
         let mut force = Vec::new();
         let stops = schedule.stops(p.t_end);

@@ -102,14 +102,6 @@ impl Exec {
         }
     }
 
-    /// Chunks of the half list for this many threads (`split`); 0 on one thread.
-    pub fn split_chunks(&self) -> usize {
-        match self.threads() {
-            1 => 0,
-            t => t * super::split::CHUNKS_PER_THREAD,
-        }
-    }
-
     /// Threads the kernels use.
     pub fn threads(&self) -> usize {
         self.pool.map_or(1, |p| p.current_num_threads())
