@@ -1,6 +1,7 @@
-"""The arrest map of a quasistatic sweep (docs/jamming.md): per grid point, how its
-replicas ended, when they arrested, and the state they ended in; then the fitted arrest
-fractions and boundaries from fits.parquet.
+"""Where coarsening stops (docs/jamming.md): per grid point, how its replicas ended, when
+they arrested, how many stopped coarsening by the record's rule (either mode), and the
+state they ended in; then the fitted boundaries from fits.parquet (`arrest_boundary`,
+quasistatic replicas; `stopped_boundary`, every replica).
 
 Usage: python3 analysis/unjamming_table.py results/unjamming-size
 Needs `wetfoam fit DIR` first. Prints Markdown tables.
@@ -50,20 +51,24 @@ tau = fits.filter(pl.col("quantity") == "tau_c").select(
     "point_id", pl.col("value").alias("tau_c"), pl.col("estimate").alias("tau_c_is")
 )
 table = table.join(tau, on="point_id", how="left")
+stopped = fits.filter(pl.col("quantity") == "stopped_fraction").select(
+    "point_id", (pl.col("value") * pl.col("n_replicas")).round().cast(pl.Int64).alias("stopped")
+)
+table = table.join(stopped, on="point_id", how="left")
 
 
 def fmt(x, spec):
     return "–" if x is None else format(x, spec)
 
 
-cols = ["family", "N", "φ", "replicas", "arrested", "n_min", "t_end", "box limit", "failed", "t_arrest (median of those arrested)",
+cols = ["family", "N", "φ", "replicas", "arrested", "stopped", "n_min", "t_end", "box limit", "failed", "t_arrest (median of those arrested)",
         "⟨R⟩/⟨R⟩0 at end", "N at end", "z at end", "rattler fraction at end", "τ_c", "wall s per replica"]
 print("| " + " | ".join(cols) + " |")
 print("|" + "---|" * len(cols))
 for r in table.iter_rows(named=True):
     tau_c = "–" if r["tau_c"] is None else ("≥ " if r["tau_c_is"] == "lower_bound" else "") + f"{r['tau_c']:.1f}"
     print("| " + " | ".join([
-        r["family"] or "–", str(r["N"]), f"{r['phi']:.3g}", str(r["replicas"]), str(r["arrested"]), str(r["n_min"]),
+        r["family"] or "–", str(r["N"]), f"{r['phi']:.3g}", str(r["replicas"]), str(r["arrested"]), fmt(r["stopped"], "d"), str(r["n_min"]),
         str(r["t_end"]), str(r["box_limit"]), str(r["failed"]), fmt(r["t_arrest_median"], ".1f"), fmt(r["r_end_over_r0"], ".3f"),
         fmt(r["n_end"], ".0f"), fmt(r["z_end"], ".2f"), fmt(r["rattlers_end"], ".3f"), tau_c,
         fmt(r["wall_s"], ".0f"),
@@ -71,7 +76,7 @@ for r in table.iter_rows(named=True):
 print()
 print("| family | quantity | value | 95% interval | note |")
 print("|---|---|---|---|---|")
-for r in fits.filter(pl.col("quantity").is_in(["arrest_boundary"])).iter_rows(named=True):
+for r in fits.filter(pl.col("quantity").is_in(["arrest_boundary", "stopped_boundary"])).iter_rows(named=True):
     v = "–" if r["value"] is None else f"{r['value']:.4f}"
     # a side the data do not bound is null (open), as `wetfoam fit` writes it
     side = lambda x: "open" if x is None else f"{x:.4f}"
