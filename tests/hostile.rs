@@ -437,6 +437,10 @@ fn flags_out_of_range_are_refused_with_their_name() {
             vec!["bench", "--sizes", "100000000000"],
             "bench size 100000000000: expected 2 to 10000000",
         ),
+        (
+            vec!["bench", "--per-t-star", "300", "--warm-up=0"],
+            "--warm-up 0: expected a finite t* > 0",
+        ),
     ];
     for (a, want) in others {
         let o = wetfoam(&a, &s);

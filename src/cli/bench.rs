@@ -44,12 +44,17 @@ pub struct BenchArgs {
     pub only_euler: bool,
     /// Instead: the cost of one unit of coarsening time t* in both dynamics modes
     /// (overdamped at the default ε_K, quasistatic) at φ = 0.90, κ = 0.1 and φ = 0.875,
-    /// κ = 0, for these bubble counts, timed over `--span` after a warm-up of t* = 0.05.
+    /// κ = 0, for these bubble counts, timed over `--span` after a warm-up of `--warm-up`.
     #[arg(long, value_delimiter = ',', value_name = "SIZES")]
     pub per_t_star: Option<Vec<usize>>,
     /// Coarsening time timed per mode and state with `--per-t-star`.
     #[arg(long, default_value_t = 0.2)]
     pub span: f64,
+    /// Coarsening time run in each mode before `--per-t-star` starts timing. The default
+    /// times the fresh packing; 10 times the stretch where real runs meet most
+    /// rearrangements (docs/quasistatic.md, "Cost").
+    #[arg(long, default_value_t = 0.05, value_name = "T_STAR")]
+    pub warm_up: f64,
     /// Instead: the pair-force kernel alone on a fixed configuration of these sizes: the
     /// serial scatter over the half list against the gathered kernel on every instruction
     /// set this machine has, in interleaved rounds (best of 7, ratios from one run).
@@ -87,11 +92,14 @@ pub fn main(a: BenchArgs) -> Result<Exit> {
     if !(a.span.is_finite() && a.span > 0.0) {
         anyhow::bail!("--span {}: expected a finite t* > 0", a.span);
     }
+    if !(a.warm_up.is_finite() && a.warm_up > 0.0) {
+        anyhow::bail!("--warm-up {}: expected a finite t* > 0", a.warm_up);
+    }
     if let Some(sizes) = &a.mechanics {
         return mechanics(sizes);
     }
     if let Some(sizes) = &a.per_t_star {
-        return per_t_star(sizes, a.span);
+        return per_t_star(sizes, a.span, a.warm_up);
     }
     if let Some(sizes) = &a.kernels {
         return kernels(sizes);
@@ -427,14 +435,13 @@ fn coarsening(n: usize, steps: usize, time_preparation: bool, threads: usize, qu
 }
 
 /// Seconds, accepted steps and relaxation iterations per unit t* in both dynamics modes,
-/// from one FIRE-prepared packing per state, after the same warm-up.
-fn per_t_star(sizes: &[usize], span: f64) -> Result<Exit> {
+/// from one FIRE-prepared packing per state, after the same warm-up (`warm_up` in t*).
+fn per_t_star(sizes: &[usize], span: f64, warm_up: f64) -> Result<Exit> {
     use wetfoam::engine::observe::Schedule;
     use wetfoam::engine::params::DynamicsMode;
     use wetfoam::engine::run::{Coarsening, Control, Outcome};
-    const WARM_UP: f64 = 0.05;
     wetfoam::outln!(
-        "wetfoam bench --per-t-star (one core; FIRE-prepared packings; warm-up t* = {WARM_UP}, timed over t* = {span})"
+        "wetfoam bench --per-t-star (one core; FIRE-prepared packings; warm-up t* = {warm_up}, timed over t* = {span})"
     );
     wetfoam::outln!(
         "state               N  mode                      s per t*  steps per t*  relax it. per step  ratio"
@@ -443,7 +450,7 @@ fn per_t_star(sizes: &[usize], span: f64) -> Result<Exit> {
     // are those of the timed stretch
     let schedule = Schedule {
         n_log: 1,
-        t_first: WARM_UP,
+        t_first: warm_up,
         distribution_times: vec![],
         snapshot_times: vec![],
         final_state: false,
@@ -457,7 +464,7 @@ fn per_t_star(sizes: &[usize], span: f64) -> Result<Exit> {
                 kappa,
                 seed: 5,
                 n_min: 2,
-                t_end: WARM_UP + span,
+                t_end: warm_up + span,
                 relax: wetfoam::engine::params::Relax::Fire,
                 ..ModelParams::default()
             };
@@ -469,7 +476,7 @@ fn per_t_star(sizes: &[usize], span: f64) -> Result<Exit> {
                     ..base.clone()
                 };
                 let mut warm = |c: &Coarsening| {
-                    if c.t_star(&p) >= WARM_UP {
+                    if c.t_star(&p) >= warm_up {
                         Control::Suspend
                     } else {
                         Control::Continue
