@@ -204,10 +204,13 @@ pub(super) fn boundary_row(rule: &Rule, family: &GridKey, points: &[(f64, Tally)
     let mut r = row(rule.boundary, family, "", f64::NAN, &method);
     r.n_replicas = total as u64;
     match boundary(points) {
+        // no value, and the one side the scan bounds: (open, smallest φ] or [largest φ, open)
         Boundary::Beyond { all: false } => {
+            r.ci_high = points.first().map_or(f64::NAN, |p| p.0);
             r.note = format!("no replica {}: the boundary lies below the smallest phi", rule.verb)
         }
         Boundary::Beyond { all: true } => {
+            r.ci_low = points.last().map_or(f64::NAN, |p| p.0);
             r.note = format!("every replica {}: the boundary lies above the largest phi", rule.verb)
         }
         Boundary::Fitted {
@@ -342,9 +345,11 @@ mod tests {
     fn the_notes_name_the_rule() {
         let r = boundary_row(&STOPPED, &GridKey::none(), &[(0.9, t(0, 3)), (0.91, t(0, 2))]);
         assert_eq!(r.quantity, quantity::STOPPED_BOUNDARY);
-        assert!(r.value.is_nan());
+        // no value; the interval is the side the scan bounds
+        assert!(r.value.is_nan() && r.ci_low.is_nan() && r.ci_high == 0.9, "{r:?}");
         assert_eq!(r.note, "no replica stopped: the boundary lies below the smallest phi");
-        let r = boundary_row(&ARREST, &GridKey::none(), &[(0.9, t(3, 3))]);
+        let r = boundary_row(&ARREST, &GridKey::none(), &[(0.9, t(3, 3)), (0.92, t(2, 2))]);
+        assert!(r.value.is_nan() && r.ci_low == 0.92 && r.ci_high.is_nan(), "{r:?}");
         assert_eq!(
             r.note,
             "every replica arrested: the boundary lies above the largest phi"

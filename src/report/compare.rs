@@ -232,7 +232,8 @@ pub fn jamming_rows(sides: &[Side]) -> Vec<[String; 5]> {
             f.run_id.is_empty()
                 && (f.quantity == quantity::PHI_C
                     || f.quantity == quantity::BETA
-                    || f.quantity == quantity::ARREST_BOUNDARY)
+                    || f.quantity == quantity::ARREST_BOUNDARY
+                    || f.quantity == quantity::STOPPED_BOUNDARY)
         }) {
             rows.push([
                 s.label.clone(),

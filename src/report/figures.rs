@@ -655,12 +655,10 @@ struct StopBoundary<'a> {
     eps_k: f64,
     n: f64,
     quasistatic: bool,
-    /// The family's smallest and largest φ (where a boundary beyond the scan is drawn).
-    phis: (f64, f64),
 }
 
-/// The `stopped_boundary` rows of `d`, each with its family's mode, ε_K, N and φ range
-/// (from the family's replicas; a row whose replicas are gone is left out).
+/// The `stopped_boundary` rows of `d`, each with its family's mode, ε_K and N (from the
+/// family's replicas; a row whose replicas are gone is left out).
 fn stop_boundaries(d: &Data) -> Vec<StopBoundary<'_>> {
     let mut out = vec![];
     for row in d.fits.iter().filter(|f| f.quantity == quantity::STOPPED_BOUNDARY) {
@@ -671,15 +669,11 @@ fn stop_boundaries(d: &Data) -> Vec<StopBoundary<'_>> {
             .filter(|p| p.kappa == row.kappa && phi_family(&p.id) == row.point_id)
             .collect();
         let Some(first) = of.first() else { continue };
-        let phis = of.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
-            (a.min(p.phi), b.max(p.phi))
-        });
         out.push(StopBoundary {
             row,
             eps_k: first.eps_k,
             n: first.n,
             quasistatic: first.dynamics == "quasistatic",
-            phis,
         });
     }
     out
@@ -783,12 +777,14 @@ fn stop_series(
     }
     let (mut fitted, mut below, mut above) = (vec![], vec![], vec![]);
     for b in mine(false).filter(|b| b.eps_k > 0.0) {
-        if b.row.value.is_finite() {
-            fitted.push((b.eps_k, b.row.value, bar(b.row)));
-        } else if b.row.note.starts_with("no replica") {
-            below.push((b.eps_k, b.phis.0));
-        } else {
-            above.push((b.eps_k, b.phis.1));
+        // a boundary beyond the scan has no value and the one bounded side of its interval
+        let r = b.row;
+        if r.value.is_finite() {
+            fitted.push((b.eps_k, r.value, bar(r)));
+        } else if r.ci_high.is_finite() {
+            below.push((b.eps_k, r.ci_high));
+        } else if r.ci_low.is_finite() {
+            above.push((b.eps_k, r.ci_low));
         }
     }
     let label = (!fitted.is_empty()).then(|| format!("{who}, overdamped"));
