@@ -721,13 +721,11 @@ pub(super) fn stopped_against_eps_k(sides: &[&Data]) -> Option<Drawing> {
         };
         let r = b.row;
         caption.push(if r.value.is_finite() {
-            format!(
-                "κ = {}, N = {}, {mode}: φ = {:.4} {}.",
-                r.kappa,
-                b.n,
-                r.value,
-                interval_text(r.ci_low, r.ci_high, |x| format!("{x:.4}"))
-            )
+            let ci = match interval_text(r.ci_low, r.ci_high, |x| format!("{x:.4}")) {
+                open if open == "–" => "(interval open on both sides)".to_string(),
+                ci => ci,
+            };
+            format!("κ = {}, N = {}, {mode}: φ = {:.4} {ci}.", r.kappa, b.n, r.value)
         } else {
             format!("κ = {}, N = {}, {mode}: {}.", r.kappa, b.n, r.note)
         });
