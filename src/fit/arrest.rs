@@ -155,6 +155,9 @@ pub enum Boundary {
     },
     /// Every replica stopped (`all`), or none did: the boundary lies beyond the scan.
     Beyond { all: bool },
+    /// Some stopped, but at one gas fraction only: the fraction's fall through ½ is not
+    /// located (the likelihood is flat in φ_a on both sides).
+    OneGasFraction,
 }
 
 /// Profile resolution in φ.
@@ -166,6 +169,9 @@ pub fn boundary(points: &[(f64, Tally)]) -> Boundary {
     let n: usize = points.iter().map(|p| p.1.total).sum();
     if k == 0 || k == n {
         return Boundary::Beyond { all: k == n };
+    }
+    if points.len() < 2 {
+        return Boundary::OneGasFraction;
     }
     let lo = points.first().map_or(0.0, |p| p.0) - 0.02;
     let hi = points.last().map_or(0.0, |p| p.0) + 0.02;
@@ -208,6 +214,9 @@ pub(super) fn boundary_row(rule: &Rule, family: &GridKey, points: &[(f64, Tally)
         Boundary::Beyond { all: false } => {
             r.ci_high = points.first().map_or(f64::NAN, |p| p.0);
             r.note = format!("no replica {}: the boundary lies below the smallest phi", rule.verb)
+        }
+        Boundary::OneGasFraction => {
+            r.note = "one gas fraction: where the fraction falls through 1/2 is not located".into()
         }
         Boundary::Beyond { all: true } => {
             r.ci_low = points.last().map_or(f64::NAN, |p| p.0);
@@ -356,6 +365,16 @@ mod tests {
         );
         let r = fraction_row(&STOPPED, &GridKey::none(), t(1, 4));
         assert_eq!((r.value, r.note.as_str()), (0.25, "1 of 4 stopped"));
+    }
+
+    /// A split at a single gas fraction locates nothing: no value, no interval (it was
+    /// written as that φ with both sides open).
+    #[test]
+    fn one_gas_fraction_locates_no_boundary() {
+        assert_eq!(boundary(&[(0.875, t(2, 4))]), Boundary::OneGasFraction);
+        let r = boundary_row(&STOPPED, &GridKey::none(), &[(0.875, t(2, 4))]);
+        assert!(r.value.is_nan() && r.ci_low.is_nan() && r.ci_high.is_nan(), "{r:?}");
+        assert!(r.note.starts_with("one gas fraction"), "{}", r.note);
     }
 
     #[test]
