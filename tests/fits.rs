@@ -342,6 +342,19 @@ fn coarsening_stopped_is_read_off_the_record_in_both_modes() {
         };
         assert_eq!(*v, want, "stopped_fraction at {p}");
     }
+    // a stop of a Heun replica at the default tolerance is named as one the rule cannot
+    // vouch for; the quasistatic mode's stops are not
+    let note = column_str(&b, "note").unwrap();
+    for i in (0..q.len()).filter(|&i| q[i] == "stopped_fraction" && value[i] > 0.0) {
+        let heun = point[i].contains("overdamped");
+        assert_eq!(
+            note[i].contains("by Heun at tol above 1e-8"),
+            heun,
+            "{}: {}",
+            point[i],
+            note[i]
+        );
+    }
     let arrest = rows("arrest_fraction");
     assert_eq!(arrest.len(), 4, "{arrest:?}");
     for (p, v) in &arrest {

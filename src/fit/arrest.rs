@@ -22,11 +22,13 @@ use statrs::distribution::{Beta, ContinuousCDF};
 /// χ²₁ 95% quantile: the profile-likelihood interval's height.
 const CHI2_95: f64 = 3.841_458_820_694_124;
 
-/// Replicas of one grid point: how many stopped (by the rule at hand), of how many.
+/// Replicas of one grid point: how many stopped (by the rule at hand), of how many, and how
+/// many of those stops the rule cannot vouch for (`heun_stop_vouched`).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Tally {
     pub stopped: usize,
     pub total: usize,
+    pub doubtful: usize,
 }
 
 /// A rule for "this replica stopped coarsening" and the names of its rows.
@@ -64,10 +66,27 @@ pub const STOPPED_EXCHANGE: f64 = 1e-3;
 /// t_end (or arrested), not to n_min or the box limit, and at its last record the gas
 /// exchange per bubble, (film + continuous) / (N R̄²), was below `STOPPED_EXCHANGE`. The
 /// overdamped mode never reaches exact force balance and so never arrests by the engine's
-/// rule; at κ = 0 a packing that has lost its backbone exchanges nothing, which this reads.
+/// rule; at κ = 0 a packing that has lost its backbone keeps only the films its finite
+/// relaxation has not yet opened, and this reads whether they still exchange.
 /// `exchange` is Σ|dV/dt*| over films and the continuous phase, in length² per t*.
 pub fn stopped(end_reason: &str, exchange: f64, n: f64, mean_radius: f64) -> bool {
     matches!(end_reason, "t_end" | "arrested") && exchange / (n * mean_radius * mean_radius) < STOPPED_EXCHANGE
+}
+
+/// Heun's tolerance at and below which its stops are vouched for. Why: Heun's error is
+/// absolute, and a contact whose overlap lies far below `tol` does not show in it, so its
+/// steps may grow past the stability limit 2/λ_max once the backbone is lost; the Euler
+/// predictor then pushes such a pair apart, the corrector keeps it apart, and the
+/// packing's last films open. An accurate integration keeps those films, which exchange
+/// slowly on. Measured (docs/performance.md, "Why the smoke grid fails at φ = 0.86,
+/// κ = 0"): at tol 1e-6 Heun stops where RKC2 at 1e-6 … 1e-8 and Heun at 1e-8 do
+/// not; at 1e-7 it is between.
+pub const HEUN_VOUCHED_TOL: f64 = 1e-8;
+
+/// Whether a stop of a replica integrated by Heun at `tol` is the dynamics' rather than
+/// possibly the integrator's (None: not a Heun replica, nothing to doubt).
+pub fn heun_stop_vouched(tol: Option<f64>) -> bool {
+    tol.is_none_or(|t| t <= HEUN_VOUCHED_TOL)
 }
 
 /// The exact (Clopper–Pearson) 95% interval of a binomial fraction.
@@ -96,7 +115,17 @@ pub(super) fn fraction_row(rule: &Rule, key: &GridKey, t: Tally) -> FitRow {
     (r.ci_low, r.ci_high) = clopper_pearson(t.stopped, t.total);
     r.n_replicas = t.total as u64;
     r.note = format!("{} of {} {}", t.stopped, t.total, rule.verb);
+    if t.doubtful > 0 {
+        r.note += &doubt(t.doubtful);
+    }
     r
+}
+
+/// The note on stops the rule cannot vouch for.
+fn doubt(k: usize) -> String {
+    format!(
+        "; {k} of these by Heun at tol above {HEUN_VOUCHED_TOL:e}, which can stop coarsening that an accurate integration continues (rerun with integrator = \"rkc\")"
+    )
 }
 
 /// Binomial log-likelihood of the logistic law at (φ_a, w).
@@ -244,6 +273,10 @@ pub(super) fn boundary_row(rule: &Rule, family: &GridKey, points: &[(f64, Tally)
             r.note = notes.join("; ");
         }
     }
+    let doubtful: usize = points.iter().map(|p| p.1.doubtful).sum();
+    if doubtful > 0 {
+        r.note += &doubt(doubtful);
+    }
     r
 }
 
@@ -252,7 +285,11 @@ mod tests {
     use super::*;
 
     fn t(stopped: usize, total: usize) -> Tally {
-        Tally { stopped, total }
+        Tally {
+            stopped,
+            total,
+            doubtful: 0,
+        }
     }
 
     #[test]
@@ -365,6 +402,28 @@ mod tests {
         );
         let r = fraction_row(&STOPPED, &GridKey::none(), t(1, 4));
         assert_eq!((r.value, r.note.as_str()), (0.25, "1 of 4 stopped"));
+    }
+
+    /// Stops of Heun replicas integrated at a tolerance that cannot vouch for them are
+    /// named on the point's row and on the boundary; RKC2's, quasistatic replicas' and
+    /// Heun's at 1e-8 are not.
+    #[test]
+    fn heun_stops_above_the_vouched_tolerance_are_named() {
+        assert!(!heun_stop_vouched(Some(1e-6)) && !heun_stop_vouched(Some(1e-7)));
+        assert!(!heun_stop_vouched(Some(f64::NAN)));
+        assert!(heun_stop_vouched(Some(1e-8)) && heun_stop_vouched(None));
+        let doubtful = Tally { doubtful: 3, ..t(3, 4) };
+        let r = fraction_row(&STOPPED, &GridKey::none(), doubtful);
+        assert!(
+            r.note
+                .starts_with("3 of 4 stopped; 3 of these by Heun at tol above 1e-8"),
+            "{}",
+            r.note
+        );
+        assert_eq!(r.value, 0.75);
+        let r = boundary_row(&STOPPED, &GridKey::none(), &[(0.88, doubtful), (0.9, t(0, 4))]);
+        assert!(r.note.contains("; 3 of these by Heun"), "{}", r.note);
+        assert!(!fraction_row(&STOPPED, &GridKey::none(), t(3, 4)).note.contains("Heun"));
     }
 
     /// A split at a single gas fraction locates nothing: no value, no interval (it was

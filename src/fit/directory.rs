@@ -1,7 +1,7 @@
 //! `fit_directory`: every fit of a results directory, in four steps — load the tables,
 //! fit each replica, summarise each grid point, then fit across grid points.
 
-use super::arrest::{ARREST, Rule, STOPPED, Tally, boundary_row, fraction_row, stopped};
+use super::arrest::{ARREST, Rule, STOPPED, Tally, boundary_row, fraction_row, heun_stop_vouched, stopped};
 use super::jamming_summary::{EventTimes, beta_collapse, brackets, divergence_rows};
 use super::load::{GridKey, GroupKey, load};
 use super::point::{Group, scaling_rows, summarise_point};
@@ -50,14 +50,22 @@ pub fn fit_directory(
         }
     }
     // the engine's arrest (quasistatic replicas), and the record's rule (every replica)
-    rows.extend(stop_rows(&series, &ARREST, |s| {
-        s.quasistatic.then(|| s.end_reason == "arrested")
-    }));
-    rows.extend(stop_rows(&series, &STOPPED, |s| {
-        let last = s.ts.t.len().checked_sub(1)?;
-        let exchange = s.ts.film[last] + s.ts.continuous[last];
-        Some(stopped(&s.end_reason, exchange, s.ts.n[last], s.mean_radius))
-    }));
+    rows.extend(stop_rows(
+        &series,
+        &ARREST,
+        |s| s.quasistatic.then(|| s.end_reason == "arrested"),
+        |_| false,
+    ));
+    rows.extend(stop_rows(
+        &series,
+        &STOPPED,
+        |s| {
+            let last = s.ts.t.len().checked_sub(1)?;
+            let exchange = s.ts.film[last] + s.ts.continuous[last];
+            Some(stopped(&s.end_reason, exchange, s.ts.n[last], s.mean_radius))
+        },
+        |s| !heun_stop_vouched(s.heun_tol),
+    ));
     rows.extend(scaling_rows(dir, &series)?);
     for ((family, kb), classes) in &classes {
         rows.extend(brackets(&GridKey::family(family, f64::from_bits(*kb)), classes));
@@ -85,11 +93,13 @@ pub fn fit_directory(
 
 /// Where coarsening stops by `rule`: the fraction per grid point, and the boundary per
 /// family of points across φ. `stopped` says whether a replica stopped, or None when the
-/// rule does not apply to it (it is then not counted).
+/// rule does not apply to it (it is then not counted); `doubtful` whether a stop of it is
+/// one the rule cannot vouch for (named in the rows' notes).
 fn stop_rows(
     series: &[super::load::ReplicaData],
     rule: &Rule,
     stopped: impl Fn(&super::load::ReplicaData) -> Option<bool>,
+    doubtful: impl Fn(&super::load::ReplicaData) -> bool,
 ) -> Vec<FitRow> {
     let mut points: BTreeMap<GroupKey, Tally> = BTreeMap::new();
     for s in series {
@@ -97,6 +107,7 @@ fn stop_rows(
         let t = points.entry(s.key.group()).or_default();
         t.total += 1;
         t.stopped += usize::from(yes);
+        t.doubtful += usize::from(yes && doubtful(s));
     }
     let mut rows = vec![];
     let mut families: BTreeMap<(String, u64), Vec<(f64, Tally)>> = BTreeMap::new();

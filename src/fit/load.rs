@@ -81,6 +81,8 @@ pub(super) struct ReplicaData {
     pub quasistatic: bool,
     /// R̄, the unit of length.
     pub mean_radius: f64,
+    /// Heun's tolerance when the replica was integrated by Heun (overdamped mode), else None.
+    pub heun_tol: Option<f64>,
     pub ts: TimeSeries,
 }
 
@@ -104,6 +106,7 @@ pub(super) fn load(dir: &Path) -> Result<Vec<ReplicaData>, String> {
             t_final: run.t_final,
             quasistatic: run.dynamics == "quasistatic",
             mean_radius: run.mean_radius,
+            heun_tol: (run.dynamics != "quasistatic" && run.integrator == "heun").then_some(run.tol),
             end_reason: run.end_reason,
             run_id: run.run_id,
             ts,

@@ -21,6 +21,10 @@ pub struct RunRow {
     /// R̄, the unit of length (NaN in a table without the column).
     pub mean_radius: f64,
     pub dynamics: String,
+    /// The overdamped integrator ("heun" in a table without the column) and its tolerance
+    /// (NaN without the column).
+    pub integrator: String,
+    pub tol: f64,
     pub status: String,
     pub error: String,
     pub end_reason: String,
@@ -60,6 +64,8 @@ pub fn current_runs(dir: &Path) -> Result<Vec<RunRow>, String> {
             .collect()
     });
     let mean_radius = num("mean_radius").unwrap_or_else(|_| vec![f64::NAN; ids.len()]);
+    let tol = num("tol").unwrap_or_else(|_| vec![f64::NAN; ids.len()]);
+    let integrator = column_str(&runs, "integrator").unwrap_or_else(|_| vec!["heun".into(); ids.len()]);
     let ds = Dataset::open(dir);
     Ok((0..ids.len())
         .filter(|&k| ds.row_is_current(&ids[k], &status[k]))
@@ -73,6 +79,8 @@ pub fn current_runs(dir: &Path) -> Result<Vec<RunRow>, String> {
             eps_k: eps[k],
             mean_radius: mean_radius[k],
             dynamics: dynamics[k].clone(),
+            integrator: integrator[k].clone(),
+            tol: tol[k],
             status: status[k].clone(),
             error: error[k].clone(),
             end_reason: end[k].clone(),
