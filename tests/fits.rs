@@ -380,6 +380,7 @@ fn coarsening_stopped_is_read_off_the_record_in_both_modes() {
         "quasistatic limit",
         "κ = 0, N = 150, ε_K = 0.0001: φ = 0.8500",
         "κ = 0.1, N = 150, quasistatic: no replica stopped",
+        "1 of these by Heun at tol above 1e-8",
     ] {
         assert!(fig.contains(want), "{want:?} not in the figure");
     }

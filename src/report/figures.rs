@@ -725,7 +725,13 @@ pub(super) fn stopped_against_eps_k(sides: &[&Data]) -> Option<Drawing> {
                 open if open == "–" => "(interval open on both sides)".to_string(),
                 ci => ci,
             };
-            format!("κ = {}, N = {}, {mode}: φ = {:.4} {ci}.", r.kappa, b.n, r.value)
+            // a boundary resting on stops the rule cannot vouch for says so here too
+            let doubt = r
+                .note
+                .split("; ")
+                .find(|p| p.contains("by Heun"))
+                .map_or(String::new(), |p| format!(" ({p})"));
+            format!("κ = {}, N = {}, {mode}: φ = {:.4} {ci}{doubt}.", r.kappa, b.n, r.value)
         } else {
             format!("κ = {}, N = {}, {mode}: {}.", r.kappa, b.n, r.note)
         });
