@@ -226,3 +226,23 @@ fn cost_counts_the_mechanics_solves() {
     let ratio = ((big - big_plain) / 8.0) / per;
     assert!((ratio - 10f64.powf(1.6)).abs() < 1e-6 * ratio, "{ratio}");
 }
+
+/// The cost estimate follows the integrator: Heun's work per unit t* grows as 1/ε_K (its
+/// step is its stability limit, which ε_K scales), RKC2's as ε_K^-0.56 (measured); at the
+/// default ε_K the two are estimated alike.
+#[test]
+fn cost_follows_the_integrator() {
+    let cost = |eps: f64, integrator: &str| {
+        let src = manifest("phi = [0.9]\nreplicas = 1", "").replace(
+            "n_min = 50",
+            &format!("n_min = 50\neps_k = {eps:e}\nintegrator = \"{integrator}\""),
+        );
+        expand(&parse("t.toml", &src).unwrap()).unwrap()[0].cost()
+    };
+    let (heun, rkc) = (cost(1.25e-4, "heun"), cost(1.25e-4, "rkc"));
+    assert!((rkc - heun).abs() <= 1e-12 * heun, "{heun} {rkc}");
+    let heun_ratio = cost(1.25e-6, "heun") / heun;
+    let rkc_ratio = cost(1.25e-6, "rkc") / rkc;
+    assert!((heun_ratio - 100.0).abs() < 1e-9, "{heun_ratio}");
+    assert!((rkc_ratio - 100f64.powf(0.56)).abs() < 1e-9, "{rkc_ratio}");
+}

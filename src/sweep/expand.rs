@@ -12,7 +12,7 @@
 //!   an existing id.
 use super::manifest::{AxisValue, Manifest, ManifestError, MechanicsSpec, Pairing, canonical_f64};
 use crate::engine::observe::Schedule;
-use crate::engine::params::{DEFAULT_EPS_K, DynamicsMode, ModelParams};
+use crate::engine::params::{DEFAULT_EPS_K, DynamicsMode, Integrator, ModelParams};
 
 /// Cost of a unit of t* in the quasistatic mode over the overdamped mode at the default
 /// ε_K, growing with the bubble count: `wetfoam bench --per-t-star` measured 2.1, 4.2 and
@@ -20,6 +20,13 @@ use crate::engine::params::{DEFAULT_EPS_K, DynamicsMode, ModelParams};
 fn quasistatic_cost_ratio(n: usize) -> f64 {
     2.1 * (n as f64 / 500.0).powf(0.6)
 }
+
+/// How RKC2's cost per unit t* grows as ε_K falls, (ε_K,default / ε_K)^this: its stages grow
+/// as √(step · λ_max) where Heun's steps shrink as ε_K. Measured at N = 1000, κ = 0,
+/// φ = 0.90 (docs/jamming.md, "The approach integrated by RKC2"): 0.40, 2.3, 4.3 and 6.0 s
+/// per t* at ε_K = 1.25e-4, 1e-5, 3e-6 and 1e-6, which (ratio)^0.56 follows; at the default
+/// ε_K it costs about what Heun does.
+const RKC_EPS_K_EXPONENT: f64 = 0.56;
 
 /// Engine seconds per unit of `Replica::cost` measured on the reference machine (2 cores of
 /// the CI machine kind: the smoke sweep, 178 s of engine time for 7.68e9 cost units).
@@ -59,14 +66,20 @@ impl Replica {
         }
     }
 
-    /// Relative cost: bubble-steps ∝ n · t_end / ε_K in the overdamped mode; in the
+    /// Relative cost: bubble-steps ∝ n · t_end / ε_K in the overdamped mode with Heun (with
+    /// RKC2 the 1/ε_K grows only as `RKC_EPS_K_EXPONENT`); in the
     /// quasistatic mode, where ε_K plays no role, the overdamped cost at the default ε_K
     /// times the ratio `wetfoam bench --per-t-star` measures (docs/quasistatic.md); plus the
     /// linear-response solves of a [mechanics] section. The preparation is not counted.
     pub fn cost(&self) -> f64 {
         let p = &self.params;
         let coarsening = match p.dynamics {
-            DynamicsMode::Overdamped => p.n as f64 * p.t_end / p.eps_k,
+            DynamicsMode::Overdamped => match p.integrator {
+                Integrator::Heun => p.n as f64 * p.t_end / p.eps_k,
+                Integrator::Rkc => {
+                    p.n as f64 * p.t_end / DEFAULT_EPS_K * (DEFAULT_EPS_K / p.eps_k).powf(RKC_EPS_K_EXPONENT)
+                }
+            },
             DynamicsMode::Quasistatic => quasistatic_cost_ratio(p.n) * p.n as f64 * p.t_end / DEFAULT_EPS_K,
         };
         coarsening + self.probes as f64 * probe_cost(p.n)
