@@ -228,8 +228,9 @@ fn cost_counts_the_mechanics_solves() {
 }
 
 /// The cost estimate follows the integrator: Heun's work per unit t* grows as 1/ε_K (its
-/// step is its stability limit, which ε_K scales), RKC2's as ε_K^-0.56 (measured); at the
-/// default ε_K the two are estimated alike.
+/// step is its stability limit, which ε_K scales), RKC2's within the range its runs measured
+/// (ε_K^-0.54 to ε_K^-0.75 per gas fraction, docs/jamming.md); at the default ε_K the two
+/// are estimated alike.
 #[test]
 fn cost_follows_the_integrator() {
     let cost = |eps: f64, integrator: &str| {
@@ -244,5 +245,8 @@ fn cost_follows_the_integrator() {
     let heun_ratio = cost(1.25e-6, "heun") / heun;
     let rkc_ratio = cost(1.25e-6, "rkc") / rkc;
     assert!((heun_ratio - 100.0).abs() < 1e-9, "{heun_ratio}");
-    assert!((rkc_ratio - 100f64.powf(0.56)).abs() < 1e-9, "{rkc_ratio}");
+    assert!(
+        (100f64.powf(0.54)..=100f64.powf(0.75)).contains(&rkc_ratio),
+        "{rkc_ratio}"
+    );
 }

@@ -725,13 +725,11 @@ pub(super) fn stopped_against_eps_k(sides: &[&Data]) -> Option<Drawing> {
                 open if open == "–" => "(interval open on both sides)".to_string(),
                 ci => ci,
             };
-            // a boundary resting on stops the rule cannot vouch for says so here too
-            let doubt = r
-                .note
-                .split("; ")
-                .find(|p| p.contains("by Heun"))
-                .map_or(String::new(), |p| format!(" ({p})"));
-            format!("κ = {}, N = {}, {mode}: φ = {:.4} {ci}{doubt}.", r.kappa, b.n, r.value)
+            // the fit's note qualifies the value (replicas, open sides, doubtful stops)
+            format!(
+                "κ = {}, N = {}, {mode}: φ = {:.4} {ci} ({}).",
+                r.kappa, b.n, r.value, r.note
+            )
         } else {
             format!("κ = {}, N = {}, {mode}: {}.", r.kappa, b.n, r.note)
         });

@@ -22,11 +22,13 @@ fn quasistatic_cost_ratio(n: usize) -> f64 {
 }
 
 /// How RKC2's cost per unit t* grows as ε_K falls, (ε_K,default / ε_K)^this: its stages grow
-/// as √(step · λ_max) where Heun's steps shrink as ε_K. Measured at N = 1000, κ = 0,
-/// φ = 0.90 (docs/jamming.md, "The approach integrated by RKC2"): 0.40, 2.3, 4.3 and 6.0 s
-/// per t* at ε_K = 1.25e-4, 1e-5, 3e-6 and 1e-6, which (ratio)^0.56 follows; at the default
-/// ε_K it costs about what Heun does.
-const RKC_EPS_K_EXPONENT: f64 = 0.56;
+/// as √(step · λ_max) where Heun's steps shrink as ε_K. Measured (docs/jamming.md, "The
+/// approach integrated by RKC2"): the least-squares slope of ln(wall s per t*) against
+/// ln(1/ε_K) over the N = 1000, κ = 0 runs at φ = 0.88–0.94 and ε_K = 1.25e-4 … 1e-6, with
+/// one offset per φ; single gas fractions give 0.54 (φ = 0.90) to 0.75 (0.88). At the default
+/// ε_K an RKC2 replica is estimated as a Heun one, which overestimates it (RKC2 took 1.49×
+/// less engine time on the smoke grid).
+const RKC_EPS_K_EXPONENT: f64 = 0.59;
 
 /// Engine seconds per unit of `Replica::cost` measured on the reference machine (2 cores of
 /// the CI machine kind: the smoke sweep, 178 s of engine time for 7.68e9 cost units).
