@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Bring up a single-node Slurm on 127.0.0.1 (../shared/SLURM-NOTES.md). As root, no systemd.
+# Bring up a single-node Slurm on 127.0.0.1. As root, no systemd.
 set -euo pipefail
 export DEBIAN_FRONTEND=noninteractive
 if ! command -v slurmctld >/dev/null; then

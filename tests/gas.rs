@@ -1,4 +1,4 @@
-//! Gas exchange (MODEL.md §3, §4, §10) against conservation laws and closed forms.
+//! Gas exchange (docs/model.md, "Gas exchange", "Vanishing bubbles", "Limits the tests hold") against conservation laws and closed forms.
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;

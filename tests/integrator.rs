@@ -1,4 +1,4 @@
-//! The Heun integrator (MODEL.md §5) on a problem with a closed-form solution, and the
+//! The Heun integrator (docs/model.md, "Integration") on a problem with a closed-form solution, and the
 //! neighbour list against a brute-force search along runs whose radii grow.
 
 use std::time::Instant;

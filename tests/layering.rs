@@ -380,3 +380,73 @@ fn every_type_name_is_unique() {
     let planted = declared_types("pub struct A;\npub(crate) enum B {}\ntrait C {\n    type D;\n}\ntype E = u8;\n");
     assert_eq!(planted, ["A", "B", "C", "E"]);
 }
+
+/// The text files a clone holds (source, tests, docs, manifests, Python, schema), read
+/// from the tree under the crate root, build output and results aside.
+fn tracked_text(dir: &Path, out: &mut Vec<PathBuf>) {
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        let name = p.file_name().unwrap().to_string_lossy().into_owned();
+        if p.is_dir() {
+            if (name == ".ci" || !name.starts_with('.'))
+                && !matches!(name.as_str(), "target" | "results" | "__pycache__")
+            {
+                tracked_text(&p, out);
+            }
+        } else if ["rs", "md", "toml", "py", "json", "cff", "sh"]
+            .iter()
+            .any(|x| name.ends_with(&format!(".{x}")))
+            || name == "run"
+        {
+            out.push(p);
+        }
+    }
+}
+
+/// Whether a line points at the developers' notes outside the repository (the model's
+/// specification by file name, or the folder beside the clone) instead of its own docs.
+fn cites_notes_outside(line: &str) -> bool {
+    [
+        "MODEL.md",
+        "MECHANICS.md",
+        "SLURM-NOTES.md",
+        "RUST-NOTES.md",
+        "STYLE.md",
+        "../shared",
+    ]
+    .iter()
+    .any(|n| line.contains(n))
+}
+
+/// A clone stands alone: no file cites notes it does not hold. docs/model.md is the
+/// model's description in the repository.
+#[test]
+fn no_file_cites_notes_a_clone_lacks() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut files = vec![];
+    tracked_text(root, &mut files);
+    assert!(files.len() > 150, "the tree was read: {} files", files.len());
+    let this = root.join("tests/layering.rs");
+    let hits: Vec<String> = files
+        .iter()
+        .filter(|f| **f != this)
+        .flat_map(|f| {
+            let text = std::fs::read_to_string(f).unwrap_or_default();
+            let rel = f.strip_prefix(root).unwrap().display().to_string();
+            text.lines()
+                .enumerate()
+                .filter(|(_, l)| cites_notes_outside(l))
+                .map(|(i, l)| format!("{rel}:{}: {}", i + 1, l.trim()))
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    assert!(
+        hits.is_empty(),
+        "cites notes a clone lacks (cite docs/ instead):\n{}",
+        hits.join("\n")
+    );
+    assert!(cites_notes_outside("//! Gas exchange (MODEL.md §3)"));
+    assert!(!cites_notes_outside(
+        "//! Gas exchange (docs/model.md, \"Gas exchange\")"
+    ));
+}

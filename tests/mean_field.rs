@@ -1,4 +1,4 @@
-//! The mean-field ripening limit of MODEL.md §10: films off, `harmonic` R_c, positions
+//! The mean-field ripening limit of docs/model.md ("Limits the tests hold"): films off, `harmonic` R_c, positions
 //! irrelevant. Its LSW-type scaling state is known in closed form for u = R/R_c; starting
 //! from samples of it, the shape must stay put and R_c³ must grow at 2c/(9π).
 

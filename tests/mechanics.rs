@@ -1,4 +1,4 @@
-//! Mechanics of MODEL.md §2 against independent references: finite differences of the
+//! Mechanics of docs/model.md, "Repulsion", against independent references: finite differences of the
 //! energy, Newton's third law, monotone relaxation, FIRE convergence.
 
 use rand::SeedableRng;

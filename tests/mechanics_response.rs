@@ -1,4 +1,4 @@
-//! Linear response of a frozen packing (MECHANICS.md §5) against independent references:
+//! Linear response of a frozen packing (docs/model.md, "Linear response") against independent references:
 //! finite differences, a finite-strain measurement, the dense mode sums, a pseudo-inverse,
 //! and the affine triangular crystal.
 
@@ -25,7 +25,7 @@ fn packing(n: usize, phi: f64, seed: u64) -> Backbone {
     Backbone::of(&foam, R, 0.3 * R, 1e-9, 1e-12).unwrap().0
 }
 
-/// ∂U/∂q at displacement q = (u, γ) for the backbone contacts (MECHANICS.md §1).
+/// ∂U/∂q at displacement q = (u, γ) for the backbone contacts (docs/model.md, "Linear response").
 fn gradient(bb: &Backbone, q: &[f64]) -> Vec<f64> {
     let n = 2 * bb.len();
     let mut g = vec![0.0; n + 1];

@@ -1,4 +1,4 @@
-//! The quasistatic mode (MODEL.md §5a) against its contracts and independent limits:
+//! The quasistatic mode (docs/model.md, "Integration") against its contracts and independent limits:
 //! ε_K plays no role, gas is conserved, every state is at force balance, the gas step is
 //! second order on a smooth path, an unjammed κ = 0 packing arrests (bit-identical resumption
 //! is tested with the overdamped mode's in tests/checkpoint.rs), and at φ = 0.90, κ = 0.1 the overdamped mode at small ε_K agrees with it.

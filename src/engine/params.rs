@@ -17,9 +17,12 @@ pub enum InIdentity {
     /// Nothing at its default, its value otherwise (a choice added later, whose default
     /// keeps the ids of builds that had only that one).
     OmittedAtDefault,
+    /// Nothing at this value (as TOML), its value otherwise: a choice whose default moved
+    /// away from the value the first builds had, whose replicas keep their ids.
+    OmittedAt(&'static str),
 }
 
-use InIdentity::{Default as AtDefault, Omitted, OmittedAtDefault, Value};
+use InIdentity::{Default as AtDefault, Omitted, OmittedAt, OmittedAtDefault, Value};
 
 /// One parameter, declared once: everything the columns of the runs table, run ids, the
 /// preparation key and `wetfoam run --set` need besides the `ModelParams` field itself.
@@ -141,7 +144,7 @@ pub const PARAMETERS: &[Parameter] = &[
         "",
         "overdamped: heun (the model's) | rkc (stabilised Runge–Kutta–Chebyshev); no role when quasistatic",
     )
-    .ids(OmittedAtDefault, Omitted),
+    .ids(OmittedAt("\"heun\""), Omitted),
     param(
         "force_tol",
         "",
@@ -497,6 +500,7 @@ impl ModelParams {
                     AtDefault => default_of(&key),
                     Omitted => None,
                     OmittedAtDefault => (default_of(&key).as_ref() != Some(&line)).then_some(line),
+                    OmittedAt(v) => (line.trim_end() != format!("{key} = {v}")).then_some(line),
                 }
             })
             .collect()
@@ -578,13 +582,17 @@ mod tests {
         ModelParams::default().validate().unwrap();
     }
 
-    /// The identity and preparation keys of four configurations (both modes, choices at
-    /// and off their defaults, threads, a seed), as the builds before `PARAMETERS` wrote
-    /// them: run ids and paired seeds stay valid.
+    /// The identity and preparation keys of four configurations (both modes, both
+    /// integrators, choices at and off their defaults, threads, a seed), as the builds
+    /// before `PARAMETERS` wrote them: run ids and paired seeds stay valid.
     #[test]
     fn identity_and_preparation_keys_are_pinned() {
         let cases = [
-            ModelParams::default(),
+            // Heun, named: its ids stay those of the builds where it was the default.
+            ModelParams {
+                integrator: Integrator::Heun,
+                ..ModelParams::default()
+            },
             ModelParams {
                 integrator: Integrator::Rkc,
                 threads: 4,
