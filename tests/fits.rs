@@ -317,7 +317,7 @@ fn coarsening_stopped_is_read_off_the_record_in_both_modes() {
     let m = d.join("m.toml");
     std::fs::write(
         &m,
-        "schema_version = 1\n[sweep]\nname = \"stopped\"\nseed = 5\n[model]\nn = 150\nt_end = 8.0\nn_min = 30\neps_k = 1e-4\ncompress_time = 20.0\n[grid]\ndynamics = [\"overdamped\", \"quasistatic\"]\nkappa = [0.0, 0.1]\nphi = [0.80, 0.90]\nreplicas = 1\n",
+        "schema_version = 1\n[sweep]\nname = \"stopped\"\nseed = 5\n[model]\nn = 150\nt_end = 8.0\nn_min = 30\neps_k = 1e-4\ncompress_time = 20.0\nintegrator = \"heun\"\n[grid]\ndynamics = [\"overdamped\", \"quasistatic\"]\nkappa = [0.0, 0.1]\nphi = [0.80, 0.90]\nreplicas = 1\n",
     )
     .unwrap();
     let out = d.join("out");
@@ -342,8 +342,8 @@ fn coarsening_stopped_is_read_off_the_record_in_both_modes() {
         };
         assert_eq!(*v, want, "stopped_fraction at {p}");
     }
-    // a stop of a Heun replica at the default tolerance is named as one the rule cannot
-    // vouch for; the quasistatic mode's stops are not
+    // a stop of a Heun replica (named in [model]) at the default tolerance is named as one
+    // the rule cannot vouch for; the quasistatic mode's stops are not
     let note = column_str(&b, "note").unwrap();
     for i in (0..q.len()).filter(|&i| q[i] == "stopped_fraction" && value[i] > 0.0) {
         let heun = point[i].contains("overdamped");

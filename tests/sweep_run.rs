@@ -371,3 +371,98 @@ fn the_log_of_a_sweep_tells_each_replica() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(!String::from_utf8_lossy(&o.stderr).contains(" · done "));
 }
+
+/// A directory an earlier build filled while Heun was the default: its replicas have the
+/// ids a manifest naming `integrator = "heun"` gives (the identity pin holds that), and the
+/// same manifest without the key now means RKC2, whose ids are new. Running it there would
+/// orphan every finished replica and checkpoint, so the sweep (and its dry run) refuses
+/// and says how to choose; naming heun resumes with nothing recomputed, naming rkc runs anew.
+#[test]
+fn a_directory_of_the_earlier_default_integrator_is_not_started_over() {
+    let (_d, m, out) = setup("earlier-default");
+    let heun = ["--set", "model.integrator=\"heun\"", "--where", "phi=0.9,kappa=0"];
+    common::sweep_ok(&m, &out, &heun);
+    let before = files(&out);
+    assert_eq!(common::runs_rows(&out).len(), 2);
+
+    for extra in [
+        &["--where", "phi=0.9,kappa=0"][..],
+        &["--where", "phi=0.9,kappa=0", "--dry-run"],
+    ] {
+        let o = common::sweep_output(&m, &out, extra);
+        assert_eq!(o.status.code(), Some(1), "{}", common::text(&o));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            err.contains("2 replicas")
+                && err.contains("default integrator was heun")
+                && err.contains("integrator = \"heun\""),
+            "{err}"
+        );
+    }
+    assert!(files(&out) == before, "a refused sweep changed the directory");
+
+    // the whole grid: the two heun replicas are found among the eight
+    let o = common::sweep_output(&m, &out, &[]);
+    assert_eq!(o.status.code(), Some(1), "{}", common::text(&o));
+
+    // `status` and `clean` read the directory's manifest, which an earlier build wrote
+    // without the key: its heun replicas are named as such, not as orphans to remove
+    std::fs::copy(&m, out.join("manifest.toml")).unwrap();
+    let tool = |args: &[&str]| {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_wetfoam"))
+            .args(args)
+            .arg(&out)
+            .output()
+            .unwrap();
+        (o.status.code(), common::text(&o))
+    };
+    let (code, status) = tool(&["status"]);
+    assert_eq!(code, Some(3), "{status}");
+    assert!(
+        status.contains("2 replicas here were run or checkpointed by an earlier build") && !status.contains("orphans"),
+        "{status}"
+    );
+    let (code, clean) = tool(&["clean", "--orphans", "--yes"]);
+    assert_eq!(code, Some(0), "{clean}");
+    assert!(
+        clean.contains("kept: 2 replicas") && clean.contains("0 replicas"),
+        "{clean}"
+    );
+    assert!(
+        files(&out) == before,
+        "clean --orphans removed the earlier default's work"
+    );
+
+    let records = |dir: &Path| -> Vec<(PathBuf, std::time::SystemTime)> {
+        let mut v: Vec<_> = std::fs::read_dir(dir.join("runs"))
+            .unwrap()
+            .map(|e| {
+                let p = e.unwrap().path();
+                let t = std::fs::metadata(&p).unwrap().modified().unwrap();
+                (p, t)
+            })
+            .collect();
+        v.sort();
+        v
+    };
+    let written = records(&out);
+    assert_eq!(written.len(), 2);
+    common::sweep_ok(&m, &out, &heun);
+    assert!(
+        files(&out) == before,
+        "resuming complete heun replicas changed their tables"
+    );
+    assert_eq!(
+        records(&out),
+        written,
+        "resuming complete heun replicas rewrote their records"
+    );
+
+    let rkc = ["--set", "model.integrator=\"rkc\"", "--where", "phi=0.9,kappa=0"];
+    common::sweep_ok(&m, &out, &rkc);
+    let rows = common::runs_rows(&out);
+    assert_eq!(rows.len(), 2);
+    assert!(rows.iter().all(|r| r.contains("rkc")), "{rows:?}");
+    // the heun records are still there, as files of an earlier manifest
+    assert!(before.iter().all(|(name, _)| out.join(name).exists()));
+}

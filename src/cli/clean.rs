@@ -41,9 +41,18 @@ pub fn main(a: CleanArgs) -> Result<Exit> {
     let mut victims: Vec<(String, String)> = vec![];
     if a.orphans {
         let ids: Vec<String> = plan.iter().map(|r| r.run_id.clone()).collect();
+        // this manifest's work under the earlier default integrator is not an orphan
+        let earlier = exec::earlier_default_work(&m, &plan, &ds);
+        if !earlier.is_empty() {
+            wetfoam::outln!(
+                "  kept: {} replicas of this manifest run by an earlier build under its default integrator heun (name integrator = \"heun\" to resume them)",
+                earlier.len()
+            );
+        }
         victims.extend(
             ds.orphans(&ids)
                 .into_iter()
+                .filter(|id| !earlier.contains(id))
                 .map(|id| (id, "orphan (not in the current manifest)".into())),
         );
     }

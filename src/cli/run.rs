@@ -40,7 +40,7 @@ pub struct RunArgs {
     /// Stop below this many bubbles.
     #[arg(long, default_value_t = d().n_min)]
     pub n_min: usize,
-    /// Heun absolute tolerance (length units).
+    /// Absolute tolerance of the overdamped integrator's step, max norm (length units).
     #[arg(long, default_value_t = d().tol)]
     pub tol: f64,
     /// ε_K = K/R̄² (docs/eps_k-convergence.md).
@@ -89,8 +89,8 @@ pub struct RunArgs {
     /// quasistatic: the ε_K → 0 limit, positions kept at force balance (ε_K is ignored).
     #[arg(long, value_parser = engine_value::<DynamicsMode>, default_value_t = d().dynamics)]
     pub dynamics: DynamicsMode,
-    /// Overdamped mode: heun (the model's adaptive Heun, default) or rkc (stabilised
-    /// Runge–Kutta–Chebyshev: steps beyond Heun's stability limit, same tolerance).
+    /// Overdamped mode: rkc (stabilised Runge–Kutta–Chebyshev, default: steps beyond
+    /// Heun's stability limit, same tolerance) or heun (the adaptive Heun of earlier builds).
     #[arg(long, value_parser = engine_value::<Integrator>, default_value_t = d().integrator)]
     pub integrator: Integrator,
     /// Threads of this replica's pair sums (results are bit-identical for any count; pays

@@ -66,6 +66,9 @@ struct Status {
     problems: Vec<Problem>,
     /// Replicas with files here that the current manifest does not plan.
     orphans: Vec<String>,
+    /// Replicas of this manifest run or checkpointed here by an earlier build under its
+    /// default integrator, Heun (not orphans: naming `integrator = "heun"` resumes them).
+    earlier_default: Vec<String>,
     /// The process that holds (or last held) the directory's lock: a running sweep or
     /// merge when `alive` is true.
     lock_holder: Option<wetfoam::store::lock::Holder>,
@@ -143,6 +146,12 @@ fn collect(a: &StatusArgs) -> Result<Status> {
         totals.corrupt += c.corrupt;
     }
     let ids: Vec<String> = plan.iter().map(|r| r.run_id.clone()).collect();
+    let earlier_default = wetfoam::sweep::exec::earlier_default_work(&m, &plan, &ds);
+    let orphans = ds
+        .orphans(&ids)
+        .into_iter()
+        .filter(|id| !earlier_default.contains(id))
+        .collect();
     Ok(Status {
         sweep: m.name.clone(),
         dir: a.dir.display().to_string(),
@@ -151,7 +160,8 @@ fn collect(a: &StatusArgs) -> Result<Status> {
         totals,
         points,
         problems,
-        orphans: ds.orphans(&ids),
+        orphans,
+        earlier_default,
         lock_holder: wetfoam::store::lock::holder(&a.dir),
     })
 }
@@ -208,6 +218,14 @@ pub fn main(a: StatusArgs) -> Result<Exit> {
             st => st,
         };
         wetfoam::outln!("  {state:<10} {} ({}): {}", p.run_id, p.point, p.detail);
+    }
+    if !s.earlier_default.is_empty() {
+        wetfoam::outln!(
+            "  {} replicas here were run or checkpointed by an earlier build, whose default integrator was heun; \
+             under this build's default (rkc) they are new. Name the integrator in the manifest: \
+             integrator = \"heun\" resumes them, \"rkc\" integrates anew beside them",
+            s.earlier_default.len()
+        );
     }
     if !s.orphans.is_empty() {
         let shown: Vec<&str> = s.orphans.iter().take(5).map(|s| s.as_str()).collect();

@@ -181,7 +181,7 @@ pub fn main(a: SweepArgs) -> Result<Exit> {
 fn dry_run(m: &manifest::Manifest, plan: &[expand::Replica], o: &exec::Options) -> Result<Exit> {
     use wetfoam::store::dataset::{Dataset, PartState};
     // what the sweep would refuse, the dry run refuses too
-    if let Some(why) = exec::refusal(m, o) {
+    if let Some(why) = exec::refusal(m, plan, o) {
         anyhow::bail!("sweep {} would be refused: {why}", m.name);
     }
     use wetfoam::sweep::select::{REFERENCE_SECONDS_PER_COST, calibrate, duration, wall_seconds};

@@ -114,7 +114,7 @@ pub const PARAMETERS: &[Parameter] = &[
     param("polydispersity", "", "sd of initial radii / R̄").prep(2).within(below_one, "a number in [0, 1)"),
     param("t_end", "t*", "requested end").within(positive, "a finite number > 0"),
     param("n_min", "", "run ends below this many bubbles"),
-    param("tol", "length", "Heun absolute tolerance").within(positive, "a finite number > 0"),
+    param("tol", "length", "absolute tolerance of the overdamped integrator's step (max norm)").within(positive, "a finite number > 0"),
     param("mean_field", "", "R_c form: harmonic | arithmetic | free_perimeter"),
     param("removal", "", "vanishing threshold read as volume | radius"),
     param("removal_threshold", "length² or length", "vanishing threshold").within(positive, "a finite number > 0"),
@@ -142,7 +142,7 @@ pub const PARAMETERS: &[Parameter] = &[
     param(
         "integrator",
         "",
-        "overdamped: heun (the model's) | rkc (stabilised Runge–Kutta–Chebyshev); no role when quasistatic",
+        "overdamped: rkc (stabilised Runge–Kutta–Chebyshev, the default) | heun (adaptive Heun, the default of earlier builds); no role when quasistatic",
     )
     .ids(OmittedAt("\"heun\""), Omitted),
     param(
@@ -202,11 +202,13 @@ pub enum Relax {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum Integrator {
-    /// Adaptive Heun, the model's integrator (default).
-    #[default]
+    /// Adaptive Heun, the model's second-order scheme, bounded by its stability limit.
+    /// The default of builds before 2026-12-24, whose replicas keep their ids.
     Heun,
     /// Runge–Kutta–Chebyshev (RKC2), stabilised: steps beyond Heun's stability limit
-    /// (`engine::rkc`), with the same absolute tolerance.
+    /// (`engine::rkc`), with the same absolute tolerance. The default: validated against
+    /// Heun in docs/performance.md.
+    #[default]
     Rkc,
 }
 
@@ -345,7 +347,7 @@ impl Default for ModelParams {
             skin: 0.3,
             wall_time_limit: 0.0,
             dynamics: DynamicsMode::Overdamped,
-            integrator: Integrator::Heun,
+            integrator: Integrator::Rkc,
             force_tol: DEFAULT_FORCE_TOL,
             balance: Balance::Fire,
             threads: 1,

@@ -75,6 +75,13 @@ pub enum SweepError {
     Pool(#[from] rayon::ThreadPoolBuildError),
     #[error("{0}; choose another --out, or pass --claim to work there anyway (nothing of it is removed)")]
     NotOurs(String),
+    #[error(
+        "{count} replicas in {dir} were run or checkpointed by an earlier build, whose default integrator was heun; \
+         this build's default is rkc, under which they are new replicas that would start over. Name the integrator: \
+         `integrator = \"heun\"` under [model] (or --set 'model.integrator=\"heun\"') resumes them; \
+         `integrator = \"rkc\"` integrates them anew (the heun results stay in the directory)"
+    )]
+    EarlierDefault { count: usize, dir: String },
 }
 
 impl SweepError {
@@ -84,7 +91,9 @@ impl SweepError {
         use crate::store::lock::LockError;
         matches!(
             self,
-            SweepError::NotOurs(_) | SweepError::Lock(LockError::Held { .. } | LockError::NotALockFile { .. })
+            SweepError::NotOurs(_)
+                | SweepError::EarlierDefault { .. }
+                | SweepError::Lock(LockError::Held { .. } | LockError::NotALockFile { .. })
         )
     }
 }
@@ -288,18 +297,47 @@ pub fn pending<'a>(m: &Manifest, plan: &'a [Replica], ds: &Dataset, o: &Options)
 
 /// Why a sweep with these options may not start in its directory at all, for `--dry-run`:
 /// the refusals `run_sweep` makes before any work (`SweepError::before_any_work`): the
-/// directory belongs to another sweep or holds foreign files (unless `--claim`), or its
+/// directory belongs to another sweep or holds foreign files (unless `--claim`), it holds
+/// this manifest's work under the earlier default integrator (`earlier_default`), or its
 /// lock path is a link or is held by a live process.
-pub fn refusal(m: &Manifest, o: &Options) -> Option<SweepError> {
+pub fn refusal(m: &Manifest, plan: &[Replica], o: &Options) -> Option<SweepError> {
     if !o.claim
         && let Err(e) = Dataset::open(&o.out).ownership(&m.name)
     {
         return Some(SweepError::NotOurs(e));
     }
+    if let Some(e) = earlier_default(m, plan, o) {
+        return Some(e);
+    }
     if o.shard.is_none() && o.out.is_dir() {
         return DirLock::acquire(&o.out).err().map(SweepError::Lock);
     }
     None
+}
+
+/// The refusal of a sweep that would start over what an earlier build began here: replicas
+/// that leave the integrator to the default have new ids since that default became RKC2,
+/// so their Heun records and checkpoints (`id_under_the_heun_default`) would be orphaned
+/// and hours of work, or a resume, silently lost. Naming the integrator decides.
+fn earlier_default(m: &Manifest, plan: &[Replica], o: &Options) -> Option<SweepError> {
+    if !o.out.is_dir() {
+        return None;
+    }
+    let count = earlier_default_work(m, plan, &Dataset::open(&o.out)).len();
+    (count > 0).then(|| SweepError::EarlierDefault {
+        count,
+        dir: o.out.display().to_string(),
+    })
+}
+
+/// The ids of the plan's replicas that have records or checkpoints in `ds` under the id an
+/// earlier build's default integrator (Heun) gave them (`id_under_the_heun_default`): this
+/// manifest's work, not orphans, for `status` and `clean` too.
+pub fn earlier_default_work(m: &Manifest, plan: &[Replica], ds: &Dataset) -> Vec<String> {
+    plan.iter()
+        .filter_map(|r| super::expand::id_under_the_heun_default(m, r))
+        .filter(|id| ds.checkpoint(id).exists() || ds.part("runs", id).exists())
+        .collect()
 }
 
 /// Run the plan (or, with `o.shard`, its share): a local sweep locks the directory, writes the
@@ -314,6 +352,9 @@ pub fn run_sweep(
     let started = Instant::now();
     if !o.claim {
         Dataset::open(&o.out).ownership(&m.name).map_err(SweepError::NotOurs)?;
+    }
+    if let Some(e) = earlier_default(m, plan, o) {
+        return Err(e);
     }
     let ds = Dataset::create(&o.out)?;
     let shard_plan;

@@ -88,6 +88,34 @@ impl Replica {
     }
 }
 
+/// Whether the manifest names the overdamped integrator anywhere ([model], [grid], `--set`
+/// or an override), rather than leaving it to the default.
+pub fn names_integrator(m: &Manifest) -> bool {
+    const KEY: &str = "integrator";
+    // `model` and `axes` hold every default, so only the keys the user wrote count
+    m.lines.contains_key(KEY) || m.overrides.iter().any(|o| o.set.contains_key(KEY))
+}
+
+/// The id this replica had under builds whose default integrator was Heun (before
+/// 2026-12-24), when that default is all that makes it RKC2 now; None otherwise. A
+/// directory that holds work under such an id is an earlier build's sweep of this manifest.
+pub fn id_under_the_heun_default(m: &Manifest, r: &Replica) -> Option<String> {
+    if names_integrator(m) || r.params.dynamics != DynamicsMode::Overdamped || r.params.integrator != Integrator::Rkc {
+        return None;
+    }
+    let heun = ModelParams {
+        integrator: Integrator::Heun,
+        ..r.params.clone()
+    };
+    let seed = replica_seed(m.pairing, m.seed, &heun, r.replica);
+    Some(run_id(
+        &ModelParams { seed, ..heun },
+        &m.schedule,
+        m.mechanics.as_ref(),
+        r.replica,
+    ))
+}
+
 /// The replica's seed (id scheme v2, see the module's head).
 pub fn replica_seed(pairing: Pairing, sweep_seed: u64, params: &ModelParams, replica: usize) -> u64 {
     let key = match pairing {
