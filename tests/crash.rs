@@ -28,7 +28,7 @@ seed = 5
 n = 400
 t_end = 40.0
 n_min = 10
-eps_k = 2e-5
+eps_k = 2e-6
 compress_time = 20.0
 [grid]
 phi = [0.9]

@@ -184,16 +184,33 @@ fn ten_thousand_replicas_expand() {
 /// Replica identities are part of the data contract: a results directory is resumed by
 /// them. The smoke sweep's ids and seeds under id scheme v2, pinned: a change here means
 /// every existing results directory reruns, and it must be a deliberate, versioned one.
+/// The default integrator moved from Heun to RKC2 (2026-12-24), which makes the smoke
+/// sweep's replicas new ones with the same seeds (so the same packings); naming Heun gives
+/// the earlier ids back, and they are what an earlier build's directory is recognised by.
 #[test]
 fn overdamped_ids_and_seeds_are_pinned() {
+    use wetfoam::sweep::expand::id_under_the_heun_default;
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/smoke.toml");
-    let (m, _) = wetfoam::sweep::manifest::load(&path).unwrap();
+    let (m, src) = wetfoam::sweep::manifest::load(&path).unwrap();
     let plan = expand(&m).unwrap();
     assert_eq!(plan[0].run_id, PINNED_ID);
     assert_eq!(plan[0].seed, PINNED_SEED);
+    assert_eq!(id_under_the_heun_default(&m, &plan[0]).as_deref(), Some(PINNED_HEUN_ID));
+    let named = src.replacen("[model]\n", "[model]\nintegrator = \"heun\"\n", 1);
+    let heun = parse("smoke.toml", &named).unwrap();
+    let heun_plan = expand(&heun).unwrap();
+    assert_eq!(heun_plan[0].run_id, PINNED_HEUN_ID);
+    assert_eq!(heun_plan[0].seed, PINNED_SEED);
+    // a manifest that names its integrator has no earlier default to be confused with
+    assert_eq!(id_under_the_heun_default(&heun, &heun_plan[0]), None);
+    let rkc = parse("smoke.toml", &named.replace("\"heun\"", "\"rkc\"")).unwrap();
+    let rkc_plan = expand(&rkc).unwrap();
+    assert_eq!(rkc_plan[0].run_id, PINNED_ID);
+    assert_eq!(id_under_the_heun_default(&rkc, &rkc_plan[0]), None);
 }
 
-const PINNED_ID: &str = "fd7a3eed5f7f2c04";
+const PINNED_ID: &str = "0e691b927d265d40";
+const PINNED_HEUN_ID: &str = "fd7a3eed5f7f2c04";
 const PINNED_SEED: u64 = 10195416500054957005;
 
 /// The cost that orders replicas and estimates times counts the [mechanics] solves: one
