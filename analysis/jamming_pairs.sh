@@ -17,7 +17,8 @@ for mode in quasistatic overdamped; do
       d="$out/runs/$mode/phi$phi/seed$s"
       [ -f "$d/runs.parquet" ] && continue
       mkdir -p "$(dirname "$d")"
-      "$bin" run --dynamics "$mode" --phi "$phi" --kappa 0 --n "$n" --t-end "$t_end" --n-min 100 \
+      # Heun, the default when docs/quasistatic.md was written (no role when quasistatic)
+      "$bin" run --dynamics "$mode" --integrator heun --phi "$phi" --kappa 0 --n "$n" --t-end "$t_end" --n-min 100 \
         --seed "$s" --n-log 30 --t-first 0.1 --quiet --out "$d" > "$d.log" 2>&1 || echo "failed: $d" >&2
     done
   done

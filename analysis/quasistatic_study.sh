@@ -9,15 +9,16 @@ bin=${1:-target/release/wetfoam}
 out=${2:-results/quasistatic}
 n=${N:-500}
 seeds=(${SEEDS:-1 2 3 4})
-# variant name | wetfoam run arguments (the order is the order of computation)
+# variant name | wetfoam run arguments (the order is the order of computation); the overdamped
+# variants name Heun, the default when docs/quasistatic.md was written
 variants=(
   "qs-ftol1e-4|--dynamics quasistatic --force-tol 1e-4"
   "qs-ftol1e-3|--dynamics quasistatic --force-tol 1e-3"
-  "od-eps4e-3|--eps-k 4e-3"
-  "od-eps1e-3|--eps-k 1e-3"
-  "od-eps2.5e-4|--eps-k 2.5e-4"
-  "od-eps1.25e-4|--eps-k 1.25e-4"
-  "od-eps6.25e-5|--eps-k 6.25e-5"
+  "od-eps4e-3|--eps-k 4e-3 --integrator heun"
+  "od-eps1e-3|--eps-k 1e-3 --integrator heun"
+  "od-eps2.5e-4|--eps-k 2.5e-4 --integrator heun"
+  "od-eps1.25e-4|--eps-k 1.25e-4 --integrator heun"
+  "od-eps6.25e-5|--eps-k 6.25e-5 --integrator heun"
   "qs-ftol1e-5|--dynamics quasistatic --force-tol 1e-5"
 )
 cases=(

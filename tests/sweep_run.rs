@@ -409,7 +409,7 @@ fn a_directory_of_the_earlier_default_integrator_is_not_started_over() {
     // without the key: its heun replicas are named as such, not as orphans to remove
     std::fs::copy(&m, out.join("manifest.toml")).unwrap();
     let tool = |args: &[&str]| {
-        let o = std::process::Command::new(env!("CARGO_BIN_EXE_wetfoam"))
+        let o = Command::new(env!("CARGO_BIN_EXE_wetfoam"))
             .args(args)
             .arg(&out)
             .output()
@@ -422,6 +422,15 @@ fn a_directory_of_the_earlier_default_integrator_is_not_started_over() {
         status.contains("2 replicas here were run or checkpointed by an earlier build") && !status.contains("orphans"),
         "{status}"
     );
+    let plan = Command::new(env!("CARGO_BIN_EXE_wetfoam"))
+        .arg("plan")
+        .arg(&m)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let plan = common::text(&plan);
+    assert!(plan.contains("note: 2 replicas in"), "{plan}");
     let (code, clean) = tool(&["clean", "--orphans", "--yes"]);
     assert_eq!(code, Some(0), "{clean}");
     assert!(
