@@ -431,6 +431,17 @@ fn a_directory_of_the_earlier_default_integrator_is_not_started_over() {
         .unwrap();
     let plan = common::text(&plan);
     assert!(plan.contains("note: 2 replicas in"), "{plan}");
+    // a Slurm job would have every shard refuse: it is refused before anything is written
+    let slurm = Command::new(env!("CARGO_BIN_EXE_wetfoam"))
+        .arg("slurm")
+        .arg(&m)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_eq!(slurm.status.code(), Some(1), "{}", common::text(&slurm));
+    assert!(common::text(&slurm).contains("default integrator was heun"));
+    assert!(!out.join("slurm").exists());
     let (code, clean) = tool(&["clean", "--orphans", "--yes"]);
     assert_eq!(code, Some(0), "{clean}");
     assert!(

@@ -9,7 +9,7 @@ use std::process::Command;
 use wetfoam::store::dataset::Dataset;
 use wetfoam::store::lock::DirLock;
 use wetfoam::sweep::slurm::{SlurmSpec, scripts};
-use wetfoam::sweep::{expand, manifest};
+use wetfoam::sweep::{exec, expand, manifest};
 
 #[derive(Args, Debug)]
 #[command(
@@ -66,6 +66,17 @@ pub fn main(a: SlurmArgs) -> Result<Exit> {
     Dataset::open(&out)
         .ownership(&m.name)
         .map_err(|e| anyhow::anyhow!("{e}; choose another --out"))?;
+    // every shard would refuse the directory: say so before anything is submitted
+    let earlier = exec::earlier_default_work(&m, &plan, &Dataset::open(&out)).len();
+    if earlier > 0 {
+        bail!(
+            "{}",
+            exec::SweepError::EarlierDefault {
+                count: earlier,
+                dir: out.display().to_string()
+            }
+        );
+    }
     let spec = SlurmSpec {
         sweep: m.name.clone(),
         wetfoam: std::env::current_exe().context("cannot locate the wetfoam binary")?,
