@@ -485,4 +485,12 @@ fn a_directory_of_the_earlier_default_integrator_is_not_started_over() {
     assert!(rows.iter().all(|r| r.contains("rkc")), "{rows:?}");
     // the heun records are still there, as files of an earlier manifest
     assert!(before.iter().all(|(name, _)| out.join(name).exists()));
+    // with the rkc replicas done here, the manifest without the key (rkc by default) runs
+    // and recomputes nothing: the heun twins are files of an earlier manifest now
+    let done = files(&out);
+    common::sweep_ok(&m, &out, &["--where", "phi=0.9,kappa=0"]);
+    assert!(
+        files(&out) == done,
+        "the default rerun changed the rkc replicas' tables"
+    );
 }

@@ -331,12 +331,16 @@ fn earlier_default(m: &Manifest, plan: &[Replica], o: &Options) -> Option<SweepE
 }
 
 /// The ids of the plan's replicas that have records or checkpoints in `ds` under the id an
-/// earlier build's default integrator (Heun) gave them (`id_under_the_heun_default`): this
-/// manifest's work, not orphans, for `status` and `clean` too.
+/// earlier build's default integrator (Heun) gave them (`id_under_the_heun_default`), and
+/// none under their own: this manifest's work, not orphans, for `status` and `clean` too.
+/// Once a replica has work of its own here (the user chose RKC2), its Heun twin is an
+/// ordinary file of an earlier manifest.
 pub fn earlier_default_work(m: &Manifest, plan: &[Replica], ds: &Dataset) -> Vec<String> {
+    let has_work = |id: &str| ds.checkpoint(id).exists() || ds.part("runs", id).exists();
     plan.iter()
+        .filter(|r| !has_work(&r.run_id))
         .filter_map(|r| super::expand::id_under_the_heun_default(m, r))
-        .filter(|id| ds.checkpoint(id).exists() || ds.part("runs", id).exists())
+        .filter(|id| has_work(id))
         .collect()
 }
 
