@@ -28,8 +28,11 @@ seed = 5
 n = 400
 t_end = 40.0
 n_min = 10
-eps_k = 2e-6
+eps_k = 2e-5
 compress_time = 20.0
+# Heun, whose replica here is long against its preparation (what the kill windows need);
+# RKC2's checkpoints resume bit-identically in tests/checkpoint.rs
+integrator = "heun"
 [grid]
 phi = [0.9]
 kappa = [0.1]

@@ -419,7 +419,9 @@ fn a_directory_of_the_earlier_default_integrator_is_not_started_over() {
     let (code, status) = tool(&["status"]);
     assert_eq!(code, Some(3), "{status}");
     assert!(
-        status.contains("2 replicas here were run or checkpointed by an earlier build") && !status.contains("orphans"),
+        status.contains("2 replicas in")
+            && status.contains("default integrator was heun")
+            && !status.contains("orphans"),
         "{status}"
     );
     let plan = Command::new(env!("CARGO_BIN_EXE_wetfoam"))
@@ -430,7 +432,10 @@ fn a_directory_of_the_earlier_default_integrator_is_not_started_over() {
         .output()
         .unwrap();
     let plan = common::text(&plan);
-    assert!(plan.contains("note: 2 replicas in"), "{plan}");
+    assert!(
+        plan.contains("note: `wetfoam sweep` would refuse") && plan.contains("2 replicas in"),
+        "{plan}"
+    );
     // a Slurm job would have every shard refuse: it is refused before anything is written
     let slurm = Command::new(env!("CARGO_BIN_EXE_wetfoam"))
         .arg("slurm")

@@ -441,7 +441,7 @@ fn per_t_star(sizes: &[usize], span: f64, warm_up: f64) -> Result<Exit> {
     use wetfoam::engine::params::DynamicsMode;
     use wetfoam::engine::run::{Coarsening, Control, Outcome};
     wetfoam::outln!(
-        "wetfoam bench --per-t-star (one core; FIRE-prepared packings; warm-up t* = {warm_up}, timed over t* = {span})"
+        "wetfoam bench --per-t-star (one core; FIRE-prepared packings; overdamped by Heun; warm-up t* = {warm_up}, timed over t* = {span})"
     );
     wetfoam::outln!(
         "state               N  mode                      s per t*  steps per t*  relax it. per step  ratio"
@@ -466,6 +466,9 @@ fn per_t_star(sizes: &[usize], span: f64, warm_up: f64) -> Result<Exit> {
                 n_min: 2,
                 t_end: warm_up + span,
                 relax: wetfoam::engine::params::Relax::Fire,
+                // the overdamped line is Heun's: the quasistatic cost ratio of the planner
+                // (and docs/quasistatic.md's figures) is measured against it
+                integrator: wetfoam::engine::params::Integrator::Heun,
                 ..ModelParams::default()
             };
             let (foam, _) = prepare(&base)?;

@@ -50,9 +50,8 @@ pub fn main(a: CleanArgs) -> Result<Exit> {
             );
         }
         victims.extend(
-            ds.orphans(&ids)
+            ds.orphans(&[ids, earlier].concat())
                 .into_iter()
-                .filter(|id| !earlier.contains(id))
                 .map(|id| (id, "orphan (not in the current manifest)".into())),
         );
     }

@@ -81,12 +81,8 @@ pub fn main(a: PlanArgs) -> Result<Exit> {
         let ds = wetfoam::store::dataset::Dataset::open(&dir);
         let earlier = wetfoam::sweep::exec::earlier_default_work(&m, &plan, &ds).len();
         if earlier > 0 {
-            writeln!(
-                out,
-                "  note: {earlier} replicas in {} were run or checkpointed by an earlier build, whose default integrator was heun; \
-                 `wetfoam sweep` refuses the directory until the manifest names the integrator (\"heun\" resumes them)",
-                dir.display()
-            )?;
+            let why = wetfoam::sweep::exec::earlier_default_refusal(earlier, &dir);
+            writeln!(out, "  note: `wetfoam sweep` would refuse {}: {why}", dir.display())?;
         }
         rate
     };

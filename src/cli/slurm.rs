@@ -69,13 +69,7 @@ pub fn main(a: SlurmArgs) -> Result<Exit> {
     // every shard would refuse the directory: say so before anything is submitted
     let earlier = exec::earlier_default_work(&m, &plan, &Dataset::open(&out)).len();
     if earlier > 0 {
-        bail!(
-            "{}",
-            exec::SweepError::EarlierDefault {
-                count: earlier,
-                dir: out.display().to_string()
-            }
-        );
+        bail!("{}", exec::earlier_default_refusal(earlier, &out));
     }
     let spec = SlurmSpec {
         sweep: m.name.clone(),

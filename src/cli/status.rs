@@ -147,11 +147,8 @@ fn collect(a: &StatusArgs) -> Result<Status> {
     }
     let ids: Vec<String> = plan.iter().map(|r| r.run_id.clone()).collect();
     let earlier_default = wetfoam::sweep::exec::earlier_default_work(&m, &plan, &ds);
-    let orphans = ds
-        .orphans(&ids)
-        .into_iter()
-        .filter(|id| !earlier_default.contains(id))
-        .collect();
+    // the earlier default's replicas are this manifest's work, not orphans
+    let orphans = ds.orphans(&[ids, earlier_default.clone()].concat());
     Ok(Status {
         sweep: m.name.clone(),
         dir: a.dir.display().to_string(),
@@ -220,12 +217,8 @@ pub fn main(a: StatusArgs) -> Result<Exit> {
         wetfoam::outln!("  {state:<10} {} ({}): {}", p.run_id, p.point, p.detail);
     }
     if !s.earlier_default.is_empty() {
-        wetfoam::outln!(
-            "  {} replicas here were run or checkpointed by an earlier build, whose default integrator was heun; \
-             under this build's default (rkc) they are new. Name the integrator in the manifest: \
-             integrator = \"heun\" resumes them, \"rkc\" integrates anew beside them",
-            s.earlier_default.len()
-        );
+        let why = wetfoam::sweep::exec::earlier_default_refusal(s.earlier_default.len(), &a.dir);
+        wetfoam::outln!("  {why}");
     }
     if !s.orphans.is_empty() {
         let shown: Vec<&str> = s.orphans.iter().take(5).map(|s| s.as_str()).collect();

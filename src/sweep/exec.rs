@@ -320,14 +320,17 @@ pub fn refusal(m: &Manifest, plan: &[Replica], o: &Options) -> Option<SweepError
 /// so their Heun records and checkpoints (`id_under_the_heun_default`) would be orphaned
 /// and hours of work, or a resume, silently lost. Naming the integrator decides.
 fn earlier_default(m: &Manifest, plan: &[Replica], o: &Options) -> Option<SweepError> {
-    if !o.out.is_dir() {
-        return None;
-    }
     let count = earlier_default_work(m, plan, &Dataset::open(&o.out)).len();
-    (count > 0).then(|| SweepError::EarlierDefault {
+    (count > 0).then(|| earlier_default_refusal(count, &o.out))
+}
+
+/// The refusal `sweep` makes for `count` replicas of the earlier default in `dir` (its
+/// message is what `status`, `plan` and `slurm` say too).
+pub fn earlier_default_refusal(count: usize, dir: &std::path::Path) -> SweepError {
+    SweepError::EarlierDefault {
         count,
-        dir: o.out.display().to_string(),
-    })
+        dir: dir.display().to_string(),
+    }
 }
 
 /// The ids of the plan's replicas that have records or checkpoints in `ds` under the id an

@@ -107,13 +107,15 @@ pub fn id_under_the_heun_default(m: &Manifest, r: &Replica) -> Option<String> {
         integrator: Integrator::Heun,
         ..r.params.clone()
     };
-    let seed = replica_seed(m.pairing, m.seed, &heun, r.replica);
-    Some(run_id(
-        &ModelParams { seed, ..heun },
-        &m.schedule,
-        m.mechanics.as_ref(),
-        r.replica,
-    ))
+    Some(seeded(m, &heun, r.replica).1)
+}
+
+/// A grid point's parameters with the replica's seed, and the replica's id.
+fn seeded(m: &Manifest, base: &ModelParams, replica: usize) -> (ModelParams, String) {
+    let seed = replica_seed(m.pairing, m.seed, base, replica);
+    let params = ModelParams { seed, ..base.clone() };
+    let id = run_id(&params, &m.schedule, m.mechanics.as_ref(), replica);
+    (params, id)
 }
 
 /// The replica's seed (id scheme v2, see the module's head).
@@ -216,11 +218,10 @@ pub fn expand(m: &Manifest) -> Result<Vec<Replica>, ManifestError> {
             .map_err(|e| m.error_at(e.name, set_here(e.name), format!("at {}: {e}", label(&point))))?;
         check_schedule(&base, m).map_err(|(key, e)| at(key, format!("at {}: {e}", label(&point))))?;
         for r in 0..m.replicas {
-            let seed = replica_seed(m.pairing, m.seed, &base, r);
-            let params = ModelParams { seed, ..base.clone() };
+            let (params, run_id) = seeded(m, &base, r);
             out.push(Replica {
-                run_id: run_id(&params, &m.schedule, m.mechanics.as_ref(), r),
-                seed,
+                run_id,
+                seed: params.seed,
                 replica: r,
                 point: point.clone(),
                 params,
