@@ -432,11 +432,13 @@ fn real_slurm_task_warned_of_its_time_limit_checkpoints_requeues_and_resumes() {
     if !slurm_or_skip("real_slurm_task_warned_of_its_time_limit_checkpoints_requeues_and_resumes") {
         return;
     }
+    // Heun: its replica takes seconds here, long enough to be caught running (RKC2's
+    // would be over almost at once)
     let d = tmp("requeue");
     let m = d.join("long.toml");
     std::fs::write(
         &m,
-        "schema_version = 1\n[sweep]\nname = \"long\"\nseed = 5\n[model]\nn = 400\nt_end = 40.0\nn_min = 10\neps_k = 5e-5\ncompress_time = 20.0\n[grid]\nphi = [0.9]\nkappa = [0.1]\nreplicas = 1\n",
+        "schema_version = 1\n[sweep]\nname = \"long\"\nseed = 5\n[model]\nn = 400\nt_end = 40.0\nn_min = 10\neps_k = 5e-5\ncompress_time = 20.0\nintegrator = \"heun\"\n[grid]\nphi = [0.9]\nkappa = [0.1]\nreplicas = 1\n",
     )
     .unwrap();
     let local = d.join("local");
@@ -488,13 +490,14 @@ fn real_slurm_time_limit_warns_checkpoints_requeues_and_resumes_further() {
     if !slurm_or_skip("real_slurm_time_limit_warns_checkpoints_requeues_and_resumes_further") {
         return;
     }
-    // a replica far longer than the one-minute limit: each run gets warned (USR1, 45 s
+    // a replica far longer than the one-minute limit (Heun's takes minutes; RKC2's would
+    // end within the first run): each run gets warned (USR1, 45 s
     // before the limit; Slurm may be up to a minute early or some seconds late) and requeues
     let d = tmp("timelimit");
     let m = d.join("longer.toml");
     std::fs::write(
         &m,
-        "schema_version = 1\n[sweep]\nname = \"longer\"\nseed = 5\n[model]\nn = 400\nt_end = 40.0\nn_min = 10\neps_k = 4e-6\ncompress_time = 20.0\n[grid]\nphi = [0.9]\nkappa = [0.1]\nreplicas = 1\n",
+        "schema_version = 1\n[sweep]\nname = \"longer\"\nseed = 5\n[model]\nn = 400\nt_end = 40.0\nn_min = 10\neps_k = 4e-6\ncompress_time = 20.0\nintegrator = \"heun\"\n[grid]\nphi = [0.9]\nkappa = [0.1]\nreplicas = 1\n",
     )
     .unwrap();
     let out = d.join("remote");
