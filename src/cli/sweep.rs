@@ -76,8 +76,11 @@ pub fn main(a: SweepArgs) -> Result<Exit> {
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     if !a.quiet {
+        let selected = only
+            .as_ref()
+            .map_or(String::new(), |s| format!(", {} selected", s.len()));
         wetfoam::errln!(
-            "sweep {}: {} replicas -> {} ({} jobs)",
+            "sweep {}: {} replicas{selected} -> {} ({} jobs)",
             m.name,
             plan.len(),
             out.display(),

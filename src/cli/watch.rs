@@ -105,9 +105,11 @@ impl Shown {
             pb.set_draw_target(ProgressDrawTarget::hidden());
         }
         pb.set_style(
-            ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {msg} · ETA {eta} (by cost and t*/t_end)")
-                .expect("valid template")
-                .progress_chars("=> "),
+            ProgressStyle::with_template(
+                "{elapsed_precise} [{bar:30}] {msg} · ETA {eta} (by cost, and t*/t_end or the bubbles left)",
+            )
+            .expect("valid template")
+            .progress_chars("=> "),
         );
         Shown {
             state: Arc::new(State {

@@ -10,6 +10,7 @@ use super::manifest::{Manifest, MechanicsSpec, Pairing};
 use super::preparations::PreparationCache;
 use super::watch::{SweepWatch, TurnEnd};
 use crate::engine::foam::Foam;
+use crate::engine::params::ModelParams;
 use crate::engine::run::Coarsening;
 use crate::engine::run::RunOutput;
 use crate::engine::space::PeriodicBox;
@@ -141,7 +142,23 @@ struct Shared<'a> {
 }
 
 /// Run one replica (from its checkpoint if it has one) and write it; Err only when the
-/// store fails. `progress` sees the fraction t*/t_end reached at every output time.
+/// store fails. `progress` sees the `progress_fraction` reached at every output time.
+/// How far a replica has come towards its end, in [0, 1], for the progress bar and the ETA.
+/// A run ends at t_end or as soon as fewer than n_min bubbles are left, whichever comes
+/// first, so this is the larger of the two fractions. Coarsening runs mostly end at n_min,
+/// long before t_end, so t*/t_end alone made the ETA many times too long. (An arrest
+/// cannot be foreseen; it only ends a run early.)
+pub fn progress_fraction(p: &ModelParams, t_star: f64, bubbles: usize) -> f64 {
+    let by_time = t_star / p.t_end;
+    let to_lose = (p.n + 1).saturating_sub(p.n_min);
+    let by_count = if to_lose == 0 {
+        0.0
+    } else {
+        p.n.saturating_sub(bubbles) as f64 / to_lose as f64
+    };
+    by_time.max(by_count).clamp(0.0, 1.0)
+}
+
 fn run_one(cx: &Shared<'_>, r: &Replica, progress: &dyn Fn(f64)) -> Result<Turn, StoreError> {
     let Shared {
         m,
@@ -179,7 +196,7 @@ fn run_one(cx: &Shared<'_>, r: &Replica, progress: &dyn Fn(f64)) -> Result<Turn,
             s
         }))
     };
-    let mut seen = |s: &crate::engine::observe::Sample| progress((s.t_star / r.params.t_end).clamp(0.0, 1.0));
+    let mut seen = |s: &crate::engine::observe::Sample| progress(progress_fraction(&r.params, s.t_star, s.n));
     let ended = run_checkpointed(&r.params, &m.schedule, &c, &mut fresh, &mut seen, log, &mut |why| {
         log(format!(
             "  checkpoint of {} discarded, replica restarts: {why}",
@@ -224,11 +241,7 @@ fn run_one(cx: &Shared<'_>, r: &Replica, progress: &dyn Fn(f64)) -> Result<Turn,
 }
 
 /// The linear response of the snapshots taken at the mechanics ages (docs/model.md, "Linear response").
-fn probe(
-    p: &crate::engine::params::ModelParams,
-    spec: &MechanicsSpec,
-    out: &RunOutput,
-) -> Vec<(f64, Result<Response, String>)> {
+fn probe(p: &ModelParams, spec: &MechanicsSpec, out: &RunOutput) -> Vec<(f64, Result<Response, String>)> {
     let rs = ResponseSpec {
         omegas: spec.omegas.clone(),
         damping: spec.damping,
@@ -531,5 +544,31 @@ impl Turns {
             discarded_checkpoints: sorted(self.discarded.into_inner().expect("lock")),
             wall_seconds: started.elapsed().as_secs_f64(),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn progress_is_the_nearer_of_the_two_ends() {
+        let p = ModelParams {
+            n: 2000,
+            n_min: 500,
+            t_end: 300.0,
+            ..ModelParams::default()
+        };
+        assert_eq!(progress_fraction(&p, 0.0, 2000), 0.0);
+        // the run ends once fewer than n_min are left, i.e. at 499 bubbles
+        assert_eq!(progress_fraction(&p, 30.0, 499), 1.0);
+        assert_eq!(progress_fraction(&p, 300.0, 1900), 1.0);
+        // 1501 of the 1501 bubbles to lose, halfway in count and a tenth in time
+        assert!((progress_fraction(&p, 30.0, 2000 - 750) - 750.0 / 1501.0).abs() < 1e-15);
+        // a nearly unchanged count: t*/t_end rules
+        assert!((progress_fraction(&p, 150.0, 1990) - 0.5).abs() < 1e-15);
+        // n_min above n cannot happen in a valid manifest, and is not a division by zero
+        let q = ModelParams { n_min: 3000, ..p };
+        assert_eq!(progress_fraction(&q, 30.0, 2000), 0.1);
     }
 }
