@@ -431,8 +431,8 @@ fn wetfoam_run_checkpoints_on_sigterm_and_resumes_bit_identically() {
 
 #[test]
 fn a_full_disk_stops_a_long_running_replica_too() {
-    // one replica of minutes (Heun at a small eps_k; most expensive, so it starts first) beside three of a fraction
-    // of a second; the short ones fill the disk
+    // one replica of minutes (Heun at a small eps_k; most expensive, so it starts first)
+    // beside three of a fraction of a second; the short ones fill the disk
     let manifest = SWEEP.replace("replicas = 2", "replicas = 1")
         + "[[override]]\nwhere = { phi = 0.9, kappa = 0.2 }\nset = { eps_k = 2e-6, integrator = \"heun\" }\n";
     let (_dir__, m, _) = setup("full-long", &manifest);

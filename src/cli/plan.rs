@@ -82,7 +82,7 @@ pub fn main(a: PlanArgs) -> Result<Exit> {
         let earlier = wetfoam::sweep::exec::earlier_default_work(&m, &plan, &ds).len();
         if earlier > 0 {
             let why = wetfoam::sweep::exec::earlier_default_refusal(earlier, &dir);
-            writeln!(out, "  note: `wetfoam sweep` would refuse {}: {why}", dir.display())?;
+            writeln!(out, "  note: `wetfoam sweep` would refuse this directory: {why}")?;
         }
         rate
     };

@@ -141,14 +141,12 @@ struct Shared<'a> {
     reused: &'a AtomicUsize,
 }
 
-/// Run one replica (from its checkpoint if it has one) and write it; Err only when the
-/// store fails. `progress` sees the `progress_fraction` reached at every output time.
 /// How far a replica has come towards its end, in [0, 1], for the progress bar and the ETA.
 /// A run ends at t_end or as soon as fewer than n_min bubbles are left, whichever comes
 /// first, so this is the larger of the two fractions. Coarsening runs mostly end at n_min,
 /// long before t_end, so t*/t_end alone made the ETA many times too long. (An arrest
 /// cannot be foreseen; it only ends a run early.)
-pub fn progress_fraction(p: &ModelParams, t_star: f64, bubbles: usize) -> f64 {
+fn progress_fraction(p: &ModelParams, t_star: f64, bubbles: usize) -> f64 {
     let by_time = t_star / p.t_end;
     let to_lose = (p.n + 1).saturating_sub(p.n_min);
     let by_count = if to_lose == 0 {
@@ -159,6 +157,8 @@ pub fn progress_fraction(p: &ModelParams, t_star: f64, bubbles: usize) -> f64 {
     by_time.max(by_count).clamp(0.0, 1.0)
 }
 
+/// Run one replica (from its checkpoint if it has one) and write it; Err only when the
+/// store fails. `progress` sees the `progress_fraction` reached at every output time.
 fn run_one(cx: &Shared<'_>, r: &Replica, progress: &dyn Fn(f64)) -> Result<Turn, StoreError> {
     let Shared {
         m,

@@ -22,7 +22,7 @@ pub trait SweepWatch: Sync {
     fn begin(&self, _replicas: &[&Replica]) {}
     /// Replica `k` starts its turn.
     fn started(&self, _k: usize) {}
-    /// Replica `k` reached this fraction of its run (`exec::progress_fraction`).
+    /// Replica `k` reached this fraction of its run (the larger of t*/t_end and the bubbles lost over those to lose before n_min).
     fn advanced(&self, _k: usize, _fraction: f64) {}
     /// Replica `k` ended its turn after `seconds`.
     fn ended(&self, _k: usize, _how: TurnEnd<'_>, _seconds: f64) {}
