@@ -43,7 +43,7 @@ fn data(dir: &Path) -> Vec<(String, Vec<String>)> {
         .collect()
 }
 
-fn run(dir: &Path, name: &str, threads: usize, simd: Option<&str>) -> Vec<(String, Vec<String>)> {
+fn run(dir: &Path, name: &str, integrator: &str, threads: usize, simd: Option<&str>) -> Vec<(String, Vec<String>)> {
     let m = dir.join("m.toml");
     std::fs::write(&m, MANIFEST).unwrap();
     let out = dir.join(name);
@@ -55,6 +55,8 @@ fn run(dir: &Path, name: &str, threads: usize, simd: Option<&str>) -> Vec<(Strin
         "1",
         "--set",
         &format!("model.threads={threads}"),
+        "--set",
+        &format!("model.integrator=\"{integrator}\""),
     ])
     .arg(&m)
     .arg("--out")
@@ -77,7 +79,7 @@ fn run(dir: &Path, name: &str, threads: usize, simd: Option<&str>) -> Vec<(Strin
 #[test]
 fn threads_and_instruction_sets_change_no_bit_of_the_data() {
     let d = common::scratch("threads");
-    let reference = run(d.path(), "one", 1, None);
+    let reference = run(d.path(), "one", "rkc", 1, None);
     assert_eq!(reference.len(), 4, "one part per long table");
     assert!(reference.iter().all(|(_, rows)| !rows.is_empty()));
     let mut variants = vec![("three", 3, None), ("two-scalar", 2, Some("scalar"))];
@@ -89,8 +91,24 @@ fn threads_and_instruction_sets_change_no_bit_of_the_data() {
         variants.push(("two-avx512", 2, Some("avx512")));
     }
     for (name, threads, simd) in variants {
-        let got = run(d.path(), name, threads, simd);
+        let got = run(d.path(), name, "rkc", threads, simd);
         assert!(got == reference, "{name}: data differ from one thread's");
+    }
+}
+
+/// Heun's per-bubble passes (predictor, corrector and error norm, update) share the threads
+/// too, and change no bit either.
+#[test]
+fn heun_on_threads_changes_no_bit_of_the_data() {
+    let d = common::scratch("threads-heun");
+    let reference = run(d.path(), "one", "heun", 1, None);
+    assert!(reference.iter().all(|(_, rows)| !rows.is_empty()));
+    for threads in [2, 3] {
+        let got = run(d.path(), &format!("heun-{threads}"), "heun", threads, None);
+        assert!(
+            got == reference,
+            "Heun on {threads} threads: data differ from one thread's"
+        );
     }
 }
 

@@ -278,10 +278,9 @@ fn timed_heun(
     dy: &Dynamics,
     mut foam: wetfoam::engine::foam::Foam,
     steps: usize,
-    gathered: bool,
 ) -> Result<(f64, StepStats, wetfoam::engine::foam::Foam, NeighbourList)> {
     let mut list = NeighbourList::new(p.skin_length());
-    list.set_gathered(gathered);
+    list.set_exec(dy.exec);
     let mut heun = Heun::new(p.relax_dt, p.tol);
     let mut map = Vec::new();
     let mut step = |foam: &mut wetfoam::engine::foam::Foam, heun: &mut Heun, list: &mut NeighbourList| -> Result<()> {
@@ -305,6 +304,57 @@ fn timed_heun(
     stats.rejected_error -= a0.rejected_error;
     stats.rejected_volume -= a0.rejected_volume;
     Ok((s, stats, foam, list))
+}
+
+/// What a timed stretch of RKC2 steps did (counts over the timed steps only).
+struct RkcRun {
+    stats: StepStats,
+    evaluations: u64,
+    builds: u64,
+    foam: wetfoam::engine::foam::Foam,
+}
+
+/// `steps` accepted RKC2 steps timed after a warm-up of a tenth of them (at least 5).
+fn timed_rkc(
+    p: &ModelParams,
+    dy: &Dynamics,
+    mut foam: wetfoam::engine::foam::Foam,
+    steps: usize,
+) -> Result<(f64, RkcRun)> {
+    let mut list = NeighbourList::new(p.skin_length());
+    list.set_exec(dy.exec);
+    let mut rkc = wetfoam::engine::rkc::Rkc::new(p.relax_dt, p.tol);
+    let mut map = Vec::new();
+    let mut step = |foam: &mut wetfoam::engine::foam::Foam,
+                    rkc: &mut wetfoam::engine::rkc::Rkc,
+                    list: &mut NeighbourList|
+     -> Result<()> {
+        rkc.advance(dy, foam, list, f64::INFINITY)?;
+        if remove_vanishing(foam, p.removal, p.removal_threshold, &mut map) > 0 {
+            list.follow_removal(&map);
+        }
+        Ok(())
+    };
+    for _ in 0..(steps / 10).max(5) {
+        step(&mut foam, &mut rkc, &mut list)?;
+    }
+    let (a0, e0, b0) = (rkc.stats, rkc.evaluations, list.builds);
+    let t = Instant::now();
+    for _ in 0..steps {
+        step(&mut foam, &mut rkc, &mut list)?;
+    }
+    let s = t.elapsed().as_secs_f64();
+    let mut stats = rkc.stats;
+    stats.dt_sum -= a0.dt_sum;
+    stats.rejected_error -= a0.rejected_error;
+    stats.rejected_volume -= a0.rejected_volume;
+    let run = RkcRun {
+        stats,
+        evaluations: rkc.evaluations - e0,
+        builds: list.builds - b0,
+        foam,
+    };
+    Ok((s, run))
 }
 
 /// Accepted coarsening steps (films + continuous phase, Heun) on a prepared packing.
@@ -344,7 +394,7 @@ fn coarsening(n: usize, steps: usize, time_preparation: bool, threads: usize, qu
     );
     let dy = Dynamics::from_params(&p);
     let prepared = foam.clone();
-    let (s, stats, foam_1, mut list) = timed_heun(&p, &dy, prepared.clone(), steps, false)?;
+    let (s, stats, foam_1, mut list) = timed_heun(&p, &dy, prepared.clone(), steps)?;
     let rej = stats.rejected_error + stats.rejected_volume;
     let mean_dt = stats.dt_sum / steps as f64;
     wetfoam::outln!(
@@ -358,7 +408,7 @@ fn coarsening(n: usize, steps: usize, time_preparation: bool, threads: usize, qu
             exec: Exec::with_threads(threads),
             ..dy
         };
-        let (s_t, _, foam_t, _) = timed_heun(&p, &dy_t, prepared.clone(), steps, true)?;
+        let (s_t, _, foam_t, _) = timed_heun(&p, &dy_t, prepared.clone(), steps)?;
         let same = foam_t.pos == foam_1.pos && foam_t.radius == foam_1.radius;
         wetfoam::outln!(
             "N = {n:>6}  coarsening, {threads} threads (vectorised): {:>8.1} ns/bubble-step   ({:.2}× one core; final state {} one core's)",
@@ -391,39 +441,17 @@ fn coarsening(n: usize, steps: usize, time_preparation: bool, threads: usize, qu
         s / steps as f64 / (mean_dt * p.eps_k)
     );
     let heun_per_t = s / steps as f64 / (mean_dt * p.eps_k);
-    // the same packing and steps by the stabilised RKC2 (`integrator = "rkc"`)
-    let mut foam = prepared;
-    let mut list = NeighbourList::new(p.skin_length());
-    let mut rkc = wetfoam::engine::rkc::Rkc::new(p.relax_dt, p.tol);
-    let mut map = Vec::new();
-    let mut step = |foam: &mut wetfoam::engine::foam::Foam,
-                    rkc: &mut wetfoam::engine::rkc::Rkc,
-                    list: &mut NeighbourList|
-     -> Result<()> {
-        rkc.advance(&dy, foam, list, f64::INFINITY)?;
-        if remove_vanishing(foam, p.removal, p.removal_threshold, &mut map) > 0 {
-            list.follow_removal(&map);
-        }
-        Ok(())
-    };
+    // the same packing and steps by the stabilised RKC2 (`integrator = "rkc"`, the default)
     let rkc_steps = (steps / 10).max(20);
-    for _ in 0..(rkc_steps / 10).max(5) {
-        step(&mut foam, &mut rkc, &mut list)?;
-    }
-    let (a0, e0, b0) = (rkc.stats, rkc.evaluations, list.builds);
-    let t = Instant::now();
-    for _ in 0..rkc_steps {
-        step(&mut foam, &mut rkc, &mut list)?;
-    }
-    let s = t.elapsed().as_secs_f64();
-    let rej = rkc.stats.rejected() - a0.rejected();
-    let mean_dt = (rkc.stats.dt_sum - a0.dt_sum) / rkc_steps as f64;
+    let (s, run) = timed_rkc(&p, &dy, prepared.clone(), rkc_steps)?;
+    let mean_dt = run.stats.dt_sum / rkc_steps as f64;
     let per_t = s / rkc_steps as f64 / (mean_dt * p.eps_k);
     wetfoam::outln!(
-        "N = {n:>6}  coarsening step (RKC2, films+CP):  {:>8.1} ns/bubble-step   ({rej} rejections in {rkc_steps} accepted, mean dt {mean_dt:.3}, {:.1} rate evaluations per step, {} list rebuilds)",
+        "N = {n:>6}  coarsening step (RKC2, films+CP):  {:>8.1} ns/bubble-step   ({} rejections in {rkc_steps} accepted, mean dt {mean_dt:.3}, {:.1} rate evaluations per step, {} list rebuilds)",
         s * 1e9 / (rkc_steps * n) as f64,
-        (rkc.evaluations - e0) as f64 / rkc_steps as f64,
-        list.builds - b0
+        run.stats.rejected(),
+        run.evaluations as f64 / rkc_steps as f64,
+        run.builds
     );
     wetfoam::outln!(
         "N = {n:>6}  steps per unit t* (RKC2):          {:>8.0} at ε_K = {:.3e} (seconds per unit t*: {per_t:.3}, {:.2}× fewer than Heun)",
@@ -431,6 +459,20 @@ fn coarsening(n: usize, steps: usize, time_preparation: bool, threads: usize, qu
         p.eps_k,
         heun_per_t / per_t
     );
+    if threads > 1 {
+        let dy_t = Dynamics {
+            exec: Exec::with_threads(threads),
+            ..dy
+        };
+        let (s_t, run_t) = timed_rkc(&p, &dy_t, prepared, rkc_steps)?;
+        let same = run_t.foam.pos == run.foam.pos && run_t.foam.radius == run.foam.radius;
+        wetfoam::outln!(
+            "N = {n:>6}  RKC2, {threads} threads (vectorised):       {:>8.1} ns/bubble-step   ({:.2}× one core; final state {} one core's)",
+            s_t * 1e9 / (rkc_steps * n) as f64,
+            s / s_t,
+            if same { "bit-identical to" } else { "DIFFERENT from" }
+        );
+    }
     Ok(())
 }
 

@@ -52,16 +52,15 @@ impl Dynamics {
         let need_cover = self.continuous.form == MeanField::FreePerimeter && self.continuous.kappa > 0.0;
         // Pack what the pair loop reads, (x, y, R, 1/R), and what it writes,
         // (v_x, v_y, dV/dt, Σ_j A_ij), one cache line per bubble.
-        scratch.inv_r.clear();
-        scratch.inv_r.extend(radius.iter().map(|r| 1.0 / r));
-        scratch.state.clear();
-        scratch.state.extend(
-            pos.iter()
-                .zip(radius)
-                .zip(&scratch.inv_r)
-                .map(|((p, &r), &ir)| [p[0], p[1], r, ir]),
-        );
-        scratch.acc.resize(radius.len(), [0.0; 4]);
+        let n = radius.len();
+        scratch.inv_r.resize(n, 0.0);
+        scratch.state.resize(n, [0.0; 4]);
+        self.exec.each2(&mut scratch.inv_r, &mut scratch.state, |k, ir, st| {
+            *ir = 1.0 / radius[k];
+            *st = [pos[k][0], pos[k][1], radius[k], *ir];
+            true
+        });
+        scratch.acc.resize(n, [0.0; 4]);
         let terms = RateTerms {
             f0: self.f0,
             k: self.continuous.k,
@@ -74,16 +73,21 @@ impl Dynamics {
         gather::rates(g, self.exec, &scratch.state, bx, pairs, terms, acc);
         let free = &mut scratch.free_perimeter;
         free.clear();
+        let acc = &scratch.acc[..];
         if need_cover {
             // F_i = max(0, 2π R_i − Σ_j A_ij)
-            free.extend(acc.iter().zip(radius).map(|(a, &r)| free_perimeter(r, a[3])));
+            free.resize(n, 0.0);
+            self.exec.each(free, |k, f| {
+                *f = free_perimeter(radius[k], acc[k][3]);
+                true
+            });
         }
-        for ((v, dv), a) in vel.iter_mut().zip(dvol.iter_mut()).zip(acc.iter()) {
-            *v = [a[0], a[1]];
-            *dv = a[2];
-        }
-        let phi = super::foam::Foam::phi_of(radius, bx);
-        self.continuous.add(radius, &scratch.inv_r, phi, free, dvol);
+        self.exec.each2(&mut vel[..n], &mut dvol[..n], |k, v, dv| {
+            *v = [acc[k][0], acc[k][1]];
+            *dv = acc[k][2];
+            true
+        });
+        self.continuous.add(self.exec, radius, bx, &scratch.inv_r, free, dvol);
     }
 }
 

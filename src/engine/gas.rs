@@ -1,6 +1,9 @@
 //! Gas exchange between bubbles (docs/model.md, "Gas exchange"): the thin-film term and the
 //! continuous-phase (mean-field) term with its reference radius R_c.
 
+use super::foam::Foam;
+use super::simd::Exec;
+use super::space::PeriodicBox;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
@@ -71,28 +74,41 @@ pub fn free_perimeter(radius: f64, covered: f64) -> f64 {
 }
 
 impl ContinuousPhase {
-    /// Add the continuous-phase term to `dvol`. `phi` is the current gas fraction, `inv_r`
-    /// holds 1/R_i; `free_perimeter` is only read by the `free_perimeter` form.
-    pub fn add(&self, radius: &[f64], inv_r: &[f64], phi: f64, free_perimeter: &[f64], dvol: &mut [f64]) {
+    /// Add the continuous-phase term to `dvol` for bubbles of these radii in `bx` (whose gas
+    /// fraction it needs); `inv_r` holds 1/R_i; `free_perimeter` is only read by the
+    /// `free_perimeter` form. `exec` says how the per-bubble pass runs, not what it gives.
+    pub fn add(
+        &self,
+        exec: Exec,
+        radius: &[f64],
+        bx: &PeriodicBox,
+        inv_r: &[f64],
+        free_perimeter: &[f64],
+        dvol: &mut [f64],
+    ) {
         if self.kappa == 0.0 || radius.is_empty() {
             return;
         }
+        // the sums stay serial: their order is their bits
         let inv_rc = reference_inverse_radius(self.form, radius, inv_r, free_perimeter);
         match self.form {
             MeanField::Harmonic | MeanField::Arithmetic => {
                 // 2π R̄ κ (1 − φ) K (1/R_c − 1/R_i)
+                let phi = Foam::phi_of(radius, bx);
                 let c = 2.0 * PI * self.mean_radius * self.kappa * (1.0 - phi) * self.k;
-                for (dv, &ir) in dvol.iter_mut().zip(inv_r) {
-                    *dv += c * (inv_rc - ir);
-                }
+                exec.each(&mut dvol[..inv_r.len()], |k, dv| {
+                    *dv += c * (inv_rc - inv_r[k]);
+                    true
+                });
             }
             MeanField::FreePerimeter => {
                 // K κ (⟨P⟩₀/⟨P⟩) F_i (1/ρ − 1/R_i), ⟨P⟩₀ = 2π R̄
                 let mean_p = 2.0 * PI * radius.iter().sum::<f64>() / radius.len() as f64;
                 let c = self.k * self.kappa * (2.0 * PI * self.mean_radius) / mean_p;
-                for ((dv, &ir), &f) in dvol.iter_mut().zip(inv_r).zip(free_perimeter) {
-                    *dv += c * f * (inv_rc - ir);
-                }
+                exec.each(&mut dvol[..inv_r.len()], |k, dv| {
+                    *dv += c * free_perimeter[k] * (inv_rc - inv_r[k]);
+                    true
+                });
             }
         }
     }

@@ -10,6 +10,7 @@ use super::dynamics::{Dynamics, RatesScratch};
 use super::foam::{Foam, radius_of};
 use super::params::Integrator;
 use super::partition::NeighbourList;
+use super::simd::Exec;
 use super::stepper::{OverdampedIntegrator, StepError, StepStats};
 
 /// The step-size controller of docs/model.md, "Integration": the next step is h · this, from the error
@@ -89,72 +90,72 @@ impl Heun {
 }
 
 impl Heun {
-    /// The predictor y1 = y0 + h f(y0) into pos1, vol1, rad1 (slices of equal length let
-    /// the loop run without bounds checks); false when a volume would not be positive.
+    /// The predictor y1 = y0 + h f(y0) into pos1, vol1, rad1; false when a volume would not
+    /// be positive.
     #[inline]
-    fn predict(&mut self, foam: &Foam, h: f64) -> bool {
+    fn predict(&mut self, exec: Exec, foam: &Foam, h: f64) -> bool {
         let n = foam.len();
-        let mut positive = true;
         let (pos, vol) = (&foam.pos[..n], &foam.vol[..n]);
         let (vel0, dvol0) = (&self.vel0[..n], &self.dvol0[..n]);
-        let (pos1, vol1, rad1) = (&mut self.pos1[..n], &mut self.vol1[..n], &mut self.rad1[..n]);
-        for k in 0..n {
-            pos1[k] = [pos[k][0] + h * vel0[k][0], pos[k][1] + h * vel0[k][1]];
-            let v = vol[k] + h * dvol0[k];
-            positive &= v > 0.0;
-            vol1[k] = v;
-            rad1[k] = radius_of(v.max(0.0));
+        exec.each2(&mut self.pos1[..n], &mut self.vol1[..n], |k, p1, v1| {
+            *p1 = [pos[k][0] + h * vel0[k][0], pos[k][1] + h * vel0[k][1]];
+            *v1 = vol[k] + h * dvol0[k];
+            *v1 > 0.0
+        }) & {
+            let vol1 = &self.vol1[..n];
+            exec.each(&mut self.rad1[..n], |k, r1| {
+                *r1 = radius_of(vol1[k].max(0.0));
+                true
+            })
         }
-        positive
     }
 
     /// The corrector's radii into rad2 and the error estimate, the largest of
     /// h/2 |Δ velocity| and |R2 − R1| over all bubbles, without writing the state; false
     /// when a corrected volume is not positive.
     #[inline]
-    fn correct(&mut self, foam: &Foam, h: f64) -> Result<(f64, bool), StepError> {
+    fn correct(&mut self, exec: Exec, foam: &Foam, h: f64) -> Result<(f64, bool), StepError> {
         let n = foam.len();
         let half = 0.5 * h;
-        let mut err = 0.0f64;
-        let mut finite = true;
-        let mut positive = true;
         let vol = &foam.vol[..n];
-        let (vel0, dvol0, vel1, dvol1) = (&self.vel0[..n], &self.dvol0[..n], &self.vel1[..n], &self.dvol1[..n]);
-        let (rad1, rad2) = (&self.rad1[..n], &mut self.rad2[..n]);
-        for k in 0..n {
+        let (dvol0, dvol1) = (&self.dvol0[..n], &self.dvol1[..n]);
+        let positive = exec.each(&mut self.rad2[..n], |k, r2| {
+            let v2 = vol[k] + half * (dvol0[k] + dvol1[k]);
+            *r2 = radius_of(v2.max(0.0));
+            v2 > 0.0
+        });
+        let (vel0, vel1, rad1, rad2) = (&self.vel0[..n], &self.vel1[..n], &self.rad1[..n], &self.rad2[..n]);
+        let [err] = exec.max_of(n, |k| {
             let ex = (half * (vel1[k][0] - vel0[k][0])).abs();
             let ey = (half * (vel1[k][1] - vel0[k][1])).abs();
-            let v2 = vol[k] + half * (dvol0[k] + dvol1[k]);
-            positive &= v2 > 0.0;
-            let r2 = radius_of(v2.max(0.0));
-            rad2[k] = r2;
-            let er = (r2 - rad1[k]).abs();
-            // plain comparisons: f64::max would hide a NaN, `finite` catches it
+            let er = (rad2[k] - rad1[k]).abs();
+            // a non-finite term counts as an infinite error, which no finite one hides
+            if !(ex + ey + er).is_finite() {
+                return [f64::INFINITY];
+            }
             let e = if ex > ey { ex } else { ey };
-            let e = if er > e { er } else { e };
-            finite &= (ex + ey + er).is_finite();
-            err = if e > err { e } else { err };
-        }
-        if !finite || !err.is_finite() {
-            return Err(StepError::NonFinite(if finite { err } else { f64::NAN }));
+            [if er > e { er } else { e }]
+        });
+        if !err.is_finite() {
+            return Err(StepError::NonFinite(f64::NAN));
         }
         Ok((err, positive))
     }
 
     /// Take the step: y0 + h/2 (f(y0) + f(y1)), with the corrector's radii.
     #[inline]
-    fn accept(&mut self, foam: &mut Foam, h: f64) {
+    fn accept(&mut self, exec: Exec, foam: &mut Foam, h: f64) {
         let n = foam.len();
         let half = 0.5 * h;
-        let (pos, vol, radius) = (&mut foam.pos[..n], &mut foam.vol[..n], &mut foam.radius[..n]);
         let (vel0, dvol0, vel1, dvol1) = (&self.vel0[..n], &self.dvol0[..n], &self.vel1[..n], &self.dvol1[..n]);
-        for k in 0..n {
-            pos[k][0] += half * (vel0[k][0] + vel1[k][0]);
-            pos[k][1] += half * (vel0[k][1] + vel1[k][1]);
-            vol[k] += half * (dvol0[k] + dvol1[k]);
-        }
+        exec.each2(&mut foam.pos[..n], &mut foam.vol[..n], |k, p, v| {
+            p[0] += half * (vel0[k][0] + vel1[k][0]);
+            p[1] += half * (vel0[k][1] + vel1[k][1]);
+            *v += half * (dvol0[k] + dvol1[k]);
+            true
+        });
         // the corrector's radii, computed from the same volumes
-        radius.copy_from_slice(&self.rad2[..n]);
+        foam.radius.copy_from_slice(&self.rad2[..n]);
     }
 }
 
@@ -188,7 +189,7 @@ impl OverdampedIntegrator for Heun {
             if h.is_nan() || h < DT_FLOOR {
                 return Err(StepError::Underflow(h, DT_FLOOR));
             }
-            if !self.predict(foam, h) {
+            if !self.predict(dy.exec, foam, h) {
                 self.stats.rejected_volume += 1;
                 self.dt = h * 0.5;
                 continue;
@@ -206,7 +207,7 @@ impl OverdampedIntegrator for Heun {
                 &mut self.scratch,
             );
             // corrector and error estimate, without writing the state yet
-            let (err, positive) = self.correct(foam, h)?;
+            let (err, positive) = self.correct(dy.exec, foam, h)?;
             if !positive {
                 self.stats.rejected_volume += 1;
                 self.dt = h * 0.5;
@@ -218,7 +219,7 @@ impl OverdampedIntegrator for Heun {
                 self.dt = h * factor.min(1.0);
                 continue;
             }
-            self.accept(foam, h);
+            self.accept(dy.exec, foam, h);
             let next = h * factor;
             self.dt = if capped { self.dt.max(next) } else { next };
             self.stats.accept(h);

@@ -6,6 +6,7 @@ use super::energy::{Overlap, forces, max_force};
 use super::foam::Foam;
 use super::gas::{ContinuousPhase, film_flux, free_perimeter};
 use super::partition::NeighbourList;
+use super::simd::Exec;
 use super::stepper::StepStats;
 use super::structure::{RattlerRule, Z_C, contacts, edges};
 
@@ -102,13 +103,7 @@ pub fn exchange(foam: &Foam, pairs: &[super::partition::Pair], cp: &ContinuousPh
     };
     let mut dvol = vec![0.0; n];
     let unit = ContinuousPhase { k: 1.0, ..*cp };
-    unit.add(
-        &foam.radius,
-        &inv_r,
-        Foam::phi_of(&foam.radius, &foam.bx),
-        &free,
-        &mut dvol,
-    );
+    unit.add(Exec::with_threads(1), &foam.radius, &foam.bx, &inv_r, &free, &mut dvol);
     let r2 = cp.mean_radius * cp.mean_radius;
     let per_pair = |x: f64| if count > 0 { x / count as f64 } else { f64::NAN };
     Exchange {

@@ -8,6 +8,7 @@
 //! Cells follow the largest bubble: their size is ≥ 2 R_max + skin at every build.
 //! Allocation (`new`) is separate from update (`ensure`); updates reuse the buffers.
 
+use super::simd::Exec;
 use super::space::PeriodicBox;
 
 /// One listed pair with the periodic image that joins them at build time:
@@ -60,6 +61,12 @@ pub struct NeighbourList {
     gathered: Gathered,
     #[serde(skip)]
     gathering: bool,
+    /// How the validity check and the rebuild's pair search run (never what they give).
+    #[serde(skip)]
+    exec: Exec,
+    /// Scratch of a threaded rebuild: the pairs found in each band of cell rows.
+    #[serde(skip)]
+    bands: Vec<Vec<Pair>>,
     pub builds: u64,
 }
 
@@ -127,6 +134,14 @@ impl NeighbourList {
         }
     }
 
+    /// Serve kernels that run as `exec`: keep the gathered table when they are vectorised,
+    /// and run the validity check and the rebuild's pair search on its pool when it has
+    /// one (the list is the same either way).
+    pub fn set_exec(&mut self, exec: Exec) {
+        self.exec = exec;
+        self.set_gathered(exec.vectorised);
+    }
+
     /// The pairs gathered per bubble (valid after `ensure` or `build` once `set_gathered`).
     pub fn gathered(&self) -> &Gathered {
         &self.gathered
@@ -138,14 +153,12 @@ impl NeighbourList {
         if pos.len() != self.ref_pos.len() {
             return false;
         }
-        let mut d2max = 0.0f64;
-        let mut grow = 0.0f64;
-        for k in 0..pos.len() {
-            let dx = pos[k][0] - self.ref_pos[k][0] * (bx.lx / rb.lx);
-            let dy = pos[k][1] - self.ref_pos[k][1] * (bx.ly / rb.ly);
-            d2max = d2max.max(dx * dx + dy * dy);
-            grow = grow.max(radius[k] - self.ref_radius[k]);
-        }
+        let (ref_pos, ref_radius) = (&self.ref_pos, &self.ref_radius);
+        let [d2max, grow] = self.exec.max_of(pos.len(), |k| {
+            let dx = pos[k][0] - ref_pos[k][0] * (bx.lx / rb.lx);
+            let dy = pos[k][1] - ref_pos[k][1] * (bx.ly / rb.ly);
+            [dx * dx + dy * dy, radius[k] - ref_radius[k]]
+        });
         // Affine compression moves a pair at distance ≤ cutoff by at most (1 − s) · cutoff.
         let shrink = (1.0 - (bx.lx / rb.lx).min(bx.ly / rb.ly)).max(0.0) * self.ref_cut;
         2.0 * (d2max.sqrt() + grow) + shrink <= self.skin
@@ -164,7 +177,7 @@ impl NeighbourList {
     /// Positions need not lie inside the box: each pair stores the image shift that joins
     /// the positions as they are, so the list stays valid while bubbles move continuously.
     pub fn build(&mut self, pos: &[[f64; 2]], radius: &[f64], bx: &PeriodicBox) -> Result<(), BoxTooSmall> {
-        let rmax = radius.iter().cloned().fold(0.0, f64::max);
+        let [rmax] = self.exec.max_of(radius.len(), |k| [radius[k]]);
         let cut = 2.0 * rmax + self.skin;
         if 2.0 * cut > bx.lx.min(bx.ly) {
             return Err(BoxTooSmall {
@@ -213,42 +226,17 @@ impl NeighbourList {
         Ok(())
     }
 
-    /// Test one pair on the wrapped positions; the stored shift refers to the raw ones.
-    #[inline(always)]
-    fn try_pair(&mut self, i: usize, j: usize, radius: &[f64], bx: &PeriodicBox) {
-        let (w, k) = (&self.wrapped, &self.image);
-        let half = |d: f64, l: f64| {
-            if d > 0.5 * l {
-                -1.0
-            } else if d < -0.5 * l {
-                1.0
-            } else {
-                0.0
-            }
-        };
-        let dx = w[i][0] - w[j][0];
-        let dy = w[i][1] - w[j][1];
-        let (hx, hy) = (half(dx, bx.lx), half(dy, bx.ly));
-        let rx = dx + hx * bx.lx;
-        let ry = dy + hy * bx.ly;
-        let sx = hx - (k[i][0] - k[j][0]);
-        let sy = hy - (k[i][1] - k[j][1]);
-        let c = radius[i] + radius[j] + self.skin;
-        if rx * rx + ry * ry < c * c {
-            let (i, j) = (i as u32, j as u32);
-            self.pairs.push(Pair {
-                i,
-                j,
-                sx: sx as f32,
-                sy: sy as f32,
-            });
-        }
-    }
-
     fn build_brute(&mut self, radius: &[f64], bx: &PeriodicBox) {
+        let search = Search {
+            wrapped: &self.wrapped,
+            image: &self.image,
+            skin: self.skin,
+            radius,
+            bx,
+        };
         for i in 0..radius.len() {
             for j in i + 1..radius.len() {
-                self.try_pair(i, j, radius, bx);
+                search.try_pair(i, j, &mut self.pairs);
             }
         }
     }
@@ -270,28 +258,111 @@ impl NeighbourList {
             self.cell_next[k] = self.cell_head[c];
             self.cell_head[c] = k as u32;
         }
+        let search = Search {
+            wrapped: &self.wrapped,
+            image: &self.image,
+            skin: self.skin,
+            radius,
+            bx,
+        };
+        let cells = Cells {
+            head: &self.cell_head,
+            next: &self.cell_next,
+            ncx,
+            ncy,
+        };
+        // Bands of cell rows searched apart and joined in row order: the list of the
+        // serial search, in its order (the order of the force sums).
+        if self
+            .exec
+            .bands(ncy, n, &mut self.bands, |rows, out| cells.search(&search, rows, out))
+        {
+            for band in &self.bands {
+                self.pairs.extend_from_slice(band);
+            }
+        } else {
+            cells.search(&search, 0..ncy, &mut self.pairs);
+        }
+    }
+}
+
+/// What a pair search reads: the wrapped positions and their image counts, the radii.
+struct Search<'a> {
+    wrapped: &'a [[f64; 2]],
+    image: &'a [[f64; 2]],
+    skin: f64,
+    radius: &'a [f64],
+    bx: &'a PeriodicBox,
+}
+
+impl Search<'_> {
+    /// Test one pair on the wrapped positions; the stored shift refers to the raw ones.
+    #[inline(always)]
+    fn try_pair(&self, i: usize, j: usize, out: &mut Vec<Pair>) {
+        let (w, k, bx) = (self.wrapped, self.image, self.bx);
+        let half = |d: f64, l: f64| {
+            if d > 0.5 * l {
+                -1.0
+            } else if d < -0.5 * l {
+                1.0
+            } else {
+                0.0
+            }
+        };
+        let dx = w[i][0] - w[j][0];
+        let dy = w[i][1] - w[j][1];
+        let (hx, hy) = (half(dx, bx.lx), half(dy, bx.ly));
+        let rx = dx + hx * bx.lx;
+        let ry = dy + hy * bx.ly;
+        let sx = hx - (k[i][0] - k[j][0]);
+        let sy = hy - (k[i][1] - k[j][1]);
+        let c = self.radius[i] + self.radius[j] + self.skin;
+        if rx * rx + ry * ry < c * c {
+            let (i, j) = (i as u32, j as u32);
+            out.push(Pair {
+                i,
+                j,
+                sx: sx as f32,
+                sy: sy as f32,
+            });
+        }
+    }
+}
+
+/// The cell list of a build: each cell's first bubble and each bubble's next in its cell.
+struct Cells<'a> {
+    head: &'a [u32],
+    next: &'a [u32],
+    ncx: usize,
+    ncy: usize,
+}
+
+impl Cells<'_> {
+    /// The pairs whose first bubble lies in these cell rows, row by row, cell by cell.
+    fn search(&self, search: &Search<'_>, rows: std::ops::Range<usize>, out: &mut Vec<Pair>) {
+        let (ncx, ncy) = (self.ncx, self.ncy);
         // Half stencil: self, E, NE, N, NW.
         const STENCIL: [(isize, isize); 4] = [(1, 0), (1, 1), (0, 1), (-1, 1)];
-        for cy in 0..ncy {
+        for cy in rows {
             for cx in 0..ncx {
                 let c = cy * ncx + cx;
-                let mut i = self.cell_head[c];
+                let mut i = self.head[c];
                 while i != NONE {
-                    let mut j = self.cell_next[i as usize];
+                    let mut j = self.next[i as usize];
                     while j != NONE {
-                        self.try_pair(i as usize, j as usize, radius, bx);
-                        j = self.cell_next[j as usize];
+                        search.try_pair(i as usize, j as usize, out);
+                        j = self.next[j as usize];
                     }
                     for (ox, oy) in STENCIL {
                         let nx = (cx as isize + ox).rem_euclid(ncx as isize) as usize;
                         let ny = (cy as isize + oy).rem_euclid(ncy as isize) as usize;
-                        let mut j = self.cell_head[ny * ncx + nx];
+                        let mut j = self.head[ny * ncx + nx];
                         while j != NONE {
-                            self.try_pair(i as usize, j as usize, radius, bx);
-                            j = self.cell_next[j as usize];
+                            search.try_pair(i as usize, j as usize, out);
+                            j = self.next[j as usize];
                         }
                     }
-                    i = self.cell_next[i as usize];
+                    i = self.next[i as usize];
                 }
             }
         }
@@ -426,5 +497,53 @@ impl Gathered {
 
     pub(super) fn groups(&self) -> usize {
         self.start.len().saturating_sub(1)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::engine::prepare::{draw_radii, random_foam};
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    /// A list built, and checked, on pools of 2 and 3 threads is the serial one: the same
+    /// pairs in the same order (the order of the force sums), and the same verdicts.
+    #[test]
+    fn the_list_on_threads_is_the_serial_list_pair_for_pair() {
+        for (seed, n) in [(1u64, 300usize), (2, 5000), (3, 20_011)] {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            let radius = draw_radii(&mut rng, n, 1.0, 0.3);
+            let foam = random_foam(&mut rng, radius, 0.9);
+            let mut serial = NeighbourList::new(0.3);
+            serial
+                .build(&foam.pos, &foam.radius, &foam.bx)
+                .expect("box large enough");
+            assert!(serial.pairs.len() > n, "n = {n}: a dense list");
+            // a small drift the list still covers, and a larger one it does not
+            let moved = |d: f64| -> Vec<[f64; 2]> {
+                foam.pos
+                    .iter()
+                    .enumerate()
+                    .map(|(k, p)| [p[0] + d * ((k % 7) as f64 - 3.0) / 3.0, p[1]])
+                    .collect()
+            };
+            let (near, far) = (moved(0.05), moved(0.4));
+            for threads in [2, 3] {
+                let mut list = NeighbourList::new(0.3);
+                list.set_exec(Exec::with_threads(threads));
+                list.build(&foam.pos, &foam.radius, &foam.bx).expect("box large enough");
+                assert_eq!(list.pairs, serial.pairs, "n = {n} on {threads} threads");
+                for p in [&near, &far] {
+                    assert_eq!(
+                        list.is_valid(p, &foam.radius, &foam.bx),
+                        serial.is_valid(p, &foam.radius, &foam.bx),
+                        "n = {n} on {threads} threads"
+                    );
+                }
+                assert!(list.is_valid(&near, &foam.radius, &foam.bx));
+                assert!(!list.is_valid(&far, &foam.radius, &foam.bx));
+            }
+        }
     }
 }

@@ -102,7 +102,7 @@ pub fn prepare(p: &ModelParams) -> Result<(Foam, Preparation), BoxTooSmall> {
     let mut list = NeighbourList::new(p.skin_length());
     let f0 = p.mean_radius;
     let exec = Exec::with_threads(p.threads);
-    list.set_gathered(exec.vectorised);
+    list.set_exec(exec);
     let compress_steps = compress(f0, &mut foam, &mut list, p.phi, p.compress_time, p.relax_dt, exec)?;
     let relax = match p.relax {
         Relax::Paper => relax_paper(

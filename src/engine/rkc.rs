@@ -132,11 +132,11 @@ impl Work {
         foam: &Foam,
         list: &mut NeighbourList,
     ) -> Result<bool, StepError> {
-        let mut positive = true;
-        for (r, &v) in self.rad.iter_mut().zip(&self.vol[slot]) {
-            positive &= v > 0.0;
-            *r = radius_of(v.max(0.0));
-        }
+        let vol = &self.vol[slot];
+        let positive = dy.exec.each(&mut self.rad, |k, r| {
+            *r = radius_of(vol[k].max(0.0));
+            vol[k] > 0.0
+        });
         if !positive {
             return Ok(false);
         }
@@ -183,20 +183,23 @@ fn stages(
     c: &Coefficients,
 ) -> Result<Option<f64>, StepError> {
     let n = foam.len();
+    let exec = dy.exec;
     w.pos[0][..n].copy_from_slice(&foam.pos);
     w.vol[0][..n].copy_from_slice(&foam.vol);
     {
-        let [p0, p1, _] = &mut w.pos;
-        let [v0, v1, _] = &mut w.vol;
-        for k in 0..n {
-            p1[k] = [
-                p0[k][0] + c.mu_t1 * h * w.f0_vel[k][0],
-                p0[k][1] + c.mu_t1 * h * w.f0_vel[k][1],
-            ];
-            v1[k] = v0[k] + c.mu_t1 * h * w.f0_dvol[k];
-        }
+        let (f0_vel, f0_dvol) = (&w.f0_vel, &w.f0_dvol);
+        let [_, p1, _] = &mut w.pos;
+        let [_, v1, _] = &mut w.vol;
+        exec.each2(&mut p1[..n], &mut v1[..n], |k, p1, v1| {
+            let p0 = foam.pos[k];
+            *p1 = [p0[0] + c.mu_t1 * h * f0_vel[k][0], p0[1] + c.mu_t1 * h * f0_vel[k][1]];
+            *v1 = foam.vol[k] + c.mu_t1 * h * f0_dvol[k];
+            true
+        });
     }
     for j in 2..=c.s {
+        // Y_j goes into the slot of Y_{j−3}; Y0 is read from the state itself (slot 0 is
+        // overwritten at j = 3)
         let (before, prev, cur) = ((j - 2) % 3, (j - 1) % 3, j % 3);
         if !w.rates_at(prev, dy, foam, list)? {
             return Ok(None);
@@ -204,18 +207,21 @@ fn stages(
         *evaluations += 1;
         let (mu, nu, mu_t, gamma_t) = c.stages[j - 2];
         let keep = 1.0 - mu - nu;
-        // Y_j = keep Y0 + μ Y_{j−1} + ν Y_{j−2} + h (μ̃ F_{j−1} + γ̃ F0), into the slot of
-        // Y_{j−3}; Y0 is read from the state itself (slot 0 is overwritten at j = 3)
-        for k in 0..n {
-            let (y1, y2) = (w.pos[prev][k], w.pos[before][k]);
+        // Y_j = keep Y0 + μ Y_{j−1} + ν Y_{j−2} + h (μ̃ F_{j−1} + γ̃ F0)
+        let (pos_cur, pos_prev, pos_before) = slots(&mut w.pos, cur, prev, before);
+        let (vol_cur, vol_prev, vol_before) = slots(&mut w.vol, cur, prev, before);
+        let (vel, dvol, f0_vel, f0_dvol) = (&w.vel, &w.dvol, &w.f0_vel, &w.f0_dvol);
+        exec.each2(&mut pos_cur[..n], &mut vol_cur[..n], |k, p, v| {
+            let (y1, y2) = (pos_prev[k], pos_before[k]);
             let y0 = foam.pos[k];
-            w.pos[cur][k] = [
-                keep * y0[0] + mu * y1[0] + nu * y2[0] + h * (mu_t * w.vel[k][0] + gamma_t * w.f0_vel[k][0]),
-                keep * y0[1] + mu * y1[1] + nu * y2[1] + h * (mu_t * w.vel[k][1] + gamma_t * w.f0_vel[k][1]),
+            *p = [
+                keep * y0[0] + mu * y1[0] + nu * y2[0] + h * (mu_t * vel[k][0] + gamma_t * f0_vel[k][0]),
+                keep * y0[1] + mu * y1[1] + nu * y2[1] + h * (mu_t * vel[k][1] + gamma_t * f0_vel[k][1]),
             ];
-            let (v1, v2) = (w.vol[prev][k], w.vol[before][k]);
-            w.vol[cur][k] = keep * foam.vol[k] + mu * v1 + nu * v2 + h * (mu_t * w.dvol[k] + gamma_t * w.f0_dvol[k]);
-        }
+            let (v1, v2) = (vol_prev[k], vol_before[k]);
+            *v = keep * foam.vol[k] + mu * v1 + nu * v2 + h * (mu_t * dvol[k] + gamma_t * f0_dvol[k]);
+            true
+        });
     }
     // F(y_next) for the error estimate
     let last = c.s % 3;
@@ -223,24 +229,39 @@ fn stages(
         return Ok(None);
     }
     *evaluations += 1;
-    let mut err = 0.0f64;
-    let mut finite = true;
-    for k in 0..n {
-        let (y, y1) = (foam.pos[k], w.pos[last][k]);
+    let (pos_last, vol_last) = (&w.pos[last], &w.vol[last]);
+    let [err] = exec.max_of(n, |k| {
+        let (y, y1) = (foam.pos[k], pos_last[k]);
         let e = |a: f64, b: f64, fa: f64, fb: f64| ((12.0 * (a - b) + 6.0 * h * (fa + fb)) / 15.0).abs();
         let ex = e(y[0], y1[0], w.f0_vel[k][0], w.vel[k][0]);
         let ey = e(y[1], y1[1], w.f0_vel[k][1], w.vel[k][1]);
-        let ev = e(foam.vol[k], w.vol[last][k], w.f0_dvol[k], w.dvol[k]);
+        let ev = e(foam.vol[k], vol_last[k], w.f0_dvol[k], w.dvol[k]);
         let er = ev / (2.0 * std::f64::consts::PI * w.rad[k]);
-        finite &= (ex + ey + er).is_finite();
+        // a non-finite term counts as an infinite error, which no finite one hides
+        if !(ex + ey + er).is_finite() {
+            return [f64::INFINITY];
+        }
         let m = if ex > ey { ex } else { ey };
-        let m = if er > m { er } else { m };
-        err = if m > err { m } else { err };
-    }
-    if !finite {
+        [if er > m { er } else { m }]
+    });
+    if !err.is_finite() {
         return Err(StepError::NonFinite(f64::NAN));
     }
     Ok(Some(err))
+}
+
+/// The three distinct slots `a` (written), `b` and `c` (read) of a stage array.
+fn slots<T>(v: &mut [Vec<T>; 3], a: usize, b: usize, c: usize) -> (&mut Vec<T>, &Vec<T>, &Vec<T>) {
+    let [x, y, z] = v;
+    match (a, b, c) {
+        (0, 1, 2) => (x, y, z),
+        (0, 2, 1) => (x, z, y),
+        (1, 0, 2) => (y, x, z),
+        (1, 2, 0) => (y, z, x),
+        (2, 0, 1) => (z, x, y),
+        (2, 1, 0) => (z, y, x),
+        _ => unreachable!("the stages use three distinct slots"),
+    }
 }
 
 impl Rkc {
@@ -337,7 +358,11 @@ impl OverdampedIntegrator for Rkc {
                     let last = s % 3;
                     foam.pos.copy_from_slice(&w.pos[last]);
                     foam.vol.copy_from_slice(&w.vol[last]);
-                    foam.sync_radii();
+                    let (radius, vol) = (&mut foam.radius, &foam.vol);
+                    dy.exec.each(radius, |k, r| {
+                        *r = radius_of(vol[k]);
+                        true
+                    });
                     // the estimate's rates at y_next are the next step's F(Y0)
                     std::mem::swap(&mut w.vel, &mut w.f0_vel);
                     std::mem::swap(&mut w.dvol, &mut w.f0_dvol);

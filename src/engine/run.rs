@@ -169,7 +169,7 @@ impl Coarsening {
         let (started, seconds) = (Instant::now(), self.seconds);
         let dy = self.stepper.get().dynamics(p);
         // the vectorised kernels of a replica on several threads read a gathered table
-        self.list.set_gathered(dy.exec.vectorised);
+        self.list.set_exec(dy.exec);
         let f0 = p.mean_radius;
         let mut force = Vec::new();
         let stops = schedule.stops(p.t_end);
