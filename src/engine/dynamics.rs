@@ -53,6 +53,7 @@ impl Dynamics {
         // Pack what the pair loop reads, (x, y, R, 1/R), and what it writes,
         // (v_x, v_y, dV/dt, Σ_j A_ij), one cache line per bubble.
         let n = radius.len();
+        let pos = &pos[..n];
         scratch.inv_r.resize(n, 0.0);
         scratch.state.resize(n, [0.0; 4]);
         self.exec.each2(&mut scratch.inv_r, &mut scratch.state, |k, ir, st| {
@@ -73,7 +74,7 @@ impl Dynamics {
         gather::rates(g, self.exec, &scratch.state, bx, pairs, terms, acc);
         let free = &mut scratch.free_perimeter;
         free.clear();
-        let acc = &scratch.acc[..];
+        let acc = &scratch.acc[..n];
         if need_cover {
             // F_i = max(0, 2π R_i − Σ_j A_ij)
             free.resize(n, 0.0);

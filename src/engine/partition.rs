@@ -153,8 +153,9 @@ impl NeighbourList {
         if pos.len() != self.ref_pos.len() {
             return false;
         }
-        let (ref_pos, ref_radius) = (&self.ref_pos, &self.ref_radius);
-        let [d2max, grow] = self.exec.max_of(pos.len(), |k| {
+        let n = pos.len();
+        let (pos, radius, ref_pos, ref_radius) = (&pos[..n], &radius[..n], &self.ref_pos[..n], &self.ref_radius[..n]);
+        let [d2max, grow] = self.exec.max_of(n, |k| {
             let dx = pos[k][0] - ref_pos[k][0] * (bx.lx / rb.lx);
             let dy = pos[k][1] - ref_pos[k][1] * (bx.ly / rb.ly);
             [dx * dx + dy * dy, radius[k] - ref_radius[k]]

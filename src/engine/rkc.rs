@@ -132,8 +132,9 @@ impl Work {
         foam: &Foam,
         list: &mut NeighbourList,
     ) -> Result<bool, StepError> {
-        let vol = &self.vol[slot];
-        let positive = dy.exec.each(&mut self.rad, |k, r| {
+        let n = self.rad.len();
+        let vol = &self.vol[slot][..n];
+        let positive = dy.exec.each(&mut self.rad[..n], |k, r| {
             *r = radius_of(vol[k].max(0.0));
             vol[k] > 0.0
         });
@@ -186,14 +187,16 @@ fn stages(
     let exec = dy.exec;
     w.pos[0][..n].copy_from_slice(&foam.pos);
     w.vol[0][..n].copy_from_slice(&foam.vol);
+    // every slice cut to n, so that the passes run without bounds checks
+    let (pos0, vol0) = (&foam.pos[..n], &foam.vol[..n]);
     {
-        let (f0_vel, f0_dvol) = (&w.f0_vel, &w.f0_dvol);
+        let (f0_vel, f0_dvol) = (&w.f0_vel[..n], &w.f0_dvol[..n]);
         let [_, p1, _] = &mut w.pos;
         let [_, v1, _] = &mut w.vol;
         exec.each2(&mut p1[..n], &mut v1[..n], |k, p1, v1| {
-            let p0 = foam.pos[k];
+            let p0 = pos0[k];
             *p1 = [p0[0] + c.mu_t1 * h * f0_vel[k][0], p0[1] + c.mu_t1 * h * f0_vel[k][1]];
-            *v1 = foam.vol[k] + c.mu_t1 * h * f0_dvol[k];
+            *v1 = vol0[k] + c.mu_t1 * h * f0_dvol[k];
             true
         });
     }
@@ -210,16 +213,18 @@ fn stages(
         // Y_j = keep Y0 + μ Y_{j−1} + ν Y_{j−2} + h (μ̃ F_{j−1} + γ̃ F0)
         let (pos_cur, pos_prev, pos_before) = slots(&mut w.pos, cur, prev, before);
         let (vol_cur, vol_prev, vol_before) = slots(&mut w.vol, cur, prev, before);
-        let (vel, dvol, f0_vel, f0_dvol) = (&w.vel, &w.dvol, &w.f0_vel, &w.f0_dvol);
+        let (pos_prev, pos_before, vol_prev, vol_before) =
+            (&pos_prev[..n], &pos_before[..n], &vol_prev[..n], &vol_before[..n]);
+        let (vel, dvol, f0_vel, f0_dvol) = (&w.vel[..n], &w.dvol[..n], &w.f0_vel[..n], &w.f0_dvol[..n]);
         exec.each2(&mut pos_cur[..n], &mut vol_cur[..n], |k, p, v| {
             let (y1, y2) = (pos_prev[k], pos_before[k]);
-            let y0 = foam.pos[k];
+            let y0 = pos0[k];
             *p = [
                 keep * y0[0] + mu * y1[0] + nu * y2[0] + h * (mu_t * vel[k][0] + gamma_t * f0_vel[k][0]),
                 keep * y0[1] + mu * y1[1] + nu * y2[1] + h * (mu_t * vel[k][1] + gamma_t * f0_vel[k][1]),
             ];
             let (v1, v2) = (vol_prev[k], vol_before[k]);
-            *v = keep * foam.vol[k] + mu * v1 + nu * v2 + h * (mu_t * dvol[k] + gamma_t * f0_dvol[k]);
+            *v = keep * vol0[k] + mu * v1 + nu * v2 + h * (mu_t * dvol[k] + gamma_t * f0_dvol[k]);
             true
         });
     }
@@ -229,14 +234,15 @@ fn stages(
         return Ok(None);
     }
     *evaluations += 1;
-    let (pos_last, vol_last) = (&w.pos[last], &w.vol[last]);
+    let (pos_last, vol_last, rad) = (&w.pos[last][..n], &w.vol[last][..n], &w.rad[..n]);
+    let (vel, dvol, f0_vel, f0_dvol) = (&w.vel[..n], &w.dvol[..n], &w.f0_vel[..n], &w.f0_dvol[..n]);
     let [err] = exec.max_of(n, |k| {
-        let (y, y1) = (foam.pos[k], pos_last[k]);
+        let (y, y1) = (pos0[k], pos_last[k]);
         let e = |a: f64, b: f64, fa: f64, fb: f64| ((12.0 * (a - b) + 6.0 * h * (fa + fb)) / 15.0).abs();
-        let ex = e(y[0], y1[0], w.f0_vel[k][0], w.vel[k][0]);
-        let ey = e(y[1], y1[1], w.f0_vel[k][1], w.vel[k][1]);
-        let ev = e(foam.vol[k], vol_last[k], w.f0_dvol[k], w.dvol[k]);
-        let er = ev / (2.0 * std::f64::consts::PI * w.rad[k]);
+        let ex = e(y[0], y1[0], f0_vel[k][0], vel[k][0]);
+        let ey = e(y[1], y1[1], f0_vel[k][1], vel[k][1]);
+        let ev = e(vol0[k], vol_last[k], f0_dvol[k], dvol[k]);
+        let er = ev / (2.0 * std::f64::consts::PI * rad[k]);
         // a non-finite term counts as an infinite error, which no finite one hides
         if !(ex + ey + er).is_finite() {
             return [f64::INFINITY];
@@ -358,7 +364,7 @@ impl OverdampedIntegrator for Rkc {
                     let last = s % 3;
                     foam.pos.copy_from_slice(&w.pos[last]);
                     foam.vol.copy_from_slice(&w.vol[last]);
-                    let (radius, vol) = (&mut foam.radius, &foam.vol);
+                    let (radius, vol) = (&mut foam.radius[..n], &foam.vol[..n]);
                     dy.exec.each(radius, |k, r| {
                         *r = radius_of(vol[k]);
                         true

@@ -133,6 +133,7 @@ impl Exec {
 
     /// `body(k, &mut a[k])` for every k, on the pool's threads when it is worth it; true
     /// when every call returned true (every call is made either way).
+    #[inline(always)]
     pub fn each<A: Send>(&self, a: &mut [A], body: impl Fn(usize, &mut A) -> bool + Sync + Send) -> bool {
         match self.pool_for(a.len()) {
             Some(pool) => pool.install(|| {
@@ -153,6 +154,7 @@ impl Exec {
     }
 
     /// `body(k, &mut a[k], &mut b[k])` for every k (slices of equal length), as `each`.
+    #[inline(always)]
     pub fn each2<A: Send, B: Send>(
         &self,
         a: &mut [A],
@@ -205,10 +207,17 @@ impl Exec {
         true
     }
 
-    /// The componentwise maximum of `f(k)` over 0..n, from `[0.0; M]` (NaN is passed over,
-    /// as `f64::max` does): the same bits in any order.
+    /// The componentwise maximum of `f(k)` over 0..n, from `[0.0; M]`: the same bits in any
+    /// order. A NaN is passed over (it is never greater), and a zero stays +0.0.
+    #[inline(always)]
     pub fn max_of<const M: usize>(&self, n: usize, f: impl Fn(usize) -> [f64; M] + Sync + Send) -> [f64; M] {
-        let join = |p: [f64; M], q: [f64; M]| std::array::from_fn(|m| p[m].max(q[m]));
+        // plain comparisons, the cheapest maximum; from +0.0 no NaN or −0.0 ever enters
+        let join = |mut p: [f64; M], q: [f64; M]| {
+            for m in 0..M {
+                p[m] = if q[m] > p[m] { q[m] } else { p[m] };
+            }
+            p
+        };
         match self.pool_for(n) {
             Some(pool) => pool.install(|| {
                 (0..n)
@@ -217,7 +226,13 @@ impl Exec {
                     .map(&f)
                     .reduce(|| [0.0; M], join)
             }),
-            None => (0..n).map(f).fold([0.0; M], join),
+            None => {
+                let mut p = [0.0; M];
+                for k in 0..n {
+                    p = join(p, f(k));
+                }
+                p
+            }
         }
     }
 }
