@@ -298,12 +298,7 @@ fn timed_heun(
     for _ in 0..steps {
         step(&mut foam, &mut heun, &mut list)?;
     }
-    let s = t.elapsed().as_secs_f64();
-    let mut stats = heun.stats;
-    stats.dt_sum -= a0.dt_sum;
-    stats.rejected_error -= a0.rejected_error;
-    stats.rejected_volume -= a0.rejected_volume;
-    Ok((s, stats, foam, list))
+    Ok((t.elapsed().as_secs_f64(), heun.stats.since(&a0), foam, list))
 }
 
 /// What a timed stretch of RKC2 steps did (counts over the timed steps only).
@@ -344,12 +339,8 @@ fn timed_rkc(
         step(&mut foam, &mut rkc, &mut list)?;
     }
     let s = t.elapsed().as_secs_f64();
-    let mut stats = rkc.stats;
-    stats.dt_sum -= a0.dt_sum;
-    stats.rejected_error -= a0.rejected_error;
-    stats.rejected_volume -= a0.rejected_volume;
     let run = RkcRun {
-        stats,
+        stats: rkc.stats.since(&a0),
         evaluations: rkc.evaluations - e0,
         builds: list.builds - b0,
         foam,

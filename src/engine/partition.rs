@@ -228,13 +228,7 @@ impl NeighbourList {
     }
 
     fn build_brute(&mut self, radius: &[f64], bx: &PeriodicBox) {
-        let search = Search {
-            wrapped: &self.wrapped,
-            image: &self.image,
-            skin: self.skin,
-            radius,
-            bx,
-        };
+        let search = Search::new(&self.wrapped, &self.image, self.skin, radius, bx);
         for i in 0..radius.len() {
             for j in i + 1..radius.len() {
                 search.try_pair(i, j, &mut self.pairs);
@@ -259,13 +253,7 @@ impl NeighbourList {
             self.cell_next[k] = self.cell_head[c];
             self.cell_head[c] = k as u32;
         }
-        let search = Search {
-            wrapped: &self.wrapped,
-            image: &self.image,
-            skin: self.skin,
-            radius,
-            bx,
-        };
+        let search = Search::new(&self.wrapped, &self.image, self.skin, radius, bx);
         let cells = Cells {
             head: &self.cell_head,
             next: &self.cell_next,
@@ -296,7 +284,17 @@ struct Search<'a> {
     bx: &'a PeriodicBox,
 }
 
-impl Search<'_> {
+impl<'a> Search<'a> {
+    fn new(wrapped: &'a [[f64; 2]], image: &'a [[f64; 2]], skin: f64, radius: &'a [f64], bx: &'a PeriodicBox) -> Self {
+        Search {
+            wrapped,
+            image,
+            skin,
+            radius,
+            bx,
+        }
+    }
+
     /// Test one pair on the wrapped positions; the stored shift refers to the raw ones.
     #[inline(always)]
     fn try_pair(&self, i: usize, j: usize, out: &mut Vec<Pair>) {

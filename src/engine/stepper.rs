@@ -162,6 +162,22 @@ impl StepStats {
         self.residual_max = self.residual_max.max(s.residual_max);
     }
 
+    /// The counts and step sums of the stretch since `earlier` was taken from the same
+    /// run (the extremes stay those of the whole run).
+    pub fn since(&self, earlier: &StepStats) -> StepStats {
+        StepStats {
+            accepted: self.accepted - earlier.accepted,
+            rejected_error: self.rejected_error - earlier.rejected_error,
+            rejected_volume: self.rejected_volume - earlier.rejected_volume,
+            dt_sum: self.dt_sum - earlier.dt_sum,
+            rejected_rearrangement: self.rejected_rearrangement - earlier.rejected_rearrangement,
+            rejected_relax: self.rejected_relax - earlier.rejected_relax,
+            relax_iterations: self.relax_iterations - earlier.relax_iterations,
+            rearrangements: self.rearrangements - earlier.rearrangements,
+            ..*self
+        }
+    }
+
     /// Count an accepted step of size h.
     pub fn accept(&mut self, h: f64) {
         self.accepted += 1;
