@@ -24,8 +24,15 @@ struct Board {
     total_cost: f64,
     /// Each running replica's cost times the fraction t*/t_end it has reached (f64 bits).
     partial: Vec<AtomicU64>,
+    /// The same at its first report in this turn (a resumed replica starts part way), so
+    /// that the ETA extrapolates only what this turn did; NaN bits before the first report.
+    first: Vec<AtomicU64>,
     done_cost: Mutex<f64>,
 }
+
+/// Below this fraction of the turn's cost done in the turn, the ETA is not extrapolated:
+/// the first minutes of a replica say little about the rest.
+const ETA_AFTER: f64 = 0.01;
 
 struct State {
     started: Instant,
@@ -61,14 +68,32 @@ impl State {
         (*b.done_cost.lock().expect("lock") + partial) / b.total_cost
     }
 
-    /// Remaining time from the cost done so far (unknown before any replica progressed).
+    /// The fraction of the turn's cost done within this turn: `fraction` less what the
+    /// resumed replicas had done before it.
+    fn gained(&self) -> f64 {
+        let Some(b) = self.board.get() else { return 0.0 };
+        let before: f64 = b
+            .first
+            .iter()
+            .map(|c| f64::from_bits(c.load(Ordering::Relaxed)))
+            .filter(|c| !c.is_nan())
+            .sum();
+        self.fraction() - before / b.total_cost
+    }
+
+    /// Remaining time at the rate of this turn, once it has done `ETA_AFTER` of its cost.
     fn eta(&self) -> String {
-        let f = self.fraction();
-        if f <= 0.0 {
-            "unknown".to_string()
+        let (f, g) = (self.fraction(), self.gained());
+        if g < ETA_AFTER {
+            "not yet known".to_string()
         } else {
-            wetfoam::sweep::select::duration(self.started.elapsed().as_secs_f64() * (1.0 - f) / f)
+            wetfoam::sweep::select::duration(self.started.elapsed().as_secs_f64() * (1.0 - f) / g)
         }
+    }
+
+    /// How much of the turn's cost is done, in per cent.
+    fn done(&self) -> String {
+        format!("{:.1} % done", 100.0 * self.fraction())
     }
 
     fn stamp(&self) -> String {
@@ -87,7 +112,7 @@ impl State {
 
     fn redraw(&self) {
         self.pb.set_position((self.fraction() * UNITS as f64) as u64);
-        self.pb.set_message(self.counts());
+        self.pb.set_message(format!("{} · ETA {}", self.counts(), self.eta()));
     }
 }
 
@@ -106,7 +131,7 @@ impl Shown {
         }
         pb.set_style(
             ProgressStyle::with_template(
-                "{elapsed_precise} [{bar:30}] {msg} · ETA {eta} (by cost, and t*/t_end or the bubbles left)",
+                "{elapsed_precise} [{bar:30}] {percent}% {msg} (by cost, and t*/t_end or the bubbles left)",
             )
             .expect("valid template")
             .progress_chars("=> "),
@@ -138,6 +163,7 @@ impl SweepWatch for Shown {
                 .collect(),
             total_cost: replicas.iter().map(|r| r.cost()).sum::<f64>().max(f64::MIN_POSITIVE),
             partial: replicas.iter().map(|_| AtomicU64::new(0)).collect(),
+            first: replicas.iter().map(|_| AtomicU64::new(f64::NAN.to_bits())).collect(),
             done_cost: Mutex::new(0.0),
         };
         let _ = s.board.set(board);
@@ -151,7 +177,7 @@ impl SweepWatch for Shown {
                     std::thread::sleep(Duration::from_millis(200));
                     if last.elapsed() >= HEARTBEAT {
                         last = Instant::now();
-                        s.log(format!("{} {} · ETA {}", s.stamp(), s.counts(), s.eta()));
+                        s.log(format!("{} {} · {} · ETA {}", s.stamp(), s.counts(), s.done(), s.eta()));
                     }
                 }
             }));
@@ -166,9 +192,11 @@ impl SweepWatch for Shown {
     fn advanced(&self, k: usize, fraction: f64) {
         let s = &self.state;
         if let Some(b) = s.board.get() {
-            b.partial[k].store((b.replicas[k].3 * fraction).to_bits(), Ordering::Relaxed);
+            let c = (b.replicas[k].3 * fraction).to_bits();
+            b.partial[k].store(c, Ordering::Relaxed);
+            let _ = b.first[k].compare_exchange(f64::NAN.to_bits(), c, Ordering::Relaxed, Ordering::Relaxed);
         }
-        s.pb.set_position((s.fraction() * UNITS as f64) as u64);
+        s.redraw();
     }
 
     fn ended(&self, k: usize, how: TurnEnd<'_>, seconds: f64) {
@@ -183,9 +211,10 @@ impl SweepWatch for Shown {
                 s.done.fetch_add(1, Ordering::Relaxed);
                 if !s.tty {
                     s.log(format!(
-                        "{} {} · done {id} {point} replica {replica} ({seconds:.1} s) · ETA {}",
+                        "{} {} · done {id} {point} replica {replica} ({seconds:.1} s) · {} · ETA {}",
                         s.stamp(),
                         s.counts(),
+                        s.done(),
                         s.eta()
                     ));
                 }
@@ -210,5 +239,62 @@ impl SweepWatch for Shown {
             let _ = h.join();
         }
         self.state.pb.finish_and_clear();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A quiet watch of replicas of these costs, started `ago` seconds before now.
+    fn watch(costs: &[f64], ago: u64) -> Shown {
+        let pb = ProgressBar::new(UNITS);
+        pb.set_draw_target(ProgressDrawTarget::hidden());
+        let state = State {
+            started: Instant::now() - Duration::from_secs(ago),
+            quiet: true,
+            tty: false,
+            pb,
+            board: OnceLock::new(),
+            done: AtomicUsize::new(0),
+            failed: AtomicUsize::new(0),
+            running: AtomicUsize::new(0),
+            finished: AtomicBool::new(false),
+        };
+        let _ = state.board.set(Board {
+            replicas: costs
+                .iter()
+                .enumerate()
+                .map(|(k, &c)| (format!("r{k}"), String::new(), k, c))
+                .collect(),
+            total_cost: costs.iter().sum(),
+            partial: costs.iter().map(|_| AtomicU64::new(0)).collect(),
+            first: costs.iter().map(|_| AtomicU64::new(f64::NAN.to_bits())).collect(),
+            done_cost: Mutex::new(0.0),
+        });
+        Shown {
+            state: Arc::new(state),
+            heartbeat: Mutex::new(None),
+        }
+    }
+
+    /// A replica resumed half way does not make the ETA short: only what this turn did
+    /// is extrapolated, and not before it has done 1 % of the turn's cost.
+    #[test]
+    fn the_eta_extrapolates_only_what_this_turn_did() {
+        let w = watch(&[1.0, 1.0], 1000);
+        let s = &w.state;
+        assert_eq!(s.eta(), "not yet known");
+        w.advanced(0, 0.5);
+        assert_eq!(s.done(), "25.0 % done");
+        assert_eq!(s.eta(), "not yet known", "the resumed part is not this turn's work");
+        w.advanced(0, 0.6);
+        // 5 % of the cost in 1000 s, 70 % left: 14 000 s
+        assert!((s.gained() - 0.05).abs() < 1e-12);
+        assert_eq!(s.eta(), wetfoam::sweep::select::duration(14_000.0));
+        // a fresh replica first reports its start (t* = 0), so all it does is this turn's
+        w.advanced(1, 0.0);
+        w.advanced(1, 0.1);
+        assert!((s.gained() - 0.10).abs() < 1e-12, "{}", s.gained());
     }
 }
