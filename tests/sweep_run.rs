@@ -341,6 +341,9 @@ fn the_log_of_a_sweep_tells_each_replica() {
         "{err}"
     );
     assert!(err.contains("4/4 ended · 4 ok · 0 failed · 0 running"), "{err}");
+    // each line says how much is done; the last, all of it
+    assert!(done.iter().all(|l| l.contains(" % done · ETA ")), "{err}");
+    assert!(done.last().is_some_and(|l| l.contains("100.0 % done")), "{err}");
     // a wall-time budget no replica can keep: each fails, and the log says which
     let (_dir2, m2, out2) = setup("log-failed");
     let o = logged(
