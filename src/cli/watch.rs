@@ -30,9 +30,30 @@ struct Board {
     done_cost: Mutex<f64>,
 }
 
+/// The sum of costs kept as f64 bits, those not yet set (NaN) left out.
+fn sum(costs: &[AtomicU64]) -> f64 {
+    costs
+        .iter()
+        .map(|c| f64::from_bits(c.load(Ordering::Relaxed)))
+        .filter(|c| !c.is_nan())
+        .sum()
+}
+
 /// Below this fraction of the turn's cost done in the turn, the ETA is not extrapolated:
 /// the first minutes of a replica say little about the rest.
 const ETA_AFTER: f64 = 0.01;
+
+impl Board {
+    fn new(replicas: Vec<(String, String, usize, f64)>) -> Board {
+        Board {
+            total_cost: replicas.iter().map(|r| r.3).sum::<f64>().max(f64::MIN_POSITIVE),
+            partial: replicas.iter().map(|_| AtomicU64::new(0)).collect(),
+            first: replicas.iter().map(|_| AtomicU64::new(f64::NAN.to_bits())).collect(),
+            done_cost: Mutex::new(0.0),
+            replicas,
+        }
+    }
+}
 
 struct State {
     started: Instant,
@@ -60,25 +81,14 @@ impl State {
     /// The fraction of the turn's cost done: ended replicas, plus the running ones' share.
     fn fraction(&self) -> f64 {
         let Some(b) = self.board.get() else { return 0.0 };
-        let partial: f64 = b
-            .partial
-            .iter()
-            .map(|c| f64::from_bits(c.load(Ordering::Relaxed)))
-            .sum();
-        (*b.done_cost.lock().expect("lock") + partial) / b.total_cost
+        (*b.done_cost.lock().expect("lock") + sum(&b.partial)) / b.total_cost
     }
 
     /// The fraction of the turn's cost done within this turn: `fraction` less what the
     /// resumed replicas had done before it.
     fn gained(&self) -> f64 {
         let Some(b) = self.board.get() else { return 0.0 };
-        let before: f64 = b
-            .first
-            .iter()
-            .map(|c| f64::from_bits(c.load(Ordering::Relaxed)))
-            .filter(|c| !c.is_nan())
-            .sum();
-        self.fraction() - before / b.total_cost
+        self.fraction() - sum(&b.first) / b.total_cost
     }
 
     /// Remaining time at the rate of this turn, once it has done `ETA_AFTER` of its cost.
@@ -124,7 +134,11 @@ pub struct Shown {
 
 impl Shown {
     pub fn new(quiet: bool) -> Shown {
-        let tty = std::io::stderr().is_terminal();
+        Shown::since(quiet, std::io::stderr().is_terminal(), Instant::now())
+    }
+
+    /// A watch whose turn began at `started`, drawn on a terminal when `tty`.
+    fn since(quiet: bool, tty: bool, started: Instant) -> Shown {
         let pb = ProgressBar::new(UNITS);
         if quiet || !tty {
             pb.set_draw_target(ProgressDrawTarget::hidden());
@@ -138,7 +152,7 @@ impl Shown {
         );
         Shown {
             state: Arc::new(State {
-                started: Instant::now(),
+                started,
                 quiet,
                 tty,
                 pb,
@@ -156,17 +170,12 @@ impl Shown {
 impl SweepWatch for Shown {
     fn begin(&self, replicas: &[&Replica]) {
         let s = &self.state;
-        let board = Board {
-            replicas: replicas
+        let _ = s.board.set(Board::new(
+            replicas
                 .iter()
                 .map(|r| (r.run_id.clone(), r.point_label(), r.replica, r.cost()))
                 .collect(),
-            total_cost: replicas.iter().map(|r| r.cost()).sum::<f64>().max(f64::MIN_POSITIVE),
-            partial: replicas.iter().map(|_| AtomicU64::new(0)).collect(),
-            first: replicas.iter().map(|_| AtomicU64::new(f64::NAN.to_bits())).collect(),
-            done_cost: Mutex::new(0.0),
-        };
-        let _ = s.board.set(board);
+        ));
         s.redraw();
         // a log that is not a terminal gets a line every HEARTBEAT even while long replicas run
         if !s.tty && !s.quiet {
@@ -248,34 +257,13 @@ mod tests {
 
     /// A quiet watch of replicas of these costs, started `ago` seconds before now.
     fn watch(costs: &[f64], ago: u64) -> Shown {
-        let pb = ProgressBar::new(UNITS);
-        pb.set_draw_target(ProgressDrawTarget::hidden());
-        let state = State {
-            started: Instant::now() - Duration::from_secs(ago),
-            quiet: true,
-            tty: false,
-            pb,
-            board: OnceLock::new(),
-            done: AtomicUsize::new(0),
-            failed: AtomicUsize::new(0),
-            running: AtomicUsize::new(0),
-            finished: AtomicBool::new(false),
-        };
-        let _ = state.board.set(Board {
-            replicas: costs
-                .iter()
-                .enumerate()
-                .map(|(k, &c)| (format!("r{k}"), String::new(), k, c))
-                .collect(),
-            total_cost: costs.iter().sum(),
-            partial: costs.iter().map(|_| AtomicU64::new(0)).collect(),
-            first: costs.iter().map(|_| AtomicU64::new(f64::NAN.to_bits())).collect(),
-            done_cost: Mutex::new(0.0),
-        });
-        Shown {
-            state: Arc::new(state),
-            heartbeat: Mutex::new(None),
-        }
+        let w = Shown::since(true, false, Instant::now() - Duration::from_secs(ago));
+        let replicas = costs
+            .iter()
+            .enumerate()
+            .map(|(k, &c)| (format!("r{k}"), String::new(), k, c));
+        let _ = w.state.board.set(Board::new(replicas.collect()));
+        w
     }
 
     /// A replica resumed half way does not make the ETA short: only what this turn did
