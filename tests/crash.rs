@@ -28,10 +28,11 @@ seed = 5
 n = 400
 t_end = 40.0
 n_min = 10
-eps_k = 2e-5
+eps_k = 1.5e-5
 compress_time = 20.0
-# Heun, whose replica here is long against its preparation (what the kill windows need);
-# RKC2's checkpoints resume bit-identically in tests/checkpoint.rs
+# Heun, whose replica here is long against its preparation (what the kill windows need:
+# at eps_k = 2e-5 it was 29.6 times its preparation on a loaded machine, under the 30
+# the test asks for); RKC2's checkpoints resume bit-identically in tests/checkpoint.rs
 integrator = "heun"
 [grid]
 phi = [0.9]
