@@ -8,7 +8,7 @@ use rand_chacha::ChaCha8Rng;
 use wetfoam::engine::foam::Foam;
 use wetfoam::engine::minimize::{Fire, Lbfgs, Relaxation};
 use wetfoam::engine::observe::Schedule;
-use wetfoam::engine::params::{Balance, DynamicsMode, ModelParams};
+use wetfoam::engine::params::{Balance, DynamicsMode, ErrorNorm, ModelParams};
 use wetfoam::engine::partition::NeighbourList;
 use wetfoam::engine::prepare::{prepare, triangular_lattice};
 use wetfoam::engine::quasistatic::{Quasistatic, gas_rates};
@@ -69,14 +69,16 @@ fn eps_k_plays_no_role() {
 #[test]
 fn gas_is_conserved_and_every_state_is_balanced() {
     for balance in [Balance::Fire, Balance::Lbfgs] {
-        conserved_and_balanced(balance);
+        conserved_and_balanced(balance, ErrorNorm::Radius);
     }
+    conserved_and_balanced(Balance::Lbfgs, ErrorNorm::Volume);
 }
 
-fn conserved_and_balanced(balance: Balance) {
+fn conserved_and_balanced(balance: Balance, error_norm: ErrorNorm) {
     let p = ModelParams {
         t_end: 4.0,
         balance,
+        error_norm,
         ..params(0.9, 0.1)
     };
     let out = run(&p, &schedule(), &mut |_| {});
@@ -213,6 +215,71 @@ fn the_gas_step_is_second_order_on_a_smooth_path() {
         "local error ratio 2^{order:.2} (errors {e1:.3e}, {e2:.3e}): expected h³"
     );
 }
+
+/// A crystal with one small bubble that the continuous phase (κ > 0) drains towards
+/// vanishing (its rate grows as 1/R). Integrated to 6 % of its volume in both error norms
+/// at the default tol, against a reference at tol/1000: the volume norm keeps every
+/// bubble's volume within 2π R̄ tol of the reference (the accuracy the radius norm asks of
+/// a bubble of mean size), and takes fewer steps, because the shrinking bubble's radius
+/// error (its volume error × R̄/R) no longer sets the step.
+#[test]
+fn the_volume_norm_keeps_the_gas_accurate_with_fewer_steps_near_a_vanishing_bubble() {
+    let mut rng = ChaCha8Rng::seed_from_u64(4);
+    let r0 = 0.006;
+    // spacing 1.95 R̄: φ ≈ 0.95, so that the continuous phase has room (1 − φ > 0)
+    let mut foam = triangular_lattice(6, 6, 1.95 * r0, r0);
+    let mut radius: Vec<f64> = foam.radius.iter().map(|&r| r * rng.random_range(0.93..1.07)).collect();
+    radius[0] = 0.3 * r0;
+    foam = Foam::new(foam.bx, foam.pos.clone(), radius);
+    let base = ModelParams {
+        kappa: 0.5,
+        force_tol: 1e-9,
+        dynamics: DynamicsMode::Quasistatic,
+        ..ModelParams::default()
+    };
+    let t_end = T_NEAR_VANISHING;
+    let advance = |error_norm: ErrorNorm, tol: f64| {
+        let p = ModelParams {
+            error_norm,
+            tol,
+            ..base.clone()
+        };
+        let gas = gas_rates(&p);
+        let (mut f, mut l) = (foam.clone(), NeighbourList::new(p.skin_length()));
+        let mut q = Quasistatic::new(&p);
+        let mut t = 0.0;
+        while t < t_end {
+            t += q.step(&gas, r0, &mut f, &mut l, t, t_end - t).unwrap();
+        }
+        (f.vol, q.stats.accepted + q.stats.rejected_error)
+    };
+    let (reference, _) = advance(ErrorNorm::Radius, 1e-9);
+    let unit = 2.0 * std::f64::consts::PI * r0 * base.tol;
+    let gap = |v: &[f64]| v.iter().zip(&reference).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max) / unit;
+    let (radius_vol, radius_steps) = advance(ErrorNorm::Radius, base.tol);
+    let (volume_vol, volume_steps) = advance(ErrorNorm::Volume, base.tol);
+    let left = reference[0] / foam.vol[0];
+    eprintln!(
+        "small bubble at {left:.3} of its volume; radius norm {radius_steps} steps, volume error {:.3} (2πR̄ tol); \
+         volume norm {volume_steps} steps, {:.3}",
+        gap(&radius_vol),
+        gap(&volume_vol)
+    );
+    assert!(left < 0.1, "the small bubble must come near vanishing ({left})");
+    assert!(gap(&radius_vol) > 1e-3, "the test must see an error");
+    assert!(
+        gap(&volume_vol) < 1.0,
+        "volume norm: error {} × 2πR̄ tol",
+        gap(&volume_vol)
+    );
+    assert!(
+        (volume_steps as f64) < 0.8 * radius_steps as f64,
+        "volume norm {volume_steps} steps against the radius norm's {radius_steps}"
+    );
+}
+
+/// Where the test above's small bubble is at 6 % of its volume (it vanishes at t* ≈ 0.377).
+const T_NEAR_VANISHING: f64 = 0.372;
 
 #[test]
 fn an_unjammed_packing_without_continuous_phase_arrests() {

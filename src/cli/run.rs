@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 use wetfoam::engine::observe::Schedule;
 use wetfoam::engine::params::{
-    Balance, DynamicsMode, Integrator, MeanField, ModelParams, PARAMETERS, Relax, RemovalBy, parameter,
+    Balance, DynamicsMode, ErrorNorm, Integrator, MeanField, ModelParams, PARAMETERS, Relax, RemovalBy, parameter,
 };
 use wetfoam::engine::run::End;
 use wetfoam::store::{self, tables};
@@ -104,6 +104,11 @@ pub struct RunArgs {
     /// same criterion with fewer force evaluations; docs/quasistatic.md).
     #[arg(long, value_parser = engine_value::<Balance>, default_value_t = d().balance)]
     pub balance: Balance,
+    /// Quasistatic mode: what the step's error control measures, the largest radius error
+    /// (default) or the largest volume error as a radius error at R̄ (the vanishing bubbles
+    /// no longer set the step; docs/quasistatic.md).
+    #[arg(long, value_parser = engine_value::<ErrorNorm>, default_value_t = d().error_norm)]
+    pub error_norm: ErrorNorm,
     /// Any engine parameter by its manifest key, applied after the flags above (repeatable):
     /// `--set skin=0.4`, `--set balance=lbfgs`, `--set relax_max_iter=500000`. The dedicated
     /// flags are aliases of the keys they name; `wetfoam schema` lists every key (the
@@ -272,6 +277,7 @@ impl RunArgs {
             dynamics: self.dynamics,
             force_tol: self.force_tol,
             balance: self.balance,
+            error_norm: self.error_norm,
             integrator: self.integrator,
             threads: self.threads,
             ..ModelParams::default()

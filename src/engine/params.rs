@@ -140,6 +140,12 @@ pub const PARAMETERS: &[Parameter] = &[
     )
     .ids(Omitted, OmittedAtDefault),
     param(
+        "error_norm",
+        "",
+        "quasistatic: the step's error, radius (largest radius error) | volume (largest volume error / 2πR̄); no role when overdamped",
+    )
+    .ids(Omitted, OmittedAtDefault),
+    param(
         "integrator",
         "",
         "overdamped: rkc (stabilised Runge–Kutta–Chebyshev, the default) | heun (adaptive Heun, the default of earlier builds); no role when quasistatic",
@@ -235,6 +241,20 @@ pub enum Balance {
     Lbfgs,
 }
 
+/// What the quasistatic mode's error control measures (docs/quasistatic.md, "The error
+/// norm"). Gas is what it integrates; the radius norm weighs a bubble's volume error by
+/// R̄/R, so the bubbles about to vanish (removed at a volume) set the step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ErrorNorm {
+    /// max_i |ΔR_i|, the overdamped integrators' norm.
+    #[default]
+    Radius,
+    /// max_i |ΔV_i| / (2π R̄): the radius error a bubble of mean size would have for the
+    /// same volume error (equal to the radius norm at R = R̄).
+    Volume,
+}
+
 /// How positions follow the gas (docs/model.md, "Integration").
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
@@ -315,6 +335,8 @@ pub struct ModelParams {
     pub force_tol: f64,
     /// Quasistatic mode: the relaxation to force balance (no role when overdamped).
     pub balance: Balance,
+    /// Quasistatic mode: what the step's error control measures (no role when overdamped).
+    pub error_norm: ErrorNorm,
     /// Threads of one replica's pair sums (1 = serial; a sweep runs one replica per job).
     /// Results are bit-identical for any value, so it is not part of the run's identity.
     pub threads: usize,
@@ -350,6 +372,7 @@ impl Default for ModelParams {
             integrator: Integrator::Rkc,
             force_tol: DEFAULT_FORCE_TOL,
             balance: Balance::Fire,
+            error_norm: ErrorNorm::Radius,
             threads: 1,
         }
     }
@@ -373,7 +396,15 @@ macro_rules! display_by_name {
         }
     )*};
 }
-display_by_name!(MeanField, RemovalBy, Relax, Integrator, Balance, DynamicsMode);
+display_by_name!(
+    MeanField,
+    RemovalBy,
+    Relax,
+    Integrator,
+    Balance,
+    ErrorNorm,
+    DynamicsMode
+);
 
 /// Default ε_K, chosen by the convergence study in docs/eps_k-convergence.md.
 pub const DEFAULT_EPS_K: f64 = 1.25e-4;
@@ -613,6 +644,19 @@ mod tests {
                 dynamics: DynamicsMode::Quasistatic,
                 balance: Balance::Lbfgs,
                 seed: 9,
+                ..ModelParams::default()
+            },
+            // the volume norm is part of a quasistatic identity; the radius norm (above) is not
+            ModelParams {
+                dynamics: DynamicsMode::Quasistatic,
+                balance: Balance::Lbfgs,
+                error_norm: ErrorNorm::Volume,
+                seed: 9,
+                ..ModelParams::default()
+            },
+            // and no part of an overdamped one
+            ModelParams {
+                error_norm: ErrorNorm::Volume,
                 ..ModelParams::default()
             },
         ];

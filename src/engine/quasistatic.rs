@@ -11,9 +11,10 @@
 //!    the prediction crossed a rearrangement (x* jumped): the step is rejected and cut by 4
 //!    until it is below `EVENT_STEP`, where the jump is accepted as the packing's own
 //!    discontinuity (counted in `rearrangements`) instead of being averaged across;
-//! 3. corrector V2 = V0 + h/2 (G0 + G1) with G1 = G(x1, R1); error max_i |R2_i − R1_i|,
-//!    accepted when ≤ tol (absolute, length units); next step h · clamp(0.9 sqrt(tol/err),
-//!    0.2, 5); a volume ≤ 0 rejects and halves the step;
+//! 3. corrector V2 = V0 + h/2 (G0 + G1) with G1 = G(x1, R1); error max_i |R2_i − R1_i|
+//!    (`error_norm = "radius"`) or max_i |V2_i − V1_i| / (2π R̄) (`"volume"`), accepted
+//!    when ≤ tol (absolute, length units); next step h · clamp(0.9 sqrt(tol/err), 0.2, 5);
+//!    a volume ≤ 0 rejects and halves the step;
 //! 4. on acceptance, positions are relaxed once more at R2 (from x1: a perturbation of the
 //!    size of the error), so that the state is balanced again.
 //!
@@ -24,7 +25,7 @@ use super::dynamics::{Dynamics, RatesScratch};
 use super::foam::{Foam, radius_of};
 use super::integrate::step_factor;
 use super::minimize::{Fire, Lbfgs, RelaxReport, Relaxation};
-use super::params::{Balance, DynamicsMode, ModelParams};
+use super::params::{Balance, DynamicsMode, ErrorNorm, ModelParams};
 use super::partition::NeighbourList;
 use super::stepper::{StepError, StepStats, Stepper};
 
@@ -66,6 +67,9 @@ pub struct Quasistatic {
     /// Checkpoints written before the choice existed relaxed with FIRE.
     #[serde(default)]
     pub balance: Balance,
+    /// Checkpoints written before the choice existed measured radii.
+    #[serde(default)]
+    pub error_norm: ErrorNorm,
     pub stats: StepStats,
     /// Whether the foam's positions are at force balance for its radii.
     balanced: bool,
@@ -106,6 +110,7 @@ impl Quasistatic {
             tol: p.tol,
             force_tol: p.force_tol,
             balance: p.balance,
+            error_norm: p.error_norm,
             stats: StepStats::default(),
             balanced: false,
             prev: None,
@@ -222,7 +227,7 @@ impl Quasistatic {
                 &mut self.dvol1,
                 &mut self.scratch,
             );
-            let (err, positive) = self.correct(foam, &trial, h);
+            let (err, positive) = self.correct(foam, &trial, h, f0);
             if !err.is_finite() {
                 break Err(StepError::NonFinite(err));
             }
@@ -345,17 +350,22 @@ impl Quasistatic {
     }
 
     /// The corrector's radii R2 from V0 + h/2 (dV0 + dV1) into `rad2`, and the error
-    /// estimate max_i |R2_i − R1_i| (NaN-propagating); false when a corrected volume is not
-    /// positive.
-    fn correct(&mut self, foam: &Foam, trial: &Foam, h: f64) -> (f64, bool) {
+    /// estimate in the chosen norm, max_i |R2_i − R1_i| or max_i |V2_i − V1_i| / (2π R̄)
+    /// with R̄ = `f0` (NaN-propagating); false when a corrected volume is not positive.
+    fn correct(&mut self, foam: &Foam, trial: &Foam, h: f64, f0: f64) -> (f64, bool) {
         let half = 0.5 * h;
         let (mut err, mut positive) = (0.0f64, true);
+        // dR = dV / (2π R): the volume norm is the radius error at R = R̄
+        let per_volume = 1.0 / (2.0 * std::f64::consts::PI * f0);
         for k in 0..foam.len() {
             let v2 = foam.vol[k] + half * (self.dvol0[k] + self.dvol1[k]);
             positive &= v2 > 0.0;
             let r2 = radius_of(v2.max(0.0));
             self.rad2[k] = r2;
-            let e = (r2 - trial.radius[k]).abs();
+            let e = match self.error_norm {
+                ErrorNorm::Radius => (r2 - trial.radius[k]).abs(),
+                ErrorNorm::Volume => (v2 - trial.vol[k]).abs() * per_volume,
+            };
             // NaN-propagating maximum
             err = if e > err || e.is_nan() { e } else { err };
         }
