@@ -1,5 +1,63 @@
-// Records the git commit of the build (provenance for the `runs` table), when known.
+// Records the git commit of the build (provenance for the `runs` table), when known, and
+// the engine's fingerprint: what a checkpoint or cached preparation must share with the
+// build that resumes it for the result to stay bit-identical.
+use std::hash::{DefaultHasher, Hasher};
+use std::path::Path;
+
+/// Every file under `dir`, in name order, with its path and contents.
+fn hash_tree(dir: &Path, h: &mut DefaultHasher) {
+    let Ok(entries) = std::fs::read_dir(dir) else { return };
+    let mut paths: Vec<_> = entries.filter_map(|e| e.ok().map(|e| e.path())).collect();
+    paths.sort();
+    for p in paths {
+        if p.is_dir() {
+            hash_tree(&p, h);
+        } else if let Ok(bytes) = std::fs::read(&p) {
+            h.write(p.to_string_lossy().as_bytes());
+            h.write(&bytes);
+        }
+    }
+}
+
+/// The engine's source, the serialized form of its state, the locked crate versions and
+/// the compiler with its target and settings: a commit that changes none of them (docs,
+/// the command line, fits, the report) keeps every checkpoint resumable, and a build with
+/// uncommitted engine changes does not pass for the commit it started from.
+fn engine_fingerprint() -> String {
+    let mut h = DefaultHasher::new();
+    hash_tree(Path::new("src/engine"), &mut h);
+    for f in ["src/store/checkpoint.rs", "Cargo.lock"] {
+        h.write(f.as_bytes());
+        h.write(&std::fs::read(f).unwrap_or_default());
+    }
+    let rustc = std::env::var("RUSTC").unwrap_or_else(|_| "rustc".into());
+    let version = std::process::Command::new(rustc)
+        .arg("-vV")
+        .output()
+        .map(|o| o.stdout)
+        .unwrap_or_default();
+    h.write(&version);
+    for key in [
+        "TARGET",
+        "PROFILE",
+        "OPT_LEVEL",
+        "DEBUG",
+        "CARGO_CFG_TARGET_FEATURE",
+        "CARGO_ENCODED_RUSTFLAGS",
+    ] {
+        h.write(key.as_bytes());
+        h.write(std::env::var(key).unwrap_or_default().as_bytes());
+    }
+    format!("{:016x}", h.finish())
+}
+
 fn main() {
+    let engine = engine_fingerprint();
+    println!("cargo:rustc-env=WETFOAM_ENGINE={engine}");
+    for watched in ["src/engine", "src/store/checkpoint.rs", "Cargo.lock"] {
+        println!("cargo:rerun-if-changed={watched}");
+    }
+    println!("cargo:rerun-if-env-changed=RUSTFLAGS");
     let commit = std::process::Command::new("git")
         .args(["rev-parse", "HEAD"])
         .output()
@@ -27,7 +85,7 @@ fn main() {
         ""
     };
     println!(
-        "cargo:rustc-env=WETFOAM_VERSION={} (commit {short}{mark})",
+        "cargo:rustc-env=WETFOAM_VERSION={} (commit {short}{mark}; engine {engine})",
         std::env::var("CARGO_PKG_VERSION").unwrap_or_default()
     );
     println!("cargo:rerun-if-changed=.git/index");

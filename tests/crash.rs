@@ -223,13 +223,17 @@ fn sigterm_checkpoints_exits_75_and_resumes_bit_identically() {
 }
 
 #[test]
-fn a_damaged_checkpoint_is_discarded_and_the_replica_rerun() {
+fn a_damaged_checkpoint_is_kept_aside_and_the_replica_rerun() {
     let (_dir_reference, m, reference) = setup("bad-ref", SWEEP);
     common::sweep_ok(&m, &reference, &[]);
     let (_dir_out, _, out) = setup("bad", SWEEP);
     let ids = common::plan_ids(&m);
     let ds = Dataset::create(&out).unwrap();
-    std::fs::write(ds.checkpoint(&ids[0]), b"WETFOAM-CKPT but torn").unwrap();
+    let ckpt = ds.checkpoint(&ids[0]);
+    std::fs::write(&ckpt, b"WETFOAM-CKPT but torn").unwrap();
+    // an earlier discard's copy is there already: it must survive this one
+    let earlier = ckpt.with_file_name(format!("{}.ckpt.stale", ids[0]));
+    std::fs::write(&earlier, b"kept from before").unwrap();
     let o = common::sweep_output(&m, &out, &[]);
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{stdout}");
@@ -237,6 +241,15 @@ fn a_damaged_checkpoint_is_discarded_and_the_replica_rerun() {
         stdout.contains(&format!("checkpoint of {} discarded", ids[0])) && stdout.contains("truncated"),
         "{stdout}"
     );
+    // nothing is deleted: the unusable checkpoint is kept beside, under a free name
+    let kept = ckpt.with_file_name(format!("{}.ckpt.stale.1", ids[0]));
+    assert!(
+        stdout.contains(&kept.display().to_string()),
+        "the log names where it went: {stdout}"
+    );
+    assert_eq!(std::fs::read(&kept).unwrap(), b"WETFOAM-CKPT but torn");
+    assert_eq!(std::fs::read(&earlier).unwrap(), b"kept from before");
+    assert!(!ckpt.exists(), "the replica completed, so its own checkpoint is gone");
     assert_same_as(&out, &reference, 8);
 }
 

@@ -21,8 +21,8 @@ const PREFIX: usize = MAGIC.len() + 4 + 8;
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Header {
     pub run_id: String,
-    /// The program that wrote it (version and commit): a resumed run is bit-identical to an
-    /// uninterrupted one only under the same build.
+    /// The build that wrote it, as the engine's fingerprint (`sweep::checkpointed::program`):
+    /// a resumed run is bit-identical to an uninterrupted one only under the same engine.
     pub program: String,
     /// A hash of everything the run's future depends on (parameters and output schedule).
     pub spec_hash: String,

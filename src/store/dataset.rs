@@ -9,6 +9,7 @@
 //! <dir>/runs/<run_id>.parquet             one row: written last, marks completion
 //! <dir>/timeseries/<run_id>.parquet       (and distributions/, histograms/, snapshots/)
 //! <dir>/checkpoints/<run_id>.ckpt         a replica in progress; removed once it is complete
+//! <dir>/checkpoints/<run_id>.ckpt.stale   one that could not be resumed, kept (not read again)
 //! <dir>/preparations/<key>.prep           packings shared by paired replicas
 //! ```
 //! A replica with files here that the current manifest no longer plans is an *orphan* (left
