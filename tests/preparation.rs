@@ -41,6 +41,7 @@ fn changed(key: &str, v: &toml::Value) -> toml::Value {
                 ("dynamics", _) => "quasistatic",
                 ("integrator", _) => "rkc",
                 ("balance", _) => "lbfgs",
+                ("error_norm", _) => "volume",
                 ("relax", "paper") => "fire",
                 ("relax", _) => "paper",
                 _ => panic!("no alternative value known for `{key}` = {s:?}: add one here"),
