@@ -251,6 +251,63 @@ fn a_damaged_checkpoint_is_kept_aside_and_the_replica_rerun() {
     assert_eq!(std::fs::read(&earlier).unwrap(), b"kept from before");
     assert!(!ckpt.exists(), "the replica completed, so its own checkpoint is gone");
     assert_same_as(&out, &reference, 8);
+
+    // status names both kept-aside files, and the sweep stays complete (exit 0)
+    let st = Command::new(BIN).args(["status", "--json"]).arg(&out).output().unwrap();
+    assert_eq!(st.status.code(), Some(0), "{}", String::from_utf8_lossy(&st.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&st.stdout).unwrap();
+    let kept_rows: Vec<&serde_json::Value> = v["problems"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|p| p["state"] == "kept_checkpoint")
+        .collect();
+    assert_eq!(kept_rows.len(), 1, "{v}");
+    assert_eq!(kept_rows[0]["run_id"], ids[0].as_str());
+    let detail = kept_rows[0]["detail"].as_str().unwrap();
+    assert!(
+        detail.contains(&format!("{}.ckpt.stale,", ids[0]))
+            && detail.contains(&format!("{}.ckpt.stale.1", ids[0]))
+            && detail.contains("--stale"),
+        "{detail}"
+    );
+    assert!(v["orphans"].as_array().unwrap().is_empty(), "{v}");
+
+    // a kept-aside checkpoint of a replica the manifest does not plan is an orphan's file
+    let lone = ckpt.with_file_name("0123456789abcdef.ckpt.stale");
+    std::fs::write(&lone, b"from an earlier manifest").unwrap();
+    let st = Command::new(BIN).args(["status", "--json"]).arg(&out).output().unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&st.stdout).unwrap();
+    assert_eq!(v["orphans"], serde_json::json!(["0123456789abcdef"]), "{v}");
+    std::fs::remove_file(&lone).unwrap();
+
+    // clean --stale lists them and removes nothing without --yes, then removes only them
+    let clean = |yes: bool| {
+        let mut c = Command::new(BIN);
+        c.args(["clean", "--stale"]).arg(&out);
+        if yes {
+            c.arg("--yes");
+        }
+        let o = c.output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stdout).into_owned()
+    };
+    let dry = clean(false);
+    assert!(
+        dry.contains("2 kept-aside checkpoints would be removed") && dry.contains(&kept.display().to_string()),
+        "{dry}"
+    );
+    assert!(kept.exists() && earlier.exists(), "a dry run removed a file");
+    let done = clean(true);
+    assert!(
+        done.contains("removed 0 replicas and 2 kept-aside checkpoints"),
+        "{done}"
+    );
+    assert!(!kept.exists() && !earlier.exists());
+    assert_same_as(&out, &reference, 8);
+    let st = Command::new(BIN).args(["status", "--json"]).arg(&out).output().unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&st.stdout).unwrap();
+    assert!(v["problems"].as_array().unwrap().is_empty(), "{v}");
 }
 
 /// A tmpfs mounted for one test (needs root, as in CI); unmounted when dropped.

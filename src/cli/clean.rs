@@ -1,18 +1,19 @@
 //! `wetfoam clean`: remove the replicas of a results directory that the current manifest
-//! no longer plans (orphans) or that failed, listing them first; nothing is removed
-//! without `--yes`.
+//! no longer plans (orphans) or that failed, or the checkpoints a sweep kept aside because
+//! it could not resume them, listing them first; nothing is removed without `--yes`.
 
 use crate::Exit;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use std::path::PathBuf;
+use wetfoam::store::checkpoint;
 use wetfoam::store::dataset::{Dataset, PartState};
 use wetfoam::store::lock::DirLock;
 use wetfoam::sweep::{exec, expand, manifest};
 
 #[derive(Args, Debug)]
 #[command(
-    after_help = "EXAMPLES:\n  wetfoam clean results/smoke --orphans          # list what would go\n  wetfoam clean results/smoke --orphans --yes    # remove it\n  wetfoam clean results/smoke --failed --yes     # rerun failed replicas on the next sweep"
+    after_help = "EXAMPLES:\n  wetfoam clean results/smoke --orphans          # list what would go\n  wetfoam clean results/smoke --orphans --yes    # remove it\n  wetfoam clean results/smoke --failed --yes     # rerun failed replicas on the next sweep\n  wetfoam clean results/smoke --stale            # list the checkpoints kept aside"
 )]
 pub struct CleanArgs {
     /// A results directory written by `wetfoam sweep`.
@@ -24,14 +25,18 @@ pub struct CleanArgs {
     /// Replicas of the current plan that failed or whose files are corrupt.
     #[arg(long)]
     pub failed: bool,
+    /// Checkpoints kept aside (`checkpoints/<run_id>.ckpt.stale…`) because they could not
+    /// be resumed: damaged, or written by a build of another engine.
+    #[arg(long)]
+    pub stale: bool,
     /// Remove them (without it, only list them).
     #[arg(long)]
     pub yes: bool,
 }
 
 pub fn main(a: CleanArgs) -> Result<Exit> {
-    if !a.orphans && !a.failed {
-        bail!("say what to clean: --orphans, --failed or both");
+    if !a.orphans && !a.failed && !a.stale {
+        bail!("say what to clean: --orphans, --failed, --stale or several of them");
     }
     let (m, _) = manifest::load(&a.dir.join("manifest.toml"))
         .with_context(|| format!("{} is not a sweep results directory", a.dir.display()))?;
@@ -67,12 +72,39 @@ pub fn main(a: CleanArgs) -> Result<Exit> {
         }
     }
     for (id, why) in &victims {
-        wetfoam::outln!("  {id}  {why}");
+        let kept = ds.kept_checkpoints(id).len();
+        let with = match kept {
+            0 => String::new(),
+            1 => " (with its checkpoint kept aside)".to_string(),
+            k => format!(" (with its {k} checkpoints kept aside)"),
+        };
+        wetfoam::outln!("  {id}  {why}{with}");
     }
+    // kept-aside checkpoints of replicas that are not removed whole
+    let stale: Vec<(String, PathBuf)> = if a.stale {
+        ds.all_kept_checkpoints()
+            .into_iter()
+            .filter(|(id, _)| !victims.iter().any(|(v, _)| v == id))
+            .collect()
+    } else {
+        vec![]
+    };
+    for (id, p) in &stale {
+        let about = match checkpoint::read_header(p) {
+            Ok(h) => format!("t* = {:.6}, written by {}", h.t_star, h.program),
+            Err(e) => format!("unreadable: {e}"),
+        };
+        wetfoam::outln!("  {id}  kept-aside checkpoint {} ({about})", p.display());
+    }
+    // what goes, in the words of what was asked for
+    let what = if a.stale {
+        format!("{} replicas and {} kept-aside checkpoints", victims.len(), stale.len())
+    } else {
+        format!("{} replicas", victims.len())
+    };
     if !a.yes {
         wetfoam::outln!(
-            "{} replicas would be removed from {}; rerun with --yes to remove them",
-            victims.len(),
+            "{what} would be removed from {}; rerun with --yes to remove them",
             a.dir.display()
         );
         return Ok(Exit::Success);
@@ -81,11 +113,13 @@ pub fn main(a: CleanArgs) -> Result<Exit> {
     for (id, _) in &victims {
         files += ds.remove_replica(id)?;
     }
-    exec::assemble(&m, &plan, &ds)?;
-    wetfoam::outln!(
-        "removed {} replicas ({files} files) from {}",
-        victims.len(),
-        a.dir.display()
-    );
+    for (_, p) in &stale {
+        wetfoam::store::atomic::remove_if_present(p)?;
+        files += 1;
+    }
+    if !victims.is_empty() {
+        exec::assemble(&m, &plan, &ds)?;
+    }
+    wetfoam::outln!("removed {what} ({files} files) from {}", a.dir.display());
     Ok(Exit::Success)
 }

@@ -1,7 +1,7 @@
 //! `wetfoam status`: done / failed / missing / corrupt replicas per grid point of a results
-//! directory, the checkpoints of replicas in progress, and the orphans an earlier manifest
-//! left; `--json` gives the same as one JSON object. It works on a Slurm sweep from
-//! submission on (`wetfoam slurm` writes the manifest), before `merge`.
+//! directory, the checkpoints of replicas in progress and those kept aside, and the orphans
+//! an earlier manifest left; `--json` gives the same as one JSON object. It works on a Slurm
+//! sweep from submission on (`wetfoam slurm` writes the manifest), before `merge`.
 
 use crate::Exit;
 use anyhow::{Context, Result};
@@ -11,7 +11,7 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 use wetfoam::store::checkpoint;
 use wetfoam::store::dataset::{Dataset, PartState};
-use wetfoam::sweep::{expand, manifest};
+use wetfoam::sweep::{checkpointed, expand, manifest};
 
 #[derive(Args, Debug)]
 #[command(
@@ -47,7 +47,8 @@ struct PointCounts {
 struct Problem {
     run_id: String,
     point: String,
-    /// failed, corrupt, checkpoint (in progress) or unusable_checkpoint
+    /// failed, corrupt, checkpoint (in progress), unusable_checkpoint (the next sweep keeps
+    /// it aside and restarts) or kept_checkpoint (kept aside earlier)
     state: &'static str,
     detail: String,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -118,6 +119,16 @@ fn collect(a: &StatusArgs) -> Result<Status> {
                 let ck = ds.checkpoint(&r.run_id);
                 if ck.exists() {
                     problems.push(match checkpoint::read_header(&ck) {
+                        Ok(h) if h.program != checkpointed::program() => problem(
+                            "unusable_checkpoint",
+                            format!(
+                                "t* = {:.6}, written by {} (this is {}): the next sweep keeps it aside and restarts the replica",
+                                h.t_star,
+                                h.program,
+                                checkpointed::program()
+                            ),
+                            Some(h.t_star),
+                        ),
                         Ok(h) => problem(
                             "checkpoint",
                             format!(
@@ -137,6 +148,10 @@ fn collect(a: &StatusArgs) -> Result<Status> {
                 e.corrupt += 1;
                 problems.push(problem("corrupt", err, None));
             }
+        }
+        let kept = ds.kept_checkpoints(&r.run_id);
+        if !kept.is_empty() {
+            problems.push(problem("kept_checkpoint", kept_detail(&kept, &a.dir), None));
         }
     }
     for c in points.iter().map(|p| &p.counts) {
@@ -161,6 +176,30 @@ fn collect(a: &StatusArgs) -> Result<Status> {
         earlier_default,
         lock_holder: wetfoam::store::lock::holder(&a.dir),
     })
+}
+
+/// What a replica's kept-aside checkpoints are and what can be done with them.
+fn kept_detail(kept: &[PathBuf], dir: &std::path::Path) -> String {
+    let names: Vec<String> = kept
+        .iter()
+        .map(|p| p.file_name().unwrap_or_default().to_string_lossy().into_owned())
+        .collect();
+    let about: Vec<String> = kept
+        .iter()
+        .filter_map(|p| checkpoint::read_header(p).ok())
+        .map(|h| format!("t* = {:.6} by {}", h.t_star, h.program))
+        .collect();
+    format!(
+        "{} could not be resumed and {} kept aside, never read again{}: renamed back to .ckpt it resumes under the build that wrote it; `wetfoam clean {} --stale` removes it",
+        names.join(", "),
+        if kept.len() == 1 { "is" } else { "are" },
+        if about.is_empty() {
+            String::new()
+        } else {
+            format!(" ({})", about.join("; "))
+        },
+        dir.display()
+    )
 }
 
 pub fn main(a: StatusArgs) -> Result<Exit> {
@@ -212,6 +251,7 @@ pub fn main(a: StatusArgs) -> Result<Exit> {
     for p in &s.problems {
         let state = match p.state {
             "unusable_checkpoint" => "checkpoint",
+            "kept_checkpoint" => "kept",
             st => st,
         };
         wetfoam::outln!("  {state:<10} {} ({}): {}", p.run_id, p.point, p.detail);

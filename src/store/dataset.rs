@@ -23,6 +23,39 @@ use arrow_array::{Array, RecordBatch, StringArray};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use std::path::{Path, PathBuf};
 
+/// Where an unusable checkpoint is kept: beside it, `<run_id>.ckpt.stale` (then `.stale.1`,
+/// `.stale.2`, … if taken), so that the build that wrote it can still resume from it
+/// (rename it back) and no later discard overwrites it.
+pub fn stale_path(path: &Path) -> PathBuf {
+    let name = path.file_name().unwrap_or_default().to_string_lossy().into_owned();
+    (0..)
+        .map(|k| {
+            let suffix = if k == 0 {
+                STALE.to_string()
+            } else {
+                format!("{STALE}.{k}")
+            };
+            path.with_file_name(format!("{name}{suffix}"))
+        })
+        .find(|p| !p.exists())
+        .expect("an unbounded range")
+}
+
+/// What `stale_path` appends to a checkpoint's name.
+const STALE: &str = ".stale";
+
+/// Whether `name` is one of `stale_path`'s names for the checkpoint file `checkpoint_name`
+/// (`<name>.stale` or `<name>.stale.<k>`).
+pub fn is_stale_name(name: &str, checkpoint_name: &str) -> bool {
+    name.strip_prefix(checkpoint_name)
+        .and_then(|rest| rest.strip_prefix(STALE))
+        .is_some_and(|k| {
+            k.is_empty()
+                || k.strip_prefix('.')
+                    .is_some_and(|d| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit()))
+        })
+}
+
 pub const PART_TABLES: [&str; 4] = ["timeseries", "distributions", "histograms", "snapshots"];
 
 /// The part tables of a sweep with a `[mechanics]` section.
@@ -102,6 +135,41 @@ impl Dataset {
         self.dir.join(CHECKPOINTS).join(format!("{run_id}.ckpt"))
     }
 
+    /// The checkpoints of a replica that could not be resumed and were kept aside
+    /// (`stale_path`), sorted by name.
+    pub fn kept_checkpoints(&self, run_id: &str) -> Vec<PathBuf> {
+        let own = format!("{run_id}.ckpt");
+        self.kept_checkpoint_files()
+            .into_iter()
+            .filter(|p| is_stale_name(&p.file_name().unwrap_or_default().to_string_lossy(), &own))
+            .collect()
+    }
+
+    /// Every checkpoint kept aside here, with the replica it belongs to, sorted by name.
+    pub fn all_kept_checkpoints(&self) -> Vec<(String, PathBuf)> {
+        self.kept_checkpoint_files()
+            .into_iter()
+            .filter_map(|p| {
+                let name = p.file_name()?.to_string_lossy().into_owned();
+                let (id, _) = name.split_once(".ckpt")?;
+                is_stale_name(&name, &format!("{id}.ckpt")).then(|| (id.to_string(), p))
+            })
+            .collect()
+    }
+
+    fn kept_checkpoint_files(&self) -> Vec<PathBuf> {
+        let Ok(rd) = std::fs::read_dir(self.dir.join(CHECKPOINTS)) else {
+            return vec![];
+        };
+        let mut v: Vec<PathBuf> = rd
+            .flatten()
+            .filter(|e| e.file_name().to_string_lossy().contains(".ckpt.stale") && e.path().is_file())
+            .map(|e| e.path())
+            .collect();
+        v.sort();
+        v
+    }
+
     /// Drop a replica's checkpoint (once its completion record is written, or to rerun it).
     pub fn remove_checkpoint(&self, run_id: &str) -> Result<(), StoreError> {
         super::checkpoint::remove(&self.checkpoint(run_id))
@@ -173,10 +241,11 @@ impl Dataset {
         self.dir.join(MANIFESTS).join(format!("{hash}.toml"))
     }
 
-    /// The run ids of every replica with any file here (a record, a table part or a
-    /// checkpoint), sorted.
+    /// The run ids of every replica with any file here (a record, a table part, a
+    /// checkpoint or one kept aside), sorted.
     pub fn stored_ids(&self) -> Vec<String> {
-        let mut ids = std::collections::BTreeSet::new();
+        let mut ids: std::collections::BTreeSet<String> =
+            self.all_kept_checkpoints().into_iter().map(|(id, _)| id).collect();
         for (sub, ext) in PART_DIRS
             .map(|d| (d, ".parquet"))
             .into_iter()
@@ -205,12 +274,13 @@ impl Dataset {
     }
 
     /// Remove every file of a replica: its completion record first (so that an interrupted
-    /// removal leaves an incomplete replica, never a complete-looking one), then its tables
-    /// and checkpoint. Returns the files removed.
+    /// removal leaves an incomplete replica, never a complete-looking one), then its tables,
+    /// its checkpoint and those kept aside. Returns the files removed.
     pub fn remove_replica(&self, run_id: &str) -> Result<usize, StoreError> {
         let mut n = 0;
         let files = PART_DIRS.map(|sub| self.part(sub, run_id));
-        for p in files.iter().chain([&self.checkpoint(run_id)]) {
+        let kept = self.kept_checkpoints(run_id);
+        for p in files.iter().chain([&self.checkpoint(run_id)]).chain(&kept) {
             if p.exists() {
                 super::atomic::remove_if_present(p)?;
                 n += 1;

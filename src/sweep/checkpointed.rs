@@ -5,7 +5,7 @@
 use crate::engine::observe::{Sample, Schedule};
 use crate::engine::params::ModelParams;
 use crate::engine::run::{Coarsening, Control, Outcome, RunOutput, run_resumable};
-use crate::store::{StoreError, checkpoint};
+use crate::store::{StoreError, checkpoint, dataset};
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -46,30 +46,12 @@ fn spec_hash(p: &ModelParams, schedule: &Schedule) -> String {
 /// share with the build that reads it: the engine's fingerprint (build.rs: its source, the
 /// state's serialized form, the locked crates, the compiler and its settings), not the
 /// commit, so that a change elsewhere leaves every resume possible.
-pub(crate) fn program() -> String {
+pub fn program() -> String {
     format!("wetfoam engine {}", env!("WETFOAM_ENGINE"))
 }
 
-/// Where an unusable checkpoint is kept: beside it, `<run_id>.ckpt.stale` (then `.stale.1`,
-/// `.stale.2`, … if taken), so that the build that wrote it can still resume from it
-/// (rename it back) and no later discard overwrites it.
-pub fn stale_path(path: &Path) -> std::path::PathBuf {
-    let name = path.file_name().unwrap_or_default().to_string_lossy().into_owned();
-    (0..)
-        .map(|k| {
-            let suffix = if k == 0 {
-                ".stale".to_string()
-            } else {
-                format!(".stale.{k}")
-            };
-            path.with_file_name(format!("{name}{suffix}"))
-        })
-        .find(|p| !p.exists())
-        .expect("an unbounded range")
-}
-
 /// The state to resume from, if a usable checkpoint exists; one that cannot be used is
-/// moved aside (`stale_path`), and `discard` told why and where it went.
+/// moved aside (`dataset::stale_path`), and `discard` told why and where it went.
 fn resumable(c: &Checkpointing<'_>, spec: &str, discard: &mut dyn FnMut(String)) -> Option<Coarsening> {
     if !c.path.exists() {
         return None;
@@ -92,7 +74,7 @@ fn resumable(c: &Checkpointing<'_>, spec: &str, discard: &mut dyn FnMut(String))
         }
         Err(e) => e.to_string(),
     };
-    let kept = stale_path(c.path);
+    let kept = dataset::stale_path(c.path);
     match std::fs::rename(c.path, &kept) {
         Ok(()) => discard(format!("{why}; kept as {}", kept.display())),
         Err(e) => {
