@@ -265,9 +265,11 @@ fn a_damaged_checkpoint_is_kept_aside_and_the_replica_rerun() {
     assert_eq!(kept_rows.len(), 1, "{v}");
     assert_eq!(kept_rows[0]["run_id"], ids[0].as_str());
     let detail = kept_rows[0]["detail"].as_str().unwrap();
+    // both files are damaged: status must not promise that some build resumes them
     assert!(
-        detail.contains(&format!("{}.ckpt.stale,", ids[0]))
-            && detail.contains(&format!("{}.ckpt.stale.1", ids[0]))
+        detail.contains(&format!("{}.ckpt.stale (unreadable", ids[0]))
+            && detail.contains(&format!("{}.ckpt.stale.1 (unreadable", ids[0]))
+            && !detail.contains("resumes under")
             && detail.contains("--stale"),
         "{detail}"
     );
@@ -294,7 +296,8 @@ fn a_damaged_checkpoint_is_kept_aside_and_the_replica_rerun() {
     };
     let dry = clean(false);
     assert!(
-        dry.contains("2 kept-aside checkpoints would be removed") && dry.contains(&kept.display().to_string()),
+        dry.contains("2 kept-aside checkpoints would be removed")
+            && dry.contains(&format!("{}.ckpt.stale.1 (unreadable", ids[0])),
         "{dry}"
     );
     assert!(kept.exists() && earlier.exists(), "a dry run removed a file");
@@ -308,6 +311,54 @@ fn a_damaged_checkpoint_is_kept_aside_and_the_replica_rerun() {
     let st = Command::new(BIN).args(["status", "--json"]).arg(&out).output().unwrap();
     let v: serde_json::Value = serde_json::from_slice(&st.stdout).unwrap();
     assert!(v["problems"].as_array().unwrap().is_empty(), "{v}");
+}
+
+#[test]
+fn status_says_what_the_sweep_does_with_a_checkpoint_of_another_engine() {
+    let (_dir, m, out) = setup("other-engine", LONG);
+    let ids = common::plan_ids(&m);
+    let ckpt = Dataset::open(&out).checkpoint(&ids[0]);
+    // a real checkpoint, written on SIGTERM
+    let child = spawn(&m, &out, &["--checkpoint-every", "0"]);
+    std::thread::sleep(Duration::from_millis(700));
+    common::term(&child);
+    let o = common::wait_output(child, Duration::from_secs(30));
+    assert_eq!(o.status.code(), Some(75), "{}", String::from_utf8_lossy(&o.stderr));
+    // the same state, as another build of the engine would have written it
+    let (mut h, state) = checkpoint::read::<wetfoam::engine::run::Coarsening>(&ckpt).unwrap();
+    let other = "wetfoam engine 0000000000000000";
+    h.program = other.to_string();
+    checkpoint::write(&ckpt, &h, &state).unwrap();
+    let status = || {
+        let st = Command::new(BIN).args(["status", "--json"]).arg(&out).output().unwrap();
+        let v: serde_json::Value = serde_json::from_slice(&st.stdout).unwrap();
+        v["problems"].as_array().unwrap().clone()
+    };
+    let before = status();
+    assert_eq!(before.len(), 1, "{before:?}");
+    assert_eq!(before[0]["state"], "unusable_checkpoint", "{before:?}");
+    let said = before[0]["detail"].as_str().unwrap();
+    assert!(said.contains(other) && said.contains("keeps it aside"), "{said}");
+    // and the sweep does what status said: keeps it aside, restarts, completes
+    let o = common::sweep_output(&m, &out, &["--checkpoint-every", "0"]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{stdout}");
+    let kept = ckpt.with_file_name(format!("{}.ckpt.stale", ids[0]));
+    assert!(
+        stdout.contains(other) && stdout.contains(&kept.display().to_string()),
+        "{stdout}"
+    );
+    assert_eq!(checkpoint::read_header(&kept).unwrap().program, other);
+    let after = status();
+    assert_eq!(after.len(), 1, "{after:?}");
+    assert_eq!(after[0]["state"], "kept_checkpoint");
+    let said = after[0]["detail"].as_str().unwrap();
+    assert!(
+        said.contains(&format!(
+            "by {other}: renamed back to .ckpt, it resumes under that build"
+        )),
+        "{said}"
+    );
 }
 
 /// A tmpfs mounted for one test (needs root, as in CI); unmounted when dropped.

@@ -6,7 +6,6 @@ use crate::Exit;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use std::path::PathBuf;
-use wetfoam::store::checkpoint;
 use wetfoam::store::dataset::{Dataset, PartState};
 use wetfoam::store::lock::DirLock;
 use wetfoam::sweep::{exec, expand, manifest};
@@ -71,30 +70,24 @@ pub fn main(a: CleanArgs) -> Result<Exit> {
             }
         }
     }
+    let mut kept = ds.kept_checkpoints();
     for (id, why) in &victims {
-        let kept = ds.kept_checkpoints(id).len();
-        let with = match kept {
+        let with = match kept.remove(id).map_or(0, |v| v.len()) {
             0 => String::new(),
             1 => " (with its checkpoint kept aside)".to_string(),
             k => format!(" (with its {k} checkpoints kept aside)"),
         };
         wetfoam::outln!("  {id}  {why}{with}");
     }
-    // kept-aside checkpoints of replicas that are not removed whole
-    let stale: Vec<(String, PathBuf)> = if a.stale {
-        ds.all_kept_checkpoints()
-            .into_iter()
-            .filter(|(id, _)| !victims.iter().any(|(v, _)| v == id))
-            .collect()
+    // kept-aside checkpoints of replicas that are not removed whole (theirs go with them)
+    let stale: Vec<PathBuf> = if a.stale {
+        kept.into_values().flatten().collect()
     } else {
         vec![]
     };
-    for (id, p) in &stale {
-        let about = match checkpoint::read_header(p) {
-            Ok(h) => format!("t* = {:.6}, written by {}", h.t_star, h.program),
-            Err(e) => format!("unreadable: {e}"),
-        };
-        wetfoam::outln!("  {id}  kept-aside checkpoint {} ({about})", p.display());
+    for p in &stale {
+        let here = p.parent().unwrap_or(p);
+        wetfoam::outln!("  in {}: {}", here.display(), super::status::kept_about(p));
     }
     // what goes, in the words of what was asked for
     let what = if a.stale {
@@ -113,10 +106,10 @@ pub fn main(a: CleanArgs) -> Result<Exit> {
     for (id, _) in &victims {
         files += ds.remove_replica(id)?;
     }
-    for (_, p) in &stale {
+    for p in &stale {
         wetfoam::store::atomic::remove_if_present(p)?;
-        files += 1;
     }
+    files += stale.len();
     if !victims.is_empty() {
         exec::assemble(&m, &plan, &ds)?;
     }

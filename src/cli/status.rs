@@ -85,6 +85,7 @@ fn collect(a: &StatusArgs) -> Result<Status> {
     let mut index: BTreeMap<String, usize> = BTreeMap::new();
     let mut problems = vec![];
     let mut totals = Counts::default();
+    let kept = ds.kept_checkpoints();
     for r in &plan {
         let k = *index.entry(r.point_label()).or_insert_with(|| {
             let axes = r
@@ -119,16 +120,16 @@ fn collect(a: &StatusArgs) -> Result<Status> {
                 let ck = ds.checkpoint(&r.run_id);
                 if ck.exists() {
                     problems.push(match checkpoint::read_header(&ck) {
-                        Ok(h) if h.program != checkpointed::program() => problem(
-                            "unusable_checkpoint",
-                            format!(
-                                "t* = {:.6}, written by {} (this is {}): the next sweep keeps it aside and restarts the replica",
-                                h.t_star,
-                                h.program,
-                                checkpointed::program()
-                            ),
-                            Some(h.t_star),
-                        ),
+                        Ok(h) if let Some(why) = checkpointed::refusal(&h, &r.run_id, &r.params, &m.schedule) => {
+                            problem(
+                                "unusable_checkpoint",
+                                format!(
+                                    "t* = {:.6}, {why}: the next sweep keeps it aside and restarts the replica",
+                                    h.t_star
+                                ),
+                                Some(h.t_star),
+                            )
+                        }
                         Ok(h) => problem(
                             "checkpoint",
                             format!(
@@ -149,9 +150,8 @@ fn collect(a: &StatusArgs) -> Result<Status> {
                 problems.push(problem("corrupt", err, None));
             }
         }
-        let kept = ds.kept_checkpoints(&r.run_id);
-        if !kept.is_empty() {
-            problems.push(problem("kept_checkpoint", kept_detail(&kept, &a.dir), None));
+        if let Some(files) = kept.get(&r.run_id) {
+            problems.push(problem("kept_checkpoint", kept_detail(files, &a.dir), None));
         }
     }
     for c in points.iter().map(|p| &p.counts) {
@@ -180,26 +180,25 @@ fn collect(a: &StatusArgs) -> Result<Status> {
 
 /// What a replica's kept-aside checkpoints are and what can be done with them.
 fn kept_detail(kept: &[PathBuf], dir: &std::path::Path) -> String {
-    let names: Vec<String> = kept
-        .iter()
-        .map(|p| p.file_name().unwrap_or_default().to_string_lossy().into_owned())
-        .collect();
-    let about: Vec<String> = kept
-        .iter()
-        .filter_map(|p| checkpoint::read_header(p).ok())
-        .map(|h| format!("t* = {:.6} by {}", h.t_star, h.program))
-        .collect();
+    let each: Vec<String> = kept.iter().map(|p| kept_about(p)).collect();
     format!(
-        "{} could not be resumed and {} kept aside, never read again{}: renamed back to .ckpt it resumes under the build that wrote it; `wetfoam clean {} --stale` removes it",
-        names.join(", "),
-        if kept.len() == 1 { "is" } else { "are" },
-        if about.is_empty() {
-            String::new()
-        } else {
-            format!(" ({})", about.join("; "))
-        },
-        dir.display()
+        "kept aside, never read again: {}; `wetfoam clean {} --stale` removes {}",
+        each.join("; "),
+        dir.display(),
+        if kept.len() == 1 { "it" } else { "them" }
     )
+}
+
+/// One kept-aside checkpoint in a line: what it holds and whether any build can resume it.
+pub(crate) fn kept_about(p: &std::path::Path) -> String {
+    let name = p.file_name().unwrap_or_default().to_string_lossy();
+    match checkpoint::read_header(p) {
+        Ok(h) => format!(
+            "{name} (t* = {:.6}, by {}: renamed back to .ckpt, it resumes under that build)",
+            h.t_star, h.program
+        ),
+        Err(e) => format!("{name} (unreadable, so no build resumes it: {e})"),
+    }
 }
 
 pub fn main(a: StatusArgs) -> Result<Exit> {

@@ -21,6 +21,7 @@ use super::parquet::write_table;
 use super::table::Table;
 use arrow_array::{Array, RecordBatch, StringArray};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// Where an unusable checkpoint is kept: beside it, `<run_id>.ckpt.stale` (then `.stale.1`,
@@ -44,16 +45,13 @@ pub fn stale_path(path: &Path) -> PathBuf {
 /// What `stale_path` appends to a checkpoint's name.
 const STALE: &str = ".stale";
 
-/// Whether `name` is one of `stale_path`'s names for the checkpoint file `checkpoint_name`
-/// (`<name>.stale` or `<name>.stale.<k>`).
-pub fn is_stale_name(name: &str, checkpoint_name: &str) -> bool {
-    name.strip_prefix(checkpoint_name)
-        .and_then(|rest| rest.strip_prefix(STALE))
-        .is_some_and(|k| {
-            k.is_empty()
-                || k.strip_prefix('.')
-                    .is_some_and(|d| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit()))
-        })
+/// The replica a kept-aside checkpoint belongs to, if `name` is one of `stale_path`'s names
+/// (`<run_id>.ckpt.stale` or `<run_id>.ckpt.stale.<k>`).
+fn kept_owner(name: &str) -> Option<&str> {
+    let (id, rest) = name.split_once(".ckpt")?;
+    let k = rest.strip_prefix(STALE)?;
+    let numbered = |d: &str| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit());
+    (k.is_empty() || k.strip_prefix('.').is_some_and(numbered)).then_some(id)
 }
 
 pub const PART_TABLES: [&str; 4] = ["timeseries", "distributions", "histograms", "snapshots"];
@@ -135,39 +133,20 @@ impl Dataset {
         self.dir.join(CHECKPOINTS).join(format!("{run_id}.ckpt"))
     }
 
-    /// The checkpoints of a replica that could not be resumed and were kept aside
-    /// (`stale_path`), sorted by name.
-    pub fn kept_checkpoints(&self, run_id: &str) -> Vec<PathBuf> {
-        let own = format!("{run_id}.ckpt");
-        self.kept_checkpoint_files()
-            .into_iter()
-            .filter(|p| is_stale_name(&p.file_name().unwrap_or_default().to_string_lossy(), &own))
-            .collect()
-    }
-
-    /// Every checkpoint kept aside here, with the replica it belongs to, sorted by name.
-    pub fn all_kept_checkpoints(&self) -> Vec<(String, PathBuf)> {
-        self.kept_checkpoint_files()
-            .into_iter()
-            .filter_map(|p| {
-                let name = p.file_name()?.to_string_lossy().into_owned();
-                let (id, _) = name.split_once(".ckpt")?;
-                is_stale_name(&name, &format!("{id}.ckpt")).then(|| (id.to_string(), p))
-            })
-            .collect()
-    }
-
-    fn kept_checkpoint_files(&self) -> Vec<PathBuf> {
+    /// The checkpoints kept aside here (`stale_path`) because they could not be resumed,
+    /// by replica, each replica's sorted by name: one read of the directory.
+    pub fn kept_checkpoints(&self) -> BTreeMap<String, Vec<PathBuf>> {
+        let mut by_id: BTreeMap<String, Vec<PathBuf>> = BTreeMap::new();
         let Ok(rd) = std::fs::read_dir(self.dir.join(CHECKPOINTS)) else {
-            return vec![];
+            return by_id;
         };
-        let mut v: Vec<PathBuf> = rd
-            .flatten()
-            .filter(|e| e.file_name().to_string_lossy().contains(".ckpt.stale") && e.path().is_file())
-            .map(|e| e.path())
-            .collect();
-        v.sort();
-        v
+        for e in rd.flatten().filter(|e| e.path().is_file()) {
+            if let Some(id) = kept_owner(&e.file_name().to_string_lossy()) {
+                by_id.entry(id.to_string()).or_default().push(e.path());
+            }
+        }
+        by_id.values_mut().for_each(|v| v.sort());
+        by_id
     }
 
     /// Drop a replica's checkpoint (once its completion record is written, or to rerun it).
@@ -244,8 +223,7 @@ impl Dataset {
     /// The run ids of every replica with any file here (a record, a table part, a
     /// checkpoint or one kept aside), sorted.
     pub fn stored_ids(&self) -> Vec<String> {
-        let mut ids: std::collections::BTreeSet<String> =
-            self.all_kept_checkpoints().into_iter().map(|(id, _)| id).collect();
+        let mut ids: std::collections::BTreeSet<String> = self.kept_checkpoints().into_keys().collect();
         for (sub, ext) in PART_DIRS
             .map(|d| (d, ".parquet"))
             .into_iter()
@@ -279,7 +257,7 @@ impl Dataset {
     pub fn remove_replica(&self, run_id: &str) -> Result<usize, StoreError> {
         let mut n = 0;
         let files = PART_DIRS.map(|sub| self.part(sub, run_id));
-        let kept = self.kept_checkpoints(run_id);
+        let kept = self.kept_checkpoints().remove(run_id).unwrap_or_default();
         for p in files.iter().chain([&self.checkpoint(run_id)]).chain(&kept) {
             if p.exists() {
                 super::atomic::remove_if_present(p)?;

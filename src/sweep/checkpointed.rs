@@ -50,6 +50,28 @@ pub fn program() -> String {
     format!("wetfoam engine {}", env!("WETFOAM_ENGINE"))
 }
 
+/// Why a checkpoint whose header is `h` cannot resume replica `run_id` of `p` and
+/// `schedule`, or None when it can: the one rule the sweep resumes by and `status` reports.
+pub fn refusal(h: &checkpoint::Header, run_id: &str, p: &ModelParams, schedule: &Schedule) -> Option<String> {
+    refusal_for(h, run_id, &spec_hash(p, schedule))
+}
+
+fn refusal_for(h: &checkpoint::Header, run_id: &str, spec: &str) -> Option<String> {
+    if h.run_id != run_id {
+        Some(format!("written for replica {}", h.run_id))
+    } else if h.spec_hash != spec {
+        Some("written for other parameters or output times".to_string())
+    } else if h.program != program() {
+        Some(format!(
+            "written by {} (this is {}): resuming would not be bit-identical",
+            h.program,
+            program()
+        ))
+    } else {
+        None
+    }
+}
+
 /// The state to resume from, if a usable checkpoint exists; one that cannot be used is
 /// moved aside (`dataset::stale_path`), and `discard` told why and where it went.
 fn resumable(c: &Checkpointing<'_>, spec: &str, discard: &mut dyn FnMut(String)) -> Option<Coarsening> {
@@ -57,21 +79,10 @@ fn resumable(c: &Checkpointing<'_>, spec: &str, discard: &mut dyn FnMut(String))
         return None;
     }
     let why = match checkpoint::read::<Coarsening>(c.path) {
-        Ok((h, state)) => {
-            if h.run_id != c.run_id {
-                format!("written for replica {}", h.run_id)
-            } else if h.spec_hash != spec {
-                "written for other parameters or output times".to_string()
-            } else if h.program != program() {
-                format!(
-                    "written by {} (this is {}): resuming would not be bit-identical",
-                    h.program,
-                    program()
-                )
-            } else {
-                return Some(state);
-            }
-        }
+        Ok((h, state)) => match refusal_for(&h, c.run_id, spec) {
+            Some(why) => why,
+            None => return Some(state),
+        },
         Err(e) => e.to_string(),
     };
     let kept = dataset::stale_path(c.path);
