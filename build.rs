@@ -66,9 +66,11 @@ fn main() {
         .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
         .unwrap_or_default();
     println!("cargo:rustc-env=WETFOAM_GIT_COMMIT={commit}");
-    // whether the tree had uncommitted changes to tracked files when built
+    // whether the code had uncommitted changes when built (the paths watched below: a
+    // change to docs does not rebuild, so it does not count)
     let dirty = std::process::Command::new("git")
-        .args(["status", "--porcelain", "--untracked-files=no"])
+        .args(["status", "--porcelain", "--untracked-files=no", "--"])
+        .args(CODE)
         .output()
         .ok()
         .filter(|o| o.status.success())
@@ -88,7 +90,13 @@ fn main() {
         "cargo:rustc-env=WETFOAM_VERSION={} (commit {short}{mark}; engine {engine})",
         std::env::var("CARGO_PKG_VERSION").unwrap_or_default()
     );
-    println!("cargo:rerun-if-changed=.git/index");
-    println!("cargo:rerun-if-changed=.git/HEAD");
-    println!("cargo:rerun-if-changed=.git/refs/heads");
+    // the commit: HEAD and the branch refs, never .git/index, which `git status` (above, and
+    // in every shell prompt) rewrites, so that watching it rebuilt the crate after any git
+    // command, and a fresh clone compiled twice
+    for watched in CODE.iter().chain(&[".git/HEAD", ".git/refs/heads", ".git/packed-refs"]) {
+        println!("cargo:rerun-if-changed={watched}");
+    }
 }
+
+/// The paths whose uncommitted changes mark a build as dirty.
+const CODE: &[&str] = &["src", "build.rs", "Cargo.toml", "Cargo.lock"];

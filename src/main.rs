@@ -16,7 +16,7 @@ pub enum Exit {
     Incomplete = 3,
     /// `check` found fits that moved beyond their tolerance.
     Moved = 4,
-    /// Stopped by SIGTERM/SIGINT after checkpointing: rerun the same command to resume.
+    /// Stopped by SIGTERM/SIGINT/SIGHUP after checkpointing: rerun the same command to resume.
     Checkpointed = wetfoam::sweep::checkpointed::EXIT_CHECKPOINTED,
 }
 

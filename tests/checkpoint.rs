@@ -77,7 +77,7 @@ fn interrupted(p: &ModelParams, seed: u64, max_gap: u32, path: &std::path::Path)
                 Control::Continue
             }
         };
-        match run_resumable(p, &schedule(), resume.take(), &mut |_| {}, &mut hook) {
+        match run_resumable(p, &schedule(), resume.take(), &mut |_| {}, &mut hook, &|| false) {
             Outcome::Finished(out) => return (*out, suspensions),
             Outcome::Suspended(state) => {
                 suspensions += 1;
@@ -87,6 +87,7 @@ fn interrupted(p: &ModelParams, seed: u64, max_gap: u32, path: &std::path::Path)
                 assert_eq!(h, header());
                 resume = Some(back);
             }
+            Outcome::Interrupted => unreachable!("nothing asks the preparation to stop"),
         }
     }
 }
@@ -137,7 +138,9 @@ fn resumed_runs_are_bit_identical_to_uninterrupted_ones() {
 fn damaged_checkpoints_are_refused() {
     let p = params(0.1, MeanField::Harmonic, true);
     let (_dir, path) = tmp("damaged");
-    let Outcome::Suspended(state) = run_resumable(&p, &schedule(), None, &mut |_| {}, &mut |_| Control::Suspend) else {
+    let Outcome::Suspended(state) =
+        run_resumable(&p, &schedule(), None, &mut |_| {}, &mut |_| Control::Suspend, &|| false)
+    else {
         panic!("the hook suspends at the first step")
     };
     checkpoint::write(&path, &header(), &*state).unwrap();

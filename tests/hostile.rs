@@ -616,3 +616,319 @@ fn merge_onto_a_damaged_record_leaves_it_out_until_its_shard_reruns_it() {
     assert!(o.status.success(), "{}", text(&o));
     assert_eq!(common::runs_rows(&out), common::runs_rows(&whole));
 }
+
+/// Send `signal` (a `kill` name: TERM, HUP, …) to a child.
+fn signal(child: &std::process::Child, signal: &str) {
+    let ok = Command::new("kill")
+        .args([&format!("-{signal}"), &child.id().to_string()])
+        .status()
+        .unwrap()
+        .success();
+    assert!(ok, "kill -{signal} failed");
+}
+
+/// A preparation parameter that cannot be meant is refused before anything runs, naming
+/// the key and its range, by `run` and by a sweep's `--set` alike (NV01, NV02, NV04: a
+/// tiny `phi_initial` panicked in the cell list and killed the sweep; a compression of
+/// 1e308 / 0.1 steps prepared for ever).
+#[test]
+fn preparation_parameters_that_cannot_be_meant_are_refused() {
+    let s = common::scratch("prep-domains");
+    let m = s.join("m.toml");
+    std::fs::write(&m, common::TINY_SWEEP).unwrap();
+    let cases = [
+        ("phi_initial", "1e-308", "expected a gas fraction in [0.001, phi]"),
+        ("phi_initial", "1e-10", "expected a gas fraction in [0.001, phi]"),
+        ("compress_time", "1e308", "expected at most 1e8 steps of relax_dt"),
+        ("relax_dt", "1e-12", "expected at most 1e8 steps of relax_dt"),
+    ];
+    for (key, bad, expected) in cases {
+        let set = format!("{key}={bad}");
+        let r = wetfoam(
+            &[
+                "run", "--n", "120", "--n-min", "10", "--t-end", "1", "--set", &set, "--out", "v",
+            ],
+            &s,
+        );
+        let e = text(&r);
+        assert_eq!(r.status.code(), Some(1), "run --set {set}: {e}");
+        assert!(e.contains(expected) && !e.contains("panicked"), "run --set {set}: {e}");
+        let set = format!("model.{key}={bad}");
+        let r = wetfoam(&["sweep", m.to_str().unwrap(), "--set", &set, "-o", "w"], &s);
+        let e = text(&r);
+        assert_eq!(r.status.code(), Some(1), "sweep --set {set}: {e}");
+        assert!(
+            e.contains(expected) && !e.contains("panicked"),
+            "sweep --set {set}: {e}"
+        );
+        assert!(!s.join("v").join("runs").exists() && !s.join("w").join("runs").exists());
+    }
+    // the smallest accepted placement prepares (the cell grid stays bounded however dilute
+    // the box) and runs
+    let r = wetfoam(
+        &[
+            "run",
+            "--n",
+            "120",
+            "--n-min",
+            "10",
+            "--kappa",
+            "0",
+            "--phi",
+            "0.88",
+            "--t-end",
+            "0.5",
+            "--set",
+            "phi_initial=0.001",
+            "--out",
+            "dilute",
+            "--quiet",
+        ],
+        &s,
+    );
+    assert_eq!(r.status.code(), Some(0), "{}", text(&r));
+}
+
+/// A preparation keeps the replica's promises: `wall_time_limit` covers it (the failure is
+/// recorded, the sweep goes on), and a signal stops it at once with exit 75 (NV01, NV02:
+/// a preparation of hours ran past the budget and ignored SIGTERM).
+#[test]
+fn a_long_preparation_honours_the_wall_time_limit_and_signals() {
+    let s = common::scratch("prep-budget");
+    // 1e7 compression steps of N = 300: minutes, far beyond the budget of 1 s
+    let long = [
+        "--n",
+        "300",
+        "--n-min",
+        "10",
+        "--t-end",
+        "1",
+        "--set",
+        "compress_time=1e6",
+    ];
+    let t0 = std::time::Instant::now();
+    let mut args = vec!["run"];
+    args.extend(long);
+    args.extend(["--wall-time-limit", "1", "--out", "budget", "--quiet"]);
+    let r = wetfoam(&args, &s);
+    let e = text(&r);
+    assert!(
+        t0.elapsed().as_secs_f64() < 30.0,
+        "the budget of 1 s took {:?}: {e}",
+        t0.elapsed()
+    );
+    assert_eq!(r.status.code(), Some(3), "{e}");
+    assert!(
+        e.contains("wall-time budget of 1 s exhausted while preparing the packing"),
+        "{e}"
+    );
+
+    for sig in ["TERM", "HUP"] {
+        let mut args = vec!["run"];
+        args.extend(long);
+        let out = format!("signal-{sig}");
+        args.extend(["--out", out.as_str(), "--quiet"]);
+        let child = Command::new(BIN)
+            .args(&args)
+            .current_dir(&s)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(700));
+        let t0 = std::time::Instant::now();
+        signal(&child, sig);
+        let o = common::wait_output(child, std::time::Duration::from_secs(60));
+        assert!(t0.elapsed().as_secs_f64() < 20.0, "SIG{sig} took {:?}", t0.elapsed());
+        let said = format!(
+            "{}{}",
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr)
+        );
+        assert_eq!(o.status.code(), Some(75), "SIG{sig}: {said}");
+        assert!(
+            said.contains("stopped by a signal while preparing its packing"),
+            "{said}"
+        );
+    }
+}
+
+/// SIGHUP (a closed terminal, a dropped ssh) is a stop like SIGTERM: the running replica
+/// checkpoints, exit 75, and the same command resumes it (SG03: exit 129, work lost).
+#[test]
+fn sighup_checkpoints_like_sigterm() {
+    let s = common::scratch("hup");
+    let args = [
+        "run",
+        "--n",
+        "200",
+        "--n-min",
+        "10",
+        "--phi",
+        "0.9",
+        "--kappa",
+        "0.1",
+        "--eps-k",
+        "2e-6",
+        "--t-end",
+        "40",
+        "--set",
+        "compress_time=20",
+        "--checkpoint-every",
+        "0",
+        "--out",
+        "h",
+        "--quiet",
+    ];
+    let child = Command::new(BIN)
+        .args(args)
+        .current_dir(&s)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(2500));
+    signal(&child, "HUP");
+    let o = common::wait_output(child, std::time::Duration::from_secs(60));
+    let said = format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert_eq!(o.status.code(), Some(75), "{said}");
+    assert!(said.contains("stopped by a signal at t*"), "{said}");
+    let ckpts: Vec<_> = std::fs::read_dir(s.join("h").join("checkpoints"))
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.path().extension().is_some_and(|x| x == "ckpt"))
+        .collect();
+    assert_eq!(ckpts.len(), 1, "one checkpoint written on SIGHUP");
+}
+
+/// Rewrite a Parquet file with another codec, rows and schema unchanged (as pyarrow's
+/// `write_table`, snappy by default, or pandas do).
+fn recompress(path: &Path, codec: parquet::basic::Compression) {
+    use parquet::arrow::ArrowWriter;
+    use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+    let file = std::fs::File::open(path).unwrap();
+    let reader = ParquetRecordBatchReaderBuilder::try_new(file).unwrap().build().unwrap();
+    let batches: Vec<_> = reader.map(|b| b.unwrap()).collect();
+    let props = parquet::file::properties::WriterProperties::builder()
+        .set_compression(codec)
+        .build();
+    let out = std::fs::File::create(path).unwrap();
+    let mut w = ArrowWriter::try_new(out, batches[0].schema(), Some(props)).unwrap();
+    for b in &batches {
+        w.write(b).unwrap();
+    }
+    w.close().unwrap();
+}
+
+/// A results directory whose files another tool rewrote with a standard Parquet codec
+/// (snappy, gzip, LZ4, brotli) reads as before: every replica complete, the same fits
+/// (UC01, UC04: "Disabled feature at compile time: snap", the record called corrupt and
+/// rerun, fit and report broken by a pyarrow round trip of runs.parquet).
+#[test]
+fn files_rewritten_with_any_standard_codec_are_read() {
+    use parquet::basic::{BrotliLevel, Compression, GzipLevel};
+    let s = common::scratch("codecs");
+    let (m, out) = tiny(&s);
+    let ids = common::plan_ids(&m);
+    let fit = |s: &Path| {
+        let o = wetfoam(&["fit", "r", "--quiet"], s);
+        assert!(o.status.success(), "{}", text(&o));
+        common::batch_rows(&wetfoam::store::dataset::read_all(&out.join("fits.parquet")).unwrap())
+    };
+    let before = fit(&s);
+    recompress(&out.join("runs.parquet"), Compression::SNAPPY);
+    recompress(&out.join(format!("runs/{}.parquet", ids[0])), Compression::SNAPPY);
+    recompress(
+        &out.join(format!("timeseries/{}.parquet", ids[1])),
+        Compression::GZIP(GzipLevel::default()),
+    );
+    recompress(
+        &out.join(format!("timeseries/{}.parquet", ids[2])),
+        Compression::LZ4_RAW,
+    );
+    recompress(
+        &out.join(format!("distributions/{}.parquet", ids[3])),
+        Compression::BROTLI(BrotliLevel::default()),
+    );
+    let st = wetfoam(&["status", out.to_str().unwrap()], &s);
+    assert!(st.status.success(), "{}", text(&st));
+    // done, failed, missing, corrupt
+    let total: Vec<String> = text(&st)
+        .lines()
+        .find(|l| l.trim_end().ends_with("total"))
+        .unwrap_or_default()
+        .split_whitespace()
+        .map(str::to_string)
+        .collect();
+    assert_eq!(total, ["8", "0", "0", "0", "total"], "{}", text(&st));
+    assert_eq!(fit(&s), before, "the fits of the rewritten directory differ");
+    let o = wetfoam(&["report", "r"], &s);
+    assert!(o.status.success(), "{}", text(&o));
+    // and a sweep finds nothing to rerun
+    let o = common::sweep_output(&m, &out, &[]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("8 already complete, 0 run"), "{}", text(&o));
+}
+
+/// A lock file removed while a replica runs stops the sweep within moments, not only when
+/// the next replica would start: the running replica checkpoints and the sweep ends saying
+/// why, so that a second sweep that took a new lock never writes beside it (P64: both ran
+/// the same replicas for 90 s and the first ended with exit 0).
+#[test]
+fn a_removed_lock_stops_the_running_replicas() {
+    let s = common::scratch("lock-watch");
+    let m = s.join("m.toml");
+    std::fs::write(
+        &m,
+        "schema_version = 1\n[sweep]\nname = \"watch\"\nseed = 5\n[model]\nn = 300\nt_end = 40.0\nn_min = 10\n\
+         eps_k = 2e-6\ncompress_time = 20.0\n[grid]\nphi = [0.9]\nkappa = [0.1]\nreplicas = 1\n[output]\nn_log = 20\n",
+    )
+    .unwrap();
+    let out = s.join("w");
+    let child = Command::new(BIN)
+        .args([
+            "sweep",
+            m.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--checkpoint-every",
+            "0",
+        ])
+        .current_dir(&s)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let lock = out.join(".wetfoam.lock");
+    let t0 = std::time::Instant::now();
+    while !lock.exists() {
+        assert!(t0.elapsed().as_secs() < 30, "the sweep never took its lock");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(2000));
+    std::fs::remove_file(&lock).unwrap();
+    let removed = std::time::Instant::now();
+    let o = common::wait_output(child, std::time::Duration::from_secs(60));
+    let said = format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
+        removed.elapsed().as_secs_f64() < 15.0,
+        "the sweep went on {:?} after its lock was removed: {said}",
+        removed.elapsed()
+    );
+    assert!(!o.status.success(), "{said}");
+    assert!(said.contains("was removed or replaced"), "{said}");
+    let ckpts = std::fs::read_dir(out.join("checkpoints"))
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.path().extension().is_some_and(|x| x == "ckpt"))
+        .count();
+    assert_eq!(ckpts, 1, "the running replica checkpointed: {said}");
+}

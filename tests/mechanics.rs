@@ -89,7 +89,10 @@ fn overdamped_relaxation_lowers_the_energy_monotonically() {
         1000,
         2_000_000,
         Exec::with_threads(1),
-        |e| seen.push(e),
+        |e| {
+            seen.push(e);
+            true
+        },
     )
     .unwrap();
     assert!(rep.converged);

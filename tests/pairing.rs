@@ -161,8 +161,8 @@ fn a_cached_packing_runs_exactly_as_one_prepared_on_the_spot_and_a_damaged_file_
         ..Schedule::default()
     };
     let mut heard = vec![];
-    let fresh = cache.get(&p, &mut |w| heard.push(w)).unwrap().unwrap();
-    let again = cache.get(&p, &mut |w| heard.push(w)).unwrap().unwrap();
+    let fresh = cache.get(&p, &|| false, &mut |w| heard.push(w)).unwrap().unwrap();
+    let again = cache.get(&p, &|| false, &mut |w| heard.push(w)).unwrap().unwrap();
     assert!(!fresh.reused && again.reused && heard.is_empty(), "{heard:?}");
     let direct = run(&p, &sched, &mut |_| {});
     let Outcome::Finished(cached) = run_resumable(
@@ -171,6 +171,7 @@ fn a_cached_packing_runs_exactly_as_one_prepared_on_the_spot_and_a_damaged_file_
         Some(Coarsening::new(&p, again.foam, Some(again.preparation))),
         &mut |_| {},
         &mut |_| Control::Continue,
+        &|| false,
     ) else {
         panic!("suspended without being asked")
     };
@@ -186,7 +187,7 @@ fn a_cached_packing_runs_exactly_as_one_prepared_on_the_spot_and_a_damaged_file_
     let mid = bytes.len() / 2;
     bytes[mid] ^= 0x40;
     std::fs::write(&path, &bytes).unwrap();
-    let rebuilt = cache.get(&p, &mut |w| heard.push(w)).unwrap().unwrap();
+    let rebuilt = cache.get(&p, &|| false, &mut |w| heard.push(w)).unwrap().unwrap();
     assert!(!rebuilt.reused);
     assert!(heard.len() == 1 && heard[0].contains("checksum"), "{heard:?}");
     assert_eq!(rebuilt.foam.pos, fresh.foam.pos);
@@ -241,11 +242,16 @@ fn kill_9_and_sigterm_during_preparations_lose_nothing_and_resume_bit_identicall
     common::sweep_ok(&m, &out, &["--jobs", "2"]);
     assert_same_tables(&out, &reference);
 
-    // SIGTERM while packings are being prepared: the preparation ends, the replicas
-    // checkpoint at once, exit 75; the rerun finishes to the same tables
+    // SIGTERM while packings are being prepared, once one is: the preparations under way
+    // stop (nothing of them is kept), the replicas checkpoint at once, exit 75; the
+    // packings prepared before stay and the rerun finishes to the same tables
     let (_dir_out, _, out) = setup("term", PREPARING);
     let child = spawn(&m, &out);
-    std::thread::sleep(Duration::from_millis(200));
+    let t0 = std::time::Instant::now();
+    while prep_files(&out).is_empty() {
+        assert!(t0.elapsed() < Duration::from_secs(120), "no packing was ever prepared");
+        std::thread::sleep(Duration::from_millis(10));
+    }
     common::term(&child);
     let o = common::wait_output(child, Duration::from_secs(60));
     assert_eq!(

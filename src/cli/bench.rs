@@ -521,12 +521,13 @@ fn per_t_star(sizes: &[usize], span: f64, warm_up: f64) -> Result<Exit> {
                 let c = match Coarsening::new(&p, foam.clone(), None).advance(&p, &schedule, &mut |_| {}, &mut warm) {
                     Outcome::Suspended(c) => *c,
                     Outcome::Finished(out) => anyhow::bail!("the warm-up ended the run: {:?}", out.end),
+                    Outcome::Interrupted => unreachable!("a prepared foam is not prepared again"),
                 };
                 let t0 = c.t_star(&p);
                 let started = Instant::now();
                 let out = match c.advance(&p, &schedule, &mut |_| {}, &mut |_| Control::Continue) {
                     Outcome::Finished(out) => out,
-                    Outcome::Suspended(_) => unreachable!("a hook that never suspends"),
+                    Outcome::Suspended(_) | Outcome::Interrupted => unreachable!("a hook that never suspends"),
                 };
                 let secs = started.elapsed().as_secs_f64();
                 let dt = out.t_star_final - t0;

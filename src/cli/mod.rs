@@ -16,13 +16,14 @@ pub mod status;
 pub mod sweep;
 pub mod watch;
 
-/// The first SIGTERM or SIGINT sets the flag (checkpoint and stop); a second one ends the
-/// process at once (exit 1), in case stopping takes too long for whoever sent it.
+/// The first SIGTERM, SIGINT or SIGHUP (a closed terminal, a dropped ssh) sets the flag
+/// (checkpoint and stop); a second one ends the process at once (exit 1), in case stopping
+/// takes too long for whoever sent it.
 pub fn stop_flag() -> anyhow::Result<std::sync::Arc<std::sync::atomic::AtomicBool>> {
-    use signal_hook::consts::{SIGINT, SIGTERM};
+    use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
     use std::sync::Arc;
     let flag = Arc::new(std::sync::atomic::AtomicBool::new(false));
-    for sig in [SIGTERM, SIGINT] {
+    for sig in [SIGTERM, SIGINT, SIGHUP] {
         signal_hook::flag::register_conditional_shutdown(sig, 1, Arc::clone(&flag))?;
         signal_hook::flag::register(sig, Arc::clone(&flag))?;
     }

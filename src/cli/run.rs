@@ -115,7 +115,7 @@ pub struct RunArgs {
     /// parameter columns of `runs`).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
-    /// Seconds between checkpoints (OUT/checkpoints/<run_id>.ckpt; 0: only on SIGTERM/SIGINT, which
+    /// Seconds between checkpoints (OUT/checkpoints/<run_id>.ckpt; 0: only on SIGTERM/SIGINT/SIGHUP, which
     /// stop the run with exit code 75). Running the same command again resumes, bit-identically.
     #[arg(long, default_value_t = 300.0, value_name = "SECONDS")]
     pub checkpoint_every: f64,
@@ -357,6 +357,12 @@ pub fn main(a: RunArgs) -> Result<Exit> {
             wetfoam::outln!(
                 "run {id} stopped by a signal at t* = {t_star:.6}; checkpoint {} (run the same command to resume)",
                 ckpt.display()
+            );
+            return Ok(Exit::Checkpointed);
+        }
+        Ended::Interrupted => {
+            wetfoam::outln!(
+                "run {id} stopped by a signal while preparing its packing; nothing to keep (run the same command to start again)"
             );
             return Ok(Exit::Checkpointed);
         }

@@ -52,8 +52,8 @@ pub struct SweepArgs {
     /// replicas' files; `wetfoam merge` assembles the runs table.
     #[arg(long)]
     pub shard: Option<String>,
-    /// Seconds between checkpoints of a running replica (0: only when stopped by SIGTERM or
-    /// SIGINT). A rerun resumes each replica from its checkpoint, bit-identically.
+    /// Seconds between checkpoints of a running replica (0: only when stopped by SIGTERM,
+    /// SIGINT or SIGHUP). A rerun resumes each replica from its checkpoint, bit-identically.
     #[arg(long, default_value_t = 300.0, value_name = "SECONDS")]
     pub checkpoint_every: f64,
     /// Seconds between rewrites of runs.parquet while replicas end, so that `fit` and

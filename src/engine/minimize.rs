@@ -69,7 +69,8 @@ pub fn residual(
 
 /// The literature's criterion: overdamped steps of `dt` until the energy changes by less
 /// than `rel` (1e-6) relative over `window` (1000) successive iterations.
-/// `on_check` sees the energy at every check (every `window` iterations).
+/// `on_check` sees the energy at every check (every `window` iterations) and says whether
+/// to go on: false ends the relaxation there, not converged.
 #[allow(clippy::too_many_arguments)]
 pub fn relax_paper(
     f0: f64,
@@ -80,7 +81,7 @@ pub fn relax_paper(
     window: usize,
     max_iter: usize,
     exec: Exec,
-    mut on_check: impl FnMut(f64),
+    mut on_check: impl FnMut(f64) -> bool,
 ) -> Result<RelaxReport, BoxTooSmall> {
     let mut force = Vec::new();
     let floor = ZERO_ENERGY_PER_BUBBLE * f0 * f0 * foam.len() as f64;
@@ -89,11 +90,11 @@ pub fn relax_paper(
     let converged = loop {
         let e = overdamped_step::<true>(f0, foam, list, &mut force, dt, exec)?.energy;
         it += 1;
-        on_check(e);
+        let go_on = on_check(e);
         if e <= floor || (prev - e).abs() < rel * e {
             break true;
         }
-        if it >= max_iter {
+        if it >= max_iter || !go_on {
             break false;
         }
         prev = e;

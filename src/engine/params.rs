@@ -413,6 +413,13 @@ pub const DEFAULT_EPS_K: f64 = 1.25e-4;
 /// docs/quasistatic.md.
 pub const DEFAULT_FORCE_TOL: f64 = 1e-3;
 
+/// The most dilute random placement: below it the box grows as 1/√phi_initial into sizes no
+/// compression of 2000 steps can bring back.
+pub const MIN_PHI_INITIAL: f64 = 1e-3;
+
+/// The most steps of `relax_dt` a compression may take (the default is 2000).
+pub const MAX_COMPRESS_STEPS: f64 = 1e8;
+
 /// The largest bubble count accepted (a replica's state is then about 1 GB).
 pub const MAX_BUBBLES: usize = 10_000_000;
 
@@ -498,10 +505,17 @@ impl ModelParams {
             "a gas fraction above phi_initial, the fraction the preparation compresses from (0.45 by default)",
         )?;
         check(
-            fin(self.phi_initial) && self.phi_initial > 0.0 && self.phi_initial <= self.phi,
+            fin(self.phi_initial) && self.phi_initial >= MIN_PHI_INITIAL && self.phi_initial <= self.phi,
             "phi_initial",
             self.phi_initial,
-            "a number in (0, phi]",
+            "a gas fraction in [0.001, phi] (the random placement's; 0.45 by default)",
+        )?;
+        // NaN-safe: both have passed their domains
+        check(
+            self.compress_time / self.relax_dt <= MAX_COMPRESS_STEPS,
+            "compress_time",
+            self.compress_time,
+            "at most 1e8 steps of relax_dt (compress_time / relax_dt: 2000 by default); a longer compression would prepare for days",
         )
     }
 

@@ -207,8 +207,14 @@ impl NeighbourList {
             self.wrapped.push(w);
             self.image.push(k);
         }
-        let ncx = ((bx.lx / cut).floor() as usize).max(1);
-        let ncy = ((bx.ly / cut).floor() as usize).max(1);
+        // cells at least as wide as the cutoff, but not more than about four per bubble: a
+        // dilute box (a small phi_initial) would ask for more cells than memory holds, and
+        // wider cells find the same pairs. A packing has far fewer cells than that (about
+        // 0.2 N / φ), so its grid, and the order of its pairs, is the cutoff's.
+        let (fx, fy) = ((bx.lx / cut).floor(), (bx.ly / cut).floor());
+        let shrink = (fx * fy / (4.0 * pos.len() as f64 + 16.0)).sqrt().max(1.0);
+        let ncx = ((fx / shrink).floor() as usize).max(1);
+        let ncy = ((fy / shrink).floor() as usize).max(1);
         if ncx < 3 || ncy < 3 {
             self.build_brute(radius, bx);
         } else {

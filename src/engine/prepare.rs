@@ -53,6 +53,25 @@ pub fn compress(
     dt: f64,
     exec: Exec,
 ) -> Result<usize, BoxTooSmall> {
+    let steps = compress_until(f0, foam, list, phi, duration, dt, exec, &mut || false)?;
+    Ok(steps.expect("a compression never asked to stop"))
+}
+
+/// How often (steps or iterations) the preparation asks whether to stop.
+const STOP_CHECK_EVERY: usize = 64;
+
+/// `compress`, asking `stop` every `STOP_CHECK_EVERY` steps: None when it said stop.
+#[allow(clippy::too_many_arguments)]
+fn compress_until(
+    f0: f64,
+    foam: &mut Foam,
+    list: &mut NeighbourList,
+    phi: f64,
+    duration: f64,
+    dt: f64,
+    exec: Exec,
+    stop: &mut dyn FnMut() -> bool,
+) -> Result<Option<usize>, BoxTooSmall> {
     let l0 = foam.bx.lx;
     let l1 = (foam.total_volume() / phi).sqrt();
     let steps = (duration / dt).ceil() as usize;
@@ -63,14 +82,17 @@ pub fn compress(
     };
     if steps == 0 {
         rescale(foam, l1);
-        return Ok(0);
+        return Ok(Some(0));
     }
     let mut force = Vec::new();
     for k in 1..=steps {
+        if k % STOP_CHECK_EVERY == 0 && stop() {
+            return Ok(None);
+        }
         rescale(foam, l0 + (l1 - l0) * (k as f64 / steps as f64));
         overdamped_step::<false>(f0, foam, list, &mut force, dt, exec)?;
     }
-    Ok(steps)
+    Ok(Some(steps))
 }
 
 /// A monodisperse triangular crystal of `nx` × `ny` bubbles (ny even) with nearest-neighbour
@@ -94,8 +116,40 @@ pub struct Preparation {
     pub relax: RelaxReport,
 }
 
-/// Run the whole protocol for these parameters (its own ChaCha8 stream from `seed`).
-pub fn prepare(p: &ModelParams) -> Result<(Foam, Preparation), BoxTooSmall> {
+/// Why a preparation did not give a packing.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PrepareError {
+    #[error("neighbour list: {0}")]
+    Box(#[from] BoxTooSmall),
+    #[error("wall-time budget of {limit} s exhausted while preparing the packing (compression and relaxation)")]
+    WallTime { limit: f64 },
+    /// The caller asked it to stop (a signal); nothing is kept, a rerun prepares again.
+    #[error("stopped while preparing the packing")]
+    Stopped,
+}
+
+/// Run the whole protocol for these parameters (its own ChaCha8 stream from `seed`),
+/// within `wall_time_limit` (when set).
+pub fn prepare(p: &ModelParams) -> Result<(Foam, Preparation), PrepareError> {
+    prepare_until(p, &|| false)
+}
+
+/// `prepare`, asking `stopped` every few steps of the compression and the relaxation; a
+/// preparation that has run past `wall_time_limit` (when set) ends the same way, so that
+/// neither a signal nor the budget waits for a preparation of hours.
+pub fn prepare_until(p: &ModelParams, stopped: &dyn Fn() -> bool) -> Result<(Foam, Preparation), PrepareError> {
+    let started = std::time::Instant::now();
+    let over_budget = || p.wall_time_limit > 0.0 && started.elapsed().as_secs_f64() > p.wall_time_limit;
+    let why = || {
+        if stopped() {
+            PrepareError::Stopped
+        } else {
+            PrepareError::WallTime {
+                limit: p.wall_time_limit,
+            }
+        }
+    };
+    let mut stop = || stopped() || over_budget();
     let mut rng = ChaCha8Rng::seed_from_u64(p.seed);
     let radius = draw_radii(&mut rng, p.n, p.mean_radius, p.polydispersity);
     let mut foam = random_foam(&mut rng, radius, p.phi_initial);
@@ -103,7 +157,19 @@ pub fn prepare(p: &ModelParams) -> Result<(Foam, Preparation), BoxTooSmall> {
     let f0 = p.mean_radius;
     let exec = Exec::with_threads(p.threads);
     list.set_exec(exec);
-    let compress_steps = compress(f0, &mut foam, &mut list, p.phi, p.compress_time, p.relax_dt, exec)?;
+    let Some(compress_steps) = compress_until(
+        f0,
+        &mut foam,
+        &mut list,
+        p.phi,
+        p.compress_time,
+        p.relax_dt,
+        exec,
+        &mut stop,
+    )?
+    else {
+        return Err(why());
+    };
     let relax = match p.relax {
         Relax::Paper => relax_paper(
             f0,
@@ -114,7 +180,7 @@ pub fn prepare(p: &ModelParams) -> Result<(Foam, Preparation), BoxTooSmall> {
             1000,
             p.relax_max_iter,
             exec,
-            |_| {},
+            |_| !stop(),
         )?,
         // FIRE stops at max|F| ≤ 1e-10 · mean contact force here: tighter targets approach
         // round-off for large packings (the tests drive it to 1e-12 on small ones).
@@ -123,7 +189,10 @@ pub fn prepare(p: &ModelParams) -> Result<(Foam, Preparation), BoxTooSmall> {
             ftol: super::minimize::FIRE_FTOL,
             ..Fire::default()
         }
-        .minimize(f0, &mut foam, &mut list)?,
+        .minimize_until(f0, &mut foam, &mut list, &mut |_| stop())?,
     };
+    if !relax.converged && stop() {
+        return Err(why());
+    }
     Ok((foam, Preparation { compress_steps, relax }))
 }

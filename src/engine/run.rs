@@ -8,7 +8,7 @@ use super::integrate::DT_FLOOR;
 use super::observe::{Distribution, Sample, Schedule, Snapshot, Stop, distribution, exchange, sample, snapshot};
 use super::params::ModelParams;
 use super::partition::{BoxTooSmall, NeighbourList};
-use super::prepare::{Preparation, prepare};
+use super::prepare::{Preparation, PrepareError, prepare_until};
 use super::registry::ModeStepper;
 use super::removal::remove_vanishing;
 use super::stepper::{StepError, StepStats};
@@ -67,6 +67,8 @@ pub enum RunError {
     WallTime { limit: f64, t_star: f64 },
     #[error("invalid parameters: {0}")]
     Params(#[from] super::params::ParamError),
+    #[error("wall-time budget of {limit} s exhausted while preparing the packing")]
+    PreparationWallTime { limit: f64 },
 }
 
 /// Everything a replica produced.
@@ -93,11 +95,13 @@ pub enum Control {
     Suspend,
 }
 
-/// A run either finished or was suspended by its hook.
+/// A run either finished, was suspended by its hook, or was stopped while it prepared its
+/// packing (nothing to keep: a rerun prepares again, to the same bits).
 #[derive(Clone, Debug)]
 pub enum Outcome {
     Finished(Box<RunOutput>),
     Suspended(Box<Coarsening>),
+    Interrupted,
 }
 
 /// A replica's coarsening in progress: everything its future depends on and everything it
@@ -360,13 +364,15 @@ fn failed(e: RunError) -> RunOutput {
 }
 
 /// Prepare a packing with the standard protocol (or take up `resume`), then coarsen it
-/// until the end or until `hook` suspends it.
+/// until the end or until `hook` suspends it; `stopped` is asked while the packing is
+/// prepared, which a hook cannot suspend (there is no state to hand back yet).
 pub fn run_resumable(
     p: &ModelParams,
     schedule: &Schedule,
     resume: Option<Coarsening>,
     progress: &mut dyn FnMut(&Sample),
     hook: &mut dyn FnMut(&Coarsening) -> Control,
+    stopped: &dyn Fn() -> bool,
 ) -> Outcome {
     if let Err(e) = p.validate() {
         return Outcome::Finished(Box::new(failed(e.into())));
@@ -375,13 +381,17 @@ pub fn run_resumable(
         Some(c) => c,
         None => {
             let started = Instant::now();
-            match prepare(p) {
+            match prepare_until(p, stopped) {
                 Ok((foam, prep)) => {
                     let mut c = Coarsening::new(p, foam, Some(prep));
                     c.seconds = started.elapsed().as_secs_f64();
                     c
                 }
-                Err(e) => return Outcome::Finished(Box::new(failed(e.into()))),
+                Err(PrepareError::Stopped) => return Outcome::Interrupted,
+                Err(PrepareError::Box(e)) => return Outcome::Finished(Box::new(failed(e.into()))),
+                Err(PrepareError::WallTime { limit }) => {
+                    return Outcome::Finished(Box::new(failed(RunError::PreparationWallTime { limit })));
+                }
             }
         }
     };
@@ -392,13 +402,13 @@ pub fn run_resumable(
 fn to_the_end(go: impl FnOnce(&mut dyn FnMut(&Coarsening) -> Control) -> Outcome) -> RunOutput {
     match go(&mut |_| Control::Continue) {
         Outcome::Finished(out) => *out,
-        Outcome::Suspended(_) => unreachable!("a hook that never suspends"),
+        Outcome::Suspended(_) | Outcome::Interrupted => unreachable!("a hook that never suspends"),
     }
 }
 
 /// Prepare a packing with the standard protocol, then coarsen it.
 pub fn run(p: &ModelParams, schedule: &Schedule, progress: &mut dyn FnMut(&Sample)) -> RunOutput {
-    to_the_end(|hook| run_resumable(p, schedule, None, progress, hook))
+    to_the_end(|hook| run_resumable(p, schedule, None, progress, hook, &|| false))
 }
 
 /// Coarsen a prepared foam from t* = 0.

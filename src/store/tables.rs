@@ -53,7 +53,7 @@ impl Provenance {
     }
 }
 
-/// Whether the build's tree had uncommitted changes (None when unknown).
+/// Whether the build's code had uncommitted changes (None when unknown; build.rs).
 pub fn git_dirty() -> Option<bool> {
     match env!("WETFOAM_GIT_DIRTY") {
         "true" => Some(true),
@@ -742,7 +742,7 @@ fn provenance_columns(t: Table, rows: &[(RunInfo<'_>, &RunOutput)]) -> Table {
     .opt_str(
         "git_dirty",
         "",
-        "\"true\" when the build's tree had uncommitted changes, \"false\" when clean, null when unknown",
+        "\"true\" when the build's code (src, build.rs, Cargo.toml, Cargo.lock) had uncommitted changes, \"false\" when clean, null when unknown",
         rows.iter().map(|_| git_dirty().map(|d| d.to_string())),
     )
     .count(

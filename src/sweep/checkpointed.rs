@@ -10,7 +10,7 @@ use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-/// Exit code of `sweep` or `run` stopped by SIGTERM or SIGINT after checkpointing
+/// Exit code of `sweep` or `run` stopped by SIGTERM, SIGINT or SIGHUP after checkpointing
 /// (EX_TEMPFAIL: rerun the same command to resume; the Slurm scripts requeue on it).
 pub const EXIT_CHECKPOINTED: i32 = 75;
 
@@ -29,6 +29,9 @@ pub enum Ended {
     Finished { out: Box<RunOutput>, seconds: f64 },
     /// Checkpointed at this t* and suspended on request.
     Suspended { t_star: f64 },
+    /// Stopped on request while it prepared its packing: nothing to checkpoint, a rerun
+    /// prepares again (to the same bits).
+    Interrupted,
 }
 
 /// Everything a checkpoint's state depends on besides the program: the parameters of the
@@ -165,7 +168,8 @@ pub fn run_checkpointed(
         }
         Control::Continue
     };
-    match run_resumable(p, schedule, resume, progress, &mut hook) {
+    let stopped = || c.stop.is_some_and(|f| f.load(Ordering::Relaxed));
+    match run_resumable(p, schedule, resume, progress, &mut hook, &stopped) {
         Outcome::Finished(out) => Ok(Ended::Finished {
             out,
             seconds: before + t0.elapsed().as_secs_f64(),
@@ -174,6 +178,7 @@ pub fn run_checkpointed(
             Some(e) => Err(e),
             None => Ok(Ended::Suspended { t_star: s.t_star(p) }),
         },
+        Outcome::Interrupted => Ok(Ended::Interrupted),
     }
 }
 

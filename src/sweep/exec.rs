@@ -126,6 +126,8 @@ enum Turn {
     Failed(String),
     /// Checkpointed at this t* and stopped on request.
     Suspended(f64),
+    /// Stopped on request while preparing its packing (nothing to checkpoint).
+    Interrupted,
 }
 
 /// What every replica of one sweep run shares.
@@ -184,7 +186,8 @@ fn run_one(cx: &Shared<'_>, r: &Replica, progress: &dyn Fn(f64)) -> Result<Turn,
     let mut fresh = || -> Result<Option<Coarsening>, StoreError> {
         let Some(cache) = cache else { return Ok(None) };
         let started = Instant::now();
-        let got = cache.get(&r.params, &mut |why| {
+        let stopped = || stop.load(Ordering::Relaxed);
+        let got = cache.get(&r.params, &stopped, &mut |why| {
             log(format!("  preparation of {}: {why}", r.run_id))
         })?;
         Ok(got.map(|g| {
@@ -207,6 +210,7 @@ fn run_one(cx: &Shared<'_>, r: &Replica, progress: &dyn Fn(f64)) -> Result<Turn,
     let (out, seconds) = match ended {
         Ended::Finished { out, seconds } => (out, seconds),
         Ended::Suspended { t_star } => return Ok(Turn::Suspended(t_star)),
+        Ended::Interrupted => return Ok(Turn::Interrupted),
     };
     let provenance = tables::Provenance::here(turn_started);
     let point = r.point_label();
@@ -423,27 +427,54 @@ pub fn run_sweep(
     let pool = rayon::ThreadPoolBuilder::new().num_threads(o.jobs.max(1)).build()?;
     watch.begin(&todo);
     let last_assembly = Mutex::new(Instant::now());
-    pool.install(|| {
-        todo.par_iter().enumerate().for_each(|(k, r)| {
-            if let Some(Err(e)) = lock.as_ref().map(DirLock::still_held) {
-                watch.note(format!("  {e}"));
-                stop.store(true, Ordering::Relaxed);
-                turns.lock_lost.lock().expect("lock").get_or_insert(e);
-            }
-            if stop.load(Ordering::Relaxed) {
-                turns.not_started.fetch_add(1, Ordering::Relaxed);
-                return;
-            }
-            watch.started(k);
-            let t0 = Instant::now();
-            let res = run_one(&shared, r, &|f| watch.advanced(k, f));
-            if o.shard.is_none() && matches!(res, Ok(Turn::Done) | Ok(Turn::Failed(_))) {
-                refresh_runs(m, plan, &ds, o.runs_every, &last_assembly, watch);
-            }
-            turns.record(k, r, res, t0.elapsed().as_secs_f64(), watch, &stop);
-        })
+    let lose = |e: crate::store::lock::LockError| {
+        watch.note(format!("  {e}"));
+        stop.store(true, Ordering::Relaxed);
+        turns.lock_lost.lock().expect("lock").get_or_insert(e);
+    };
+    let finished = AtomicBool::new(false);
+    std::thread::scope(|scope| {
+        // the lock is watched while replicas run, not only between them: a removed lock file
+        // would let a second sweep take the directory, so the running replicas checkpoint
+        // and stop within about a second of its loss
+        if let Some(l) = lock.as_ref() {
+            scope.spawn(|| {
+                let mut last = Instant::now();
+                while !finished.load(Ordering::Relaxed) {
+                    std::thread::sleep(Duration::from_millis(50));
+                    if last.elapsed() < LOCK_WATCH {
+                        continue;
+                    }
+                    last = Instant::now();
+                    if let Err(e) = l.still_held() {
+                        lose(e);
+                        break;
+                    }
+                }
+            });
+        }
+        pool.install(|| {
+            todo.par_iter().enumerate().for_each(|(k, r)| {
+                if let Some(Err(e)) = lock.as_ref().map(DirLock::still_held) {
+                    lose(e);
+                }
+                if stop.load(Ordering::Relaxed) {
+                    turns.not_started.fetch_add(1, Ordering::Relaxed);
+                    return;
+                }
+                watch.started(k);
+                let t0 = Instant::now();
+                let res = run_one(&shared, r, &|f| watch.advanced(k, f));
+                if o.shard.is_none() && matches!(res, Ok(Turn::Done) | Ok(Turn::Failed(_))) {
+                    refresh_runs(m, plan, &ds, o.runs_every, &last_assembly, watch);
+                }
+                turns.record(k, r, res, t0.elapsed().as_secs_f64(), watch, &stop);
+            })
+        });
+        finished.store(true, Ordering::Relaxed);
     });
     watch.finish();
+
     if o.shard.is_none()
         && turns.store_error.lock().expect("lock").is_none()
         && turns.lock_lost.lock().expect("lock").is_none()
@@ -464,6 +495,9 @@ struct Turns {
     store_error: Mutex<Option<StoreError>>,
     lock_lost: Mutex<Option<crate::store::lock::LockError>>,
 }
+
+/// How often a sweep checks, while replicas run, that it still holds its directory's lock.
+const LOCK_WATCH: Duration = Duration::from_secs(1);
 
 /// Rewrite runs.parquet if the last rewrite is `every` ago, so that readers see the replicas
 /// ended so far (one writer at a time; the table is replaced atomically under readers).
@@ -501,6 +535,11 @@ impl Turns {
             Ok(Turn::Suspended(t_star)) => {
                 watch.ended(k, TurnEnd::Suspended(t_star), seconds);
                 self.suspended.lock().expect("lock").push((r.run_id.clone(), t_star));
+            }
+            Ok(Turn::Interrupted) => {
+                // it had not got past its preparation: as if not started
+                watch.ended(k, TurnEnd::Suspended(0.0), seconds);
+                self.not_started.fetch_add(1, Ordering::Relaxed);
             }
             Ok(Turn::Failed(e)) => {
                 watch.ended(k, TurnEnd::Failed(&e), seconds);

@@ -15,7 +15,7 @@
 use super::checkpointed::program;
 use crate::engine::foam::Foam;
 use crate::engine::params::ModelParams;
-use crate::engine::prepare::{Preparation, prepare};
+use crate::engine::prepare::{Preparation, prepare_until};
 use crate::store::atomic::io_error as io;
 use crate::store::{StoreError, checkpoint};
 use std::path::{Path, PathBuf};
@@ -51,7 +51,13 @@ impl PreparationCache {
     /// The packing of `p`, from the cache or prepared now and stored. None when the
     /// preparation fails: the replica then prepares itself and records why it failed.
     /// `discard` hears why an unusable cached file was replaced.
-    pub fn get(&self, p: &ModelParams, discard: &mut dyn FnMut(String)) -> Result<Option<Prepared>, StoreError> {
+    /// `stopped` is asked while it prepares (a stop leaves nothing in the cache).
+    pub fn get(
+        &self,
+        p: &ModelParams,
+        stopped: &dyn Fn() -> bool,
+        discard: &mut dyn FnMut(String),
+    ) -> Result<Option<Prepared>, StoreError> {
         let k = key(p);
         let lock_path = self.dir.join(format!("{k}.lock"));
         let lock = std::fs::OpenOptions::new()
@@ -81,7 +87,7 @@ impl PreparationCache {
                 Err(e) => discard(format!("{e}; prepared again")),
             }
         }
-        let Ok((foam, preparation)) = prepare(p) else {
+        let Ok((foam, preparation)) = prepare_until(p, stopped) else {
             return Ok(None);
         };
         let header = checkpoint::Header {
