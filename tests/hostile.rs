@@ -932,3 +932,63 @@ fn a_removed_lock_stops_the_running_replicas() {
         .count();
     assert_eq!(ckpts, 1, "the running replica checkpointed: {said}");
 }
+
+/// The same shard twice at once (a requeue race, a task started by hand): the second is
+/// refused, naming the holder, and the first runs on untouched (CC10: no lock, one died
+/// with "No such file or directory" while both wrote the same temporaries).
+#[test]
+fn the_same_shard_twice_is_refused() {
+    let s = common::scratch("shard-twice");
+    let m = s.join("m.toml");
+    std::fs::write(
+        &m,
+        "schema_version = 1\n[sweep]\nname = \"sh\"\nseed = 5\n[model]\nn = 300\nt_end = 40.0\nn_min = 10\n\
+         eps_k = 2e-6\ncompress_time = 20.0\n[grid]\nphi = [0.9]\nkappa = [0.1]\nreplicas = 2\n[output]\nn_log = 20\n",
+    )
+    .unwrap();
+    let out = s.join("w");
+    let args = [
+        "sweep",
+        m.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--shard",
+        "0/2",
+        "--quiet",
+    ];
+    let first = Command::new(BIN)
+        .args(args)
+        .current_dir(&s)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let lock = out.join(".wetfoam.shard-0-of-2.lock");
+    let t0 = std::time::Instant::now();
+    while !lock.exists() {
+        assert!(t0.elapsed().as_secs() < 30, "the shard never took its lock");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    let second = wetfoam(&args, &s);
+    let said = text(&second);
+    assert_eq!(second.status.code(), Some(1), "{said}");
+    assert!(
+        said.contains("is locked by pid") && said.contains(".wetfoam.shard-0-of-2.lock"),
+        "{said}"
+    );
+    // the first was not disturbed: it stops on SIGTERM with its checkpoint
+    signal(&first, "TERM");
+    let o = common::wait_output(first, std::time::Duration::from_secs(60));
+    let said = format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert_eq!(o.status.code(), Some(75), "{said}");
+    assert!(!lock.exists(), "the shard's lock is removed when it ends");
+    // a stray shard lock (a shard killed with -9) is not a foreign file
+    std::fs::write(&lock, "1 nowhere\n").unwrap();
+    let st = wetfoam(&["status", out.to_str().unwrap()], &s);
+    assert!(!text(&st).contains("does not write"), "{}", text(&st));
+}

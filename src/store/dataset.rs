@@ -184,6 +184,7 @@ impl Dataset {
                 || PART_DIRS.contains(&f)
                 || [CHECKPOINTS, PREPARATIONS].contains(&f)
                 || f.ends_with(TEMPORARY_SUFFIX)
+                || crate::store::lock::is_shard_lock_file(f)
         };
         let mut foreign: Vec<String> = rd
             .flatten()

@@ -51,12 +51,28 @@ pub struct Holder {
 /// the file and never takes the lock, so a sweep starting at the same moment is not
 /// disturbed; the file outlives its holder, hence `alive`.
 pub fn holder(dir: &Path) -> Option<Holder> {
-    let text = std::fs::read_to_string(dir.join(".wetfoam.lock")).ok()?;
+    let text = std::fs::read_to_string(dir.join(LOCK_FILE)).ok()?;
     let mut it = text.split_whitespace();
     let pid: u32 = it.next()?.parse().ok()?;
     let host = it.next().unwrap_or("unknown").to_string();
     let alive = (host == hostname()).then(|| Path::new(&format!("/proc/{pid}")).exists());
     Some(Holder { pid, host, alive })
+}
+
+/// The directory's lock file.
+pub const LOCK_FILE: &str = ".wetfoam.lock";
+
+/// The lock file of shard `i` of `n`.
+pub fn shard_lock_file(i: usize, n: usize) -> String {
+    format!(".wetfoam.shard-{i}-of-{n}.lock")
+}
+
+/// Whether `name` is a shard's lock file.
+pub fn is_shard_lock_file(name: &str) -> bool {
+    name.strip_prefix(".wetfoam.shard-")
+        .and_then(|r| r.strip_suffix(".lock"))
+        .and_then(|r| r.split_once("-of-"))
+        .is_some_and(|(i, n)| i.parse::<usize>().is_ok() && n.parse::<usize>().is_ok())
 }
 
 pub fn hostname() -> String {
@@ -68,8 +84,19 @@ pub fn hostname() -> String {
 impl DirLock {
     /// Take the directory's lock, or say who holds it.
     pub fn acquire(dir: &Path) -> Result<DirLock, LockError> {
+        Self::acquire_file(dir, LOCK_FILE)
+    }
+
+    /// Take the lock of one shard `i` of `n` of the directory's plan: shards of one plan run
+    /// side by side (job-array tasks), but the same shard twice (a requeue race, a task
+    /// started by hand) would write the same replicas' temporaries.
+    pub fn acquire_shard(dir: &Path, i: usize, n: usize) -> Result<DirLock, LockError> {
+        Self::acquire_file(dir, &shard_lock_file(i, n))
+    }
+
+    fn acquire_file(dir: &Path, name: &str) -> Result<DirLock, LockError> {
         use std::os::unix::fs::{MetadataExt, OpenOptionsExt};
-        let path = dir.join(".wetfoam.lock");
+        let path = dir.join(name);
         let io = |cause| LockError::Io {
             path: path.display().to_string(),
             cause,

@@ -364,8 +364,9 @@ pub fn earlier_default_work(m: &Manifest, plan: &[Replica], ds: &Dataset) -> Vec
         .collect()
 }
 
-/// Run the plan (or, with `o.shard`, its share): a local sweep locks the directory, writes the
-/// manifest and assembles `runs.parquet`; a shard writes only its own replicas' files.
+/// Run the plan (or, with `o.shard`, its share, under that shard's own lock): a local sweep
+/// locks the directory, writes the manifest and assembles `runs.parquet`; a shard writes
+/// only its own replicas' files.
 pub fn run_sweep(
     m: &Manifest,
     src: &str,
@@ -393,10 +394,12 @@ pub fn run_sweep(
             (Some(lock), plan)
         }
         Some((i, n)) => {
+            // before its temporaries are cleaned: they may be another copy's of this shard
+            let lock = DirLock::acquire_shard(&o.out, i, n)?;
             shard_plan = super::shard::shard(plan, i, n);
             let ids: Vec<&str> = shard_plan.iter().map(|r| r.run_id.as_str()).collect();
             ds.clean_temporaries_of(&ids)?;
-            (None, &shard_plan[..])
+            (Some(lock), &shard_plan[..])
         }
     };
     let selected = shard
