@@ -7,7 +7,7 @@
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command};
+use std::process::{Child, Command, Output};
 use std::time::{Duration, Instant};
 use wetfoam::store::checkpoint;
 use wetfoam::store::dataset::{Dataset, PartState, read_all};
@@ -63,6 +63,32 @@ fn spawn(m: &Path, out: &Path, extra: &[&str]) -> Child {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap()
+}
+
+/// Start a child with `start`, SIGTERM it after `wait`, and collect its output (exit 75
+/// asserted); a stop that came while the replica still prepared its packing leaves nothing
+/// (`written` false), so the child is started again with twice the wait, until the stop
+/// meets the coarsening and checkpoints it (a loaded machine prepares slowly).
+fn term_once_coarsening(start: impl Fn() -> Child, wait: Duration, written: impl Fn() -> bool) -> Output {
+    let mut wait = wait;
+    for _ in 0..6 {
+        let child = start();
+        std::thread::sleep(wait);
+        common::term(&child);
+        let o = common::wait_output(child, Duration::from_secs(60));
+        assert_eq!(
+            o.status.code(),
+            Some(75),
+            "{}{}",
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr)
+        );
+        if written() {
+            return o;
+        }
+        wait *= 2;
+    }
+    panic!("six stops all came while the replica prepared its packing");
 }
 
 /// Every result file is complete: each completion record reads as done with readable long
@@ -192,10 +218,11 @@ fn sigterm_checkpoints_exits_75_and_resumes_bit_identically() {
     let mut last_t = -1.0;
     for trial in 0..3 {
         // no periodic checkpoints: whatever is on disk was written on SIGTERM
-        let child = spawn(&m, &out, &["--checkpoint-every", "0"]);
-        std::thread::sleep(Duration::from_millis(rng.random_range(300..900)));
-        common::term(&child);
-        let o = common::wait_output(child, Duration::from_secs(30));
+        let o = term_once_coarsening(
+            || spawn(&m, &out, &["--checkpoint-every", "0"]),
+            Duration::from_millis(rng.random_range(300..900)),
+            || ckpt.exists(),
+        );
         let stdout = String::from_utf8_lossy(&o.stdout);
         assert_eq!(
             o.status.code(),
@@ -319,11 +346,11 @@ fn status_says_what_the_sweep_does_with_a_checkpoint_of_another_engine() {
     let ids = common::plan_ids(&m);
     let ckpt = Dataset::open(&out).checkpoint(&ids[0]);
     // a real checkpoint, written on SIGTERM
-    let child = spawn(&m, &out, &["--checkpoint-every", "0"]);
-    std::thread::sleep(Duration::from_millis(700));
-    common::term(&child);
-    let o = common::wait_output(child, Duration::from_secs(30));
-    assert_eq!(o.status.code(), Some(75), "{}", String::from_utf8_lossy(&o.stderr));
+    term_once_coarsening(
+        || spawn(&m, &out, &["--checkpoint-every", "0"]),
+        Duration::from_millis(700),
+        || ckpt.exists(),
+    );
     // the same state, as another build of the engine would have written it
     let (mut h, state) = checkpoint::read::<wetfoam::engine::run::Coarsening>(&ckpt).unwrap();
     let other = "wetfoam engine 0000000000000000";
@@ -513,16 +540,16 @@ fn wetfoam_run_checkpoints_on_sigterm_and_resumes_bit_identically() {
     };
     let (reference, out) = (d.join("ref"), d.join("out"));
     assert!(Command::new(BIN).args(args(&reference)).status().unwrap().success());
-    let child = Command::new(BIN)
-        .args(args(&out))
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(Duration::from_millis(1500));
-    common::term(&child);
-    let o = common::wait_output(child, Duration::from_secs(30));
-    assert_eq!(o.status.code(), Some(75), "{}", String::from_utf8_lossy(&o.stdout));
+    let start = || {
+        Command::new(BIN)
+            .args(args(&out))
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let written = || std::fs::read_dir(out.join("checkpoints")).is_ok_and(|mut rd| rd.next().is_some());
+    term_once_coarsening(start, Duration::from_millis(1500), written);
     // one file per table folder, named by the run id (a run has a sweep's layout)
     let only = |dir: &Path, sub: &str| -> Vec<PathBuf> {
         std::fs::read_dir(dir.join(sub))

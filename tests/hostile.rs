@@ -992,3 +992,18 @@ fn the_same_shard_twice_is_refused() {
     let st = wetfoam(&["status", out.to_str().unwrap()], &s);
     assert!(!text(&st).contains("does not write"), "{}", text(&st));
 }
+
+/// `fit`'s readable table prints "–" for a null number, never NaN, and names each grid
+/// point with every axis (#42: NaN in the table; two rows of a scan looked alike).
+#[test]
+fn the_fit_table_prints_no_nan_and_names_every_axis() {
+    let s = common::scratch("fit-table");
+    let (_m, _out) = tiny(&s);
+    let o = wetfoam(&["fit", "r"], &s);
+    let said = text(&o);
+    assert!(o.status.success(), "{said}");
+    assert!(!said.contains("NaN") && !said.contains("inf"), "{said}");
+    for point in ["kappa=0 phi=0.88", "kappa=0.2 phi=0.9"] {
+        assert!(said.contains(point), "{point}: {said}");
+    }
+}

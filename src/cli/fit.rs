@@ -53,13 +53,24 @@ impl CensoringArg {
     }
 }
 
+/// The readable table of the grid-point rows: every value with its stderr and interval, "–"
+/// where a number is null (never NaN), and the point with every axis that separates it
+/// (two rows of a force_tol scan at one φ differ there).
 pub fn print_rows(rows: &[wetfoam::fit::FitRow]) {
+    let rows: Vec<_> = rows.iter().filter(|r| r.run_id.is_empty()).collect();
+    let point = |r: &wetfoam::fit::FitRow| {
+        if r.point_id.is_empty() {
+            format!("kappa={} phi={}", r.kappa, r.phi)
+        } else {
+            r.point_id.clone()
+        }
+    };
+    let width = rows.iter().map(|r| point(r).chars().count()).max().unwrap_or(0).max(5);
+    let or_dash = |x: f64, text: String| if x.is_finite() { text } else { "–".to_string() };
     wetfoam::outln!(
-        "{:<22} {:>7} {:>6} {:>6} {:>13} {:>10} {:>25} {:>4} {:>9} {:>9}  note",
+        "{:<22} {:<width$} {:>13} {:>10} {:>25} {:>4} {:>9} {:>9}  note",
         "quantity",
-        "phi",
-        "kappa",
-        "n",
+        "point",
         "value",
         "stderr",
         "95% interval",
@@ -67,34 +78,25 @@ pub fn print_rows(rows: &[wetfoam::fit::FitRow]) {
         "bounded",
         "loo"
     );
-    for r in rows.iter().filter(|r| r.run_id.is_empty()) {
+    for r in rows {
         let ci = fits::interval_text(r.ci_low, r.ci_high, |x| format!("{x:.4}"));
-        let f = |x: f64| if x.is_nan() { "–".to_string() } else { format!("{x}") };
         // a bound is printed as ">= value"
-        let value = if r.estimate == "lower_bound" {
-            format!(">={:.5}", r.value)
-        } else {
-            format!("{:.5}", r.value)
-        };
+        let bound = if r.estimate == "lower_bound" { ">=" } else { "" };
+        let value = or_dash(r.value, format!("{bound}{:.5}", r.value));
+        let stderr = or_dash(r.stderr, format!("{:.2e}", r.stderr));
         let bounded = r
             .censored_by
             .split(' ')
             .next()
             .filter(|c| c.parse::<u64>().is_ok())
             .unwrap_or("–");
-        let loo = if r.loo_shift.is_nan() {
-            "–".to_string()
-        } else {
-            format!("{:.2e}", r.loo_shift)
-        };
+        let loo = or_dash(r.loo_shift, format!("{:.2e}", r.loo_shift));
         wetfoam::outln!(
-            "{:<22} {:>7} {:>6} {:>6} {:>13} {:>10.2e} {:>25} {:>4} {:>9} {:>9}  {}",
+            "{:<22} {:<width$} {:>13} {:>10} {:>25} {:>4} {:>9} {:>9}  {}",
             r.quantity,
-            f(r.phi),
-            f(r.kappa),
-            f(r.n),
+            point(r),
             value,
-            r.stderr,
+            stderr,
             ci,
             r.n_replicas,
             bounded,
