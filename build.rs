@@ -93,8 +93,12 @@ fn main() {
     // the commit: HEAD and the branch refs, never .git/index, which `git status` (above, and
     // in every shell prompt) rewrites, so that watching it rebuilt the crate after any git
     // command, and a fresh clone compiled twice
+    // (only paths that exist: cargo reruns a build script for ever on a missing one, and a
+    // clone may have no packed-refs, a tarball no .git at all)
     for watched in CODE.iter().chain(&[".git/HEAD", ".git/refs/heads", ".git/packed-refs"]) {
-        println!("cargo:rerun-if-changed={watched}");
+        if Path::new(watched).exists() {
+            println!("cargo:rerun-if-changed={watched}");
+        }
     }
 }
 
