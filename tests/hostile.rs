@@ -627,6 +627,38 @@ fn signal(child: &std::process::Child, signal: &str) {
     assert!(ok, "kill -{signal} failed");
 }
 
+/// Start wetfoam in `dir` with its output captured.
+fn spawn(args: &[&str], dir: &Path) -> std::process::Child {
+    Command::new(BIN)
+        .args(args)
+        .current_dir(dir)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// A sweep of `replicas` replicas long enough (minutes) to be stopped while it coarsens.
+fn long_manifest(dir: &Path, replicas: usize) -> std::path::PathBuf {
+    let m = dir.join("long.toml");
+    let text = format!(
+        "schema_version = 1\n[sweep]\nname = \"long\"\nseed = 5\n[model]\nn = 300\nt_end = 40.0\nn_min = 10\n\
+         eps_k = 2e-6\ncompress_time = 20.0\n[grid]\nphi = [0.9]\nkappa = [0.1]\nreplicas = {replicas}\n\
+         [output]\nn_log = 20\n"
+    );
+    std::fs::write(&m, text).unwrap();
+    m
+}
+
+/// Wait (at most 30 s) until `path` exists.
+fn wait_for(path: &Path) {
+    let t0 = std::time::Instant::now();
+    while !path.exists() {
+        assert!(t0.elapsed().as_secs() < 30, "{} never appeared", path.display());
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}
+
 /// A preparation parameter that cannot be meant is refused before anything runs, naming
 /// the key and its range, by `run` and by a sweep's `--set` alike (NV01, NV02, NV04: a
 /// tiny `phi_initial` panicked in the cell list and killed the sweep; a compression of
@@ -728,13 +760,7 @@ fn a_long_preparation_honours_the_wall_time_limit_and_signals() {
         args.extend(long);
         let out = format!("signal-{sig}");
         args.extend(["--out", out.as_str(), "--quiet"]);
-        let child = Command::new(BIN)
-            .args(&args)
-            .current_dir(&s)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
+        let child = spawn(&args, &s);
         std::thread::sleep(std::time::Duration::from_millis(700));
         let t0 = std::time::Instant::now();
         signal(&child, sig);
@@ -780,13 +806,7 @@ fn sighup_checkpoints_like_sigterm() {
         "h",
         "--quiet",
     ];
-    let child = Command::new(BIN)
-        .args(args)
-        .current_dir(&s)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let child = spawn(&args, &s);
     std::thread::sleep(std::time::Duration::from_millis(2500));
     signal(&child, "HUP");
     let o = common::wait_output(child, std::time::Duration::from_secs(60));
@@ -881,34 +901,21 @@ fn files_rewritten_with_any_standard_codec_are_read() {
 #[test]
 fn a_removed_lock_stops_the_running_replicas() {
     let s = common::scratch("lock-watch");
-    let m = s.join("m.toml");
-    std::fs::write(
-        &m,
-        "schema_version = 1\n[sweep]\nname = \"watch\"\nseed = 5\n[model]\nn = 300\nt_end = 40.0\nn_min = 10\n\
-         eps_k = 2e-6\ncompress_time = 20.0\n[grid]\nphi = [0.9]\nkappa = [0.1]\nreplicas = 1\n[output]\nn_log = 20\n",
-    )
-    .unwrap();
+    let m = long_manifest(&s, 1);
     let out = s.join("w");
-    let child = Command::new(BIN)
-        .args([
+    let child = spawn(
+        &[
             "sweep",
             m.to_str().unwrap(),
             "-o",
             out.to_str().unwrap(),
             "--checkpoint-every",
             "0",
-        ])
-        .current_dir(&s)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+        ],
+        &s,
+    );
     let lock = out.join(".wetfoam.lock");
-    let t0 = std::time::Instant::now();
-    while !lock.exists() {
-        assert!(t0.elapsed().as_secs() < 30, "the sweep never took its lock");
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
+    wait_for(&lock);
     std::thread::sleep(std::time::Duration::from_millis(2000));
     std::fs::remove_file(&lock).unwrap();
     let removed = std::time::Instant::now();
@@ -939,13 +946,7 @@ fn a_removed_lock_stops_the_running_replicas() {
 #[test]
 fn the_same_shard_twice_is_refused() {
     let s = common::scratch("shard-twice");
-    let m = s.join("m.toml");
-    std::fs::write(
-        &m,
-        "schema_version = 1\n[sweep]\nname = \"sh\"\nseed = 5\n[model]\nn = 300\nt_end = 40.0\nn_min = 10\n\
-         eps_k = 2e-6\ncompress_time = 20.0\n[grid]\nphi = [0.9]\nkappa = [0.1]\nreplicas = 2\n[output]\nn_log = 20\n",
-    )
-    .unwrap();
+    let m = long_manifest(&s, 2);
     let out = s.join("w");
     let args = [
         "sweep",
@@ -956,19 +957,9 @@ fn the_same_shard_twice_is_refused() {
         "0/2",
         "--quiet",
     ];
-    let first = Command::new(BIN)
-        .args(args)
-        .current_dir(&s)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let first = spawn(&args, &s);
     let lock = out.join(".wetfoam.shard-0-of-2.lock");
-    let t0 = std::time::Instant::now();
-    while !lock.exists() {
-        assert!(t0.elapsed().as_secs() < 30, "the shard never took its lock");
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
+    wait_for(&lock);
     std::thread::sleep(std::time::Duration::from_millis(500));
     let second = wetfoam(&args, &s);
     let said = text(&second);
