@@ -650,6 +650,28 @@ fn long_manifest(dir: &Path, replicas: usize) -> std::path::PathBuf {
     m
 }
 
+/// Wait (at most 60 s) for the first checkpoint in `out`/checkpoints; its path.
+fn first_checkpoint(out: &Path) -> std::path::PathBuf {
+    let t0 = std::time::Instant::now();
+    loop {
+        let found = std::fs::read_dir(out.join("checkpoints"))
+            .into_iter()
+            .flatten()
+            .filter_map(|e| e.ok())
+            .map(|e| e.path())
+            .find(|p| p.extension().is_some_and(|x| x == "ckpt"));
+        if let Some(p) = found {
+            return p;
+        }
+        assert!(
+            t0.elapsed().as_secs() < 60,
+            "no checkpoint in {} after 60 s",
+            out.display()
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}
+
 /// Wait (at most 30 s) until `path` exists.
 fn wait_for(path: &Path) {
     let t0 = std::time::Instant::now();
@@ -801,13 +823,16 @@ fn sighup_checkpoints_like_sigterm() {
         "--set",
         "compress_time=20",
         "--checkpoint-every",
-        "0",
+        "1",
         "--out",
         "h",
         "--quiet",
     ];
     let child = spawn(&args, &s);
-    std::thread::sleep(std::time::Duration::from_millis(2500));
+    // the first periodic checkpoint: the replica is past its preparation
+    let ckpt = first_checkpoint(&s.join("h"));
+    let before = wetfoam::store::checkpoint::read_header(&ckpt).unwrap().t_star;
+    std::thread::sleep(std::time::Duration::from_millis(300));
     signal(&child, "HUP");
     let o = common::wait_output(child, std::time::Duration::from_secs(60));
     let said = format!(
@@ -817,12 +842,11 @@ fn sighup_checkpoints_like_sigterm() {
     );
     assert_eq!(o.status.code(), Some(75), "{said}");
     assert!(said.contains("stopped by a signal at t*"), "{said}");
-    let ckpts: Vec<_> = std::fs::read_dir(s.join("h").join("checkpoints"))
-        .unwrap()
-        .filter_map(|e| e.ok())
-        .filter(|e| e.path().extension().is_some_and(|x| x == "ckpt"))
-        .collect();
-    assert_eq!(ckpts.len(), 1, "one checkpoint written on SIGHUP");
+    let after = wetfoam::store::checkpoint::read_header(&ckpt).unwrap().t_star;
+    assert!(
+        after > before,
+        "the checkpoint holds the state at the stop: t* {after} after {before}"
+    );
 }
 
 /// Rewrite a Parquet file with another codec, rows and schema unchanged (as pyarrow's
@@ -910,13 +934,13 @@ fn a_removed_lock_stops_the_running_replicas() {
             "-o",
             out.to_str().unwrap(),
             "--checkpoint-every",
-            "0",
+            "1",
         ],
         &s,
     );
     let lock = out.join(".wetfoam.lock");
-    wait_for(&lock);
-    std::thread::sleep(std::time::Duration::from_millis(2000));
+    // the first periodic checkpoint: the replica is past its preparation
+    first_checkpoint(&out);
     std::fs::remove_file(&lock).unwrap();
     let removed = std::time::Instant::now();
     let o = common::wait_output(child, std::time::Duration::from_secs(60));
