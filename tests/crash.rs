@@ -76,13 +76,7 @@ fn term_once_coarsening(start: impl Fn() -> Child, wait: Duration, written: impl
         std::thread::sleep(wait);
         common::term(&child);
         let o = common::wait_output(child, Duration::from_secs(60));
-        assert_eq!(
-            o.status.code(),
-            Some(75),
-            "{}{}",
-            String::from_utf8_lossy(&o.stdout),
-            String::from_utf8_lossy(&o.stderr)
-        );
+        assert_eq!(o.status.code(), Some(75), "{}", common::text(&o));
         if written() {
             return o;
         }

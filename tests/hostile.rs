@@ -788,11 +788,7 @@ fn a_long_preparation_honours_the_wall_time_limit_and_signals() {
         signal(&child, sig);
         let o = common::wait_output(child, std::time::Duration::from_secs(60));
         assert!(t0.elapsed().as_secs_f64() < 20.0, "SIG{sig} took {:?}", t0.elapsed());
-        let said = format!(
-            "{}{}",
-            String::from_utf8_lossy(&o.stdout),
-            String::from_utf8_lossy(&o.stderr)
-        );
+        let said = text(&o);
         assert_eq!(o.status.code(), Some(75), "SIG{sig}: {said}");
         assert!(
             said.contains("stopped by a signal while preparing its packing"),
@@ -835,11 +831,7 @@ fn sighup_checkpoints_like_sigterm() {
     std::thread::sleep(std::time::Duration::from_millis(300));
     signal(&child, "HUP");
     let o = common::wait_output(child, std::time::Duration::from_secs(60));
-    let said = format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    );
+    let said = text(&o);
     assert_eq!(o.status.code(), Some(75), "{said}");
     assert!(said.contains("stopped by a signal at t*"), "{said}");
     let after = wetfoam::store::checkpoint::read_header(&ckpt).unwrap().t_star;
@@ -944,11 +936,7 @@ fn a_removed_lock_stops_the_running_replicas() {
     std::fs::remove_file(&lock).unwrap();
     let removed = std::time::Instant::now();
     let o = common::wait_output(child, std::time::Duration::from_secs(60));
-    let said = format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    );
+    let said = text(&o);
     assert!(
         removed.elapsed().as_secs_f64() < 15.0,
         "the sweep went on {:?} after its lock was removed: {said}",
@@ -995,11 +983,7 @@ fn the_same_shard_twice_is_refused() {
     // the first was not disturbed: it stops on SIGTERM with its checkpoint
     signal(&first, "TERM");
     let o = common::wait_output(first, std::time::Duration::from_secs(60));
-    let said = format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    );
+    let said = text(&o);
     assert_eq!(o.status.code(), Some(75), "{said}");
     assert!(!lock.exists(), "the shard's lock is removed when it ends");
     // a stray shard lock (a shard killed with -9) is not a foreign file

@@ -59,8 +59,9 @@ impl CensoringArg {
 pub fn print_rows(rows: &[wetfoam::fit::FitRow]) {
     let rows: Vec<_> = rows.iter().filter(|r| r.run_id.is_empty()).collect();
     let point = |r: &wetfoam::fit::FitRow| {
+        // empty for a fit across φ of a sweep with no other axis: the whole sweep
         if r.point_id.is_empty() {
-            format!("kappa={} phi={}", r.kappa, r.phi)
+            "–".to_string()
         } else {
             r.point_id.clone()
         }

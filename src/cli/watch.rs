@@ -229,6 +229,7 @@ impl SweepWatch for Shown {
                 }
             }
             TurnEnd::Suspended(t_star) => s.log(format!("  checkpointed {id} at t* = {t_star:.6}")),
+            TurnEnd::Interrupted => s.log(format!("  stopped {id} while it prepared its packing (nothing kept)")),
             TurnEnd::Failed(e) => {
                 s.failed.fetch_add(1, Ordering::Relaxed);
                 s.log(format!("  FAILED {id} {point} replica {replica}: {e}"));

@@ -551,4 +551,33 @@ mod tests {
             }
         }
     }
+
+    /// In a box so dilute that cells of the cutoff's width would outnumber the bubbles many
+    /// times over (the smallest accepted `phi_initial`), the grid is capped and its wider
+    /// cells still find every overlapping pair the brute-force search finds.
+    #[test]
+    fn a_capped_grid_of_a_dilute_box_finds_every_contact() {
+        let n = 400;
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let radius = draw_radii(&mut rng, n, 1.0, 0.21);
+        let mut foam = random_foam(&mut rng, radius, 1e-3);
+        // pairs overlapping across every distance and direction, some across the boundary
+        for k in (0..n).step_by(2) {
+            let a = k as f64 * 0.7;
+            let d = 0.3 + 1.5 * (k as f64 / n as f64);
+            let q = [foam.pos[k][0] + d * a.cos(), foam.pos[k][1] + d * a.sin()];
+            foam.pos[k + 1] = [q[0].rem_euclid(foam.bx.lx), q[1].rem_euclid(foam.bx.ly)];
+        }
+        let mut list = NeighbourList::new(0.3);
+        list.build(&foam.pos, &foam.radius, &foam.bx).expect("box large enough");
+        let rmax = foam.radius.iter().cloned().fold(0.0, f64::max);
+        let cells = (foam.bx.lx / (2.0 * rmax + 0.3)).floor().powi(2);
+        assert!(
+            cells > 40.0 * n as f64,
+            "the cap binds: {cells} cells of the cutoff's width"
+        );
+        let brute = brute_force_contacts(&foam.pos, &foam.radius, &foam.bx);
+        assert!(brute.len() >= n / 4, "{} contacts", brute.len());
+        assert_eq!(list.contacts(&foam.pos, &foam.radius, &foam.bx), brute);
+    }
 }

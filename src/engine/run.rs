@@ -67,8 +67,9 @@ pub enum RunError {
     WallTime { limit: f64, t_star: f64 },
     #[error("invalid parameters: {0}")]
     Params(#[from] super::params::ParamError),
-    #[error("wall-time budget of {limit} s exhausted while preparing the packing")]
-    PreparationWallTime { limit: f64 },
+    /// The preparation failed (a stop is not a failure: `Outcome::Interrupted`).
+    #[error(transparent)]
+    Preparation(PrepareError),
 }
 
 /// Everything a replica produced.
@@ -388,10 +389,7 @@ pub fn run_resumable(
                     c
                 }
                 Err(PrepareError::Stopped) => return Outcome::Interrupted,
-                Err(PrepareError::Box(e)) => return Outcome::Finished(Box::new(failed(e.into()))),
-                Err(PrepareError::WallTime { limit }) => {
-                    return Outcome::Finished(Box::new(failed(RunError::PreparationWallTime { limit })));
-                }
+                Err(e) => return Outcome::Finished(Box::new(failed(RunError::Preparation(e)))),
             }
         }
     };

@@ -440,27 +440,25 @@ pub fn run_sweep(
         // the lock is watched while replicas run, not only between them: a removed lock file
         // would let a second sweep take the directory, so the running replicas checkpoint
         // and stop within about a second of its loss
-        if let Some(l) = lock.as_ref() {
-            scope.spawn(|| {
-                let mut last = Instant::now();
-                while !finished.load(Ordering::Relaxed) {
-                    std::thread::sleep(Duration::from_millis(50));
-                    if last.elapsed() < LOCK_WATCH {
-                        continue;
+        // (the one check of the lock: a replica that starts in the second before a loss is
+        // noticed stops with the others)
+        let (finished, lose) = (&finished, &lose);
+        let watcher = lock.as_ref().map(|l| {
+            scope.spawn(move || {
+                loop {
+                    std::thread::park_timeout(LOCK_WATCH);
+                    if finished.load(Ordering::Relaxed) {
+                        break;
                     }
-                    last = Instant::now();
                     if let Err(e) = l.still_held() {
                         lose(e);
                         break;
                     }
                 }
-            });
-        }
+            })
+        });
         pool.install(|| {
             todo.par_iter().enumerate().for_each(|(k, r)| {
-                if let Some(Err(e)) = lock.as_ref().map(DirLock::still_held) {
-                    lose(e);
-                }
                 if stop.load(Ordering::Relaxed) {
                     turns.not_started.fetch_add(1, Ordering::Relaxed);
                     return;
@@ -475,6 +473,9 @@ pub fn run_sweep(
             })
         });
         finished.store(true, Ordering::Relaxed);
+        if let Some(w) = watcher {
+            w.thread().unpark();
+        }
     });
     watch.finish();
 
@@ -541,7 +542,7 @@ impl Turns {
             }
             Ok(Turn::Interrupted) => {
                 // it had not got past its preparation: as if not started
-                watch.ended(k, TurnEnd::Suspended(0.0), seconds);
+                watch.ended(k, TurnEnd::Interrupted, seconds);
                 self.not_started.fetch_add(1, Ordering::Relaxed);
             }
             Ok(Turn::Failed(e)) => {

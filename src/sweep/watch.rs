@@ -11,6 +11,8 @@ pub enum TurnEnd<'a> {
     Failed(&'a str),
     /// Checkpointed at this t* and stopped on request.
     Suspended(f64),
+    /// Stopped on request while it prepared its packing: nothing was kept.
+    Interrupted,
     /// Its results could not be stored; the sweep stops.
     StoreError(&'a str),
 }
